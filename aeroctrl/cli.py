@@ -138,6 +138,40 @@ def _info_text(r: dict[str, Any]) -> str:
     return "\n".join(lines)
 
 
+# --- static -----------------------------------------------------------------------------------
+def cmd_static(args: argparse.Namespace) -> int:
+    from .case import load_case
+    from .coupling.static import static_report
+
+    case = load_case(args.case, args.set)
+    result = static_report(case, progress=show_progress(args))
+    _emit(result, args.json, _static_text)
+    return 0
+
+
+def _static_text(r: dict[str, Any]) -> str:
+    lines = [f"static aeroelastic equilibrium of {r.get('case', '')}:"]
+    for key in ("tip_position", "tip_displacement"):
+        if key in r:
+            lines.append(f"  {key.replace('_', ' ')} [m]: "
+                         + ", ".join(f"{v:+.4f}" for v in r[key]))
+    if "tip_twist_deg" in r:
+        lines.append(f"  tip twist: {r['tip_twist_deg']:+.3f} deg")
+    loads = r.get("root_loads", {})
+    for key, unit in (("force", "N"), ("moment", "N m")):
+        if key in loads:
+            lines.append(f"  root {key} [{unit}, {loads.get('frame', '')}]: "
+                         + ", ".join(f"{v:+.4g}" for v in loads[key]))
+    shown = ("case", "tip_position", "tip_displacement", "tip_twist_deg", "root_loads")
+    for key, value in r.items():
+        if key in shown:
+            continue
+        if isinstance(value, list) and len(value) > 6:
+            value = f"({len(value)} values; see --json)"
+        lines.append(f"  {key.replace('_', ' ')}: {value}")
+    return "\n".join(lines)
+
+
 # --- demo -------------------------------------------------------------------------------------
 def cmd_demo(args: argparse.Namespace) -> int:
     from .demo import run_demo
@@ -149,7 +183,7 @@ def cmd_demo(args: argparse.Namespace) -> int:
 
 
 # --- bench ------------------------------------------------------------------------------------
-BENCHMARKS = ("uvlm", "linear", "beam")
+BENCHMARKS = ("uvlm", "linear", "beam", "plant")
 
 
 def _load_benchmark(name: str) -> Any:
@@ -202,6 +236,9 @@ def build_parser() -> argparse.ArgumentParser:
     p = _case_parser(sub, "modes", "natural frequencies (Hz) and mode shapes of the beam")
     p.add_argument("--count", type=int, default=6, help="number of modes (default 6)")
     p.set_defaults(func=cmd_modes)
+    p = _case_parser(sub, "static", "static aeroelastic equilibrium (tip displacement, twist, "
+                     "root loads)")
+    p.set_defaults(func=cmd_static)
     p = sub.add_parser("demo", help="the main job end to end: UVLM loads against Theodorsen, "
                        "Wagner and Garrick, with figures", description="Run the demonstration.")
     p.add_argument("--out", default="demo_output", help="directory for figures and results JSON")
@@ -234,6 +271,9 @@ def main(argv: Sequence[str] | None = None) -> int:
     except KeyboardInterrupt:
         print("aeroctrl: interrupted", file=sys.stderr)
         return 130
+    except BrokenPipeError:  # output piped into e.g. `head`: stop quietly
+        sys.stderr.close()
+        return 0
 
 
 if __name__ == "__main__":

@@ -672,13 +672,14 @@ def line_frames(points: np.ndarray, normal: Sequence[float], twist_rad: np.ndarr
     return out
 
 
-def _line_nodes(points: Sequence[Sequence[float]], n_nodes: int) -> np.ndarray:
+def _line_nodes(points: Sequence[Sequence[float]], n_nodes: int,
+                stations: np.ndarray | None = None) -> np.ndarray:
     p = np.asarray(points, float)
-    if p.shape[0] == n_nodes:
+    if p.shape[0] == n_nodes and stations is None:
         return p.copy()
     seg = np.linalg.norm(np.diff(p, axis=0), axis=1)
     s = np.concatenate([[0.0], np.cumsum(seg)])
-    target = np.linspace(0.0, s[-1], n_nodes)
+    target = np.linspace(0.0, s[-1], n_nodes) if stations is None else stations * s[-1]
     return np.column_stack([np.interp(target, s, p[:, k]) for k in range(3)])
 
 
@@ -689,7 +690,8 @@ def _stations(values: Sequence[float], eta: np.ndarray) -> np.ndarray:
     return np.interp(eta, np.linspace(0.0, 1.0, v.size), v)
 
 
-def build_beam(spec: BeamSpec, gravity: float | None = None) -> BeamModel:
+def build_beam(spec: BeamSpec, gravity: float | None = None, *,
+               stations: Sequence[float] | np.ndarray | None = None) -> BeamModel:
     """Build the :class:`BeamModel` of a validated ``[beam]`` section.
 
     Parameters
@@ -698,6 +700,11 @@ def build_beam(spec: BeamSpec, gravity: float | None = None) -> BeamModel:
         From :func:`aeroctrl.beam.schema.parse_beam`.
     gravity
         Magnitude of g (m/s^2), acting along -z_G; None for no gravity.
+    stations
+        (n,) arc-length fractions in [0, 1] of the nodes of every member, increasing from 0 to
+        1, ``n = elements (nodes_per_element - 1) + 1`` (mid-nodes included); default equally
+        spaced.  The aeroelastic coupling puts the nodes at the spanwise stations of the
+        lattice this way (one lattice section per node, which may be unequally spaced).
 
     Returns
     -------
@@ -708,6 +715,16 @@ def build_beam(spec: BeamSpec, gravity: float | None = None) -> BeamModel:
     """
     npe = spec.nodes_per_element
     n_nodes = spec.elements * (npe - 1) + 1
+    fractions = None
+    if stations is not None:
+        fractions = np.asarray(stations, float).ravel()
+        if (fractions.size != n_nodes or abs(fractions[0]) > 1e-12
+                or abs(fractions[-1] - 1.0) > 1e-12 or np.any(np.diff(fractions) <= 0.0)):
+            raise ValueError(f"build_beam: stations must be {n_nodes} increasing fractions "
+                             f"from 0 to 1 (one per node), got {fractions.size} values "
+                             f"{np.array2string(fractions, precision=4, threshold=6)}")
+        fractions = fractions.copy()
+        fractions[0], fractions[-1] = 0.0, 1.0
     stiff = np.zeros((2, 6, 6))
     for k, (name, v) in enumerate([("EA", spec.EA), ("GA2", spec.GA2), ("GA3", spec.GA3),
                                    ("GJ", spec.GJ), ("EI2", spec.EI2), ("EI3", spec.EI3)]):
@@ -719,7 +736,7 @@ def build_beam(spec: BeamSpec, gravity: float | None = None) -> BeamModel:
     mpl = np.asarray(spec.mass_per_length, float)
     members = []
     for line in spec.lines:
-        pts = _line_nodes(line.points, n_nodes)
+        pts = _line_nodes(line.points, n_nodes, fractions)
         seg = np.linalg.norm(np.diff(pts, axis=0), axis=1)
         eta = np.concatenate([[0.0], np.cumsum(seg)]) / np.sum(seg)
         twist = np.radians(_stations(line.twist_deg, eta))

@@ -55,7 +55,9 @@ BEAM_FIELDS: dict[str, Field] = {
                        "lines: one value or equally spaced stations root to tip (deg)"),
     "mirror": Field("bool", None, "also model the image of the surface beam about the x-z "
                     "plane; default: the surface's mirror flag"),
-    "elements": Field("int", doc="number of elements per member", positive=True),
+    "elements": Field("int", None, "number of elements per member; for a surface beam the "
+                      "default follows the surface's spanwise panels (one node per lattice "
+                      "section: spanwise_panels / (nodes_per_element - 1))", positive=True),
     "nodes_per_element": Field("int", 3, "2 (linear) or 3 (quadratic) nodes per element",
                                low=2, high=3),
     "EA": Field("floats", doc="axial stiffness EA (N), value or [root, tip]", **_PROP),
@@ -305,6 +307,17 @@ def parse_beam(table: Mapping[str, Any], source: str,
         check(b["twist_deg"] == (0.0,), source, "beam.twist_deg", list(b["twist_deg"]),
               "a surface beam takes the twist of its surface (surfaces.twist_deg)")
         s = surfaces[names.index(b["surface"])]
+        if b["elements"] is None:
+            # one beam node per spanwise lattice station (the coupling's rigid sections)
+            per = b["nodes_per_element"] - 1
+            if s.spanwise_panels % per:
+                raise CaseError(
+                    f"{source}: beam.elements: omitted, and it cannot follow surface "
+                    f"{s.name!r}: its {s.spanwise_panels} spanwise panels are not a multiple of "
+                    f"{per} ({b['nodes_per_element']}-noded elements with one node per lattice "
+                    "station); give beam.elements, an even spanwise_panels, or "
+                    "nodes_per_element = 2")
+            b["elements"] = s.spanwise_panels // per
         x0 = s.origin[0] + s.elastic_axis * s.chord[0]
         root = (x0, s.origin[1], s.origin[2])
         tip = (x0 + s.span * math.tan(math.radians(s.sweep_deg)), s.origin[1] + s.span,
@@ -331,6 +344,9 @@ def parse_beam(table: Mapping[str, Any], source: str,
             lines.append(LineSpec(s.name + "_image", (root, tip_m), (0.0, 0.0, 1.0),
                                   tuple(s.twist_deg), -1.0, off_m, parent_root=True))
     else:
+        if b["elements"] is None:
+            raise CaseError(f"{source}: missing key beam.elements (required unless the beam "
+                            "follows a surface, beam.surface)")
         check(b["mirror"] is None or not b["mirror"], source, "beam.mirror", b["mirror"],
               "only a surface beam (beam.surface) can be mirrored")
         check(b["centre_of_mass"] is None, source, "beam.centre_of_mass", b["centre_of_mass"],

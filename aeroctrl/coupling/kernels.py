@@ -1,0 +1,410 @@
+"""Numba kernels of the fluid-structure interface (thesis eqs 4.2-4.3, 4.14-4.15 and their
+linearisation).
+
+Every kernel loops over lattice vertices ``p`` (``Kz``) or beam nodes once; the Python layer in
+:mod:`aeroctrl.coupling.interface` only packs arguments and assembles sparse matrices from the
+per-vertex 3x3 blocks returned here.  Notation (all float64):
+
+* ``vertex_node`` (Kz,) int64: the beam node whose rigid section carries vertex ``p``, or -1 for
+  a vertex fixed in the body frame A (a surface without a beam);
+* ``x`` (Kz, 3): section coordinates of the vertices after the flap rotation -- in the node frame
+  N of their node (m), or A-frame positions for body-fixed vertices; ``xd`` their rates (m/s);
+  ``e`` = ``dx/dbeta`` = ``a x (x - h)`` for flap vertices (m/rad), zero otherwise;
+* ``cab`` (nn, 3, 3): ``C_AN`` of every node; ``tan`` (nn, 3, 3): the tangential operator ``T``;
+  ``om`` (nn, 3): the section angular velocity ``T psi_dot`` in N (rad/s);
+* ``cga`` (3, 3): ``C_GA``; ``origin`` (3,): ``r_G`` (m); ``v``, ``w`` (3,): the A-frame
+  translational and angular velocity in A components (m/s, rad/s).
+"""
+
+from __future__ import annotations
+
+import numpy as np
+from numba import njit
+
+from ..beam.rotations import crv2rot, crv2tan, dxtv, dxv, hess
+
+
+@njit(cache=True)
+def _cross(a, b):
+    out = np.empty(3)
+    out[0] = a[1] * b[2] - a[2] * b[1]
+    out[1] = a[2] * b[0] - a[0] * b[2]
+    out[2] = a[0] * b[1] - a[1] * b[0]
+    return out
+
+
+@njit(cache=True)
+def _mv(c, x):
+    """``c x`` for a 3x3 matrix (explicit loops: no BLAS call for tiny products)."""
+    out = np.empty(3)
+    for i in range(3):
+        out[i] = c[i, 0] * x[0] + c[i, 1] * x[1] + c[i, 2] * x[2]
+    return out
+
+
+@njit(cache=True)
+def _mtv(c, x):
+    """``c^T x`` for a 3x3 matrix."""
+    out = np.empty(3)
+    for i in range(3):
+        out[i] = c[0, i] * x[0] + c[1, i] * x[1] + c[2, i] * x[2]
+    return out
+
+
+@njit(cache=True)
+def _skew(v):
+    out = np.zeros((3, 3))
+    out[0, 1] = -v[2]
+    out[0, 2] = v[1]
+    out[1, 0] = v[2]
+    out[1, 2] = -v[0]
+    out[2, 0] = -v[1]
+    out[2, 1] = v[0]
+    return out
+
+
+@njit(cache=True)
+def section_coordinates(xi, flap, hinge_point, hinge_axis, beta, beta_dot):
+    """Section coordinates after flap rotations.
+
+    Parameters
+    ----------
+    xi
+        (Kz, 3) undeflected section coordinates (m).
+    flap
+        (Kz,) int64 control surface of each vertex, -1 for none.
+    hinge_point, hinge_axis
+        (Kz, 3) hinge point (m) and unit axis in the same frame as ``xi``.
+    beta, beta_dot
+        (nf,) deflections (rad, trailing edge down) and rates (rad/s).
+
+    Returns
+    -------
+    x, xd, e
+        (Kz, 3) rotated coordinates (m), their rates (m/s) and ``dx/dbeta`` (m/rad).
+    """
+    kz = xi.shape[0]
+    x = xi.copy()
+    xd = np.zeros((kz, 3))
+    e = np.zeros((kz, 3))
+    for p in range(kz):
+        f = flap[p]
+        if f < 0:
+            continue
+        a = hinge_axis[p]
+        r = xi[p] - hinge_point[p]
+        c = np.cos(beta[f])
+        s = np.sin(beta[f])
+        axr = _cross(a, r)
+        adr = a[0] * r[0] + a[1] * r[1] + a[2] * r[2]
+        for i in range(3):
+            x[p, i] = hinge_point[p, i] + r[i] * c + axr[i] * s + a[i] * adr * (1.0 - c)
+        ep = _cross(a, x[p] - hinge_point[p])
+        for i in range(3):
+            e[p, i] = ep[i]
+            xd[p, i] = beta_dot[f] * ep[i]
+    return x, xd, e
+
+
+@njit(cache=True)
+def node_frames(crv, crv_rate):
+    """``C_AN`` (nn, 3, 3), ``T`` (nn, 3, 3) and ``omega_N = T psi_dot`` (nn, 3) of all nodes."""
+    nn = crv.shape[0]
+    cab = np.empty((nn, 3, 3))
+    tan = np.empty((nn, 3, 3))
+    om = np.empty((nn, 3))
+    for n in range(nn):
+        psi = crv[n].copy()
+        cab[n] = crv2rot(psi)
+        tan[n] = crv2tan(psi)
+        om[n] = _mv(tan[n], crv_rate[n])
+    return cab, tan, om
+
+
+@njit(cache=True)
+def lattice_kinematics(vertex_node, x, xd, pos, vel, cab, om, cga, origin, v, w):
+    """Vertices and vertex velocities in G (eqs 4.2-4.3), each (Kz, 3) (m, m/s).
+
+    ``zeta = r_G + C_GA P``, ``P = R_j + C_AN x`` and
+    ``zeta_dot = C_GA (v + w x P + R_dot_j + C_AN (omega_N x x + x_dot))``.
+    """
+    kz = x.shape[0]
+    zeta = np.empty((kz, 3))
+    zdot = np.empty((kz, 3))
+    big_p = np.empty(3)
+    u = np.empty(3)
+    for p in range(kz):
+        j = vertex_node[p]
+        if j >= 0:
+            c = cab[j]
+            wn = _cross(om[j], x[p])
+            for i in range(3):
+                wn[i] += xd[p, i]
+            cx = _mv(c, x[p])
+            cw = _mv(c, wn)
+            for i in range(3):
+                big_p[i] = pos[j, i] + cx[i]
+                u[i] = vel[j, i] + cw[i]
+        else:
+            for i in range(3):
+                big_p[i] = x[p, i]
+                u[i] = xd[p, i]
+        wp = _cross(w, big_p)
+        for i in range(3):
+            u[i] += v[i] + wp[i]
+        gp = _mv(cga, big_p)
+        gu = _mv(cga, u)
+        for i in range(3):
+            zeta[p, i] = origin[i] + gp[i]
+            zdot[p, i] = gu[i]
+    return zeta, zdot
+
+
+@njit(cache=True)
+def nodal_loads(vertex_node, x, cab, cag, forces, n_nodes, body_node, body_position):
+    """Nodal loads of vertex forces (eqs 4.14-4.15).
+
+    Returns
+    -------
+    follower
+        (nn, 6) ``[F_N, M_N]`` in each node's frame N: ``F_N = C_NA C_AG sum f``,
+        ``M_N = sum x x (C_NA C_AG f)`` (N, N m).
+    dead
+        (nn, 6) ``[F_A, M_A]`` (A frame, moment about the node) of the body-fixed vertices,
+        on ``body_node`` (a free-flying model), else zero (the support takes them).
+    """
+    follower = np.zeros((n_nodes, 6))
+    dead = np.zeros((n_nodes, 6))
+    for p in range(x.shape[0]):
+        fa = _mv(cag, forces[p])
+        j = vertex_node[p]
+        if j >= 0:
+            fn = _mtv(cab[j], fa)
+            mn = _cross(x[p], fn)
+            for i in range(3):
+                follower[j, i] += fn[i]
+                follower[j, 3 + i] += mn[i]
+        elif body_node >= 0:
+            mn = _cross(x[p] - body_position, fa)
+            for i in range(3):
+                dead[body_node, i] += fa[i]
+                dead[body_node, 3 + i] += mn[i]
+    return follower, dead
+
+
+@njit(cache=True)
+def generalised_forces(vertex_node, node_dof, n_total, free_flying, x, pos, cab, tan, cag,
+                       forces):
+    """Generalised forces ``Q`` (n_total,) of vertex forces: ``dW = Q . d[eta; quasi-coords]``.
+
+    Structural rows ``[C_AG sum f; T^T sum x x (C_NA C_AG f)]`` per free node; for a
+    free-flying model the last six rows are the resultant force and moment about the A origin
+    in A (conjugate to ``[v; omega]``).
+    """
+    q = np.zeros(n_total)
+    nd = n_total - 6 if free_flying else n_total
+    for p in range(x.shape[0]):
+        fa = cag @ forces[p]
+        j = vertex_node[p]
+        if j >= 0:
+            c = cab[j]
+            big_p = pos[j] + c @ x[p]
+            d = node_dof[j]
+            if d >= 0:
+                mq = tan[j].T @ _cross(x[p], c.T @ fa)
+                for i in range(3):
+                    q[d + i] += fa[i]
+                    q[d + 3 + i] += mq[i]
+        else:
+            big_p = x[p].copy()
+        if free_flying:
+            mo = _cross(big_p, fa)
+            for i in range(3):
+                q[nd + i] += fa[i]
+                q[nd + 3 + i] += mo[i]
+    return q
+
+
+@njit(cache=True)
+def kinematic_blocks(vertex_node, x, xd, e, flap, hinge_axis, beta_dot, pos, vel, crv,
+                     crv_rate, cab, tan, om, cga, v, w):
+    """Per-vertex Jacobian blocks of the lattice map (linearisation of eqs 4.2-4.3).
+
+    Returns
+    -------
+    z_r, z_psi, z_th
+        (Kz, 3, 3): ``d zeta / d R_j``, ``d zeta / d psi_j``, ``d zeta / d Theta``.
+    z_b
+        (Kz, 3): ``d zeta / d beta_f`` of the vertex's flap.
+    v_r, v_psi, v_th
+        (Kz, 3, 3): ``d zeta_dot / d R_j``, ``/ d psi_j``, ``/ d Theta``.
+    v_b
+        (Kz, 3): ``d zeta_dot / d beta_f``.
+    v_w
+        (Kz, 3, 3): ``d zeta_dot / d omega`` (``d zeta_dot / d v = C_GA``).
+
+    ``Theta`` is a small rotation of A in A components (``C_GA -> C_GA (I + skew Theta)``);
+    the rate Jacobians ``d zeta_dot / d(R_dot, psi_dot, beta_dot)`` equal the displacement
+    ones.
+    """
+    kz = x.shape[0]
+    z_r = np.zeros((kz, 3, 3))
+    z_psi = np.zeros((kz, 3, 3))
+    z_th = np.zeros((kz, 3, 3))
+    z_b = np.zeros((kz, 3))
+    v_r = np.zeros((kz, 3, 3))
+    v_psi = np.zeros((kz, 3, 3))
+    v_th = np.zeros((kz, 3, 3))
+    v_b = np.zeros((kz, 3))
+    v_w = np.zeros((kz, 3, 3))
+    sw = _skew(w)
+    for p in range(kz):
+        j = vertex_node[p]
+        f = flap[p]
+        bd = beta_dot[f] if f >= 0 else 0.0
+        axe = _cross(hinge_axis[p], e[p]) if f >= 0 else np.zeros(3)
+        if j >= 0:
+            c = cab[j]
+            sx = _skew(x[p])
+            wn = _cross(om[j], x[p]) + xd[p]
+            big_p = pos[j] + c @ x[p]
+            u = v + _cross(w, big_p) + vel[j] + c @ wn
+            dpsi = -(c @ sx @ tan[j])
+            a1 = dxv(crv[j].copy(), crv_rate[j].copy(), 1)
+            z_r[p] = cga
+            z_psi[p] = cga @ dpsi
+            ce = c @ e[p]
+            z_b[p] = cga @ ce
+            v_r[p] = cga @ sw
+            v_psi[p] = cga @ (sw @ dpsi - c @ _skew(wn) @ tan[j] - c @ sx @ a1)
+            v_b[p] = cga @ (sw @ ce + c @ (_cross(om[j], e[p]) + bd * axe))
+        else:
+            big_p = x[p].copy()
+            u = v + _cross(w, big_p) + xd[p]
+            z_b[p] = cga @ e[p]
+            v_b[p] = cga @ (sw @ e[p] + bd * axe)
+        sp_ = _skew(big_p)
+        z_th[p] = -(cga @ sp_)
+        v_th[p] = -(cga @ _skew(u))
+        v_w[p] = -(cga @ sp_)
+    return z_r, z_psi, z_th, z_b, v_r, v_psi, v_th, v_b, v_w
+
+
+@njit(cache=True)
+def force_blocks(vertex_node, x, e, pos, crv, cab, tan, cag, forces):
+    """Per-vertex blocks of the force maps' dependence on the configuration at fixed forces.
+
+    With ``f_A = C_AG f``: the generalised moment ``Q_psi = D^T f_A`` (``D = d(C_AN x)/d psi``),
+    the resultant moment ``Q_omega = P x f_A`` and the nodal follower loads
+    ``F_N = C_NA f_A``, ``M_N = x x F_N``.
+
+    Returns
+    -------
+    qpsi_psi, qpsi_th
+        (Kz, 3, 3): ``d Q_psi / d psi_j`` (the Hessian of ``f_A . C_AN x``), ``/ d Theta``.
+    qpsi_b
+        (Kz, 3): ``d Q_psi / d beta_f``.
+    qr_th
+        (Kz, 3, 3): ``d Q_R / d Theta`` (= ``d Q_v / d Theta``) = ``skew(f_A)``.
+    qw_r, qw_psi, qw_th
+        (Kz, 3, 3): ``d Q_omega / d R_j``, ``/ d psi_j``, ``/ d Theta``.
+    qw_b
+        (Kz, 3): ``d Q_omega / d beta_f``.
+    fn_f, mn_f
+        (Kz, 3, 3): ``d F_N / d f``, ``d M_N / d f`` (f in G).
+    fn_psi, mn_psi, fn_th, mn_th
+        (Kz, 3, 3): their derivatives with respect to ``psi_j`` and ``Theta``.
+    mn_b
+        (Kz, 3): ``d M_N / d beta_f``.
+    """
+    kz = x.shape[0]
+    qpsi_psi = np.zeros((kz, 3, 3))
+    qpsi_th = np.zeros((kz, 3, 3))
+    qpsi_b = np.zeros((kz, 3))
+    qr_th = np.zeros((kz, 3, 3))
+    qw_r = np.zeros((kz, 3, 3))
+    qw_psi = np.zeros((kz, 3, 3))
+    qw_th = np.zeros((kz, 3, 3))
+    qw_b = np.zeros((kz, 3))
+    fn_f = np.zeros((kz, 3, 3))
+    mn_f = np.zeros((kz, 3, 3))
+    fn_psi = np.zeros((kz, 3, 3))
+    mn_psi = np.zeros((kz, 3, 3))
+    fn_th = np.zeros((kz, 3, 3))
+    mn_th = np.zeros((kz, 3, 3))
+    mn_b = np.zeros((kz, 3))
+    for p in range(kz):
+        fa = cag @ forces[p]
+        sf = _skew(fa)
+        qr_th[p] = sf
+        j = vertex_node[p]
+        if j >= 0:
+            c = cab[j]
+            psi = crv[j].copy()
+            xp = x[p].copy()
+            sx = _skew(xp)
+            dpsi = -(c @ sx @ tan[j])
+            big_p = pos[j] + c @ xp
+            qpsi_psi[p] = hess(psi, fa, xp, 0)
+            qpsi_th[p] = dpsi.T @ sf
+            fnp = c.T @ fa
+            qpsi_b[p] = tan[j].T @ _cross(e[p], fnp)
+            qw_r[p] = -sf
+            qw_psi[p] = -(sf @ dpsi)
+            qw_b[p] = _cross(c @ e[p], fa)
+            fn_f[p] = c.T @ cag
+            mn_f[p] = sx @ c.T @ cag
+            dct = dxtv(psi, fa, 0)
+            fn_psi[p] = dct
+            mn_psi[p] = sx @ dct
+            fn_th[p] = c.T @ sf
+            mn_th[p] = sx @ c.T @ sf
+            mn_b[p] = -(_skew(fnp) @ e[p])
+        else:
+            big_p = x[p].copy()
+            qw_b[p] = _cross(e[p], fa)
+        qw_th[p] = _skew(big_p) @ sf
+    return (qpsi_psi, qpsi_th, qpsi_b, qr_th, qw_r, qw_psi, qw_th, qw_b, fn_f, mn_f, fn_psi,
+            mn_psi, fn_th, mn_th, mn_b)
+
+
+@njit(cache=True)
+def root_strains(conn, pos, crv, dn, gamma0, kappa0, k):
+    """Strains ``[gamma; kappa]`` (6,) at node ``k`` of one element (node frame; -, 1/m).
+
+    ``conn`` (npe,), ``dn`` (npe, npe) d/ds at the element nodes, ``gamma0``/``kappa0``
+    (npe, 3) reference strains (eq 3.9).
+    """
+    npe = conn.shape[0]
+    rp = np.zeros(3)
+    psp = np.zeros(3)
+    for a in range(npe):
+        for i in range(3):
+            rp[i] += dn[k, a] * pos[conn[a], i]
+            psp[i] += dn[k, a] * crv[conn[a], i]
+    psi = crv[conn[k]].copy()
+    g = crv2rot(psi).T @ rp
+    h = crv2tan(psi) @ psp
+    out = np.empty(6)
+    for i in range(3):
+        out[i] = g[i] - gamma0[k, i]
+        out[3 + i] = h[i] - kappa0[k, i]
+    return out
+
+
+def warm_up() -> None:
+    """Compile (or load from the cache) every kernel once with a one-vertex problem."""
+    i1 = np.zeros(1, dtype=np.int64)
+    z13 = np.zeros((1, 3))
+    z133 = np.zeros((1, 3, 3))
+    eye = np.eye(3)
+    x, xd, e = section_coordinates(z13, i1, z13, z13, np.zeros(1), np.zeros(1))
+    cab, tan, om = node_frames(z13, z13)
+    z3 = np.zeros(3)
+    lattice_kinematics(i1, x, xd, z13, z13, cab, om, eye, z3, z3, z3)
+    nodal_loads(i1, x, cab, eye, z13, 1, -1, z3)
+    generalised_forces(i1, i1, 6, False, x, z13, cab, tan, eye, z13)
+    kinematic_blocks(i1, x, xd, e, i1, z13, np.zeros(1), z13, z13, z13, z13, cab, tan, om, eye,
+                     z3, z3)
+    force_blocks(i1, x, e, z13, z13, cab, tan, eye, z13)
+    del z133

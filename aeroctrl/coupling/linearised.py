@@ -1,0 +1,237 @@
+"""Assembly of the linearised interface (:class:`~aeroctrl.coupling.interface.LinearInterface`)
+from the per-vertex Jacobian blocks of :mod:`aeroctrl.coupling.kernels`.
+
+All matrices are assembled with vectorised index arithmetic (no Python loop over vertices).
+"""
+
+from __future__ import annotations
+
+from collections.abc import Sequence
+from typing import TYPE_CHECKING
+
+import numpy as np
+import scipy.sparse as sp
+
+from ..beam.model import BeamState
+from ..beam.rotations import quat2rot
+from . import kernels as K
+
+if TYPE_CHECKING:  # pragma: no cover
+    from .interface import Interface, LinearInterface
+
+
+def _c(a: np.ndarray) -> np.ndarray:
+    return np.ascontiguousarray(a, dtype=np.float64)
+
+
+def _blocks(rows: np.ndarray, cols: np.ndarray, blocks: np.ndarray,
+            shape: tuple[int, int]) -> sp.csr_matrix:
+    """Sparse matrix with the 3x3 ``blocks`` (B, 3, 3) at scalar offsets ``(rows, cols)``."""
+    i, j = np.meshgrid(np.arange(3), np.arange(3), indexing="ij")
+    r = (rows[:, None, None] + i[None]).ravel()
+    c = (cols[:, None, None] + j[None]).ravel()
+    return sp.csr_matrix((blocks.ravel(), (r, c)), shape=shape)
+
+
+def _dense_cols(rows: np.ndarray, cols: np.ndarray, vectors: np.ndarray,
+                shape: tuple[int, int]) -> np.ndarray:
+    """Dense matrix with 3-vectors ``vectors`` (B, 3) added at rows ``rows..rows+2``, column
+    ``cols`` (repeated positions accumulate)."""
+    out = np.zeros(shape)
+    r = (rows[:, None] + np.arange(3)[None]).ravel()
+    np.add.at(out, (r, np.repeat(cols, 3)), vectors.ravel())
+    return out
+
+
+def _add_dense(out: np.ndarray, rows: np.ndarray, cols: np.ndarray, blocks: np.ndarray) -> None:
+    """``out[r:r+3, c:c+3] += block`` for every block (B, 3, 3) (repeats accumulate)."""
+    i, j = np.meshgrid(np.arange(3), np.arange(3), indexing="ij")
+    np.add.at(out, ((rows[:, None, None] + i[None]), (cols[:, None, None] + j[None])), blocks)
+
+
+def _stack_rows(blocks: np.ndarray, n_rows: int) -> np.ndarray:
+    """(Kz, 3, m) blocks stacked to a (3Kz, m) matrix."""
+    return blocks.reshape(n_rows, -1)
+
+
+def linearise_interface(iface: Interface, state: BeamState, forces: np.ndarray | None,
+                        flaps: Sequence[float] | np.ndarray | None,
+                        flap_rates: Sequence[float] | np.ndarray | None) -> LinearInterface:
+    """See :meth:`aeroctrl.coupling.interface.Interface.linearise`."""
+    from .interface import LinearInterface
+
+    m = iface.model
+    kz = iface.n_vertices
+    nf = iface.n_flaps
+    nn = m.n_nodes
+    nd, nt = m.n_dof, m.n_total
+    b, bd = iface._flaps(flaps, flap_rates)
+    x, xd, e = iface.section_coordinates(b, bd)
+    crv, crv_rate = _c(state.crv), _c(state.crv_rates)
+    cab, tan, om = K.node_frames(crv, crv_rate)
+    cga = _c(quat2rot(_c(state.quaternion)))
+    beta = np.asarray(state.beta, float)
+    pos = _c(state.positions)
+    f = np.zeros((kz, 3)) if forces is None else _c(np.asarray(forces, float).reshape(kz, 3))
+    (z_r, z_psi, z_th, z_b, v_r, v_psi, v_th, v_b, v_w) = K.kinematic_blocks(
+        iface.vertex_node, x, xd, e, iface.flap, _c(iface.hinge_axis), bd, pos,
+        _c(state.velocities), crv, crv_rate, cab, tan, om, cga, _c(beta[:3]), _c(beta[3:]))
+    (qpsi_psi, qpsi_th, qpsi_b, qr_th, qw_r, qw_psi, qw_th, qw_b, fn_f, mn_f, fn_psi, mn_psi,
+     fn_th, mn_th, mn_b) = K.force_blocks(iface.vertex_node, x, e, pos, crv, cab, tan,
+                                          _c(cga.T), f)
+
+    node = iface.vertex_node
+    attached = np.nonzero(node >= 0)[0]
+    dof = np.where(node >= 0, m.node_dof[np.maximum(node, 0)], -1)
+    free = np.nonzero(dof >= 0)[0]
+    rows = 3 * free
+    d = dof[free]
+    shape_eta = (3 * kz, nd)
+    zeta_eta = _blocks(np.concatenate([rows, rows]), np.concatenate([d, d + 3]),
+                       np.concatenate([z_r[free], z_psi[free]]), shape_eta)
+    zetadot_eta = _blocks(np.concatenate([rows, rows]), np.concatenate([d, d + 3]),
+                          np.concatenate([v_r[free], v_psi[free]]), shape_eta)
+    rate = zeta_eta
+    if m.free_flying:
+        all_rows = 3 * np.arange(kz)
+        cga_blocks = np.broadcast_to(cga, (kz, 3, 3))
+        rb = _blocks(np.concatenate([all_rows, all_rows]),
+                     np.concatenate([np.full(kz, 0), np.full(kz, 3)]),
+                     np.concatenate([cga_blocks, v_w]), (3 * kz, 6))
+        rate = sp.hstack([zeta_eta, rb], format="csr")
+    zetadot_rate = sp.csr_matrix(rate)
+    zeta_attitude = _stack_rows(z_th, 3 * kz)
+    zetadot_attitude = _stack_rows(v_th, 3 * kz)
+    zeta_origin = np.tile(np.eye(3), (kz, 1))
+    fl = np.nonzero(iface.flap >= 0)[0]
+    zeta_flap = _dense_cols(3 * fl, iface.flap[fl], z_b[fl], (3 * kz, nf))
+    zetadot_flap = _dense_cols(3 * fl, iface.flap[fl], v_b[fl], (3 * kz, nf))
+
+    # generalised forces
+    force = zetadot_rate.T.tocsr()
+    force_eta = np.zeros((nt, nd))
+    force_attitude = np.zeros((nt, 3))
+    force_flap = np.zeros((nt, nf))
+    if free.size:
+        _add_dense(force_eta, d + 3, d + 3, qpsi_psi[free])  # Hessian of f . C_AN x
+        _add_dense(force_attitude, d, np.zeros_like(d), qr_th[free])
+        _add_dense(force_attitude, d + 3, np.zeros_like(d), qpsi_th[free])
+        ff = free[iface.flap[free] >= 0]
+        if ff.size:
+            r = (dof[ff][:, None] + 3 + np.arange(3)[None]).ravel()
+            np.add.at(force_flap, (r, np.repeat(iface.flap[ff], 3)), qpsi_b[ff].ravel())
+    if m.free_flying:
+        rb = nd
+        force_attitude[rb:rb + 3] += qr_th.sum(axis=0)
+        force_attitude[rb + 3:rb + 6] += qw_th.sum(axis=0)
+        if free.size:
+            rbd = np.full(d.size, rb + 3)
+            _add_dense(force_eta, rbd, d, qw_r[free])
+            _add_dense(force_eta, rbd, d + 3, qw_psi[free])
+        if fl.size:
+            r = (np.full(fl.size, rb + 3)[:, None] + np.arange(3)[None]).ravel()
+            np.add.at(force_flap, (r, np.repeat(iface.flap[fl], 3)), qw_b[fl].ravel())
+
+    # nodal loads (attached vertices only), 6 per node [F_N; M_N]
+    att = attached
+    nrow = 6 * node[att]
+    vcol = 3 * att
+    nodal = _blocks(np.concatenate([nrow, nrow + 3]), np.concatenate([vcol, vcol]),
+                    np.concatenate([fn_f[att], mn_f[att]]), (6 * nn, 3 * kz))
+    fa = free  # attached with free DOFs
+    nrf = 6 * node[fa]
+    nodal_eta = _blocks(np.concatenate([nrf, nrf + 3]),
+                        np.concatenate([dof[fa] + 3, dof[fa] + 3]),
+                        np.concatenate([fn_psi[fa], mn_psi[fa]]), (6 * nn, nd))
+    nodal_attitude = np.zeros((6 * nn, 3))
+    r3 = (nrow[:, None] + np.arange(3)[None]).ravel()
+    np.add.at(nodal_attitude, r3, fn_th[att].reshape(-1, 3))
+    np.add.at(nodal_attitude, r3 + 3, mn_th[att].reshape(-1, 3))
+    nodal_flap = np.zeros((6 * nn, nf))
+    af = att[iface.flap[att] >= 0]
+    if af.size:
+        r = (6 * node[af][:, None] + 3 + np.arange(3)[None]).ravel()
+        np.add.at(nodal_flap, (r, np.repeat(iface.flap[af], 3)), mn_b[af].ravel())
+    nodal_follower_input = _follower_input(m, state, cab, tan)
+    nodal_dead, nodal_dead_eta, nodal_dead_flap = _dead_form(
+        iface, m, state, x, cab, tan, cga, force_eta, force_flap)
+    return LinearInterface(
+        zeta_eta=zeta_eta, zetadot_eta=zetadot_eta, zetadot_rate=zetadot_rate,
+        zeta_attitude=zeta_attitude, zetadot_attitude=zetadot_attitude,
+        zeta_origin=zeta_origin, zeta_flap=zeta_flap, zetadot_flap=zetadot_flap, force=force,
+        force_eta=force_eta, force_attitude=force_attitude, force_flap=force_flap,
+        nodal=nodal, nodal_eta=nodal_eta, nodal_attitude=nodal_attitude,
+        nodal_flap=nodal_flap, nodal_follower_input=nodal_follower_input,
+        nodal_dead=nodal_dead, nodal_dead_eta=nodal_dead_eta, nodal_dead_flap=nodal_dead_flap,
+        n_dof=nd,
+        n_total=nt, flap_names=iface.flap_names)
+
+
+def _follower_input(m, state: BeamState, cab: np.ndarray, tan: np.ndarray) -> sp.csr_matrix:
+    """``dQ / d[F_N; M_N]`` (n_total, 6 nn) of follower nodal loads at the reference."""
+    nn = m.n_nodes
+    nodes = np.nonzero(m.node_dof >= 0)[0]
+    d = m.node_dof[nodes]
+    mats = [_blocks(d, 6 * nodes, cab[nodes], (m.n_total, 6 * nn)),
+            _blocks(d + 3, 6 * nodes + 3, np.swapaxes(tan[nodes], 1, 2), (m.n_total, 6 * nn))]
+    if m.free_flying:
+        al = np.arange(nn)
+        pos = np.asarray(state.positions, float)
+        sk = np.zeros((nn, 3, 3))
+        sk[:, 0, 1], sk[:, 0, 2] = -pos[:, 2], pos[:, 1]
+        sk[:, 1, 0], sk[:, 1, 2] = pos[:, 2], -pos[:, 0]
+        sk[:, 2, 0], sk[:, 2, 1] = -pos[:, 1], pos[:, 0]
+        rb = np.full(nn, m.n_dof)
+        mats += [_blocks(rb, 6 * al, cab, (m.n_total, 6 * nn)),
+                 _blocks(rb + 3, 6 * al, sk @ cab, (m.n_total, 6 * nn)),
+                 _blocks(rb + 3, 6 * al + 3, cab, (m.n_total, 6 * nn))]
+    return sum(mats[1:], mats[0]).tocsr()
+
+
+def _dead_form(iface: Interface, m, state: BeamState, x: np.ndarray, cab: np.ndarray,
+               tan: np.ndarray, cga: np.ndarray, force_eta: np.ndarray, force_flap: np.ndarray
+               ) -> tuple[sp.csr_matrix, np.ndarray, np.ndarray]:
+    """Nodal loads as dead loads in A ``u = [F_A; M_A]`` (6 nn) per vertex force, and the
+    configuration terms that reproduce the generalised ones through the beam's input matrix
+    ``G`` at the reference (``G u = Q``; ``G`` inverted node by node on the free nodes)."""
+    kz = iface.n_vertices
+    nn = m.n_nodes
+    node = iface.vertex_node
+    att = np.nonzero(node >= 0)[0]
+    cag = cga.T
+    arm = np.einsum("pij,pj->pi", cab[node[att]], x[att])  # C_AN x in A
+    sk = np.zeros((att.size, 3, 3))
+    sk[:, 0, 1], sk[:, 0, 2] = -arm[:, 2], arm[:, 1]
+    sk[:, 1, 0], sk[:, 1, 2] = arm[:, 2], -arm[:, 0]
+    sk[:, 2, 0], sk[:, 2, 1] = -arm[:, 1], arm[:, 0]
+    rows = [6 * node[att], 6 * node[att] + 3]
+    blocks = [np.broadcast_to(cag, (att.size, 3, 3)), sk @ cag]
+    bn = m.body_node
+    body = np.nonzero(node < 0)[0] if bn >= 0 else np.zeros(0, dtype=np.int64)
+    if body.size:
+        r = x[body] - np.asarray(state.positions[bn])
+        sb = np.zeros((body.size, 3, 3))
+        sb[:, 0, 1], sb[:, 0, 2] = -r[:, 2], r[:, 1]
+        sb[:, 1, 0], sb[:, 1, 2] = r[:, 2], -r[:, 0]
+        sb[:, 2, 0], sb[:, 2, 1] = -r[:, 1], r[:, 0]
+        rows += [np.full(body.size, 6 * bn), np.full(body.size, 6 * bn + 3)]
+        blocks += [np.broadcast_to(cag, (body.size, 3, 3)), sb @ cag]
+    cols = [3 * att, 3 * att] + ([3 * body, 3 * body] if body.size else [])
+    dead = _blocks(np.concatenate(rows), np.concatenate(cols), np.concatenate(blocks),
+                   (6 * nn, 3 * kz))
+    # G = [I, 0; 0, T^T C_NA] per free node: invert it on the structural rows
+    free = np.nonzero(m.node_dof >= 0)[0]
+    d = m.node_dof[free]
+    inv = np.einsum("nij,nkj->nik", cab[free], np.linalg.inv(tan[free]))  # C_AN T^-T
+
+    def lift(q: np.ndarray) -> np.ndarray:
+        out = np.zeros((6 * nn, q.shape[1]))
+        for i in range(3):
+            out[6 * free + i] = q[d + i]
+        mom = np.stack([q[d + 3 + i] for i in range(3)], axis=1)  # (nf, 3, ncol)
+        out_m = np.einsum("nij,njc->nic", inv, mom)
+        for i in range(3):
+            out[6 * free + 3 + i] = out_m[:, i]
+        return out
+
+    return dead, lift(force_eta), lift(force_flap)

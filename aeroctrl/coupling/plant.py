@@ -1,0 +1,604 @@
+"""The nonlinear aeroelastic plant: staggered UVLM-beam time stepping (thesis section 4.2.2,
+fig 4.3, eq 4.17) behind a ``step(u) -> y`` interface.
+
+One step ``n -> n+1`` (loosely coupled, the aerodynamic loads computed once per step):
+
+1. flap command ``u`` (rad, deviation from the reference deflection) through the actuator
+   limits: ``|beta_(n+1) - beta_n| <= rate_limit dt``, then ``|beta_(n+1)| <= limit``;
+   ``beta_dot_(n+1) = (beta_(n+1) - beta_n) / dt``;
+2. the beam advances by Newmark-beta with Newton sub-iterations (:func:`aeroctrl.beam.step`,
+   convergence ``||r_k|| / ||r_0|| < eps_2``) under the follower loads of the aerodynamic forces
+   at ``n`` -- eq 4.17's ``Q_ext_n`` -- plus gravity and the case's tip loads;
+3. the lattice and its velocities follow from the new beam state and flap (eqs 4.2-4.3), and
+   the UVLM steps to ``n+1`` on them (:meth:`aeroctrl.aero.uvlm.UVLM.step`: wake convection,
+   prescribed or free, in the atmosphere with its gusts; circulation; Joukowski or Katz-Plotkin
+   forces), giving the forces of the next step.
+
+The plant starts at its reference: by default the static aeroelastic equilibrium
+(:func:`~aeroctrl.coupling.static.solve_static_aeroelastic`) with the steady UVLM solution on it
+and a fully developed planar wake of the case's length -- a fixed point of the stepping, so the
+plant stays there without a disturbance.  Outputs are deviations from that reference; the same
+reference is what linear models are built about, and :meth:`NonlinearPlant.linear_state`
+expresses the plant's state in their coordinates.
+
+The per-step work is Numba (interface maps, Biot-Savart, beam element loops) and LAPACK (AIC
+and beam factorisations); the Python layer only sequences it.  On a loaded 2-core machine the
+small dense factorisations run far faster single-threaded, so by default each step limits Numba
+and BLAS to one thread (``PlantSettings.threads``; BLAS limiting needs ``threadpoolctl``).
+"""
+
+from __future__ import annotations
+
+import time
+from collections.abc import Callable, Mapping, Sequence
+from dataclasses import dataclass, field
+from typing import Any
+
+import numpy as np
+
+from ..aero.gusts import VerticalGust, atmosphere_from_case
+from ..aero.uvlm import UVLMState
+from ..beam.dynamic import initial_accelerations
+from ..beam.dynamic import step as beam_step
+from ..beam.model import BeamState, Loads
+from ..beam.rotations import crv2rot, quat2rot, rot2crv
+from ..beam.static import solve_static
+from ..beam.strains import root_loads
+from ..case import Case
+from ..scaling import Scaling
+from . import kernels as K
+from .model import Aeroelastic, build_aeroelastic
+from .static import StaticSolution, solve_static_aeroelastic
+from .threads import limited_threads as _threads
+
+OUTPUTS = ("root_bending_strain", "root_torsion_strain", "tip_displacement_x",
+           "tip_displacement_y", "tip_displacement_z", "tip_twist_deg", "lift")
+"""Output names: root ``kappa_2`` (bending about y_B, 1/m; negative when the wing bends up) and
+``kappa_1`` (torsion, 1/m) at the root node of the starboard member (the "strains" of thesis
+section 6.3), tip-node displacement in G (m), tip twist (deg, nose-up) and the aerodynamic
+force along z_G (N)."""
+
+
+@dataclass(frozen=True)
+class PlantSettings:
+    """Settings of the nonlinear plant.
+
+    Parameters
+    ----------
+    structure
+        ``"flexible"`` (the beam moves) or ``"rigid"`` (the beam is held at the reference:
+        pure UVLM with flap motion).
+    aerodynamics
+        ``False`` drops the aerodynamic loads (and skips the UVLM): pure beam dynamics.
+    newmark_damping
+        Algorithmic damping ``alpha`` of eq 3.27 (``theta1 = 1/2 + alpha``); the thesis's gust
+        runs use 0.005 ("0.5 % Newmark damping"), 0 is the energy-conserving trapezoidal rule.
+        A linear model compared with the plant must use the same value.
+    tolerance
+        ``eps_2`` of the Newton sub-iterations (thesis 1e-5).
+    newton
+        ``"modified"`` (reuse the iteration matrix within a step) or ``"full"``.
+    flap_limit
+        Largest flap deflection magnitude (rad); ``inf`` for none.
+    flap_rate_limit
+        Largest flap rate magnitude (rad/s); ``inf`` for none.
+    outputs
+        Names from :data:`OUTPUTS` returned by :meth:`NonlinearPlant.step`, in order.
+    threads
+        Numba and BLAS threads used inside a step (``None``: leave as they are).
+    """
+
+    structure: str = "flexible"
+    aerodynamics: bool = True
+    newmark_damping: float = 0.0
+    tolerance: float = 1e-5
+    newton: str = "modified"
+    flap_limit: float = float("inf")
+    flap_rate_limit: float = float("inf")
+    outputs: tuple[str, ...] = ("root_bending_strain", "root_torsion_strain")
+    threads: int | None = 1
+
+    def __post_init__(self) -> None:
+        if self.structure not in ("flexible", "rigid"):
+            raise ValueError(f"PlantSettings.structure = {self.structure!r}: allowed values "
+                             "are flexible, rigid")
+        if self.newton not in ("modified", "full"):
+            raise ValueError(f"PlantSettings.newton = {self.newton!r}: modified or full")
+        if self.newmark_damping < 0:
+            raise ValueError(f"PlantSettings.newmark_damping = {self.newmark_damping}: must be "
+                             ">= 0")
+        if not (self.flap_limit > 0 and self.flap_rate_limit > 0):
+            raise ValueError("PlantSettings.flap_limit and flap_rate_limit must be positive "
+                             "(rad, rad/s; inf for no limit)")
+        bad = [o for o in self.outputs if o not in OUTPUTS]
+        if bad:
+            raise ValueError(f"PlantSettings.outputs: unknown {bad}; allowed: {list(OUTPUTS)}")
+
+
+@dataclass(frozen=True)
+class PlantOutput:
+    """Physical outputs at one time (totals, not deviations).
+
+    Attributes
+    ----------
+    time
+        (s).
+    root_strains
+        (6,) ``[gamma; kappa]`` at the starboard root node, material frame (-, 1/m).
+    tip_position, tip_displacement
+        (3,) tip node in G and its displacement from the undeformed position (m).
+    tip_twist_deg
+        Tip twist from the undeformed orientation (deg, nose-up).
+    aero_force, aero_moment
+        (3,) aerodynamic resultant (N) and moment about the case's moment reference (N m), G.
+    flaps, flap_rates
+        (nf,) deflections (rad) and rates (rad/s).
+    """
+
+    time: float
+    root_strains: np.ndarray
+    tip_position: np.ndarray
+    tip_displacement: np.ndarray
+    tip_twist_deg: float
+    aero_force: np.ndarray
+    aero_moment: np.ndarray
+    flaps: np.ndarray
+    flap_rates: np.ndarray
+
+    def value(self, name: str) -> float:
+        """One of :data:`OUTPUTS`."""
+        if name == "root_bending_strain":
+            return float(self.root_strains[4])
+        if name == "root_torsion_strain":
+            return float(self.root_strains[3])
+        if name.startswith("tip_displacement_"):
+            return float(self.tip_displacement["xyz".index(name[-1])])
+        if name == "tip_twist_deg":
+            return float(self.tip_twist_deg)
+        if name == "lift":
+            return float(self.aero_force[2])
+        raise KeyError(f"unknown output {name!r}; allowed: {list(OUTPUTS)}")
+
+
+@dataclass(frozen=True)
+class PlantState:
+    """The plant at one sample (immutable).
+
+    Attributes
+    ----------
+    step, time
+        Sample counter and time (s).
+    beam
+        Beam state (with consistent accelerations).
+    aero
+        UVLM state (circulation, wake, forces).
+    flaps, flap_rates
+        (nf,) deflections (rad) and rates (rad/s).
+    loads
+        Beam loads for the next step: follower loads of the current aerodynamic forces plus
+        the case's tip loads.
+    output
+        Physical outputs at this sample.
+    factor
+        LU factorisation of the AIC if the lattice has not deformed since it was made
+        (rigid structure, steady flaps), else ``None``.
+    """
+
+    step: int
+    time: float
+    beam: BeamState
+    aero: UVLMState
+    flaps: np.ndarray
+    flap_rates: np.ndarray
+    loads: Loads
+    output: PlantOutput
+    factor: tuple | None = field(default=None, repr=False, compare=False)
+
+
+@dataclass(frozen=True)
+class StateLayout:
+    """The state coordinates of a linear model, for :meth:`NonlinearPlant.linear_state`.
+
+    ``blocks`` lists the parts of the state vector in order; each is the deviation of the
+    plant's variable from the reference:
+
+    ``gamma``, ``wake_gamma``, ``gamma_rate``
+        ring circulation (K), wake circulation (Kw, the plant's wake rings in the UVLM's order)
+        and circulation rate (K, backward difference); nondimensional ``Gamma / (c V)``,
+        ``Gamma_dot / (2 V^2)`` when ``scaling`` is given (the states of
+        :class:`aeroctrl.aero.linear.LinearUVLM`), else SI;
+    ``eta``, ``eta_rate``
+        the beam DOFs ``[dR; dpsi]`` of the free nodes (n_dof, m and rad) and their rates (per
+        second, or per unit reduced time ``t V / (c/2)`` when ``scaling`` is given);
+    ``beta``
+        A-frame velocities ``[v; omega]`` (6, free-flying models);
+    ``attitude``
+        small rotation of the A frame from the reference, A components (3, rad);
+    ``q``, ``q_rate``
+        modal coordinates ``q = Phi^T M [d eta; 0]`` of mass-orthonormal ``modes`` (the
+        M-orthogonal projection; needs ``mass``) and their rates (scaled like ``eta_rate``);
+    ``flap``, ``flap_rate``
+        deflections (rad) and rates (rad/s, or per unit reduced time).
+
+    ``scales`` multiplies blocks by further constants, for any other convention.
+    The thesis's coupled states (eq 4.19, clamped) are the default
+    ``("gamma", "wake_gamma", "gamma_rate", "eta", "eta_rate")``; a modal model of eq 5.7 uses
+    e.g. ``("gamma", "wake_gamma", "gamma_rate", "q_rate", "q")``.
+    """
+
+    blocks: tuple[str, ...] = ("gamma", "wake_gamma", "gamma_rate", "eta", "eta_rate")
+    scaling: Scaling | None = None
+    modes: np.ndarray | None = None
+    mass: np.ndarray | None = None
+    scales: Mapping[str, float] = field(default_factory=dict)
+
+
+class NonlinearPlant:
+    """The nonlinear aeroelastic plant (see the module docstring).
+
+    Parameters
+    ----------
+    system
+        From :func:`aeroctrl.coupling.model.build_aeroelastic` (its UVLM's atmosphere carries
+        the gusts).
+    settings
+        :class:`PlantSettings`.
+    reference
+        The reference condition: a :class:`StaticSolution`, ``"undeformed"``, or ``None`` for
+        the default (the static aeroelastic equilibrium; the undeformed wing for a rigid
+        structure; the beam's static equilibrium without aerodynamics).
+    progress
+        Progress bar for the reference's static solution.
+
+    Examples
+    --------
+    >>> plant = NonlinearPlant.from_case(load_case("models/goland.toml"),   # doctest: +SKIP
+    ...                                  gust=one_minus_cos(17.07, 20.0))
+    >>> y = plant.step([0.0])            # one sample, flap at its reference deflection
+    """
+
+    def __init__(self, system: Aeroelastic, settings: PlantSettings | None = None,
+                 reference: StaticSolution | str | None = None, progress: bool = False) -> None:
+        self.system = system
+        self.settings = settings or PlantSettings()
+        s = self.settings
+        self.dt = float(system.uvlm.settings.time_step)
+        m = system.model
+        with _threads(s.threads):
+            if isinstance(reference, StaticSolution):
+                ref = reference
+            elif reference == "undeformed" or (reference is None and s.structure == "rigid"):
+                ref = self._undeformed_reference()
+            elif reference is None and not s.aerodynamics:
+                ref = self._beam_reference()
+            elif reference is None:
+                ref = solve_static_aeroelastic(system, progress=progress)
+            else:
+                raise ValueError(f"reference = {reference!r}: a StaticSolution, 'undeformed' "
+                                 "or None")
+            self.reference = ref
+            aero0 = ref.reference_aero(system) if s.aerodynamics else system.uvlm.steady(
+                ref.zeta, np.zeros_like(ref.zeta))
+        e0 = int(np.nonzero(m.element_member == 0)[0][0])
+        self._root = (np.ascontiguousarray(m.connectivity[e0]),
+                      np.ascontiguousarray(m.dn_nodes[e0]),
+                      np.ascontiguousarray(m.gamma0_nodes[e0]),
+                      np.ascontiguousarray(m.kappa0_nodes[e0]),
+                      int(list(m.connectivity[e0]).index(m.root_node(0))))
+        self._tip0 = system.rotation @ m.positions[system.tip_node]
+        self.timing = {"structure": 0.0, "interface": 0.0, "aerodynamics": 0.0, "steps": 0}
+        self._initial = self._make_state(ref.beam, aero0, ref.flaps, np.zeros_like(ref.flaps), 0)
+        self.reference_output = self._initial.output
+        self._state = self._initial
+
+    # --- construction -------------------------------------------------------------------------
+    @classmethod
+    def from_case(cls, case: Case, settings: PlantSettings | None = None, *,
+                  gust: VerticalGust | Sequence[VerticalGust] | None = None,
+                  reference: StaticSolution | str | None = None,
+                  progress: bool = False) -> NonlinearPlant:
+        """The plant of a case file: its free stream and ``[gust]``, plus ``gust`` (one or
+        more :class:`~aeroctrl.aero.gusts.VerticalGust`, e.g. from
+        :func:`aeroctrl.coupling.gusts.one_minus_cos`)."""
+        atm = atmosphere_from_case(case)
+        if gust is not None:
+            atm = atm.with_gusts([gust] if isinstance(gust, VerticalGust) else list(gust))
+        return cls(build_aeroelastic(case, atmosphere=atm), settings, reference, progress)
+
+    def _undeformed_reference(self) -> StaticSolution:
+        sysm = self.system
+        st = sysm.undeformed()
+        nf = sysm.interface.n_flaps
+        z, _ = sysm.interface.lattice_kinematics(st)
+        return StaticSolution(st, z, np.zeros_like(z), np.zeros(sysm.lattice.n_rings),
+                              sysm.model.loads, np.zeros(nf), bool(np.any(sysm.model.gravity)),
+                              (), ())
+
+    def _beam_reference(self) -> StaticSolution:
+        sysm = self.system
+        m = sysm.model
+        st = sysm.undeformed()
+        if np.any(m.gravity) or np.any(m.loads.dead) or np.any(m.loads.follower):
+            st = solve_static(m, m.loads, initial=st)
+        z, _ = sysm.interface.lattice_kinematics(st)
+        nf = sysm.interface.n_flaps
+        return StaticSolution(st, z, np.zeros_like(z), np.zeros(sysm.lattice.n_rings), m.loads,
+                              np.zeros(nf), bool(np.any(m.gravity)), (), ())
+
+    # --- interface ----------------------------------------------------------------------------
+    @property
+    def input_names(self) -> tuple[str, ...]:
+        """The inputs: flap deflections (rad, deviation from the reference)."""
+        return self.system.interface.flap_names
+
+    @property
+    def output_names(self) -> tuple[str, ...]:
+        """The outputs of :meth:`step` (deviations from the reference)."""
+        return self.settings.outputs
+
+    @property
+    def n_inputs(self) -> int:
+        return len(self.input_names)
+
+    @property
+    def n_outputs(self) -> int:
+        return len(self.output_names)
+
+    @property
+    def state(self) -> PlantState:
+        """The current state (immutable)."""
+        return self._state
+
+    @property
+    def time(self) -> float:
+        return self._state.time
+
+    @property
+    def reference_state(self) -> PlantState:
+        """The plant's reference sample (t = 0): the static equilibrium (``.beam``) with the
+        steady UVLM state on it and the plant's fully developed wake (``.aero``) -- the
+        reference a linear model must be built about (with :attr:`reference`'s forces for
+        :meth:`aeroctrl.coupling.interface.Interface.linearise`)."""
+        return self._initial
+
+    def reset(self, state: PlantState | BeamState | None = None) -> None:
+        """Back to the reference, or to a given plant state, or to the reference aerodynamics
+        with a given beam state (its accelerations are made consistent)."""
+        if state is None:
+            self._state = self._initial
+        elif isinstance(state, PlantState):
+            self._state = state
+        else:
+            s0 = self._initial
+            self._state = self._make_state(state, s0.aero, s0.flaps, s0.flap_rates, 0)
+
+    def output(self, state: PlantState | None = None) -> np.ndarray:
+        """The outputs of a state (default the current one) as deviations, ``(n_outputs,)``."""
+        out = (state or self._state).output
+        return np.array([out.value(n) - self.reference_output.value(n)
+                         for n in self.settings.outputs])
+
+    def root_loads(self, state: PlantState | None = None) -> np.ndarray:
+        """``[F; M]`` (6,) that the wing exerts on its root support at a state (default the
+        current one), G frame (N, N m, moment about the root node): internal, inertial,
+        gravity and applied (aerodynamic) forces balanced at the root node
+        (:func:`aeroctrl.beam.strains.root_loads`); for a mirrored wing the shared root node
+        carries both halves."""
+        st = state or self._state
+        m = self.system.model
+        rl = root_loads(m, st.beam, st.loads, node=m.root_node(0))
+        c = quat2rot(np.ascontiguousarray(st.beam.quaternion))
+        return np.concatenate([c @ rl[:3], c @ rl[3:]])
+
+    def step(self, u: Sequence[float] | np.ndarray | None = None) -> np.ndarray:
+        """Advance one sample ``dt`` with flap command ``u`` (n_inputs,) (rad, deviation from
+        the reference deflection, held over the step); returns the outputs at the new time
+        (deviations, :attr:`output_names`)."""
+        nf = self.n_inputs
+        u = np.zeros(nf) if u is None else np.asarray(u, float).reshape(nf)
+        with _threads(self.settings.threads):
+            self._state = self._advance(self._state, self.reference.flaps + u)
+        return self.output()
+
+    def run(self, steps: int, inputs: np.ndarray | Callable[[float, np.ndarray], Any] |
+            None = None, progress: bool = False) -> dict[str, np.ndarray]:
+        """Run ``steps`` samples from the current state.
+
+        Parameters
+        ----------
+        steps
+            Number of samples.
+        inputs
+            ``(steps, n_inputs)`` flap commands (rad), or ``(t, y) -> u`` called with the time
+            of the sample being computed and the last outputs; default zero.
+        progress
+            Show a progress bar.
+
+        Returns
+        -------
+        dict
+            ``time`` (steps + 1,), ``y`` (steps + 1, n_outputs) deviations, ``u``
+            (steps, n_inputs), ``flaps`` (steps + 1, nf), ``root_strains`` (steps + 1, 6),
+            ``tip_displacement`` (steps + 1, 3) (from undeformed), ``aero_force``
+            (steps + 1, 3), plus every output of :data:`OUTPUTS` by name (totals).
+        """
+        recs = [self._state.output]
+        ys = [self.output()]
+        us = []
+        it = range(steps)
+        if progress:
+            from tqdm import tqdm
+
+            it = tqdm(it, desc="nonlinear plant", unit="step", leave=False)
+        for n in it:
+            if inputs is None:
+                u = np.zeros(self.n_inputs)
+            elif callable(inputs):
+                u = np.asarray(inputs(self.time + self.dt, ys[-1]), float)
+            else:
+                u = np.asarray(inputs[n], float)
+            ys.append(self.step(u))
+            us.append(np.asarray(u, float).reshape(self.n_inputs))
+            recs.append(self._state.output)
+        out = {"time": np.array([r.time for r in recs]), "y": np.array(ys),
+               "u": np.array(us).reshape(steps, self.n_inputs),
+               "flaps": np.array([r.flaps for r in recs]),
+               "root_strains": np.array([r.root_strains for r in recs]),
+               "tip_displacement": np.array([r.tip_displacement for r in recs]),
+               "aero_force": np.array([r.aero_force for r in recs])}
+        for name in OUTPUTS:
+            out[name] = np.array([r.value(name) for r in recs])
+        return out
+
+    # --- stepping -----------------------------------------------------------------------------
+    def _advance(self, st: PlantState, command: np.ndarray) -> PlantState:
+        s = self.settings
+        sysm = self.system
+        dt = self.dt
+        b_prev = st.flaps
+        b = np.clip(command, b_prev - s.flap_rate_limit * dt, b_prev + s.flap_rate_limit * dt)
+        b = np.clip(b, -s.flap_limit, s.flap_limit)
+        b_rate = (b - b_prev) / dt
+        t0 = time.perf_counter()
+        if s.structure == "flexible":
+            beam = beam_step(sysm.model, st.beam, dt, st.loads, alpha=s.newmark_damping,
+                             tolerance=s.tolerance, newton=s.newton)
+        else:
+            beam = st.beam.replace(time=st.beam.time + dt)
+        t1 = time.perf_counter()
+        self.timing["structure"] += t1 - t0
+        aero, factor = st.aero, None
+        if s.aerodynamics:
+            zeta, zdot = sysm.interface.lattice_kinematics(beam, b, b_rate)
+            t2 = time.perf_counter()
+            same = s.structure == "rigid" and np.array_equal(b, b_prev)
+            aero, factor = sysm.uvlm.step(st.aero, zeta, zdot, st.factor if same else None)
+            t3 = time.perf_counter()
+            self.timing["interface"] += t2 - t1
+            self.timing["aerodynamics"] += t3 - t2
+            if s.structure == "flexible":
+                factor = None
+        else:
+            aero = _shifted(aero, dt)
+        self.timing["steps"] += 1
+        t4 = time.perf_counter()
+        new = self._make_state(beam, aero, b, b_rate, st.step + 1, factor)
+        self.timing["interface"] += time.perf_counter() - t4
+        return new
+
+    def _make_state(self, beam: BeamState, aero: UVLMState, flaps: np.ndarray,
+                    flap_rates: np.ndarray, step: int, factor: tuple | None = None
+                    ) -> PlantState:
+        sysm = self.system
+        m = sysm.model
+        if self.settings.aerodynamics and aero.loads is not None:
+            forces = aero.loads.vertex_forces
+            loads = sysm.interface.nodal_loads(beam, forces, flaps) + m.loads
+            force, moment = aero.loads.force, aero.loads.moment
+        else:
+            loads = m.loads
+            force = moment = np.zeros(3)
+        if step == 0:
+            beam = initial_accelerations(m, beam, loads)
+        conn, dn, g0, k0, k = self._root
+        eps = K.root_strains(conn, np.ascontiguousarray(beam.positions),
+                             np.ascontiguousarray(beam.crv), dn, g0, k0, k)
+        c_ga = quat2rot(np.ascontiguousarray(beam.quaternion))
+        tip = np.asarray(beam.origin) + c_ga @ np.asarray(beam.positions[sysm.tip_node])
+        n = sysm.tip_node
+        rel = rot2crv(np.ascontiguousarray(crv2rot(np.ascontiguousarray(m.crv[n])).T
+                                           @ crv2rot(np.ascontiguousarray(beam.crv[n]))))
+        out = PlantOutput(beam.time, eps, tip, tip - self._tip0, float(np.degrees(rel[0])),
+                          np.asarray(force, float), np.asarray(moment, float),
+                          np.array(flaps, float), np.array(flap_rates, float))
+        return PlantState(step, beam.time, beam, aero, np.array(flaps, float),
+                          np.array(flap_rates, float), loads, out, factor)
+
+    # --- linear coordinates -------------------------------------------------------------------
+    def linear_state(self, layout: StateLayout | None = None,
+                     state: PlantState | None = None) -> np.ndarray:
+        """The plant's state in the coordinates of a linear model about the same reference.
+
+        Parameters
+        ----------
+        layout
+            Which blocks, in which order and scaling (:class:`StateLayout`); default the
+            thesis's eq 4.19 (SI).
+        state
+            Default the current state.
+
+        Returns
+        -------
+        np.ndarray
+            Deviation from the reference, concatenated in ``layout.blocks`` order.
+        """
+        layout = layout or StateLayout()
+        st = state or self._state
+        ref = self._initial
+        m = self.system.model
+        sc = layout.scaling
+        rate_unit = sc.time if sc is not None else 1.0
+        nd = m.n_dof
+
+        def eta(s: PlantState) -> np.ndarray:
+            return m.dof_vector(np.hstack([s.beam.positions, s.beam.crv]))[:nd]
+
+        def eta_rate(s: PlantState) -> np.ndarray:
+            return m.dof_vector(np.hstack([s.beam.velocities, s.beam.crv_rates]),
+                                s.beam.beta)
+
+        parts = []
+        for name in layout.blocks:
+            if name == "gamma":
+                v = (st.aero.gamma - ref.aero.gamma) / (sc.circulation if sc else 1.0)
+            elif name == "wake_gamma":
+                v = (st.aero.wake_gamma - ref.aero.wake_gamma) / (sc.circulation if sc else 1.0)
+            elif name == "gamma_rate":
+                v = (st.aero.gamma_dot - ref.aero.gamma_dot) / (sc.circulation_rate if sc
+                                                                else 1.0)
+            elif name == "eta":
+                v = eta(st) - eta(ref)
+            elif name == "eta_rate":
+                v = (eta_rate(st) - eta_rate(ref))[:nd] * rate_unit
+            elif name == "beta":
+                v = (np.asarray(st.beam.beta) - np.asarray(ref.beam.beta)) * rate_unit
+            elif name == "attitude":
+                c0 = quat2rot(np.ascontiguousarray(ref.beam.quaternion))
+                c1 = quat2rot(np.ascontiguousarray(st.beam.quaternion))
+                v = rot2crv(np.ascontiguousarray(c0.T @ c1))
+            elif name in ("q", "q_rate"):
+                if layout.modes is None or layout.mass is None:
+                    raise ValueError(f"StateLayout block {name!r} needs modes and mass")
+                d = np.zeros(m.n_total)
+                if name == "q":
+                    d[:nd] = eta(st) - eta(ref)
+                    v = layout.modes.T @ (layout.mass @ d)
+                else:
+                    d = (eta_rate(st) - eta_rate(ref)) * rate_unit
+                    v = layout.modes.T @ (layout.mass @ d)
+            elif name == "flap":
+                v = st.flaps - ref.flaps
+            elif name == "flap_rate":
+                v = (st.flap_rates - ref.flap_rates) * rate_unit
+            else:
+                raise ValueError(f"StateLayout block {name!r}: allowed gamma, wake_gamma, "
+                                 "gamma_rate, eta, eta_rate, beta, attitude, q, q_rate, flap, "
+                                 "flap_rate")
+            parts.append(np.asarray(v, float).ravel() * layout.scales.get(name, 1.0))
+        return np.concatenate(parts) if parts else np.zeros(0)
+
+    def warm_up(self) -> float:
+        """Compile (or load) the kernels with one step from a copy of the reference; returns
+        seconds. The plant's state is left unchanged."""
+        t0 = time.perf_counter()
+        saved, timing = self._state, dict(self.timing)
+        self.step()
+        self._state, self.timing = saved, timing
+        return time.perf_counter() - t0
+
+
+def _shifted(aero: UVLMState, dt: float) -> UVLMState:
+    from dataclasses import replace
+
+    return replace(aero, step=aero.step + 1, time=aero.time + dt)
+
