@@ -56,3 +56,107 @@ def read_json(path: str | Path) -> Any:
         raise ArtifactError(f"{path}: no such artifact") from None
     except json.JSONDecodeError as exc:
         raise ArtifactError(f"{path}: corrupt JSON ({exc})") from None
+
+
+# --- array artifacts ---------------------------------------------------------------------------
+ARTIFACT_FORMAT = 1
+_META_KEY = "__meta__"
+
+
+def artifact_key(*parts: Any) -> str:
+    """A 16-hex-digit key from JSON-serialisable parts (case dicts, settings, versions).
+
+    Dicts are serialised with sorted keys, so equal content gives equal keys whatever the order
+    in which it was written.
+    """
+    import hashlib
+
+    text = json.dumps(parts, sort_keys=True, default=_json_default, separators=(",", ":"))
+    return hashlib.sha256(text.encode()).hexdigest()[:16]
+
+
+def cache_dir(root: str | Path | None = None) -> Path:
+    """The artifact cache: ``$AEROCTRL_CACHE`` if set, else ``models/generated`` under ``root``
+    (default: the current directory)."""
+    env = os.environ.get("AEROCTRL_CACHE")
+    if env:
+        return Path(env)
+    return Path(root or ".") / "models" / "generated"
+
+
+def _checksum(arrays: dict[str, np.ndarray]) -> str:
+    import hashlib
+
+    h = hashlib.sha256()
+    for name in sorted(arrays):
+        a = np.ascontiguousarray(arrays[name])
+        h.update(name.encode())
+        h.update(str(a.dtype).encode())
+        h.update(repr(a.shape).encode())
+        h.update(a.tobytes())
+    return h.hexdigest()
+
+
+def save_artifact(path: str | Path, arrays: dict[str, np.ndarray], meta: dict[str, Any]
+                  ) -> Path:
+    """Save numeric arrays and JSON metadata as one ``.npz`` file, atomically.
+
+    Parameters
+    ----------
+    path
+        Target file (``.npz``); parent directories are created.
+    arrays
+        Name -> numeric array (no object arrays; sparse matrices must be split into their
+        ``data``/``indices``/``indptr`` arrays by the caller).
+    meta
+        JSON-serialisable metadata (case, settings, kind, units...). A SHA-256 checksum of the
+        arrays and the format version are added and checked by :func:`load_artifact`.
+    """
+    path = Path(path)
+    if _META_KEY in arrays:
+        raise ArtifactError(f"array name {_META_KEY!r} is reserved")
+    arrays = {k: np.asarray(v) for k, v in arrays.items()}
+    for k, v in arrays.items():
+        if v.dtype == object:
+            raise ArtifactError(f"array {k!r} has dtype object; artifacts hold numeric arrays only")
+    full_meta = dict(meta, artifact_format=ARTIFACT_FORMAT, checksum=_checksum(arrays))
+    meta_arr = np.frombuffer(json.dumps(full_meta, default=_json_default).encode(), dtype=np.uint8)
+    path.parent.mkdir(parents=True, exist_ok=True)
+    fd, tmp = tempfile.mkstemp(dir=path.parent, prefix=f".{path.name}.", suffix=".tmp")
+    try:
+        with os.fdopen(fd, "wb") as fh:
+            np.savez(fh, **arrays, **{_META_KEY: meta_arr})
+        os.chmod(tmp, 0o644)
+        os.replace(tmp, path)
+    except BaseException:
+        Path(tmp).unlink(missing_ok=True)
+        raise
+    return path
+
+
+def load_artifact(path: str | Path) -> tuple[dict[str, np.ndarray], dict[str, Any]]:
+    """Load an artifact written by :func:`save_artifact`, verifying format and checksum.
+
+    Returns ``(arrays, meta)``. A missing, truncated, tampered or foreign file raises
+    :class:`ArtifactError` naming the path and the reason; nothing is unpickled.
+    """
+    path = Path(path)
+    try:
+        with np.load(path, allow_pickle=False) as npz:
+            arrays = {k: npz[k] for k in npz.files}
+    except FileNotFoundError:
+        raise ArtifactError(f"{path}: no such artifact") from None
+    except Exception as exc:  # zipfile/ValueError on truncated or foreign files
+        raise ArtifactError(f"{path}: unreadable artifact ({type(exc).__name__}: {exc})") from None
+    if _META_KEY not in arrays:
+        raise ArtifactError(f"{path}: not an aeroctrl artifact (no metadata)")
+    try:
+        meta = json.loads(arrays.pop(_META_KEY).tobytes().decode())
+    except (UnicodeDecodeError, json.JSONDecodeError) as exc:
+        raise ArtifactError(f"{path}: corrupt metadata ({exc})") from None
+    if meta.get("artifact_format") != ARTIFACT_FORMAT:
+        raise ArtifactError(f"{path}: artifact format {meta.get('artifact_format')!r}, "
+                            f"expected {ARTIFACT_FORMAT}; rebuild it")
+    if meta.get("checksum") != _checksum(arrays):
+        raise ArtifactError(f"{path}: checksum mismatch (file corrupted or edited); rebuild it")
+    return arrays, meta
