@@ -1,0 +1,625 @@
+"""The project's own MPC backend: a Numba dual active-set solver of the condensed QP.
+
+The condensed QP ``min 1/2 v'Hv + q'v, l <= Av <= u`` (box, rate, soft and terminal rows) is
+turned, once, into a least-distance problem (as DAQP does, Arnstroem, Bemporad & Axehill 2022):
+with ``H = L L'`` and ``v = v_unc + L^-T w``, ``v_unc = -H^-1 q``,
+
+    min 1/2 |w|^2   s.t.   l - A v_unc <= M w <= u - A v_unc,      M = A L^-T.
+
+Everything that does not depend on the step is precomputed at construction: ``H^-1`` applied
+to the parameter maps (``v_unc`` and ``A v_unc`` are affine in ``theta``), the Gram matrix
+``G = M M' = A H^-1 A'`` and ``A H^-1``. A solve then touches only vectors:
+
+1. ``v_unc`` and the shifted bounds, one pass over the non-zero parameters;
+2. the dual active-set iteration (Goldfarb-Idnani in range space): the multipliers of the
+   working set solve ``G_WW lambda = -b_W`` through an LDL' factor updated by one row when a
+   constraint is added and by a rank-one update when one is removed; the primal slack of every
+   constraint is ``G[:, W] lambda``; linearly dependent additions take the dual step along the
+   null direction (and report infeasibility if it is unbounded);
+3. termination when the multipliers are non-negative and every constraint holds to
+   ``primal_tol``: this is the KKT certificate of the exact solution (the exactness check);
+   the plan is ``v = v_unc - (A H^-1)_W' lambda``.
+
+Warm start (explicit state of :class:`FastBackend`): the previous working set, shifted one step
+along the horizon (box and rate row ``i+1`` becomes row ``i``), starting from ``lambda = 0``;
+when the gust keeps the flap saturated the shifted set is usually optimal at once. A warm start
+that runs out of iterations is retried from the empty set before failing.
+
+All arrays -- constants, work space and the parameter vector -- are packed in one float and one
+integer array, and the MPC calls the compiled entry point directly, so that one call from
+Python costs well under a microsecond of overhead.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+import scipy.linalg as sla
+from numba import njit
+
+from ..qp import MPCProblem, ParametricQP
+from .base import Backend, Status
+
+# header of the integer data: sizes and offsets
+_NV, _NC, _NT, _MAXIT = 0, 1, 2, 3
+_F_UU0, _F_UTH, _F_C0, _F_CTH, _F_L0, _F_U0, _F_LV, _F_UV, _F_G, _F_KT, _F_TOL = range(4, 15)
+_I_LPTR, _I_LIDX, _I_UPTR, _I_UIDX, _I_FWD = range(15, 20)
+_W_LAM, _W_LST, _W_MW, _W_BL, _W_BU, _W_VUN, _W_V, _W_LF, _W_DF, _W_Z, _W_C = range(20, 31)
+_W_UOUT = 31           # work slot of the limited first move (m)
+_M, _UPREV, _F_LIM = 32, 33, 34  # m, theta offset of u_prev, [u_min, u_max, du] (3 m floats)
+_F_WORK, _I_WORK, _F_THETA = 35, 36, 37  # where the work arrays and theta start
+_HEADER = 38
+# integer work: [nW, iterations, status, at_limit, warm, advance, finish, ...W (nv+1),
+# S (nv+1), inW (nc), oldW (nv+1), oldS (nv+1)]
+_IW_NW, _IW_IT, _IW_ST, _IW_SAT, _IW_WARM, _IW_ADV, _IW_FIN = 0, 1, 2, 3, 4, 5, 6
+_IW_W = 7
+# Reassociation lets LLVM vectorise the dot products of the LDL' updates; no 'nnan'/'ninf':
+# infinite bounds and the finiteness check must keep their IEEE meaning.
+_FM = {"reassoc", "contract", "nsz", "arcp"}
+
+
+@njit(cache=True, fastmath=_FM)
+def _append(lf, df, nw, g, wset, sgn, k, sk, z, ld):
+    """Try to append constraint ``k`` (sign ``sk``) to the LDL' factor of ``G~_WW``.
+
+    Writes ``z = L^-1 g~`` and returns the new pivot (the caller decides whether it is
+    singular). On success the row ``nw`` of ``lf`` and ``df[nw]`` hold the new factor row."""
+    for i in range(nw):
+        r = sgn[i] * sk * g[wset[i] * ld + k]
+        for j in range(i):
+            r -= lf[i, j] * z[j]
+        z[i] = r
+    piv = g[k * ld + k]
+    for i in range(nw):
+        li = z[i] / df[i]
+        lf[nw, i] = li
+        piv -= li * z[i]
+    return piv
+
+
+@njit(cache=True, fastmath=_FM)
+def _remove(lf, df, nw, j, wset, sgn, lam, inw):
+    """Remove position ``j`` of the working set: rank-one update of the trailing factor, then
+    shift the rows and columns up."""
+    a = df[j]
+    nt = nw - j - 1
+    zz = np.empty(nt)
+    for t in range(nt):
+        zz[t] = lf[j + 1 + t, j]
+    for t in range(nt):
+        idx = j + 1 + t
+        p = zz[t]
+        dnew = df[idx] + a * p * p
+        beta = p * a / dnew
+        a = df[idx] * a / dnew
+        df[idx] = dnew
+        for r in range(idx + 1, nw):
+            zz[r - j - 1] -= p * lf[r, idx]
+            lf[r, idx] += beta * zz[r - j - 1]
+    inw[wset[j]] = -1
+    for i in range(j, nw - 1):
+        for c in range(j):
+            lf[i, c] = lf[i + 1, c]
+        for c in range(j, i):
+            lf[i, c] = lf[i + 1, c + 1]
+        df[i] = df[i + 1]
+        wset[i] = wset[i + 1]
+        sgn[i] = sgn[i + 1]
+        lam[i] = lam[i + 1]
+        inw[wset[i]] = i
+
+
+@njit(cache=True, fastmath=_FM)
+def _solve_ldl(lf, df, nw, rhs, out):
+    """``out = (L D L')^-1 rhs`` for the leading ``nw`` block."""
+    for i in range(nw):
+        r = rhs[i]
+        for j in range(i):
+            r -= lf[i, j] * out[j]
+        out[i] = r
+    for i in range(nw):
+        out[i] /= df[i]
+    for i in range(nw - 1, -1, -1):
+        r = out[i]
+        for j in range(i + 1, nw):
+            r -= lf[j, i] * out[j]
+        out[i] = r
+
+
+@njit(cache=True)
+def _dual_active_set(fd, idd, fw, iw, nv, nc, maxit, warm, advance):
+    """The dual active-set iteration on the LDP; returns (status, iterations)."""
+    g = fd[idd[_F_G]:idd[_F_G] + nc * nc]
+    tol = fd[idd[_F_TOL]:idd[_F_TOL] + 3]
+    primal_tol, dual_tol, sing_tol = tol[0], tol[1], tol[2]
+    bwd = idd[idd[_I_FWD]:idd[_I_FWD] + nc]
+    lam = fw[idd[_W_LAM]:idd[_W_LAM] + nv + 1]
+    lst = fw[idd[_W_LST]:idd[_W_LST] + nv + 1]
+    mw = fw[idd[_W_MW]:idd[_W_MW] + nc]
+    bl = fw[idd[_W_BL]:idd[_W_BL] + nc]
+    bu = fw[idd[_W_BU]:idd[_W_BU] + nc]
+    lf = fw[idd[_W_LF]:idd[_W_LF] + (nv + 1) * (nv + 1)].reshape(nv + 1, nv + 1)
+    df = fw[idd[_W_DF]:idd[_W_DF] + nv + 1]
+    z = fw[idd[_W_Z]:idd[_W_Z] + nv + 1]
+    cc = fw[idd[_W_C]:idd[_W_C] + nv + 1]
+    wset = iw[_IW_W:_IW_W + nv + 1]
+    sgn = iw[_IW_W + nv + 1:_IW_W + 2 * (nv + 1)]
+    inw = iw[_IW_W + 2 * (nv + 1):_IW_W + 2 * (nv + 1) + nc]
+    oldw = iw[_IW_W + 2 * (nv + 1) + nc:_IW_W + 3 * (nv + 1) + nc]
+    olds = iw[_IW_W + 3 * (nv + 1) + nc:_IW_W + 4 * (nv + 1) + nc]
+
+    # working set to start from: the previous one shifted one step (new row k takes the
+    # status of old row src[k]; a last-step row with no source keeps that of the old last
+    # step), or empty
+    nold = iw[_IW_NW] if warm else 0
+    for k in range(nc):
+        inw[k] = 0
+    for i in range(nold):
+        inw[wset[i]] = sgn[i]  # old membership and sign
+    nw = 0
+    if nold > 0:
+        for k in range(nc):
+            src = k
+            if advance:
+                src = bwd[k] if bwd[k] >= 0 else k
+            sk = inw[src]
+            if sk == 0:
+                continue
+            oldw[nw] = k
+            olds[nw] = sk
+            nw += 1
+            if nw >= nv:
+                break
+    ncand = nw
+    for k in range(nc):
+        inw[k] = -1
+    nw = 0
+    for i in range(ncand):
+        k = oldw[i]
+        sk = olds[i]
+        if (sk > 0 and not np.isfinite(bu[k])) or (sk < 0 and not np.isfinite(bl[k])):
+            continue
+        if nw >= nv:
+            break
+        piv = _append(lf, df, nw, g, wset, sgn, k, sk, z, nc)
+        if piv <= sing_tol * g[k * nc + k]:
+            continue
+        df[nw] = piv
+        wset[nw] = k
+        sgn[nw] = sk
+        inw[k] = nw
+        lam[nw] = 0.0
+        nw += 1
+
+    it = 0
+    status = 1
+    while it < maxit:
+        it += 1
+        # full step: G~_WW lambda* = -d~_W
+        for i in range(nw):
+            k = wset[i]
+            z[i] = -bu[k] if sgn[i] > 0 else bl[k]
+        _solve_ldl(lf, df, nw, z, lst)
+        big = 1.0
+        for i in range(nw):
+            if abs(lst[i]) > big:
+                big = abs(lst[i])
+        jblock = -1
+        alpha = 1.0
+        for i in range(nw):
+            if lst[i] < -dual_tol * big:
+                step = lam[i] / (lam[i] - lst[i])
+                if step < alpha or jblock < 0:
+                    alpha = step
+                    jblock = i
+        if jblock >= 0:
+            # partial step and remove the blocking constraint
+            for i in range(nw):
+                lam[i] += alpha * (lst[i] - lam[i])
+            _remove(lf, df, nw, jblock, wset, sgn, lam, inw)
+            nw -= 1
+            continue
+        for i in range(nw):
+            lam[i] = lst[i]
+        # primal slacks M w = -G[:, W] S lambda of every constraint
+        for k in range(nc):
+            mw[k] = 0.0
+        for i in range(nw):
+            f = -sgn[i] * lam[i]
+            row = wset[i] * nc
+            for k in range(nc):
+                mw[k] += f * g[row + k]
+        worst = primal_tol
+        kadd = -1
+        sadd = 0
+        for k in range(nc):
+            if inw[k] >= 0:
+                continue
+            vu = mw[k] - bu[k]
+            vl = bl[k] - mw[k]
+            if vu > worst:
+                worst = vu
+                kadd = k
+                sadd = 1
+            if vl > worst:
+                worst = vl
+                kadd = k
+                sadd = -1
+        if kadd < 0:
+            status = 0
+            break
+        # add the most violated constraint; a dependent one takes the null-direction step
+        lam_new = 0.0
+        while True:
+            piv = _append(lf, df, nw, g, wset, sgn, kadd, sadd, z, nc)
+            if piv > sing_tol * g[kadd * nc + kadd] and nw < nv:
+                break
+            for i in range(nw):
+                cc[i] = z[i]
+            _solve_ldl_back(lf, df, nw, cc)
+            jblock = -1
+            alpha = 0.0
+            for i in range(nw):
+                if cc[i] > 0.0:
+                    step = lam[i] / cc[i]
+                    if jblock < 0 or step < alpha:
+                        alpha = step
+                        jblock = i
+            if jblock < 0:
+                status = 2
+                break
+            for i in range(nw):
+                lam[i] -= alpha * cc[i]
+            lam_new += alpha
+            _remove(lf, df, nw, jblock, wset, sgn, lam, inw)
+            nw -= 1
+        if status == 2:
+            break
+        df[nw] = piv
+        wset[nw] = kadd
+        sgn[nw] = sadd
+        inw[kadd] = nw
+        lam[nw] = lam_new
+        nw += 1
+    iw[_IW_NW] = nw if status == 0 else 0
+    return status, it
+
+
+@njit(cache=True, fastmath=_FM)
+def _solve_ldl_back(lf, df, nw, z):
+    """Given ``z = L^-1 r``, overwrite it with ``(L D L')^-1 r``."""
+    for i in range(nw):
+        z[i] /= df[i]
+    for i in range(nw - 1, -1, -1):
+        r = z[i]
+        for j in range(i + 1, nw):
+            r -= lf[j, i] * z[j]
+        z[i] = r
+
+
+@njit(cache=True)
+def fast_qp_solve(F, I):  # noqa: E741, N803
+    """Solve the packed LDP; ``F`` holds the float constants, work and ``theta``, ``I`` the
+    header, integer constants and integer work (two arrays: the cheapest call). The plan is
+    written to the ``v`` work slot (only on success, so that it keeps the last optimal plan
+    otherwise).
+
+    Flags in ``iw``: ``warm`` (start from the previous working set), ``advance`` (shift it one
+    step), ``finish`` (also limit the first move to the input bounds and to the rate bound about
+    ``theta[u_prev]``, write it to the ``u_out`` slot, set ``iw[at_limit]`` when it lies on a
+    limit, and store it back into ``theta[u_prev]`` for the next step).
+
+    Returns ``status + 16 at_limit + 32 iterations`` (status 0 solved, 1 out of iterations,
+    2 infeasible, 3 non-finite plan)."""
+    fd, idd = F, I
+    fw = F[I[_F_WORK]:]
+    iw = I[I[_I_WORK]:]
+    theta = F[I[_F_THETA]:I[_F_THETA] + I[_NT]]
+    warm = iw[_IW_WARM] != 0
+    advance = iw[_IW_ADV] != 0
+    finish = iw[_IW_FIN] != 0
+    nv, nc, nt, maxit = idd[_NV], idd[_NC], idd[_NT], idd[_MAXIT]
+    uu0 = fd[idd[_F_UU0]:idd[_F_UU0] + nv]
+    uth = fd[idd[_F_UTH]:idd[_F_UTH] + nt * nv]
+    c0 = fd[idd[_F_C0]:idd[_F_C0] + nc]
+    cth = fd[idd[_F_CTH]:idd[_F_CTH] + nt * nc]
+    l0 = fd[idd[_F_L0]:idd[_F_L0] + nc]
+    u0 = fd[idd[_F_U0]:idd[_F_U0] + nc]
+    lptr = idd[idd[_I_LPTR]:idd[_I_LPTR] + nt + 1]
+    lidx = idd[idd[_I_LIDX]:]
+    lval = fd[idd[_F_LV]:]
+    uptr = idd[idd[_I_UPTR]:idd[_I_UPTR] + nt + 1]
+    uidx = idd[idd[_I_UIDX]:]
+    uval = fd[idd[_F_UV]:]
+    kt = fd[idd[_F_KT]:idd[_F_KT] + nc * nv]
+    mw = fw[idd[_W_MW]:idd[_W_MW] + nc]
+    bl = fw[idd[_W_BL]:idd[_W_BL] + nc]
+    bu = fw[idd[_W_BU]:idd[_W_BU] + nc]
+    vun = fw[idd[_W_VUN]:idd[_W_VUN] + nv]
+    v = fw[idd[_W_V]:idd[_W_V] + nv]
+    lam = fw[idd[_W_LAM]:idd[_W_LAM] + nv + 1]
+    wset = iw[_IW_W:_IW_W + nv + 1]
+    sgn = iw[_IW_W + nv + 1:_IW_W + 2 * (nv + 1)]
+
+    # 1. unconstrained solution, constraint values there, bounds (skipping zero parameters)
+    for i in range(nv):
+        vun[i] = uu0[i]
+    for k in range(nc):
+        mw[k] = c0[k]
+        bl[k] = l0[k]
+        bu[k] = u0[k]
+    for j in range(nt):
+        t = theta[j]
+        if t == 0.0:
+            continue
+        o = j * nv
+        for i in range(nv):
+            vun[i] += t * uth[o + i]
+        o = j * nc
+        for k in range(nc):
+            mw[k] += t * cth[o + k]
+        for p in range(lptr[j], lptr[j + 1]):
+            bl[lidx[p]] += t * lval[p]
+        for p in range(uptr[j], uptr[j + 1]):
+            bu[uidx[p]] += t * uval[p]
+    for k in range(nc):
+        bl[k] -= mw[k]
+        bu[k] -= mw[k]
+
+    # 2. dual active set (warm, then cold if the warm start runs out of iterations)
+    status, it = _dual_active_set(fd, idd, fw, iw, nv, nc, maxit, warm, advance)
+    total = it
+    if status == 1 and warm:
+        status, it = _dual_active_set(fd, idd, fw, iw, nv, nc, maxit, False, False)
+        total += it
+    iw[_IW_IT] = total
+    iw[_IW_ST] = status
+    iw[_IW_SAT] = 0
+    if status != 0:
+        return status + 32 * total
+
+    # 3. the plan v = v_unc - (A H^-1)_W' S lambda (first move checked before writing)
+    nw = iw[_IW_NW]
+    m = idd[_M]
+    for c in range(m):
+        u = vun[c]
+        for i in range(nw):
+            u -= sgn[i] * lam[i] * kt[wset[i] * nv + c]
+        if not np.isfinite(u):
+            iw[_IW_ST] = 3
+            iw[_IW_NW] = 0
+            return 3 + 32 * total
+    for i in range(nv):
+        v[i] = vun[i]
+    for i in range(nw):
+        f = -sgn[i] * lam[i]
+        o = wset[i] * nv
+        for c in range(nv):
+            v[c] += f * kt[o + c]
+    if finish:
+        lim = fd[idd[_F_LIM]:idd[_F_LIM] + 3 * m]
+        uout = fw[idd[_W_UOUT]:idd[_W_UOUT] + m]
+        up = idd[_UPREV]
+        sat = 0
+        for c in range(m):
+            lo = lim[c]
+            hi = lim[m + c]
+            du = lim[2 * m + c]
+            prev = theta[up + c]
+            if prev - du > lo:
+                lo = prev - du
+            if prev + du < hi:
+                hi = prev + du
+            u = v[c]
+            tol = 1e-9 * (1.0 + abs(u))
+            if u >= hi - tol:
+                u = hi if u > hi else u
+                sat = 1
+            if u <= lo + tol:
+                u = lo if u < lo else u
+                sat = 1
+            uout[c] = u
+            theta[up + c] = u
+        iw[_IW_SAT] = sat
+        return 16 * sat + 32 * total
+    return 32 * total
+
+
+def _csc_by_column(m: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """Column-compressed structure of a dense matrix (rows, values per column)."""
+    ptr, idx, val = [0], [], []
+    for j in range(m.shape[1]):
+        nz = np.nonzero(m[:, j])[0]
+        idx.extend(nz.tolist())
+        val.extend(m[nz, j].tolist())
+        ptr.append(len(idx))
+    return (np.asarray(ptr, np.int64), np.asarray(idx, np.int64),
+            np.asarray(val, np.float64))
+
+
+class FastBackend(Backend):
+    """The Numba dual active-set solver of the condensed QP (exact; warm-started).
+
+    Parameters
+    ----------
+    qp
+        The condensed QP (dense positive definite Hessian).
+    problem
+        The MPC problem (unused beyond sizes).
+    max_iterations
+        Active-set iterations per attempt (default ``4 (nv + nc)``).
+    primal_tol
+        Constraint violation accepted at the solution (units of the constraint, rad for a
+        flap bound).
+    dual_tol
+        Relative tolerance on negative multipliers.
+    warm_start
+        Start from the shifted previous working set.
+
+    Attributes
+    ----------
+    working_set
+        The active constraints of the last solution (row indices of ``qp.A``), part of the
+        warm start.
+    """
+
+    name = "fast"
+    formulation = "condensed"
+
+    def __init__(self, qp: ParametricQP, problem: MPCProblem | None,
+                 max_iterations: int | None = None, primal_tol: float = 1e-9,
+                 dual_tol: float = 1e-12, warm_start: bool = True) -> None:
+        super().__init__(qp, problem)
+        if qp.n_variables == 0:
+            raise ValueError("FastBackend: the QP has no variables")
+        h = np.asarray(qp.P, float)
+        a = np.asarray(qp.A, float)
+        nv, nc, nt = h.shape[0], a.shape[0], qp.Q.shape[1]
+        chol = sla.cho_factor(h, lower=True, check_finite=False)
+        hinv_q0 = sla.cho_solve(chol, qp.q0, check_finite=False)
+        hinv_q = sla.cho_solve(chol, np.asarray(qp.Q, float), check_finite=False)
+        hinv_at = sla.cho_solve(chol, a.T, check_finite=False)  # (nv, nc)
+        uu0 = -hinv_q0
+        uth = -hinv_q  # (nv, nt)
+        c0 = a @ uu0
+        cth = a @ uth  # (nc, nt)
+        gram = a @ hinv_at
+        gram = 0.5 * (gram + gram.T)
+        lp, li, lv = _csc_by_column(np.asarray(qp.L, float))
+        up, ui, uv = _csc_by_column(np.asarray(qp.U, float))
+        bwd = np.asarray(qp.con_shift, np.int64)  # new row <- old row one step earlier
+        maxit = 4 * (nv + nc) if max_iterations is None else int(max_iterations)
+        floats = [("uu0", uu0), ("uth", uth.T), ("c0", c0), ("cth", cth.T),
+                  ("l0", qp.l0), ("u0", qp.u0), ("lv", lv), ("uv", uv), ("g", gram),
+                  ("kt", hinv_at.T), ("tol", np.array([primal_tol, dual_tol, 1e-10]))]
+        ints = [("lptr", lp), ("lidx", li), ("uptr", up), ("uidx", ui), ("bwd", bwd)]
+        work = [("lam", nv + 1), ("lst", nv + 1), ("mw", nc), ("bl", nc), ("bu", nc),
+                ("vun", nv), ("v", nv), ("lf", (nv + 1) ** 2), ("df", nv + 1), ("z", nv + 1),
+                ("c", nv + 1), ("uout", max(qp.n_plan, 1))]
+        fd, off = [], 0
+        header = np.zeros(_HEADER, np.int64)
+        header[[_NV, _NC, _NT, _MAXIT]] = nv, nc, nt, maxit
+        for slot, (_, arr) in zip(range(_F_UU0, _F_TOL + 1), floats, strict=True):
+            flat = np.ascontiguousarray(arr, float).ravel()
+            header[slot] = off
+            fd.append(flat)
+            off += flat.size
+        # limits of the first move (finish step): u_min, u_max, du per step
+        m = problem.m if problem is not None else 1
+        lim = np.concatenate([np.full(m, -np.inf), np.full(m, np.inf), np.full(m, np.inf)])
+        if problem is not None:
+            if problem.u_min is not None:
+                lim[:m] = problem.u_min
+            if problem.u_max is not None:
+                lim[m:2 * m] = problem.u_max
+            if problem.du_max is not None:
+                lim[2 * m:] = problem.du_max
+            header[_UPREV] = problem.layout.u_prev.start
+        header[_M] = m
+        header[_F_LIM] = off
+        fd.append(lim)
+        off += lim.size
+        fd.append(np.zeros(1))
+        off += 1
+        ioff = _HEADER
+        iparts = []
+        for slot, (_, arr) in zip(range(_I_LPTR, _I_FWD + 1), ints, strict=True):
+            header[slot] = ioff
+            iparts.append(np.asarray(arr, np.int64))
+            ioff += arr.size
+        woff = 0
+        for slot, (_, size) in zip(list(range(_W_LAM, _W_C + 1)) + [_W_UOUT], work,
+                                   strict=True):
+            header[slot] = woff
+            woff += size
+        header[_F_WORK] = off
+        header[_F_THETA] = off + woff
+        header[_I_WORK] = ioff + 1
+        n_iw = _IW_W + 4 * (nv + 1) + nc
+        self._F = np.concatenate(fd + [np.zeros(woff + nt)])
+        self._I = np.concatenate([header] + iparts + [np.zeros(1 + n_iw, np.int64)])
+        self._fw = self._F[off:off + woff]
+        self._iw = self._I[ioff + 1:]
+        self.theta = self._F[off + woff:off + woff + nt]
+        self.x = self._fw[header[_W_V]:header[_W_V] + nv]
+        self.u_out = self._fw[header[_W_UOUT]:header[_W_UOUT] + m]
+        self.warm_start = bool(warm_start)
+
+    def _call(self, theta: np.ndarray) -> int:
+        if theta is self.theta:
+            return fast_qp_solve(self._F, self._I)
+        saved = self.theta.copy()
+        self.theta[:] = theta
+        try:
+            return fast_qp_solve(self._F, self._I)
+        finally:
+            theta[:] = self.theta  # the finish step updates u_prev in theta
+            self.theta[:] = saved
+
+    def solve(self, theta: np.ndarray, advance: bool = True) -> int:
+        iw = self._iw
+        iw[_IW_WARM], iw[_IW_ADV], iw[_IW_FIN] = self.warm_start, advance, 0
+        code = self._call(theta)
+        iw[_IW_ADV], iw[_IW_FIN] = 1, 1  # the flags the lean entry point expects
+        st = code & 15
+        self.iterations = code >> 5
+        self.status = Status(st)
+        return st
+
+    def step(self, theta: np.ndarray) -> int:
+        """Solve one closed-loop step and limit the first move (see :func:`fast_qp_solve`):
+        the command is in :attr:`u_out`, ``theta[u_prev]`` is updated. Returns the packed code
+        ``status + 16 at_limit + 32 iterations``."""
+        iw = self._iw
+        iw[_IW_WARM], iw[_IW_ADV], iw[_IW_FIN] = self.warm_start, 1, 1
+        return self._call(theta)
+
+    def entry_point(self):
+        """The compiled ``fast_qp_solve`` for exactly the types of this backend's two arrays,
+        bypassing Numba's type dispatch (about a microsecond per call), with the flags of
+        :meth:`step` set: ``function(*args)`` solves at :attr:`theta` (the backend's own
+        parameter vector, which the caller fills in place)."""
+        from numba import typeof
+
+        self._iw[_IW_WARM], self._iw[_IW_ADV], self._iw[_IW_FIN] = self.warm_start, 1, 1
+        args = (self._F, self._I)
+        sig = tuple(typeof(a) for a in args)
+        try:
+            fast_qp_solve.compile(sig)
+            fn = fast_qp_solve.overloads[sig].entry_point
+        except Exception:  # pragma: no cover - fall back to the dispatcher
+            fn = fast_qp_solve
+        return fn, args
+
+    @property
+    def at_limit(self) -> bool:
+        return bool(self._iw[_IW_SAT])
+
+    @property
+    def last_iterations(self) -> int:
+        return int(self._iw[_IW_IT])
+
+    def reset(self) -> None:
+        self._iw[_IW_NW] = 0
+
+    @property
+    def working_set(self) -> np.ndarray:
+        nv = self.qp.n_variables
+        nw = int(self._iw[_IW_NW])
+        return self._iw[_IW_W:_IW_W + nw].copy() if nv else np.zeros(0, np.int64)
+
+
+def warm_up() -> None:
+    """Compile (or load from the cache) the kernels once, on a tiny problem."""
+    h = np.array([[2.0, 0.5], [0.5, 1.0]])
+    a = np.vstack([np.eye(2), np.array([[1.0, -1.0]])])
+    qp = ParametricQP(P=h, q0=np.zeros(2), Q=np.eye(2), A=a, l0=-np.ones(3) * 0.1,
+                      L=np.zeros((3, 2)), u0=np.ones(3) * 0.1, U=np.zeros((3, 2)), n_plan=2,
+                      var_shift=np.arange(2), con_shift=np.array([-1, 0, 2]),
+                      box_rows=np.arange(2))
+    b = FastBackend(qp, None)
+    for t in ([1.0, -2.0], [0.3, 0.1], [5.0, 5.0]):
+        th = np.asarray(t, float)
+        b.solve(th, True)
+        b.step(th)
+        fn, args = b.entry_point()
+        fn(*args)

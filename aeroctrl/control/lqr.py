@@ -1,0 +1,106 @@
+"""Infinite-horizon LQR (thesis eq 6.10), saturated and rate-limited like the MPC.
+
+``u = u_s - K (x - x_s)`` with ``K`` from the discrete algebraic Riccati equation of the same
+stage cost as the MPC (state weights ``Q``, output weights ``Qy`` with their cross term, input
+weight ``R``), then limited to the input-rate bounds about the previous command and saturated at
+the input bounds: the benchmark every MPC is compared with. With prediction enhancement or an
+observer, ``x_s, u_s`` are the steady-state targets (:mod:`aeroctrl.control.estimation`), else
+zero (or the given references).
+"""
+
+from __future__ import annotations
+
+from collections.abc import Sequence
+
+import numpy as np
+import scipy.linalg as sla
+
+from ..lti import DiscreteLTI
+from .law import ControlLaw
+from .model import ControlModel, weight
+
+
+def stage_cost(cm: ControlModel, Q: np.ndarray | None, Qy: np.ndarray | None, R: np.ndarray
+               ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """``Qxx, S, Ruu`` of the stage cost ``x'Qxx x + 2 x'S u + u'Ruu u`` (state weights plus
+    output weights ``y = C x + D u``)."""
+    n, m = cm.n, cm.m
+    qxx = np.zeros((n, n)) if Q is None else Q.copy()
+    s = np.zeros((n, m))
+    ruu = R.copy()
+    if Qy is not None:
+        qxx += cm.C.T @ Qy @ cm.C
+        s += cm.C.T @ Qy @ cm.D
+        ruu += cm.D.T @ Qy @ cm.D
+    return qxx, s, ruu
+
+
+def dare(cm: ControlModel, Q: np.ndarray | None, Qy: np.ndarray | None, R: np.ndarray
+         ) -> tuple[np.ndarray, np.ndarray]:
+    """The stabilising DARE solution ``P`` ``(n, n)`` and the LQR gain ``K`` ``(m, n)``
+    (``u = -K x``) of the stage cost of :func:`stage_cost`.
+
+    Raises ``ValueError`` if the model is not stabilisable or the cost not detectable."""
+    qxx, s, ruu = stage_cost(cm, Q, Qy, R)
+    try:
+        p = sla.solve_discrete_are(cm.A, cm.B, qxx, ruu, s=s)
+    except (np.linalg.LinAlgError, ValueError) as exc:
+        raise ValueError(f"DARE has no stabilising solution ({exc}): check that the model is "
+                         "stabilisable and the weighted outputs detectable") from None
+    p = 0.5 * (p + p.T)
+    k = np.linalg.solve(ruu + cm.B.T @ p @ cm.B, cm.B.T @ p @ cm.A + s.T)
+    return p, k
+
+
+class LQR(ControlLaw):
+    """Saturated (and rate-limited) infinite-horizon LQR on a model.
+
+    Parameters
+    ----------
+    model
+        The (reduced) model (:class:`~aeroctrl.lti.DiscreteLTI`).
+    Q, R, Qy
+        State weight (scalar, diagonal or ``(n, n)``; ``None`` for none), input weight
+        (``(m, m)``, positive definite) and output weight (``(p, p)`` or ``None``).
+    u_max, u_min
+        Input bounds (model units, rad for a flap; scalar or ``(m,)``); ``u_min`` defaults to
+        ``-u_max``.
+    rate_max
+        Input-rate bound (units per second), or ``None``.
+    disturbance_inputs
+        Indices of the model inputs that are disturbances (the gust), not commanded.
+    prediction_enhancement, estimator, tracked_outputs
+        As in :class:`~aeroctrl.control.law.ControlLaw`.
+
+    Attributes
+    ----------
+    K
+        ``(m, n)`` gain, ``u = -K x``.
+    P
+        ``(n, n)`` DARE solution.
+    """
+
+    def __init__(self, model: DiscreteLTI | ControlModel, Q: object = None, R: object = 1.0,
+                 *, Qy: object = None, u_max: object = None, u_min: object = None,
+                 rate_max: object = None, disturbance_inputs: Sequence[int] = (),
+                 prediction_enhancement: bool = False, estimator: object = None,
+                 tracked_outputs: Sequence[int] | None = None) -> None:
+        cm = ControlModel.of(model, disturbance_inputs)
+        q = None if Q is None else weight(Q, cm.n, "Q")
+        qy = None if Qy is None else weight(Qy, cm.p, "Qy")
+        if q is None and qy is None:
+            raise ValueError("LQR: give state weights Q or output weights Qy")
+        r = weight(R, cm.m, "R")
+        super().__init__(cm, q, qy, r, u_max=u_max, u_min=u_min, rate_max=rate_max,
+                         prediction_enhancement=prediction_enhancement, estimator=estimator,
+                         tracked_outputs=tracked_outputs)
+        self.P, self.K = dare(cm, q, qy, r)
+
+    def _command(self, x: np.ndarray, offset: np.ndarray | None, x_ref: np.ndarray | None,
+                 u_ref: np.ndarray | None, preview: np.ndarray | None,
+                 y_ref: np.ndarray | None = None) -> np.ndarray:
+        dx = x if x_ref is None else x - x_ref
+        u = -(self.K @ dx)
+        if u_ref is not None:
+            u = u + u_ref
+        return u

@@ -1,0 +1,384 @@
+"""Model predictive control of thesis eqs 6.5-6.9 on a (reduced) discrete-time model.
+
+Notebook use::
+
+    mpc = MPC(model, Q=1.0, R=1.0, H=60, u_max=np.radians(10))
+    u = mpc.step(x)                     # the first move of the optimal plan (rad)
+
+The problem (:class:`~aeroctrl.control.qp.MPCProblem`) is condensed once at construction
+(:func:`~aeroctrl.control.qp.condense`: fixed Hessian and parameter maps); each ``step`` writes
+the state (and the previous command, offsets, references, gust preview) into one parameter
+vector and asks the backend for the plan, changing only vectors. The terminal weight defaults
+to the DARE solution of the same stage cost, so that without active constraints the first move
+equals the LQR command ``-K x`` for any horizon.
+
+Backends, chosen by name (:data:`BACKENDS`): ``"fast"`` (the project's Numba dual active-set
+solver, exact, warm-started), ``"osqp"`` (condensed) and ``"osqp_sparse"`` (states kept as
+variables), ``"casadi"`` (a CasADi ``conic`` QP built once as a function), ``"reference"``
+(cvxpy + Clarabel, slow, for verification).
+
+Failure handling: a solve that is not optimal (iteration limit, infeasible terminal set,
+numerical trouble) or returns a non-finite plan is counted, and the command is taken from the
+previous optimal plan shifted by the steps since it was computed, or from the saturated LQR
+(:class:`Fallback`), then limited to the hard input and rate bounds like every command. Soft
+output/state bounds keep the QP feasible whatever the state.
+
+Explicit state of an MPC object: the previous command ``u_prev``, the last optimal plan
+``plan`` and its age, the backend's warm start (for ``"fast"`` the shifted active set), the
+estimator's state and the counters; ``reset()`` clears them all.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Mapping, Sequence
+from dataclasses import dataclass
+from enum import Enum
+from time import perf_counter
+from typing import Any
+
+import numpy as np
+
+from ..lti import DiscreteLTI
+from .backends.base import Backend, Status
+from .law import ControlLaw
+from .lqr import dare
+from .model import ControlModel, bound_vector, weight
+from .qp import MPCProblem, ParametricQP, condense, sparse_qp
+
+
+class Fallback(Enum):
+    """What a failed solve falls back to."""
+
+    SHIFTED_PLAN = "shifted_plan"  # the previous plan shifted, then the saturated LQR
+    LQR = "lqr"                    # the saturated (rate-limited) LQR at once
+
+
+def _backend_classes() -> dict[str, type[Backend]]:
+    from .backends.fast import FastBackend
+    from .backends.osqp import OSQPBackend, OSQPSparseBackend
+
+    out: dict[str, type[Backend]] = {"fast": FastBackend, "osqp": OSQPBackend,
+                                     "osqp_sparse": OSQPSparseBackend}
+    try:
+        from .backends.casadi import CasadiBackend
+
+        out["casadi"] = CasadiBackend
+    except ImportError:  # pragma: no cover - casadi is a dependency
+        pass
+    from .backends.reference import ReferenceBackend
+
+    out["reference"] = ReferenceBackend
+    return out
+
+
+BACKENDS = ("fast", "osqp", "osqp_sparse", "casadi", "reference")
+"""Backend names accepted by :class:`MPC`."""
+
+
+@dataclass
+class SolveInfo:
+    """Statistics of the last ``step``.
+
+    Attributes
+    ----------
+    status
+        :class:`~aeroctrl.control.backends.base.Status` of the QP solve.
+    iterations
+        Solver iterations.
+    solve_time
+        Seconds in the backend's solve.
+    fallback
+        The :class:`Fallback` used, or ``None`` when the plan was optimal.
+    """
+
+    status: Status = Status.FAILED
+    iterations: int = 0
+    solve_time: float = 0.0
+    fallback: Fallback | None = None
+
+
+class MPC(ControlLaw):
+    """Model predictive controller (thesis eqs 6.5-6.9).
+
+    Parameters
+    ----------
+    model
+        The controller's model (:class:`~aeroctrl.lti.DiscreteLTI`; its standard form is
+        used, see :mod:`aeroctrl.control.model`).
+    Q
+        State weight: scalar (``Q I``), diagonal ``(n,)`` or ``(n, n)``; ``None`` for none.
+    R
+        Input weight: scalar, ``(m,)`` or ``(m, m)``, positive definite.
+    H
+        Prediction horizon (steps, ``>= 1``).
+    Qy
+        Output weight ``(p,)`` or ``(p, p)`` on ``y = C x + D u``, or ``None``.
+    P
+        Terminal weight ``(n, n)``; default the DARE solution of the stage cost.
+    u_max, u_min
+        Hard input bounds (model units, rad for a flap); ``u_min`` defaults to ``-u_max``.
+    rate_max
+        Hard input-rate bound (units per second; ``rate_max * dt`` per step), or ``None``.
+    y_min, y_max, x_min, x_max
+        Soft bounds on the predicted outputs (steps ``1..H-1``) and states (``1..H``), scalar
+        or per channel, ``+-inf`` for none.
+    soft_weights
+        ``(linear, quadratic)`` penalty of each slack (output units).
+    terminal_set
+        ``(nf, n)`` matrix ``F`` of the hard terminal polyhedron ``F x_H <= 1`` (eq 6.9).
+    disturbance_inputs
+        Model input indices that are disturbances (the gust), not commanded.
+    preview
+        Predict with the disturbance over the horizon given to ``step(..., preview=...)``.
+    backend
+        One of :data:`BACKENDS`, or a :class:`~aeroctrl.control.backends.base.Backend`
+        subclass.
+    backend_options
+        Keyword arguments of the backend (e.g. ``{"solver": "qpoases"}`` for CasADi).
+    prediction_enhancement, estimator, tracked_outputs
+        Offset-free variants and output feedback (:class:`~aeroctrl.control.law.ControlLaw`).
+    fallback
+        :class:`Fallback` after a failed solve.
+
+    Attributes
+    ----------
+    problem
+        The :class:`~aeroctrl.control.qp.MPCProblem`.
+    qp
+        The condensed :class:`~aeroctrl.control.qp.ParametricQP`.
+    K
+        ``(m, n)`` LQR gain of the same stage cost (the fallback).
+    plan
+        ``(H, m)`` last optimal plan (explicit state, kept in the backend's solution).
+    info
+        :class:`SolveInfo` of the last step.
+    """
+
+    def __init__(self, model: DiscreteLTI | ControlModel, Q: object = None, R: object = 1.0,
+                 H: int = 20, *, Qy: object = None, P: object = None, u_max: object = None,
+                 u_min: object = None, rate_max: object = None, y_min: object = None,
+                 y_max: object = None, x_min: object = None, x_max: object = None,
+                 soft_weights: tuple[float, float] = (1.0e3, 1.0e3),
+                 terminal_set: np.ndarray | None = None,
+                 disturbance_inputs: Sequence[int] = (), preview: bool = False,
+                 backend: str | type[Backend] = "fast",
+                 backend_options: Mapping[str, Any] | None = None,
+                 prediction_enhancement: bool = False, estimator: object = None,
+                 tracked_outputs: Sequence[int] | None = None,
+                 fallback: Fallback = Fallback.SHIFTED_PLAN) -> None:
+        cm = ControlModel.of(model, disturbance_inputs)
+        if int(H) != H or H < 1:
+            raise ValueError(f"H = {H}: the horizon must be a positive integer")
+        H = int(H)
+        q = None if Q is None else weight(Q, cm.n, "Q")
+        qy = None if Qy is None else weight(Qy, cm.p, "Qy")
+        if q is None and qy is None:
+            raise ValueError("MPC: give state weights Q or output weights Qy")
+        r = weight(R, cm.m, "R")
+        if np.linalg.eigvalsh(r).min() <= 0:
+            raise ValueError("R: must be positive definite")
+        super().__init__(cm, q, qy, r, u_max=u_max, u_min=u_min, rate_max=rate_max,
+                         prediction_enhancement=prediction_enhancement, estimator=estimator,
+                         tracked_outputs=tracked_outputs)
+        if preview and cm.nw == 0:
+            raise ValueError("preview=True needs disturbance_inputs (the gust input)")
+        p_dare, self.K = dare(cm, q, qy, r)
+        self.P = p_dare if P is None else weight(P, cm.n, "P")
+        lin, quad = (float(soft_weights[0]), float(soft_weights[1]))
+        if lin < 0 or quad <= 0:
+            raise ValueError(f"soft_weights = {soft_weights}: need linear >= 0, quadratic > 0")
+        f = None if terminal_set is None else np.atleast_2d(np.asarray(terminal_set, float))
+        if f is not None and f.shape[1] != cm.n:
+            raise ValueError(f"terminal_set: shape {f.shape}, expected (nf, {cm.n})")
+        self.horizon = H
+        self.preview = bool(preview)
+        self.fallback = Fallback(fallback)
+        self.problem = MPCProblem(
+            A=cm.A, B=cm.B, Bw=cm.Bw, C=cm.C, D=cm.D, Dw=cm.Dw, horizon=H, Q=q, Qy=qy, R=r,
+            P=self.P, u_min=self.u_min, u_max=self.u_max, du_max=self.du_max,
+            y_min=_soft(y_min, cm.p, "y_min"), y_max=_soft(y_max, cm.p, "y_max"),
+            x_min=_soft(x_min, cm.n, "x_min"), x_max=_soft(x_max, cm.n, "x_max"),
+            soft_linear=lin, soft_quadratic=quad, terminal_F=f, preview=self.preview)
+        self.qp = condense(self.problem)
+        self.backend = self._make_backend(backend, dict(backend_options or {}))
+        lay = self.problem.layout
+        self._theta = np.zeros(lay.size)
+        self._lay = lay
+        self._u_prev = self._theta[lay.u_prev]  # the law's previous command lives in theta
+        self._plan_age = -1
+        self.info = SolveInfo()
+        from .backends.fast import FastBackend
+
+        self._lean = (isinstance(self.backend, FastBackend) and self._pe is None
+                      and self.estimator is None and self.target is None)
+        self._sx = lay.x
+        self._has_w = cm.nw > 0
+        if isinstance(self.backend, FastBackend):
+            # the parameter vector lives in the backend's packed storage (one call, two arrays)
+            own = self.backend.theta
+            own[:] = self._theta
+            self._theta = own
+            self._u_prev = own[lay.u_prev]
+        if self._lean:
+            self._kernel, self._kernel_args = self.backend.entry_point()
+            self._u_out = self.backend.u_out
+
+    @property
+    def plan(self) -> np.ndarray:
+        """``(H, m)`` the last optimal plan (a copy; the backend keeps it as its solution)."""
+        return self.backend.x[:self.qp.n_plan].reshape(self.horizon, self.model.m).copy()
+
+    def step(self, measurement: np.ndarray, preview: np.ndarray | None = None, *,
+             x_ref: np.ndarray | None = None, u_ref: np.ndarray | None = None,
+             y_ref: np.ndarray | None = None) -> np.ndarray:
+        """The first move of the optimal plan for this sample, within the hard input and rate
+        bounds (see :meth:`ControlLaw.step`)."""
+        if not self._lean or x_ref is not None or u_ref is not None or y_ref is not None:
+            return super().step(measurement, preview, x_ref=x_ref, u_ref=u_ref, y_ref=y_ref)
+        # lean path of the fast backend: one Numba call solves, limits and stores u_prev
+        t0 = perf_counter()
+        th = self._theta
+        th[self._sx] = measurement
+        if self.preview:
+            self._fill_preview(th, preview)
+        code = self._kernel(*self._kernel_args)
+        if code & 15:
+            return super().step(measurement, preview)
+        c = self.counters
+        c.steps += 1
+        if code & 16:
+            c.saturated += 1
+            self.saturated = True
+        else:
+            self.saturated = False
+        info = self.info
+        info.status = _SOLVED
+        info.iterations = code >> 5
+        info.fallback = None
+        self._plan_age = 0
+        u = self._u_out.copy()
+        if self._has_w:
+            self._remember_w(preview)
+        self.last_time = info.solve_time = perf_counter() - t0
+        return u
+
+    def _remember_w(self, preview: np.ndarray | None) -> None:
+        if preview is not None and len(preview):
+            self._w_prev = np.asarray(preview, float).reshape(-1, self.model.nw)[0]
+        else:
+            self._w_prev = np.zeros(self.model.nw)
+
+    def _fill_preview(self, th: np.ndarray, preview: np.ndarray | None) -> None:
+        h, nw = self.horizon, self.model.nw
+        buf = th[self._lay.preview].reshape(h, nw)
+        buf[:] = 0.0
+        if preview is not None:
+            w = np.asarray(preview, float).reshape(-1, nw)[:h]
+            buf[:len(w)] = w
+
+    def _make_backend(self, backend: str | type[Backend], options: dict) -> Backend:
+        if isinstance(backend, str):
+            classes = _backend_classes()
+            if backend not in classes:
+                raise ValueError(f"backend = {backend!r}: allowed values are "
+                                 f"{', '.join(classes)}")
+            cls = classes[backend]
+        elif isinstance(backend, type) and issubclass(backend, Backend):
+            cls = backend
+        else:
+            raise TypeError(f"backend: a name or a Backend subclass, not {backend!r}")
+        qp: ParametricQP = self.qp if cls.formulation == "condensed" else sparse_qp(
+            self.problem)
+        return cls(qp, self.problem, **options)
+
+    # --- per step -----------------------------------------------------------------------------
+    def theta(self, x: np.ndarray, offset: np.ndarray | None = None,
+              x_ref: np.ndarray | None = None, u_ref: np.ndarray | None = None,
+              y_ref: np.ndarray | None = None, preview: np.ndarray | None = None,
+              u_prev: np.ndarray | None = None) -> np.ndarray:
+        """The parameter vector of the QP for these values (a new array; for verification
+        and for driving a backend directly)."""
+        th = np.zeros(self._lay.size)
+        self._fill(th, x, offset, x_ref, u_ref, y_ref, preview,
+                   self._u_prev.copy() if u_prev is None else u_prev)
+        return th
+
+    def _fill(self, th, x, offset, x_ref, u_ref, y_ref, preview, u_prev) -> None:
+        lay = self._lay
+        th[lay.x] = x
+        th[lay.u_prev] = u_prev
+        th[lay.offset] = 0.0 if offset is None else offset
+        th[lay.x_ref] = 0.0 if x_ref is None else x_ref
+        th[lay.u_ref] = 0.0 if u_ref is None else u_ref
+        th[lay.y_ref] = 0.0 if y_ref is None else y_ref
+        if self.preview:
+            self._fill_preview(th, preview)
+
+    def _command(self, x, offset, x_ref, u_ref, preview, y_ref=None) -> np.ndarray:
+        th = self._theta
+        self._fill(th, x, offset, x_ref, u_ref, y_ref, preview, self._u_prev)
+        t0 = perf_counter()
+        st = self.backend.solve(th, True)
+        self.info.solve_time = perf_counter() - t0
+        th[self._lay.offset.start:self._lay.y_ref.stop] = 0.0  # the lean path expects zeros
+        self.info.status = Status(st)
+        self.info.iterations = self.backend.iterations
+        nu = self.qp.n_plan
+        v = self.backend.x
+        if st == 0 and np.all(np.isfinite(v[:nu])):
+            self._plan_age = 0
+            self.info.fallback = None
+            return v[:self.model.m].copy()
+        return self._fall_back(x, x_ref, u_ref)
+
+    def _fall_back(self, x, x_ref, u_ref) -> np.ndarray:
+        """The command after a failed solve (the backend's solution buffer still holds the
+        last optimal plan: backends write it only on success)."""
+        self.counters.solver_failures += 1
+        self.backend.reset()
+        if (self.fallback is Fallback.SHIFTED_PLAN and 0 <= self._plan_age
+                and self._plan_age + 1 < self.horizon):
+            self._plan_age += 1
+            self.counters.fallback_shifted_plan += 1
+            self.info.fallback = Fallback.SHIFTED_PLAN
+            m = self.model.m
+            u = self.backend.x[self._plan_age * m:(self._plan_age + 1) * m].copy()
+            if np.all(np.isfinite(u)):
+                return u
+        self._plan_age = -1
+        self.counters.fallback_lqr += 1
+        self.info.fallback = Fallback.LQR
+        dx = x if x_ref is None else x - x_ref
+        u = -(self.K @ dx)
+        return u if u_ref is None else u + u_ref
+
+    def reset(self) -> None:
+        """Clear the previous command, plan, warm start, estimator and counters."""
+        super().reset()
+        self.backend.reset()
+        self.backend.x[:] = 0.0
+        self._plan_age = -1
+        self.info = SolveInfo()
+
+    # --- verification helpers -------------------------------------------------------------
+    def solve_plan(self, theta: np.ndarray) -> tuple[np.ndarray, Status]:
+        """Solve the QP at ``theta`` without touching the law's state (cold backend start):
+        the plan ``(H, m)`` and the status."""
+        saved = self.backend.x.copy()
+        self.backend.reset()
+        st = self.backend.solve(np.asarray(theta, float), False)
+        plan = self.backend.x[:self.qp.n_plan].reshape(self.horizon, self.model.m).copy()
+        self.backend.reset()
+        self.backend.x[:] = saved
+        return plan, Status(st)
+
+    def cost(self, plan: np.ndarray, theta: np.ndarray) -> float:
+        """The objective of eq 6.5 (with slack penalties) of ``plan`` at ``theta``."""
+        return self.problem.cost(plan, theta)
+
+
+_SOLVED = Status.SOLVED
+
+
+def _soft(value: object, size: int, name: str) -> np.ndarray | None:
+    return bound_vector(value, size, name)

@@ -1,0 +1,305 @@
+"""Controller specifications (``controllers/*.toml``): schema, loader and builder.
+
+A specification names the controller (MPC or LQR), the model it is synthesised on (ROM
+order, disturbance inputs), the weights, limits, horizon, backend and estimator. It is validated
+key by key like a case file (:mod:`aeroctrl.schema`): an unknown or misspelled key, a wrong
+type or an out-of-range value is a one-line :class:`~aeroctrl.errors.CaseError` naming the
+dotted key and what is allowed. Limits are in degrees in the file and radians in the
+controller. ``controllers/README.md`` documents every key (generated from :data:`SECTIONS` by
+:func:`describe_spec`).
+
+::
+
+    spec = load_controller_spec("controllers/goland_mpc.toml")
+    mpc = build_controller(spec, rom)          # MPC (or LQR) on a DiscreteLTI
+    lqr = build_controller(spec, rom, lqr=True)   # the LQR with the same weights and limits
+"""
+
+from __future__ import annotations
+
+import tomllib
+from collections.abc import Mapping
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from ..errors import CaseError
+from ..schema import Field, check, describe, parse_table
+
+TOP = {
+    "name": Field("str", doc="controller name"),
+    "description": Field("str", "", doc="free text"),
+    "kind": Field("str", "mpc", doc="controller type", choices=("mpc", "lqr")),
+    "model": Field("table", {}, doc="the model the controller is synthesised on"),
+    "weights": Field("table", {}, doc="cost weights"),
+    "limits": Field("table", {}, doc="input, rate and soft output limits"),
+    "mpc": Field("table", {}, doc="MPC settings (ignored by an LQR)"),
+    "estimator": Field("table", {}, doc="state or output feedback, offset-free variants"),
+}
+
+MODEL = {
+    "rom_order": Field("int", 8, nonnegative=True,
+                       doc="order of the balanced ROM the controller uses (0: full order)"),
+    "disturbance_inputs": Field("floats", (), nonnegative=True,
+                                doc="indices of the model inputs that are disturbances (gust)"),
+}
+
+WEIGHTS = {
+    "states": Field("floats", (), nonnegative=True,
+                    doc="state weight Q: one number (Q = q I) or one per state; [] for none"),
+    "outputs": Field("floats", (), nonnegative=True,
+                     doc="output weight Qy: one number or one per output; [] for none"),
+    "input": Field("floats", (1.0,), positive=True,
+                   doc="input weight R: one number or one per input"),
+    "terminal": Field("str", "dare", choices=("dare", "stage"),
+                      doc="terminal weight P: the DARE solution, or the stage state weight"),
+}
+
+LIMITS = {
+    "input_max_deg": Field("floats", (), positive=True,
+                           doc="hard input bound |u| <= value (deg); [] for none"),
+    "rate_max_deg_s": Field("floats", (), positive=True,
+                            doc="hard input-rate bound (deg/s); [] for none"),
+    "output_max": Field("floats", (), doc="soft upper bound per output (output units)"),
+    "output_min": Field("floats", (), doc="soft lower bound per output (output units)"),
+    "soft_linear": Field("float", 1.0e3, nonnegative=True,
+                         doc="linear penalty per unit slack of a soft bound"),
+    "soft_quadratic": Field("float", 1.0e3, positive=True,
+                            doc="quadratic penalty per unit slack squared"),
+}
+
+MPC_FIELDS = {
+    "horizon": Field("int", 20, low=1, high=2000, doc="prediction horizon H (samples)"),
+    "backend": Field("str", "fast", choices=("fast", "osqp", "osqp_sparse", "casadi",
+                                             "reference"), doc="QP backend"),
+    "preview": Field("bool", False, doc="predict with the gust over the horizon (gust preview)"),
+    "fallback": Field("str", "shifted_plan", choices=("shifted_plan", "lqr"),
+                      doc="command after a failed solve"),
+    "options": Field("table", {}, doc="backend options (see the backend tables)"),
+}
+
+ESTIMATOR = {
+    "kind": Field("str", "state", choices=("state", "prediction_enhancement", "kalman",
+                                           "disturbance_observer"),
+                  doc="state feedback, prediction enhancement (thesis 6.3), Kalman filter or "
+                      "offset-free disturbance observer"),
+    "process_noise": Field("float", 1e-6, positive=True,
+                           doc="state noise variance (state units squared)"),
+    "measurement_noise": Field("float", 1e-6, positive=True,
+                               doc="output noise variance (output units squared)"),
+    "disturbance_noise": Field("float", 1e-4, positive=True,
+                               doc="disturbance random-walk variance (disturbance observer)"),
+    "disturbance_model": Field("str", "output", choices=("output", "input"),
+                               doc="where the observer's constant disturbance enters"),
+    "tracked_outputs": Field("floats", (), nonnegative=True,
+                             doc="output indices held at their reference in steady state"),
+}
+
+BACKEND_OPTIONS: dict[str, dict[str, Field]] = {
+    "fast": {"max_iterations": Field("int", 0, nonnegative=True,
+                                     doc="active-set iterations per attempt (0: 4 (nv + nc))"),
+             "primal_tol": Field("float", 1e-9, positive=True,
+                                 doc="accepted constraint violation (rad)"),
+             "warm_start": Field("bool", True, doc="start from the shifted active set")},
+    "osqp": {"eps_abs": Field("float", 1e-7, positive=True, doc="absolute tolerance"),
+             "eps_rel": Field("float", 1e-7, positive=True, doc="relative tolerance"),
+             "max_iter": Field("int", 50000, positive=True, doc="iteration limit"),
+             "polishing": Field("bool", True, doc="polish the solution (exact active set)"),
+             "shift_warm_start": Field("bool", True, doc="warm start from the shifted solution")},
+    "casadi": {"solver": Field("str", "qpoases", choices=("qpoases", "daqp", "osqp", "proxqp",
+                                                          "piqp", "qrqp", "hpipm"),
+                               doc="CasADi conic plugin"),
+               "warm_start": Field("bool", True, doc="shifted plan as initial guess")},
+    "reference": {"tol": Field("float", 1e-12, positive=True, doc="Clarabel tolerances")},
+}
+BACKEND_OPTIONS["osqp_sparse"] = BACKEND_OPTIONS["osqp"]
+
+SECTIONS = {"": TOP, "model": MODEL, "weights": WEIGHTS, "limits": LIMITS, "mpc": MPC_FIELDS,
+            "estimator": ESTIMATOR}
+
+
+@dataclass(frozen=True)
+class ControllerSpec:
+    """A validated controller specification (units as in the file: limits in deg, deg/s).
+
+    Attributes mirror the sections: ``name``, ``description``, ``kind``, ``model``,
+    ``weights``, ``limits``, ``mpc``, ``estimator`` (dicts of converted values with defaults),
+    and ``source`` (the file name).
+    """
+
+    name: str
+    description: str
+    kind: str
+    model: dict[str, Any]
+    weights: dict[str, Any]
+    limits: dict[str, Any]
+    mpc: dict[str, Any]
+    estimator: dict[str, Any]
+    source: str = "<dict>"
+    backend_options: dict[str, Any] = field(default_factory=dict)
+
+    @property
+    def horizon(self) -> int:
+        return int(self.mpc["horizon"])
+
+    @property
+    def rom_order(self) -> int:
+        return int(self.model["rom_order"])
+
+    def as_dict(self) -> dict[str, Any]:
+        """JSON-ready dictionary of the specification."""
+        return {"name": self.name, "description": self.description, "kind": self.kind,
+                "model": _jsonable(self.model), "weights": _jsonable(self.weights),
+                "limits": _jsonable(self.limits), "mpc": _jsonable(self.mpc),
+                "estimator": _jsonable(self.estimator), "source": self.source}
+
+
+def _jsonable(d: Mapping[str, Any]) -> dict[str, Any]:
+    return {k: (list(v) if isinstance(v, tuple) else v) for k, v in d.items()}
+
+
+def _indices(values: tuple[float, ...], source: str, key: str) -> tuple[int, ...]:
+    for v in values:
+        check(float(v).is_integer(), source, key, list(values), "must be whole numbers")
+    return tuple(int(v) for v in values)
+
+
+def load_controller_spec(spec: str | Path | Mapping[str, Any]) -> ControllerSpec:
+    """Read and validate a controller specification (a TOML file or an equivalent dict)."""
+    if isinstance(spec, Mapping):
+        data, source = dict(spec), "<dict>"
+    else:
+        path = Path(spec)
+        source = str(path)
+        try:
+            data = tomllib.loads(path.read_text())
+        except FileNotFoundError:
+            raise CaseError(f"{source}: no such controller specification") from None
+        except tomllib.TOMLDecodeError as exc:
+            raise CaseError(f"{source}: invalid TOML ({exc})") from None
+    top = parse_table(data, TOP, "", source)
+    sec = {name: parse_table(top[name], fields, name, source)
+           for name, fields in SECTIONS.items() if name}
+    sec["model"]["disturbance_inputs"] = _indices(sec["model"]["disturbance_inputs"], source,
+                                                  "model.disturbance_inputs")
+    sec["estimator"]["tracked_outputs"] = _indices(sec["estimator"]["tracked_outputs"], source,
+                                                   "estimator.tracked_outputs")
+    w = sec["weights"]
+    check(bool(w["states"]) or bool(w["outputs"]), source, "weights.states", list(w["states"]),
+          "give state weights (weights.states) or output weights (weights.outputs)")
+    lim = sec["limits"]
+    for lo_key, hi_key in (("output_min", "output_max"),):
+        lo, hi = lim[lo_key], lim[hi_key]
+        if lo and hi:
+            check(len(lo) == len(hi), source, f"limits.{lo_key}", list(lo),
+                  f"must have as many entries as limits.{hi_key}")
+            check(all(a < b for a, b in zip(lo, hi, strict=True)), source,
+                  f"limits.{lo_key}", list(lo), f"must lie below limits.{hi_key}")
+    backend = sec["mpc"]["backend"]
+    fields = BACKEND_OPTIONS[backend]
+    opts = parse_table(sec["mpc"]["options"], fields, "mpc.options", source)
+    given = {k: opts[k] for k in sec["mpc"]["options"]}
+    sec["mpc"]["options"] = given
+    return ControllerSpec(name=top["name"], description=top["description"], kind=top["kind"],
+                          source=source, backend_options=given, **sec)
+
+
+def _vector(values: tuple[float, ...], size: int, source: str, key: str) -> np.ndarray | float:
+    if len(values) == 1:
+        return float(values[0])
+    check(len(values) == size, source, key, list(values),
+          f"must be one number or {size} numbers (one per channel)")
+    return np.asarray(values, float)
+
+
+def build_controller(spec: ControllerSpec, model: Any, *, lqr: bool = False) -> Any:
+    """The :class:`~aeroctrl.control.mpc.MPC` (or :class:`~aeroctrl.control.lqr.LQR` when the
+    spec says so or ``lqr=True``) of a specification on ``model`` (a
+    :class:`~aeroctrl.lti.DiscreteLTI`, e.g. the ROM of order ``spec.rom_order``).
+
+    Size mismatches between the spec and the model are one-line :class:`CaseError` s."""
+    from .estimation import DisturbanceModel, DisturbanceObserver, KalmanFilter
+    from .lqr import LQR
+    from .model import ControlModel
+    from .mpc import MPC, Fallback
+
+    src = spec.source
+    dist = spec.model["disturbance_inputs"]
+    try:
+        cm = ControlModel.of(model, dist)
+    except ValueError as exc:
+        raise CaseError(f"{src}: model.disturbance_inputs = {list(dist)}: {exc}") from None
+    w = spec.weights
+    q = _vector(w["states"], cm.n, src, "weights.states") if w["states"] else None
+    qy = _vector(w["outputs"], cm.p, src, "weights.outputs") if w["outputs"] else None
+    r = _vector(w["input"], cm.m, src, "weights.input")
+    lim = spec.limits
+    umax = (np.radians(_vector(lim["input_max_deg"], cm.m, src, "limits.input_max_deg"))
+            if lim["input_max_deg"] else None)
+    rate = (np.radians(_vector(lim["rate_max_deg_s"], cm.m, src, "limits.rate_max_deg_s"))
+            if lim["rate_max_deg_s"] else None)
+    ymax = _vector(lim["output_max"], cm.p, src, "limits.output_max") if lim[
+        "output_max"] else None
+    ymin = _vector(lim["output_min"], cm.p, src, "limits.output_min") if lim[
+        "output_min"] else None
+    est = spec.estimator
+    tracked = est["tracked_outputs"] or None
+    if tracked is not None:
+        bad = [i for i in tracked if i >= cm.p]
+        check(not bad, src, "estimator.tracked_outputs", list(tracked),
+              f"the model has {cm.p} outputs")
+    pe = est["kind"] == "prediction_enhancement"
+    estimator = None
+    try:
+        if est["kind"] == "kalman":
+            estimator = KalmanFilter(cm, est["process_noise"], est["measurement_noise"])
+        elif est["kind"] == "disturbance_observer":
+            estimator = DisturbanceObserver(
+                cm, DisturbanceModel(est["disturbance_model"]),
+                process_noise=est["process_noise"], disturbance_noise=est["disturbance_noise"],
+                measurement_noise=est["measurement_noise"])
+        common = {"Qy": qy, "u_max": umax, "rate_max": rate, "prediction_enhancement": pe,
+                  "estimator": estimator, "tracked_outputs": tracked}
+        if lqr or spec.kind == "lqr":
+            return LQR(cm, q, r, **common)
+        p_term = None
+        if w["terminal"] == "stage":
+            p_term = q if q is not None else 0.0
+        m = spec.mpc
+        opts = dict(spec.backend_options)
+        if m["backend"] == "fast" and opts.get("max_iterations", None) == 0:
+            opts.pop("max_iterations")
+        return MPC(cm, q, r, m["horizon"], P=p_term, y_max=ymax, y_min=ymin,
+                   soft_weights=(lim["soft_linear"], lim["soft_quadratic"]),
+                   preview=m["preview"], backend=m["backend"], backend_options=opts,
+                   fallback=Fallback(m["fallback"]), **common)
+    except ValueError as exc:
+        raise CaseError(f"{src}: {exc}") from None
+
+
+def describe_spec() -> str:
+    """Markdown tables of every key (for ``controllers/README.md``)."""
+    out = []
+    for name, fields in SECTIONS.items():
+        out.append(f"### {'top level' if not name else '[' + name + ']'}\n")
+        out.append("| key | default | meaning |")
+        out.append("| --- | --- | --- |")
+        for key, default, doc in describe(fields):
+            f = fields[key]
+            if f.choices:
+                doc += f" (one of {', '.join(f.choices)})"
+            out.append(f"| `{key}` | {default} | {doc} |")
+        out.append("")
+    for backend, fields in BACKEND_OPTIONS.items():
+        out.append(f"### [mpc.options] for backend = \"{backend}\"\n")
+        out.append("| key | default | meaning |")
+        out.append("| --- | --- | --- |")
+        for key, default, doc in describe(fields):
+            out.append(f"| `{key}` | {default} | {doc} |")
+        out.append("")
+    return "\n".join(out)
+
+
+__all__ = ["ControllerSpec", "build_controller", "describe_spec", "load_controller_spec"]

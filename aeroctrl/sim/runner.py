@@ -1,0 +1,293 @@
+"""The closed-loop runner: any plant with ``step(u) -> y``, any controller with ``step``.
+
+::
+
+    gust = one_minus_cosine(551, dt, 20.0, 140.0, 17.07)         # (N,) gust samples
+    res = run_closed_loop(plant, mpc, gust)                       # output feedback, or ...
+    res = run_closed_loop(plant, mpc, gust, measure=state_feedback(T))   # x_r = T x
+    res.plot(run_closed_loop(plant, ZeroInput(1), gust, label="open loop"))
+    res.metrics(open_loop=..., lqr=...)
+
+A controller built with ``preview=True`` receives the gust ahead of the wing over its horizon
+(gust preview); every other controller only sees its measurements.
+
+At sample ``k`` the runner forms the controller's measurement from the plant's outputs ``y[k]``
+(``measure(plant, y)``; by default ``y`` itself), times ``u[k] = controller.step(measurement,
+preview=...)`` with :func:`time.perf_counter` around the Python call, logs both, and advances
+the plant with ``y[k+1] = plant.step(u[k])``. The controller time therefore includes every
+Python overhead of the call (estimators, limits, fallbacks), which is what a real-time loop pays.
+
+Controllers: :class:`~aeroctrl.control.mpc.MPC`, :class:`~aeroctrl.control.lqr.LQR`,
+:class:`~aeroctrl.sim.plants.ZeroInput` or anything with ``step(measurement, preview=None)``;
+optional ``reset()``, ``horizon`` (preview length), ``info`` (``status``, ``fallback``) and
+``counters``, which the runner records when present.
+"""
+
+from __future__ import annotations
+
+import json
+import sys
+from collections.abc import Callable, Sequence
+from dataclasses import dataclass, field
+from time import perf_counter
+from typing import Any
+
+import numpy as np
+
+Measure = Callable[[Any, np.ndarray], np.ndarray]
+
+
+def state_feedback(transform: np.ndarray | None = None) -> Measure:
+    """A measurement function for full-state feedback: ``T @ plant.state`` (e.g. the balancing
+    transformation of a ROM, thesis 6.3), or the state itself."""
+    t = None if transform is None else np.asarray(transform, float)
+
+    def measure(plant: Any, y: np.ndarray) -> np.ndarray:
+        x = np.asarray(plant.state, float)
+        return x if t is None else t @ x
+
+    return measure
+
+
+def output_feedback(plant: Any, y: np.ndarray) -> np.ndarray:
+    """The default measurement: the plant's outputs."""
+    return y
+
+
+@dataclass
+class ClosedLoopResult:
+    """Time histories of one closed-loop run.
+
+    Attributes
+    ----------
+    time
+        ``(N,)`` s.
+    outputs
+        ``(N, p)`` plant outputs ``y[k]`` (before the command of sample ``k``).
+    inputs
+        ``(N, m)`` commands ``u[k]``.
+    controller_time
+        ``(N,)`` seconds per ``controller.step`` call (Python call included).
+    status
+        ``(N,)`` solve status per sample (``-1`` when the controller reports none).
+    fallback
+        ``(N,)`` whether the command came from a fallback.
+    dt
+        Sample time (s).
+    label
+        Name of the run (legend).
+    limits
+        The controller's input and rate limits (``u_min``, ``u_max``, ``rate_max``) or empty.
+    counters
+        The controller's counters at the end of the run, or empty.
+    output_names, input_names
+        Channel names.
+    gust
+        ``(N, nw)`` the gust samples the run was given, or ``None``.
+    """
+
+    time: np.ndarray
+    outputs: np.ndarray
+    inputs: np.ndarray
+    controller_time: np.ndarray
+    status: np.ndarray
+    fallback: np.ndarray
+    dt: float
+    label: str = ""
+    limits: dict[str, Any] = field(default_factory=dict)
+    counters: dict[str, int] = field(default_factory=dict)
+    output_names: tuple[str, ...] = ()
+    input_names: tuple[str, ...] = ()
+    gust: np.ndarray | None = None
+
+    @property
+    def steps(self) -> int:
+        return len(self.time)
+
+    def to_dict(self, histories: bool = True) -> dict[str, Any]:
+        """JSON-ready dictionary (SI units: s, model output units, rad)."""
+        out: dict[str, Any] = {"label": self.label, "dt": self.dt, "steps": self.steps,
+                               "output_names": list(self.output_names),
+                               "input_names": list(self.input_names),
+                               "limits": {k: (None if v is None else np.asarray(v).tolist())
+                                          for k, v in self.limits.items()},
+                               "counters": dict(self.counters)}
+        if histories:
+            out.update({"time": self.time.tolist(), "outputs": self.outputs.tolist(),
+                        "inputs": self.inputs.tolist(),
+                        "controller_time": self.controller_time.tolist(),
+                        "status": self.status.tolist(),
+                        "fallback": self.fallback.astype(int).tolist()})
+            if self.gust is not None:
+                out["gust"] = self.gust.tolist()
+        return out
+
+    def metrics(self, open_loop: ClosedLoopResult | None = None,
+                lqr: ClosedLoopResult | None = None) -> dict[str, Any]:
+        """:func:`aeroctrl.sim.metrics.metrics` of this run (normalised by the open-loop and
+        LQR runs when given)."""
+        from .metrics import metrics
+
+        return metrics(self, open_loop, lqr)
+
+    def plot(self, *others: ClosedLoopResult, path: str | None = None, **kwargs: Any) -> Any:
+        """The standard figure (:func:`aeroctrl.sim.figures.plot_closed_loop`) of this run and
+        any ``others`` (e.g. the open-loop and LQR runs); returns the matplotlib figure."""
+        from .figures import plot_closed_loop
+
+        runs = [self, *others]
+        labelled = {(r.label or f"run {i}"): r for i, r in enumerate(runs)}
+        return plot_closed_loop(labelled, path=path, **kwargs)
+
+    def to_json(self, histories: bool = True) -> str:
+        """:meth:`to_dict` as a JSON string (write it with :func:`aeroctrl.io.write_json_atomic`
+        for an atomic file)."""
+        return json.dumps(self.to_dict(histories))
+
+
+def run_closed_loop(plant: Any, controller: Any, gust: np.ndarray | int | None = None,
+                    steps: int | None = None, *, dt: float | None = None,
+                    preview: bool | np.ndarray | None = None, measure: Measure | None = None,
+                    label: str = "", output_names: Sequence[str] = (),
+                    reset: bool = True, progress: bool = False) -> ClosedLoopResult:
+    """Run the closed loop for ``steps`` samples.
+
+    Parameters
+    ----------
+    plant
+        Anything with ``step(u) -> y``; optionally ``reset() -> y0``, ``state``, ``dt``,
+        ``n_outputs`` and ``set_disturbance(gust)`` (:class:`~aeroctrl.sim.plants.LinearPlant`).
+    controller
+        Anything with ``step(measurement, preview=None) -> u``.
+    gust
+        ``(N,)`` or ``(N, nw)`` disturbance inputs per sample (the gust, in the units of the
+        models' gust input), or ``None``. A plant with ``set_disturbance`` is given it (so a
+        linear plant flies through it); a plant that carries its own gust (the nonlinear plant
+        built with ``gust=``) is not, and the samples are then only what a previewing
+        controller knows of the gust. An integer is taken as ``steps`` (no gust).
+    steps
+        Number of samples ``N`` (default ``len(gust)``).
+    dt
+        Sample time (s); default ``plant.dt``, else the controller model's.
+    preview
+        Whether the controller is given the gust ahead: sample ``k`` passes rows ``k .. k + H -
+        1`` of the gust (``H`` the controller's horizon, zero-padded). ``None`` (default): when
+        the controller was built with ``preview=True``. An array ``(M, nw)`` is passed in
+        windows instead of the gust (e.g. an imperfect forecast).
+    measure
+        ``measure(plant, y) -> measurement``; default the outputs (:func:`output_feedback`);
+        :func:`state_feedback` for full-state feedback.
+    label
+        Name stored in the result.
+    output_names
+        Output names (default ``plant.output_names`` or ``plant.model.output_names``).
+    reset
+        Call ``plant.reset()`` and ``controller.reset()`` first (when they exist).
+    progress
+        Show a progress bar (tqdm) on a terminal.
+
+    Returns
+    -------
+    ClosedLoopResult
+        Time histories; ``result.metrics(open_loop, lqr)`` and ``result.plot()``.
+    """
+    if isinstance(gust, (int, np.integer)) and not isinstance(gust, bool):
+        if steps is not None:
+            raise ValueError("run_closed_loop: steps given twice (as gust and as steps)")
+        gust, steps = None, int(gust)
+    g = None if gust is None else np.asarray(gust, float)
+    if g is not None and g.ndim == 1:
+        g = g[:, None]
+    if steps is None:
+        if g is None:
+            raise ValueError("run_closed_loop: give the gust samples or the number of steps")
+        steps = len(g)
+    steps = int(steps)
+    if steps < 1:
+        raise ValueError(f"run_closed_loop: steps = {steps}: must be positive")
+    if g is not None and hasattr(plant, "set_disturbance"):
+        plant.set_disturbance(g)
+    if isinstance(preview, np.ndarray):
+        pv = preview
+    elif preview is None:
+        pv = g if bool(getattr(controller, "preview", False)) else None
+    else:
+        pv = g if preview else None
+    if preview is True and g is None:
+        raise ValueError("run_closed_loop: preview=True needs the gust samples")
+    if pv is not None:
+        pv = np.asarray(pv, float)
+        if pv.ndim == 1:
+            pv = pv[:, None]
+    measure = output_feedback if measure is None else measure
+    if dt is None:
+        dt = getattr(plant, "dt", None)
+    if dt is None:
+        model = getattr(controller, "model", None)
+        dt = getattr(model, "dt", None)
+    if dt is None:
+        raise ValueError("run_closed_loop: give dt (the plant and controller carry none)")
+    y0 = plant.reset() if (reset and hasattr(plant, "reset")) else None
+    if reset and hasattr(controller, "reset"):
+        controller.reset()
+    if y0 is None:
+        p = getattr(plant, "n_outputs", None)
+        if p is None:
+            p = controller.model.p
+        y0 = np.zeros(p)
+    y = np.asarray(y0, float).reshape(-1)
+    horizon = int(getattr(controller, "horizon", 1) or 1)
+    if pv is not None:
+        pad = np.zeros((steps + horizon, pv.shape[1]))
+        k = min(len(pv), len(pad))
+        pad[:k] = pv[:k]
+        pv = pad
+    outs, ins = [], []
+    times = np.zeros(steps)
+    status = np.full(steps, -1, np.int64)
+    fallback = np.zeros(steps, bool)
+    info_of = getattr(controller, "info", None) is not None
+    it = range(steps)
+    if progress and sys.stderr.isatty():
+        from tqdm import tqdm
+
+        it = tqdm(it, desc=label or "closed loop", leave=False)
+    for k in it:
+        meas = measure(plant, y)
+        if pv is None:
+            t0 = perf_counter()
+            u = controller.step(meas)
+            t1 = perf_counter()
+        else:
+            window = pv[k:k + horizon]
+            t0 = perf_counter()
+            u = controller.step(meas, preview=window)
+            t1 = perf_counter()
+        times[k] = t1 - t0
+        u = np.asarray(u, float).reshape(-1)
+        if info_of:
+            info = controller.info
+            status[k] = int(info.status)
+            fallback[k] = info.fallback is not None
+        outs.append(y)
+        ins.append(u)
+        y = np.asarray(plant.step(u), float).reshape(-1)
+    names = (tuple(output_names) or tuple(getattr(plant, "output_names", ()) or ())
+             or tuple(getattr(getattr(plant, "model", None), "output_names", ()) or ()))
+    limits = dict(getattr(controller, "limits", {}) or {})
+    counters = controller.counters.as_dict() if hasattr(controller, "counters") else {}
+    model = getattr(controller, "model", None)
+    return ClosedLoopResult(time=np.arange(steps) * dt, outputs=np.array(outs),
+                            inputs=np.array(ins), controller_time=times, status=status,
+                            fallback=fallback, dt=float(dt), label=label, limits=limits,
+                            counters=counters, output_names=names,
+                            input_names=tuple(getattr(model, "input_names", ()) or ()),
+                            gust=None if g is None else _padded(g, steps))
+
+
+def _padded(g: np.ndarray, steps: int) -> np.ndarray:
+    out = np.zeros((steps, g.shape[1]))
+    k = min(steps, len(g))
+    out[:k] = g[:k]
+    return out
+

@@ -1,0 +1,341 @@
+"""Benchmark: MPC controller time per closed-loop step, every backend and the peers, same QP.
+
+Case (issue 8, thesis fig 6.16): an 8-state, 1-input model -- the seeded synthetic lightly
+damped modal system of :func:`aeroctrl.sim.synthetic.modal_model` (4 modes between 1.5 and 12
+Hz, damping 0.5-3 %, a gust input, dt = 1.633 ms as in thesis table 6.3) standing in for the
+Goland ROM of order 8 until the ROM is available -- under the 20 m '1 - cos' design gust
+(17.07 m/s at 140 m/s), 551 steps (0.9 s) from rest, full-state feedback on the same linear
+plant. Unit weights on the states and the input, terminal weight from the DARE, ``|u| <= 10
+deg``: the LQR saturates during the gust and the MPC's constraints become active, as in thesis
+fig 6.11. Horizons H = 10, 20, 40, 60, 80, 100.
+
+Timed: the Python call ``u = controller.step(x)`` in the closed loop (:func:`time.perf_counter`
+around it, garbage collector off in the timed loops), after a warm-up run of the same
+controller; min / median / p99 / max over every step of ``repeats`` runs. Alongside the time,
+each case reports the largest error of its first move against the exact solution of the same
+QP at the same state (aeroctrl's ``fast`` solver, verified against cvxpy + Clarabel in the
+tests) and the closed-loop peak outputs. Peers (``mpc_peers.py``) run in the same process, on
+the same QP, one after the other with our backends.
+
+The machine is shared; the load average is recorded before and after each case. Run:
+
+    python studies/benchmarks/bench_mpc.py          # writes results/mpc.json and mpc.png
+    aeroctrl bench mpc [--quick] [--no-peers] [--json]
+"""
+
+from __future__ import annotations
+
+import gc
+import os
+import platform
+import sys
+import time
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from aeroctrl.io import write_json_atomic
+
+HERE = Path(__file__).resolve().parent
+RESULTS = HERE / "results" / "mpc.json"
+FIGURE = HERE / "results" / "mpc.png"
+HORIZONS = (10, 20, 40, 60, 80, 100)
+BACKENDS = (("fast", {}), ("osqp", {}), ("osqp_sparse", {}), ("casadi", {"solver": "qpoases"}),
+            ("casadi", {"solver": "daqp"}))
+THESIS = {"horizon": 60, "mean_ms": 1.31, "max_ms": 2.9,
+          "solver": "muAO-MPC generated C (augmented Lagrangian, fixed iterations)",
+          "cpu": "2.93 GHz Core i7, single thread (2016)"}
+
+
+def _stats(x: list[float] | np.ndarray, scale: float = 1e6) -> dict[str, float]:
+    a = np.asarray(x, dtype=float) * scale
+    return {"min": float(a.min()), "median": float(np.median(a)),
+            "p99": float(np.percentile(a, 99)), "max": float(a.max()), "mean": float(a.mean())}
+
+
+def case_model(seed: int = 3) -> Any:
+    """The benchmark model (8 states; inputs [u, gust]; 2 outputs)."""
+    from aeroctrl.sim.synthetic import modal_model
+
+    return modal_model(4, seed=seed)
+
+
+def _gust(model: Any, steps: int) -> np.ndarray:
+    from aeroctrl.sim.synthetic import one_minus_cosine
+
+    return one_minus_cosine(steps, model.dt, 20.0, 140.0, 17.07, start_s=0.02)
+
+
+def _mpc(model: Any, horizon: int, backend: str = "fast", options: dict | None = None) -> Any:
+    from aeroctrl.control import MPC
+
+    return MPC(model, Q=1.0, R=1.0, H=horizon, u_max=np.radians(10.0), disturbance_inputs=[1],
+               backend=backend, backend_options=options or {})
+
+
+def closed_loop(step: Any, model: Any, gust: np.ndarray, exact: Any, u_max: float,
+                reset: Any = None) -> dict[str, Any]:
+    """One timed closed-loop run of ``step(x) -> u``; errors against ``exact(x) -> u``."""
+    from aeroctrl.sim import LinearPlant
+
+    plant = LinearPlant(model, disturbance=gust[:, None], disturbance_inputs=[1])
+    plant.reset()
+    if reset is not None:
+        reset()
+    steps = len(gust)
+    times = np.zeros(steps)
+    errors = np.zeros(steps)
+    ys = np.zeros((steps, model.n_outputs))
+    us = np.zeros(steps)
+    y = np.zeros(model.n_outputs)
+    gc_was = gc.isenabled()
+    gc.disable()
+    try:
+        for k in range(steps):
+            x = plant.state
+            t0 = time.perf_counter()
+            u = step(x)
+            t1 = time.perf_counter()
+            times[k] = t1 - t0
+            u = np.clip(np.asarray(u, float).reshape(-1), -u_max, u_max)
+            errors[k] = abs(u[0] - exact(x))
+            ys[k], us[k] = y, u[0]
+            y = plant.step(u)
+    finally:
+        if gc_was:
+            gc.enable()
+    return {"times": times, "errors": errors, "outputs": ys, "inputs": us}
+
+
+def _exact_solver(model: Any, horizon: int) -> Any:
+    ref = _mpc(model, horizon)
+    th = ref.theta(np.zeros(model.n_states))
+    lay = ref.problem.layout
+
+    def exact(x: np.ndarray) -> float:
+        th[lay.x] = x
+        ref.backend.reset()
+        st = ref.backend.solve(th, False)
+        assert st == 0
+        return float(ref.backend.x[0])
+
+    return exact
+
+
+def _run_case(name: str, step: Any, reset: Any, model: Any, gust: np.ndarray, exact: Any,
+              repeats: int, warm_steps: int, u_max: float) -> dict[str, Any]:
+    closed_loop(step, model, gust[:warm_steps], exact, u_max, reset)  # warm-up
+    load0 = os.getloadavg()[0]
+    runs = [closed_loop(step, model, gust, exact, u_max, reset) for _ in range(repeats)]
+    load1 = os.getloadavg()[0]
+    times = np.concatenate([r["times"] for r in runs])
+    errors = np.concatenate([r["errors"] for r in runs])
+    last = runs[-1]
+    return {"times": times, "errors": errors, "outputs": last["outputs"],
+            "inputs": last["inputs"], "load": (load0, load1)}
+
+
+def run(quick: bool = False, peers: bool = True, progress: bool = False) -> dict[str, Any]:
+    """Run the benchmark; returns the JSON-ready result (DESIGN.md ``bench`` format)."""
+    from aeroctrl.control import LQR
+    from aeroctrl.control.backends.fast import warm_up
+    from aeroctrl.sim import LinearPlant, ZeroInput, run_closed_loop, state_feedback
+
+    t_warm = time.perf_counter()
+    warm_up()
+    jit_s = time.perf_counter() - t_warm
+    horizons = (10, 60) if quick else HORIZONS
+    steps = 150 if quick else 551
+    repeats = 1 if quick else 3
+    dompc_steps = 40 if quick else 551
+    model = case_model()
+    gust = _gust(model, steps)
+    u_max = float(np.radians(10.0))
+    plant = LinearPlant(model, disturbance=gust[:, None], disturbance_inputs=[1])
+    ol = run_closed_loop(plant, ZeroInput(1), steps, measure=state_feedback())
+    lqr = LQR(model, Q=1.0, R=1.0, u_max=u_max, disturbance_inputs=[1])
+    lq = run_closed_loop(plant, lqr, steps, measure=state_feedback())
+    peak_ol = np.abs(ol.outputs).max(axis=0)
+    params = {"states": 8, "inputs": 1, "u_max_deg": 10.0, "steps": steps,
+              "sample_time_s": model.dt}
+    cases: list[dict[str, Any]] = []
+    perf: dict[str, Any] = {"open_loop_peak_outputs": peak_ol.tolist(),
+                            "lqr_peak_outputs_vs_open_loop":
+                                (np.abs(lq.outputs).max(axis=0) / peak_ol).tolist(),
+                            "lqr_saturation_steps": int(lqr.counters.saturated)}
+    peer_status: dict[str, str] = {}
+    load_start = os.getloadavg()
+    t_run = time.perf_counter()
+    for h in horizons:
+        exact = _exact_solver(model, h)
+        entries = []
+        for backend, opts in BACKENDS:
+            mpc = _mpc(model, h, backend, opts)
+            label = backend if backend != "casadi" else f"casadi ({opts['solver']})"
+            entries.append((f"aeroctrl {label}", mpc.step, mpc.reset, False, steps, repeats,
+                            mpc))
+        if peers:
+            from mpc_peers import make_peers
+
+            base = _mpc(model, h)
+            peer_objs, missing = make_peers(base, include_dompc=True)
+            peer_status.update(missing)
+            for p in peer_objs:
+                is_dompc = p.name.startswith("do-mpc")
+                n_steps = dompc_steps if is_dompc else steps
+                entries.append((f"{p.name} {p.version}", p.step, None, True, n_steps,
+                                1 if is_dompc else repeats, None))
+        for name, step, reset, is_peer, n_steps, reps, mpc in entries:
+            if progress:
+                print(f"  H = {h:3d}  {name}", file=sys.stderr, flush=True)
+            g = gust[:n_steps]
+            r = _run_case(name, step, reset, model, g, exact, reps, min(30, n_steps), u_max)
+            case = {"name": f"{name} (H = {h})", **_stats(r["times"]), "unit": "us",
+                    "peer": is_peer, "horizon": h, **params, "steps": n_steps,
+                    "repeats": reps, "samples": int(r["times"].size),
+                    "first_move_error_max_rad": float(r["errors"].max()),
+                    "first_move_error_median_rad": float(np.median(r["errors"])),
+                    "deadline_misses": int(np.sum(r["times"] > model.dt)),
+                    "load_average_1min": list(r["load"]),
+                    "peak_outputs_vs_open_loop": (np.abs(r["outputs"]).max(axis=0)
+                                                  / peak_ol).tolist(),
+                    "peak_input_deg": float(np.degrees(np.abs(r["inputs"]).max()))}
+            if mpc is not None:
+                case["solver_failures"] = int(mpc.counters.solver_failures)
+                case["saturated_steps"] = int(mpc.counters.saturated)
+            cases.append(case)
+    total = time.perf_counter() - t_run
+    load_end = os.getloadavg()
+    _speedups(cases)
+    result: dict[str, Any] = {
+        "benchmark": "mpc", "cases": cases, "thesis": THESIS, "performance": perf,
+        "jit_warmup_s": jit_s, "total_s": total,
+        "load_average": {"start": list(load_start), "end": list(load_end)},
+        "model": "seeded synthetic 8-state modal model (aeroctrl.sim.synthetic.modal_model, "
+                 "4 modes, seed 3), inputs [flap, gust], unit state and input weights, DARE "
+                 "terminal weight, |u| <= 10 deg, 20 m 1-cos gust of 17.07 m/s at 140 m/s",
+        "timing": "perf_counter around the Python call controller.step(x) in closed loop, "
+                  "GC off, after a warm-up run",
+        "machine": {"python": sys.version.split()[0], "platform": platform.platform(),
+                    "cpus": os.cpu_count()},
+        "peer_status": peer_status or "ok",
+    }
+    return result
+
+
+def _speedups(cases: list[dict[str, Any]]) -> None:
+    """Ratio of the best peer's median and p99 to the fast backend's, per horizon."""
+    for c in cases:
+        if c["name"].startswith("aeroctrl fast"):
+            peers = [p for p in cases if p["peer"] and p["horizon"] == c["horizon"]]
+            if peers:
+                best = min(peers, key=lambda p: p["median"])
+                c["fastest_peer"] = best["name"]
+                c["speedup_vs_fastest_peer_median"] = best["median"] / c["median"]
+                c["speedup_vs_fastest_peer_p99"] = min(p["p99"] for p in peers) / c["p99"]
+
+
+def write_json(result: dict[str, Any], path: Path = RESULTS) -> None:
+    """Write the results atomically (temporary file, then rename)."""
+    write_json_atomic(path, result)
+
+
+def format_table(result: dict[str, Any]) -> str:
+    rows = [f"{'case':52s} {'min':>9s} {'median':>9s} {'p99':>9s} {'max':>9s} unit  "
+            f"{'|du0| max':>9s}"]
+    for c in result["cases"]:
+        rows.append(f"{c['name']:52s} {c['min']:9.1f} {c['median']:9.1f} {c['p99']:9.1f} "
+                    f"{c['max']:9.1f} {c['unit']:4s}  {c['first_move_error_max_rad']:9.1e}")
+    # side by side: median / p99 per H
+    names = []
+    for c in result["cases"]:
+        base = c["name"].rsplit(" (H = ", 1)[0]
+        if base not in names:
+            names.append(base)
+    hs = sorted({c["horizon"] for c in result["cases"]})
+    rows.append("")
+    rows.append("median / p99 (us) per horizon")
+    rows.append(f"{'':40s}" + "".join(f"{'H=' + str(h):>16s}" for h in hs))
+    for nm in names:
+        line = f"{nm[:40]:40s}"
+        for h in hs:
+            c = next((c for c in result["cases"] if c["horizon"] == h
+                      and c["name"].rsplit(" (H = ", 1)[0] == nm), None)
+            cell = f"{c['median']:.1f}/{c['p99']:.1f}" if c else "-"
+            line += f"{cell:>16s}"
+        rows.append(line)
+    for c in result["cases"]:
+        if "speedup_vs_fastest_peer_median" in c:
+            rows.append(f"H = {c['horizon']}: fast backend "
+                        f"{c['speedup_vs_fastest_peer_median']:.1f}x (median) and "
+                        f"{c['speedup_vs_fastest_peer_p99']:.1f}x (p99) ahead of the fastest "
+                        f"peer, {c['fastest_peer']}")
+    la = result["load_average"]
+    rows.append(f"load average (1, 5, 15 min): start {la['start']}, end {la['end']}")
+    rows.append(f"thesis (muAO-MPC C code, 2016), H = 60: mean {THESIS['mean_ms']} ms, "
+                f"max {THESIS['max_ms']} ms")
+    if result.get("peer_status", "ok") != "ok":
+        rows.append(str(result["peer_status"]))
+    return "\n".join(rows)
+
+
+def plot(result: dict[str, Any], path: Path = FIGURE) -> Path:
+    """Figure like thesis fig 6.16 (controller time against closed-loop performance, per H,
+    fast backend) and the median / p99 of every backend and peer against H."""
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    cases = result["cases"]
+    fig, (ax1, ax2) = plt.subplots(1, 2, figsize=(12, 4.8))
+    fast = [c for c in cases if c["name"].startswith("aeroctrl fast")]
+    for c in fast:
+        xv = c["peak_outputs_vs_open_loop"][0]
+        ax1.errorbar([xv], [c["median"]], yerr=[[c["median"] - c["min"]],
+                                                [c["max"] - c["median"]]],
+                     fmt="o", capsize=4, label=f"H = {c['horizon']}")
+        ax1.plot([xv], [c["p99"]], "k_", ms=12)
+    ax1.set_yscale("log")
+    ax1.set_xlabel("normalised peak |y0| (closed loop / open loop)")
+    ax1.set_ylabel("controller time per step [us]")
+    ax1.set_title("aeroctrl fast backend: min / median / max, p99 (bar)")
+    ax1.legend(fontsize=8)
+    names = []
+    for c in cases:
+        base = c["name"].rsplit(" (H = ", 1)[0]
+        if base not in names:
+            names.append(base)
+    for nm in names:
+        cs = sorted((c for c in cases if c["name"].rsplit(" (H = ", 1)[0] == nm),
+                    key=lambda c: c["horizon"])
+        h = [c["horizon"] for c in cs]
+        style = "--" if cs[0]["peer"] else "-"
+        line, = ax2.plot(h, [c["median"] for c in cs], style, marker="o", label=nm)
+        ax2.plot(h, [c["p99"] for c in cs], style, marker="v", color=line.get_color(),
+                 alpha=0.5, lw=0.8)
+    ax2.axhline(THESIS["mean_ms"] * 1e3, color="k", ls=":", lw=0.8)
+    ax2.text(10, THESIS["mean_ms"] * 1e3 * 1.1, "thesis H = 60 mean (2016)", fontsize=7)
+    ax2.set_yscale("log")
+    ax2.set_xlabel("horizon H")
+    ax2.set_ylabel("controller time per step [us] (o median, v p99)")
+    ax2.set_title("every backend (solid) and peer (dashed), same QP")
+    ax2.legend(fontsize=6, loc="upper left")
+    la = result["load_average"]["start"]
+    fig.suptitle(f"MPC timing, 8 states, |u| <= 10 deg (load average at start {la[0]:.2f})")
+    fig.tight_layout()
+    path.parent.mkdir(parents=True, exist_ok=True)
+    fig.savefig(path, dpi=120)
+    plt.close(fig)
+    return path
+
+
+if __name__ == "__main__":
+    sys.path.insert(0, str(HERE))
+    quick = "--quick" in sys.argv
+    res = run(quick=quick, peers="--no-peers" not in sys.argv, progress=sys.stderr.isatty())
+    if not quick:
+        write_json(res)
+        plot(res)
+    print(format_table(res))

@@ -1,0 +1,167 @@
+"""Peer MPC implementations for the timing benchmark (other projects' code, ``peer: true``).
+
+Each peer solves the same condensed QP as aeroctrl's backends -- the 8-state model, unit state
+and input weights, terminal weight from the DARE, ``|u| <= 10 deg`` over the horizon -- and is
+used the way its documentation shows, set up once and updated per step:
+
+* ``OSQPPlain``: OSQP on the condensed QP with its default settings (eps 1e-3, no polishing,
+  its own warm start), ``update(q=...)`` per step;
+* ``CvxpyOSQP``: cvxpy with the state as a ``Parameter`` (DPP: compiled once), solved by OSQP
+  with cvxpy's defaults and ``warm_start=True``;
+* ``DAQPCondensed``: DAQP's ``Model`` (set up once, ``update(f=...)``, warm-started from the
+  previous active set), simple bounds;
+* ``DoMPC``: do-mpc's discrete-time MPC with the same stage and terminal costs and bounds
+  (IPOPT through CasADi, as do-mpc builds it).
+
+Every ``step(x) -> u`` is one Python call, like ``MPC.step``. Never imported by the library.
+"""
+
+from __future__ import annotations
+
+import warnings
+from typing import Any
+
+import numpy as np
+import scipy.sparse as sp
+
+
+class OSQPPlain:
+    """OSQP on the condensed QP, default settings."""
+
+    name = "OSQP (plain, defaults)"
+
+    def __init__(self, hess: np.ndarray, gx: np.ndarray, u_max: float) -> None:
+        import osqp
+
+        nv = hess.shape[0]
+        self.gx = gx
+        self.u_max = u_max
+        self.solver = osqp.OSQP()
+        self.solver.setup(sp.triu(sp.csc_matrix(hess), format="csc"), np.zeros(nv),
+                          sp.identity(nv, format="csc"), np.full(nv, -u_max),
+                          np.full(nv, u_max), verbose=False)
+        self.version = osqp.__version__
+
+    def step(self, x: np.ndarray) -> np.ndarray:
+        self.solver.update(q=self.gx @ x)
+        res = self.solver.solve(raise_error=False)
+        return np.clip(res.x[:1], -self.u_max, self.u_max)
+
+
+class CvxpyOSQP:
+    """cvxpy, parametrised in the state, solved by OSQP."""
+
+    name = "cvxpy (parametrised, OSQP)"
+
+    def __init__(self, hess: np.ndarray, gx: np.ndarray, u_max: float) -> None:
+        import cvxpy as cp
+
+        nv, n = gx.shape
+        self.x0 = cp.Parameter(n)
+        self.u = cp.Variable(nv)
+        cost = 0.5 * cp.quad_form(self.u, cp.psd_wrap(hess)) + (gx @ self.x0) @ self.u
+        self.problem = cp.Problem(cp.Minimize(cost), [self.u <= u_max, self.u >= -u_max])
+        assert self.problem.is_dpp()
+        self.u_max = u_max
+        self.version = cp.__version__
+        self._cp = cp
+
+    def step(self, x: np.ndarray) -> np.ndarray:
+        self.x0.value = x
+        self.problem.solve(solver=self._cp.OSQP, warm_start=True)
+        return np.clip(self.u.value[:1], -self.u_max, self.u_max)
+
+
+class DAQPCondensed:
+    """DAQP's workspace on the condensed QP (simple bounds), warm-started."""
+
+    name = "DAQP (condensed)"
+
+    def __init__(self, hess: np.ndarray, gx: np.ndarray, u_max: float) -> None:
+        import daqp
+
+        nv = hess.shape[0]
+        self.gx = gx
+        self.model = daqp.Model()
+        exit_flag, _ = self.model.setup(np.ascontiguousarray(hess), np.zeros(nv),
+                                        np.zeros((0, nv)), np.full(nv, u_max),
+                                        np.full(nv, -u_max), np.zeros(nv, dtype=np.int32))
+        if exit_flag < 0:
+            raise RuntimeError(f"DAQP setup failed ({exit_flag})")
+        self.version = _version("daqp")
+
+    def step(self, x: np.ndarray) -> np.ndarray:
+        self.model.update(f=self.gx @ x)
+        sol, _, _, _ = self.model.solve()
+        return sol[:1]
+
+
+class DoMPC:
+    """do-mpc on the same discrete-time model, costs and bounds (IPOPT)."""
+
+    name = "do-mpc (IPOPT)"
+
+    def __init__(self, a: np.ndarray, b: np.ndarray, q: np.ndarray, r: float, p: np.ndarray,
+                 horizon: int, dt: float, u_max: float) -> None:
+        import casadi as ca
+
+        with warnings.catch_warnings():
+            warnings.simplefilter("ignore")
+            import do_mpc
+
+        n = a.shape[0]
+        model = do_mpc.model.Model("discrete")
+        xs = model.set_variable("_x", "x", (n, 1))
+        us = model.set_variable("_u", "u", (1, 1))
+        model.set_rhs("x", ca.DM(a) @ xs + ca.DM(b) @ us)
+        model.setup()
+        ctl = do_mpc.controller.MPC(model)
+        ctl.settings.n_horizon = horizon
+        ctl.settings.t_step = dt
+        ctl.settings.store_full_solution = False
+        ctl.settings.supress_ipopt_output()
+        ctl.set_objective(lterm=ca.mtimes([xs.T, ca.DM(q), xs]) + r * us**2,
+                          mterm=ca.mtimes([xs.T, ca.DM(p), xs]))
+        ctl.set_rterm(u=0.0)
+        ctl.bounds["lower", "_u", "u"] = -u_max
+        ctl.bounds["upper", "_u", "u"] = u_max
+        ctl.setup()
+        ctl.x0 = np.zeros((n, 1))
+        ctl.set_initial_guess()
+        self.controller = ctl
+        self.version = do_mpc.__version__
+
+    def step(self, x: np.ndarray) -> np.ndarray:
+        return np.asarray(self.controller.make_step(x.reshape(-1, 1))).ravel()
+
+
+def _version(name: str) -> str:
+    from importlib.metadata import PackageNotFoundError, version
+
+    try:
+        return version(name)
+    except PackageNotFoundError:
+        return "unknown"
+
+
+def make_peers(mpc: Any, include_dompc: bool) -> tuple[list[Any], dict[str, str]]:
+    """The peers on the QP of an aeroctrl ``MPC`` (box bounds only), and the ones that could
+    not be built with the reason."""
+    qp, lay = mpc.qp, mpc.problem.layout
+    hess = np.asarray(qp.P)
+    gx = np.asarray(qp.Q)[:, lay.x]
+    u_max = float(mpc.u_max[0])
+    out, missing = [], {}
+    for cls in (OSQPPlain, CvxpyOSQP, DAQPCondensed):
+        try:
+            out.append(cls(hess, gx, u_max))
+        except ImportError as exc:
+            missing[cls.name] = f"not installed ({exc}); install the 'bench' extra"
+    if include_dompc:
+        try:
+            cm = mpc.model
+            out.append(DoMPC(cm.A, cm.B, mpc.Q, float(mpc.R[0, 0]), mpc.P, mpc.horizon, cm.dt,
+                             u_max))
+        except ImportError as exc:
+            missing[DoMPC.name] = f"not installed ({exc}); install the 'bench' extra"
+    return out, missing

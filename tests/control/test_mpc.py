@@ -1,0 +1,200 @@
+"""MPC: LQR equivalence without active constraints, hard limits, anticipation, every backend
+against the reference QP solution (cvxpy + Clarabel)."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+
+from aeroctrl.control import LQR, MPC, Status
+from aeroctrl.sim import LinearPlant, ZeroInput, run_closed_loop, state_feedback
+from aeroctrl.sim.synthetic import modal_model, one_minus_cosine
+
+U_MAX = np.radians(10.0)
+
+BACKENDS = ["fast", "osqp", "osqp_sparse", "casadi"]
+
+
+@pytest.mark.parametrize("H", [1, 2, 10, 60, 100])
+def test_unconstrained_mpc_equals_lqr_for_any_horizon(modal, H):
+    lqr = LQR(modal, Q=1.0, R=0.7, disturbance_inputs=[1])
+    # bounds present but inactive for these small states
+    mpc = MPC(modal, Q=1.0, R=0.7, H=H, u_max=U_MAX, disturbance_inputs=[1])
+    rng = np.random.default_rng(H)
+    for _ in range(5):
+        x = rng.standard_normal(8) * 1e-4
+        u_lqr = -lqr.K @ x
+        u = mpc.solve_plan(mpc.theta(x, u_prev=np.zeros(1)))[0][0]
+        assert np.abs(u - u_lqr).max() <= 1e-8 * np.abs(u_lqr).max()
+
+
+@pytest.mark.parametrize("backend", ["fast", "casadi", "osqp"])
+def test_output_weighted_mpc_equals_lqr_with_cross_terms(aerofoil_model, backend):
+    # the aerofoil's standard form has D != 0, so the stage cost has a cross term S = C'QyD
+    lqr = LQR(aerofoil_model, Qy=[1.0, 4.0], R=0.1, disturbance_inputs=[1])
+    mpc = MPC(aerofoil_model, Qy=[1.0, 4.0], R=0.1, H=15, disturbance_inputs=[1],
+              backend=backend)
+    rng = np.random.default_rng(7)
+    x = rng.standard_normal(mpc.model.n) * 1e-3
+    u_lqr = -lqr.K @ x
+    u = mpc.solve_plan(mpc.theta(x))[0][0]
+    if backend == "osqp":  # an iterative solver: equal to its tolerance (1e-7 relative)
+        assert np.abs(u - u_lqr).max() <= 1e-8
+    else:
+        assert np.abs(u - u_lqr).max() <= 1e-8 * np.abs(u_lqr).max()
+
+
+def _gust_case(steps=300, amplitude=17.07):
+    m = modal_model(4, seed=3)
+    g = one_minus_cosine(steps, m.dt, 20.0, 140.0, amplitude, start_s=0.02)
+    return m, g, LinearPlant(m, disturbance=g[:, None], disturbance_inputs=[1])
+
+
+def _quadratic_cost(res_x, res_u, R=1.0):
+    return float(np.sum(res_x**2) + R * np.sum(res_u**2))
+
+
+def test_hard_limits_hold_saturated_lqr_saturates_and_mpc_anticipates():
+    m, g, plant = _gust_case()
+    steps = len(g)
+    lqr_free = LQR(m, Q=1.0, R=1.0, disturbance_inputs=[1])
+    free = run_closed_loop(plant, lqr_free, steps, measure=state_feedback())
+    assert np.abs(free.inputs).max() > 1.5 * U_MAX  # the gust asks for more than the flap has
+    lqr = LQR(m, Q=1.0, R=1.0, u_max=U_MAX, disturbance_inputs=[1])
+    mpc = MPC(m, Q=1.0, R=1.0, H=60, u_max=U_MAX, disturbance_inputs=[1])
+    runs = {}
+    for name, ctrl in (("lqr", lqr), ("mpc", mpc)):
+        xs = []
+
+        def measure(p, y, xs=xs):
+            xs.append(p.state)
+            return p.state
+
+        res = run_closed_loop(plant, ctrl, steps, measure=measure)
+        runs[name] = (res, np.array(xs))
+    res_l, x_l = runs["lqr"]
+    res_m, x_m = runs["mpc"]
+    assert np.abs(res_m.inputs).max() <= U_MAX * (1 + 1e-12)
+    assert lqr.counters.saturated > 0 and mpc.counters.solver_failures == 0
+    # the MPC plans with the limit: a lower realised cost than the clipped LQR
+    assert _quadratic_cost(x_m, res_m.inputs) < _quadratic_cost(x_l, res_l.inputs)
+    # and it leaves the limit earlier than the LQR, which stays saturated until the state
+    # has grown (anticipation of the constraint)
+    on_l = np.abs(np.abs(res_l.inputs[:, 0]) - U_MAX) < 1e-9
+    on_m = np.abs(np.abs(res_m.inputs[:, 0]) - U_MAX) < 1e-9
+    assert on_m.sum() < on_l.sum()
+
+
+def test_rate_limits_hold_from_the_first_step():
+    m, g, plant = _gust_case(200)
+    rate = np.radians(60.0)
+    mpc = MPC(m, Q=1.0, R=1.0, H=30, u_max=U_MAX, rate_max=rate, disturbance_inputs=[1])
+    res = run_closed_loop(plant, mpc, 200, measure=state_feedback())
+    du = np.diff(np.vstack([np.zeros((1, 1)), res.inputs]), axis=0)
+    assert np.abs(du).max() <= rate * m.dt * (1 + 1e-12)
+    assert np.abs(du).max() >= rate * m.dt * (1 - 1e-9)  # and they are active
+    lqr = LQR(m, Q=1.0, R=1.0, u_max=U_MAX, rate_max=rate, disturbance_inputs=[1])
+    res_l = run_closed_loop(plant, lqr, 200, measure=state_feedback())
+    du_l = np.diff(np.vstack([np.zeros((1, 1)), res_l.inputs]), axis=0)
+    assert np.abs(du_l).max() <= rate * m.dt * (1 + 1e-12)
+
+
+def _random_problem(seed):
+    """A seeded random MPC problem with box, rate, soft-output and terminal constraints."""
+    rng = np.random.default_rng(seed)
+    m = modal_model(int(rng.integers(2, 5)), seed=seed, n_outputs=2)
+    n = m.n_states
+    kw = dict(Q=rng.uniform(0.1, 2.0, n), R=rng.uniform(0.05, 2.0), H=int(rng.integers(5, 16)),
+              Qy=rng.uniform(0.0, 3.0, 2), u_max=np.radians(rng.uniform(0.5, 3)),
+              rate_max=np.radians(rng.uniform(20, 200)), y_max=0.02, y_min=-0.03,
+              disturbance_inputs=[1], preview=True)
+    if seed % 2:
+        kw["terminal_set"] = np.vstack([np.eye(n), -np.eye(n)]) / 2.0
+    return m, kw
+
+
+def _thetas(mpc, rng, count):
+    n = mpc.model.n
+    out = []
+    for k in range(count):
+        x = rng.standard_normal(n) * 10.0 ** rng.uniform(-2, -0.5)
+        u_prev = rng.uniform(-1, 1, 1) * mpc.u_max
+        w = rng.standard_normal((mpc.horizon, 1)) * (k % 2)
+        out.append(mpc.theta(x, preview=w, u_prev=u_prev))
+    return out
+
+
+def _compare(mpc_ref, thetas, backends, model, kw, first_tol=1e-6, obj_tol=1e-8):
+    """Every backend against the reference: first move and objective on the feasible
+    problems; the fast backend reports the infeasible ones as infeasible too."""
+    refs, feasible = [], []
+    fast = MPC(model, **kw)
+    for th in thetas:
+        plan, st = mpc_ref.solve_plan(th)
+        if st == Status.INFEASIBLE:
+            assert fast.solve_plan(th)[1] == Status.INFEASIBLE
+            continue
+        assert st == 0
+        refs.append((plan, mpc_ref.cost(plan, th)))
+        feasible.append(th)
+    assert feasible
+    thetas = feasible
+    worst = {}
+    for name in backends:
+        mpc = MPC(model, backend=name, **kw)
+        e_u, e_j = 0.0, 0.0
+        for th, (plan_r, j_r) in zip(thetas, refs, strict=True):
+            plan, st = mpc.solve_plan(th)
+            assert st == 0, name
+            e_u = max(e_u, float(np.abs(plan[0] - plan_r[0]).max()))
+            e_j = max(e_j, abs(mpc.cost(plan, th) - j_r) / abs(j_r))
+        worst[name] = (e_u, e_j)
+        assert e_u <= first_tol, (name, e_u)
+        assert e_j <= obj_tol, (name, e_j)
+    return worst
+
+
+@pytest.mark.parametrize("seed", [0, 1, 2, 3])
+def test_backends_match_the_reference_qp_on_random_problems(seed):
+    model, kw = _random_problem(seed)
+    ref = MPC(model, backend="reference", **kw)
+    thetas = _thetas(ref, np.random.default_rng(100 + seed), 6)
+    # most of the problems have active constraints
+    fast = MPC(model, **kw)
+    active = 0
+    for th in thetas:
+        fast.backend.reset()
+        if fast.backend.solve(th, False) == 0:
+            active += int(fast.backend.working_set.size > 0)
+    assert active >= 2
+    _compare(ref, thetas, BACKENDS, model, kw)
+
+
+def test_backends_match_the_reference_qp_on_the_aerofoil(aerofoil_model):
+    kw = dict(Qy=[1.0, 10.0], R=0.01, H=12, u_max=np.radians(2.0), rate_max=np.radians(100.0),
+              y_max=0.05, disturbance_inputs=[1], preview=True)
+    ref = MPC(aerofoil_model, backend="reference", **kw)
+    rng = np.random.default_rng(5)
+    n = ref.model.n
+    thetas = [ref.theta(rng.standard_normal(n) * 0.02, preview=np.full((12, 1), 0.01 * k),
+                        u_prev=np.radians([0.5 * k])) for k in range(4)]
+    _compare(ref, thetas, BACKENDS + ["casadi"], aerofoil_model, kw)
+
+
+def test_casadi_plugins_agree(modal):
+    kw = dict(Q=1.0, R=0.3, H=20, u_max=U_MAX, rate_max=np.radians(200), disturbance_inputs=[1])
+    fast = MPC(modal, **kw)
+    rng = np.random.default_rng(11)
+    for solver in ("qpoases", "daqp"):
+        mpc = MPC(modal, backend="casadi", backend_options={"solver": solver}, **kw)
+        for _ in range(3):
+            th = fast.theta(rng.standard_normal(8) * 0.05, u_prev=[0.05])
+            a, _ = fast.solve_plan(th)
+            b, st = mpc.solve_plan(th)
+            assert st == 0
+            assert np.abs(a - b).max() < 1e-7
+
+
+def test_open_loop_is_zero_input(modal):
+    res = run_closed_loop(LinearPlant(modal, disturbance_inputs=[1]), ZeroInput(1), 5)
+    assert np.all(res.inputs == 0)
