@@ -1,0 +1,268 @@
+"""What the dense and the large-scale balanced reductions share.
+
+Both reduce the *standard form* of a discrete-time model (:meth:`DiscreteLTI.standard`)::
+
+    xi[n+1] = A xi[n] + B u[n],     y[n] = C xi[n] + D u[n]
+
+which for a model with inputs at the next step (the linearised UVLM, thesis eq 2.32) has the
+state ``xi = x - E^-1 B_d u`` (``B_d`` the descriptor input matrix), ``A = E^-1 F``,
+``B = A E^-1 B_d`` and ``D = D_d + C E^-1 B_d``; both forms share one transfer function. The
+reduced model is explicit with inputs at the current step.
+
+A balanced basis is a pair ``V, W`` ``(n, r)`` with ``W^T V = I`` (square-root method:
+``V = L_c Z_r S_r^-1/2``, ``W = L_o U_r S_r^-1/2`` from ``L_o^T L_c = U S Z^T``, the Gramians
+being ``P = L_c L_c^T`` and ``Q = L_o L_o^T``). From it:
+
+* truncation: ``A_r = W^T A V``, ``B_r = W^T B``, ``C_r = C V``, ``D_r = D``;
+* residualisation (singular perturbation, thesis eqs 6.2-6.3): the discarded balanced states
+  are held at their steady state, ``x2[n+1] = x2[n]``. With ``X = (I - A)^-1 V``,
+  ``Y = (I - A)^-1 B`` and ``S = W^T X`` this is::
+
+      A_r = I - S^-1,   B_r = S^-1 W^T Y,   C_r = C X S^-1,   D_r = D + C Y - C X S^-1 W^T Y
+
+  which is eq 6.2-6.3's ``A11 + A12 (I - A22)^-1 A21`` etc. written in the full coordinates (the
+  discarded subspace is ``null(W^T)``, spanned by the discarded balanced directions), needing
+  only solves with ``I - A`` -- so it works unchanged for large descriptor models, where
+  ``(I - A)^-1 = (E - F)^-1 E``. The steady-state gain is the full model's exactly:
+  ``C_r (I - A_r)^-1 B_r + D_r = C (I - A)^-1 B + D`` (eq 6.3). For a numerically non-minimal
+  model the near-zero-HSV directions are residualised too, so the identity holds whatever the
+  order.
+
+The :class:`Projection` maps states both ways: ``x_r = W^T xi`` and, for the residualised
+model, ``xi ~ V x_r + V_u u`` (the discarded states' quasi-steady value).
+"""
+
+from __future__ import annotations
+
+from collections.abc import Callable
+from dataclasses import dataclass, field
+from typing import Any, NamedTuple
+
+import numpy as np
+import scipy.linalg as sla
+
+from ..errors import AeroctrlError
+from ..lti import DiscreteLTI
+
+METHODS = ("residualise", "truncate")
+
+
+class RomWarning(UserWarning):
+    """Something was done that the caller should know about (unstable poles kept exactly, the
+    order capped at the numerically minimal order)."""
+
+
+class ReductionError(AeroctrlError, ValueError):
+    """A model cannot be reduced as asked (order below the number of unstable poles, an
+    unstable model given to the large-scale method, an impulse response that does not decay)."""
+
+
+@dataclass(frozen=True)
+class Projection:
+    """How a reduced model's state relates to the full model's.
+
+    Attributes
+    ----------
+    V
+        ``(n, r)`` lift: ``xi ~ V x_r (+ V_u u)``. For truncation the balanced basis; for
+        residualisation ``(I - A)^-1 V_bal S^-1`` (the kept states with the discarded ones at
+        their quasi-steady value).
+    W
+        ``(n, r)`` restriction: ``x_r = W^T xi``; ``W^T V = I``.
+    input_lift
+        ``(n, m)`` ``V_u`` of a residualised model (``None`` for truncation).
+    input_offset
+        ``(n, m)`` ``E^-1 B_d`` for a model with inputs at the next step, whose state is
+        ``x = xi + E^-1 B_d u`` (``None`` otherwise).
+    method
+        ``"residualise"`` or ``"truncate"``.
+    algorithm
+        ``"dense"`` or ``"lowrank"``.
+    n_unstable
+        Unstable poles kept exactly (the first ``n_unstable`` reduced states, upper Schur form).
+    info
+        Diagnostics: HSV error estimate, steps, capping, timings, ...
+    """
+
+    V: np.ndarray
+    W: np.ndarray
+    input_lift: np.ndarray | None
+    input_offset: np.ndarray | None
+    method: str
+    algorithm: str
+    n_unstable: int = 0
+    info: dict[str, Any] = field(default_factory=dict)
+
+    @property
+    def order(self) -> int:
+        return self.V.shape[1]
+
+    @property
+    def n_states(self) -> int:
+        return self.V.shape[0]
+
+    def reduce_state(self, x: np.ndarray, u: np.ndarray | None = None) -> np.ndarray:
+        """Reduced state ``W^T (x - E^-1 B_d u)`` of full states ``x`` ``(n,)`` or ``(n, k)``;
+        ``u`` ``(m,)`` or ``(m, k)`` is the input at the same step (needed only for a model
+        with inputs at the next step)."""
+        x = np.asarray(x, dtype=float)
+        if self.input_offset is not None and u is not None:
+            x = x - self.input_offset @ np.asarray(u, dtype=float)
+        return self.W.T @ x
+
+    def full_state(self, x_r: np.ndarray, u: np.ndarray | None = None) -> np.ndarray:
+        """Approximate full state ``V x_r + (V_u + E^-1 B_d) u`` of reduced states ``x_r``
+        ``(r,)`` or ``(r, k)`` with the inputs ``u`` at the same step (``None``: zero)."""
+        x = self.V @ np.asarray(x_r, dtype=float)
+        if u is not None:
+            u = np.asarray(u, dtype=float)
+            for m in (self.input_lift, self.input_offset):
+                if m is not None:
+                    x = x + m @ u
+        return x
+
+
+class ReductionResult(NamedTuple):
+    """``(rom, projection, hsv)`` as returned by :func:`aeroctrl.rom.reduce`.
+
+    Attributes
+    ----------
+    rom
+        The reduced model: explicit, inputs at the current step, same ``dt``, scaling and
+        channel names as the full model.
+    projection
+        The :class:`Projection` between the full and reduced states.
+    hsv
+        Hankel singular values of the (stable part of the) full model, decreasing: all of them
+        for the dense method, the leading ones for the low-rank method.
+    """
+
+    rom: DiscreteLTI
+    projection: Projection
+    hsv: np.ndarray
+
+
+def check_method(method: str) -> str:
+    if method not in METHODS:
+        raise ValueError(f"method = {method!r}: allowed values are 'residualise', 'truncate'")
+    return method
+
+
+def check_order(order: int, n: int) -> int:
+    if int(order) != order or not 0 <= order <= n:
+        raise ValueError(f"order = {order!r}: must be an integer in [0, {n}] (the model has "
+                         f"{n} states)")
+    return int(order)
+
+
+def minimal_order(hsv: np.ndarray, n: int) -> int:
+    """Number of HSVs above ``n eps sigma_1`` (Slycot's numerically minimal order)."""
+    if hsv.size == 0 or hsv[0] <= 0:
+        return 0
+    return int(np.count_nonzero(hsv > n * np.finfo(float).eps * hsv[0]))
+
+
+def biorthogonalise(v: np.ndarray, w: np.ndarray) -> np.ndarray:
+    """``W (V^T W)^-1``: restores ``W^T V = I`` lost to round-off (``v, w`` ``(n, r)``)."""
+    if v.shape[1] == 0:
+        return w
+    return sla.solve((v.T @ w).T, w.T, check_finite=False).T
+
+
+def truncate(apply_a: Callable[[np.ndarray], np.ndarray], b: np.ndarray, c: np.ndarray,
+             d: np.ndarray, v: np.ndarray, w: np.ndarray
+             ) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
+    """Petrov-Galerkin truncation ``(W^T A V, W^T B, C V, D)``.
+
+    Parameters
+    ----------
+    apply_a
+        ``x (n, k) -> A x``.
+    b, c, d
+        ``(n, m)``, ``(p, n)``, ``(p, m)`` of the standard form.
+    v, w
+        ``(n, r)`` with ``W^T V = I``.
+    """
+    return w.T @ apply_a(v), w.T @ b, c @ v, np.array(d, dtype=float)
+
+
+def residualise(solve_i_minus_a: Callable[[np.ndarray], np.ndarray], b: np.ndarray,
+                c: np.ndarray, d: np.ndarray, v: np.ndarray, w: np.ndarray
+                ) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray, np.ndarray,
+                           np.ndarray]:
+    """Residualisation on ``span(V)`` along ``null(W^T)`` (eqs 6.2-6.3, see the module notes).
+
+    Parameters
+    ----------
+    solve_i_minus_a
+        ``r (n, k) -> (I - A)^-1 r``.
+    b, c, d
+        ``(n, m)``, ``(p, n)``, ``(p, m)`` of the standard form.
+    v, w
+        ``(n, r)`` with ``W^T V = I`` (``r = 0``: the static-gain model).
+
+    Returns
+    -------
+    a_r, b_r, c_r, d_r
+        The reduced model.
+    lift, input_lift
+        ``(n, r)`` ``X S^-1`` and ``(n, m)`` ``Y - X S^-1 W^T Y``: ``xi ~ lift x_r +
+        input_lift u``.
+    """
+    r = v.shape[1]
+    sol = np.real(np.asarray(solve_i_minus_a(np.hstack([v, b]))))
+    x, y = sol[:, :r], sol[:, r:]
+    s = w.T @ x
+    wy = w.T @ y
+    if r:
+        lu = sla.lu_factor(s, check_finite=False)
+        s_inv_wy = sla.lu_solve(lu, wy, check_finite=False)
+        a_r = np.eye(r) - sla.lu_solve(lu, np.eye(r), check_finite=False)
+        lift = sla.lu_solve(lu, x.T, trans=1, check_finite=False).T  # X S^-1
+    else:
+        s_inv_wy = np.zeros((0, b.shape[1]))
+        a_r = np.zeros((0, 0))
+        lift = np.zeros((v.shape[0], 0))
+    input_lift = y - lift @ wy
+    c_r = c @ lift
+    d_r = d + c @ input_lift
+    return a_r, s_inv_wy, c_r, d_r, lift, input_lift
+
+
+def leading_svd(h: np.ndarray, k: int, seed: int = 0, power: int = 4
+                ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """The ``k`` leading singular triplets ``h ~ U diag(s) Z^T`` of a dense matrix.
+
+    Dense LAPACK SVD when the matrix is small; otherwise a seeded randomised subspace iteration
+    (Halko, Martinsson & Tropp 2011, alg. 4.4) with ``k + max(k, 100)`` vectors and ``power``
+    steps, re-orthonormalised each time. Oversampling matters: the HSVs of the UVLM level off
+    after the first few tens, and with ``k + 20`` vectors the 20th value was off by 3e-6
+    relative; with ``k + 100`` and 4 steps the leading 50 match the dense SVD to 2e-14 (Goland
+    10 x 20 x 100 stand-in, ``H`` 1632 x 3264).
+
+    Returns
+    -------
+    u, s, z
+        ``(rows, k)``, ``(k,)`` decreasing, ``(cols, k)``.
+    """
+    rows, cols = h.shape
+    k = min(k, rows, cols)
+    width = k + max(k, 100)
+    if min(rows, cols) <= 1000 or 3 * width >= min(rows, cols):
+        u, s, zt = sla.svd(h, full_matrices=False, check_finite=False)
+        return u[:, :k], s[:k], zt[:k].T
+    rng = np.random.default_rng(seed)
+    q, _ = np.linalg.qr(h @ rng.standard_normal((cols, width)))
+    for _ in range(power):
+        p, _ = np.linalg.qr(h.T @ q)
+        q, _ = np.linalg.qr(h @ p)
+    ub, s, zt = sla.svd(q.T @ h, full_matrices=False, check_finite=False)
+    return q @ ub[:, :k], s[:k], zt[:k].T
+
+
+def assemble_rom(model: DiscreteLTI, a: np.ndarray, b: np.ndarray, c: np.ndarray,
+                 d: np.ndarray) -> DiscreteLTI:
+    """The reduced model with the full model's sample time, scaling and channel names."""
+    return DiscreteLTI(np.asarray(a, float), np.asarray(b, float), np.asarray(c, float),
+                       np.asarray(d, float), model.dt, scaling=model.scaling,
+                       input_names=model.input_names, output_names=model.output_names)

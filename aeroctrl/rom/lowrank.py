@@ -1,0 +1,516 @@
+"""Large-scale balanced reduction: low-rank Smith factors, square root on the Hankel matrix.
+
+For a stable model with many states and few inputs and outputs (the 9600-state Goland
+aerodynamics: 8 inputs, 4 outputs) the Gramians are never formed. Their low-rank factors are
+the zero-shift Smith iterates -- the impulse responses of the standard form and of its adjoint,
+computed with the descriptor matrices (``A = E^-1 F``: one solve with ``E`` per step, or the
+structured solves of the linearised UVLM)::
+
+    L_c = [B, A B, ..., A^(N-1) B]        (n, m N),    P_N = L_c L_c^T
+    L_o = [C^T, A^T C^T, ...]             (n, p N),    Q_N = L_o L_o^T
+
+The square-root step needs ``L_o^T L_c``, whose blocks are the Markov parameters
+``C A^(i+j) B``: the block Hankel matrix ``H_N`` (``p N x m N``), built from the ``2N``
+parameters ``y_i^T x_i`` and ``y_i^T x_(i+1)`` without any ``n``-sized product. Its leading
+singular triplets ``H_N ~ U S Z^T`` give the HSVs and the bases ``V = L_c Z S^-1/2``,
+``W = L_o U S^-1/2`` (accumulated block by block from the stored snapshots). This is
+balanced truncation with the Gramians truncated in time (equivalently the eigensystem
+realisation algorithm / balanced POD with exact impulse responses); nothing else is
+approximated, and the projected and residualised models use the exact operators.
+
+Accuracy. ``P - P_N = A^N P A^NT`` and likewise for ``Q``: the HSV error is bounded by the
+norm of the neglected Hankel blocks, ``|sigma_i - sigma_i(H_N)| <= ||H - H_N||_2 <=
+||T_o|| (||L_c|| + ||T_c||) + ||L_o|| ||T_c||`` with the tails ``T_c = [A^N B, ...]`` and
+``T_o``. The iteration stops when both impulse responses have decayed by ``tol`` relative to
+their largest snapshot; the tails are then estimated from the last snapshot and the decay rate
+over the last eighth of the run (geometric extrapolation), and the resulting estimate of the
+bound (Frobenius norms, so pessimistic) is reported as ``info['hsv_error_estimate']``. With
+the default ``tol = 1e-10`` the leading 20 HSVs of the Goland aerodynamics agree with the dense
+method to ~1e-10 relative (measured in tests/rom and studies/results/rom_hsv.json).
+
+Cost: ``N`` solves with ``E`` on ``m`` columns, ``N`` with ``E^T`` on ``p`` columns
+(``N`` ~ ``ln(1/tol) / ln(1/rho)``, ``rho`` the spectral radius: a few wake lengths for the
+UVLM), the storage of ``n (m + p) N`` doubles, and a randomised SVD of ``H_N``.
+
+Unstable models have growing impulse responses (detected: growth by 1e6 over the first half of
+the run, or no decay within the step limit). By default the poles with ``|z| >= 1 - margin``
+are then found by Arnoldi and deflated (:mod:`aeroctrl.rom.unstable`): the stable part is
+reduced and the unstable poles are kept exactly, with a warning saying so; ``unstable='error'``
+refuses instead. (For aeroelastic stability analysis the thesis reduces the stable
+aerodynamics before coupling, which never needs this.)
+"""
+
+from __future__ import annotations
+
+import time
+import warnings
+from collections.abc import Sequence
+from typing import Any, NamedTuple, Protocol
+
+import numpy as np
+import scipy.linalg as sla
+import scipy.sparse as sp
+import scipy.sparse.linalg as spla
+
+from ..lti import DiscreteLTI
+from .core import (
+    Projection,
+    ReductionError,
+    ReductionResult,
+    RomWarning,
+    assemble_rom,
+    biorthogonalise,
+    check_method,
+    check_order,
+    leading_svd,
+    minimal_order,
+    residualise,
+    truncate,
+)
+from .unstable import DeflatedOperator, UnstableSubspace, unstable_subspace
+
+
+class ShiftedSolve(Protocol):
+    """Factorised ``(sigma E - A)`` of a descriptor model."""
+
+    def solve(self, r: np.ndarray) -> np.ndarray: ...
+
+    def solve_transpose(self, r: np.ndarray) -> np.ndarray: ...
+
+
+class DescriptorSolves(Protocol):
+    """Solves with the descriptor matrices of a model ``E x[n+1] = A x[n] + ...``.
+
+    :class:`~aeroctrl.aero.linear.LinearUVLM` has exactly these methods (one ``K x K`` LU
+    each), so a linear UVLM can be passed as ``solves`` together with its
+    :meth:`~aeroctrl.aero.linear.LinearUVLM.lti` model; :class:`MatrixSolves` provides them for
+    any model from its own (sparse or dense) matrices.
+    """
+
+    def solve_E(self, r: np.ndarray) -> np.ndarray: ...
+
+    def solve_E_transpose(self, r: np.ndarray) -> np.ndarray: ...
+
+    def shifted_solver(self, sigma: complex) -> ShiftedSolve: ...
+
+
+class _Factor:
+    """LU of one (sparse or dense) square matrix, with transposed solves."""
+
+    def __init__(self, m: Any) -> None:
+        self.sparse = sp.issparse(m)
+        if self.sparse:
+            self.lu = spla.splu(sp.csc_matrix(m))
+        else:
+            self.lu = sla.lu_factor(np.asarray(m), check_finite=False)
+
+    def _apply(self, r: np.ndarray, trans: bool) -> np.ndarray:
+        r = np.asarray(r)
+        if not self.sparse:
+            return sla.lu_solve(self.lu, r, trans=1 if trans else 0, check_finite=False)
+        t = "T" if trans else "N"
+        if np.iscomplexobj(r) and not np.iscomplexobj(self.lu.L.data):
+            return self.lu.solve(np.ascontiguousarray(r.real), t) + 1j * self.lu.solve(
+                np.ascontiguousarray(r.imag), t)
+        return self.lu.solve(np.ascontiguousarray(r), t)
+
+    def solve(self, r: np.ndarray) -> np.ndarray:
+        return self._apply(r, False)
+
+    def solve_transpose(self, r: np.ndarray) -> np.ndarray:
+        return self._apply(r, True)
+
+
+class MatrixSolves:
+    """:class:`DescriptorSolves` of a model from its own ``E`` and ``A`` (sparse LU or dense
+    LU; ``E = None`` is the identity)."""
+
+    def __init__(self, model: DiscreteLTI) -> None:
+        self.model = model
+        self.n_states = model.n_states
+        self._e = _Factor(model.E) if model.E is not None else None
+
+    def solve_E(self, r: np.ndarray) -> np.ndarray:
+        return np.array(r, dtype=float) if self._e is None else self._e.solve(r)
+
+    def solve_E_transpose(self, r: np.ndarray) -> np.ndarray:
+        return np.array(r, dtype=float) if self._e is None else self._e.solve_transpose(r)
+
+    def shifted_solver(self, sigma: complex) -> _Factor:
+        m = self.model
+        n = m.n_states
+        if np.imag(sigma) == 0:
+            sigma = float(np.real(sigma))
+        if sp.issparse(m.A) or (m.E is not None and sp.issparse(m.E)):
+            e = sp.identity(n, format="csc") if m.E is None else sp.csc_matrix(m.E)
+            mat = (sigma * e - sp.csc_matrix(m.A)).tocsc()
+        else:
+            e = np.eye(n) if m.E is None else np.asarray(m.E)
+            mat = sigma * e - np.asarray(m.A)
+        return _Factor(mat)
+
+
+class StandardOperator:
+    """The standard form ``(A, B, C, D)`` of a descriptor model, matrix-free.
+
+    ``A x = E^-1 (F x)``, ``A^T y = F^T (E^-T y)``, ``(I - A)^-1 r = (E - F)^-1 (E r)``;
+    ``B``, ``C``, ``D`` and the input offset ``E^-1 B_d`` (inputs at the next step) are dense
+    (``n x m``, ``p x n``: few inputs and outputs).
+
+    Parameters
+    ----------
+    model
+        The full model (``A`` is the descriptor ``F``).
+    solves
+        Its :class:`DescriptorSolves` (default :class:`MatrixSolves`).
+    """
+
+    def __init__(self, model: DiscreteLTI, solves: DescriptorSolves | None = None) -> None:
+        n = model.n_states
+        if solves is None:
+            solves = MatrixSolves(model)
+        size = getattr(solves, "n_states", n)
+        if size != n:
+            raise ValueError(f"solves are for {size} states, the model has {n} (a model with "
+                             "gust states needs its own solves: pass solves=None)")
+        self.model, self.solves = model, solves
+        self.F = model.A
+        self.E = model.E
+        bd = _dense(model.B)
+        self.c = _dense(model.C)
+        d = _dense(model.D)
+        if model.inputs_at_next_step:
+            self.offset = np.asarray(solves.solve_E(bd), dtype=float)
+            self.b = self.apply(self.offset)
+            self.d = d + self.c @ self.offset
+        else:
+            self.offset = None
+            self.b = np.asarray(solves.solve_E(bd), dtype=float)
+            self.d = d
+        self._unit = None
+
+    @property
+    def n(self) -> int:
+        return self.model.n_states
+
+    def apply(self, x: np.ndarray) -> np.ndarray:
+        """``A x`` ``(n, k)``."""
+        return np.asarray(self.solves.solve_E(np.asarray(self.F @ x)), dtype=float)
+
+    def apply_transpose(self, y: np.ndarray) -> np.ndarray:
+        """``A^T y`` ``(n, k)``."""
+        return np.asarray(self.F.T @ np.asarray(self.solves.solve_E_transpose(y)), dtype=float)
+
+    def solve_i_minus_a(self, r: np.ndarray) -> np.ndarray:
+        """``(I - A)^-1 r = (E - F)^-1 E r`` (one factorisation at ``sigma = 1``)."""
+        if self._unit is None:
+            self._unit = self.solves.shifted_solver(complex(1.0))
+        er = r if self.E is None else np.asarray(self.E @ r)
+        return np.real(self._unit.solve(er))
+
+
+def _dense(m: Any) -> np.ndarray:
+    return m.toarray() if sp.issparse(m) else np.asarray(m, dtype=float)
+
+
+class UnstableResponseError(ReductionError):
+    """The impulse response grows: the model has poles on or outside the unit circle."""
+
+
+class Snapshots:
+    """Impulse responses of a standard form and of its adjoint, and their Markov parameters.
+
+    Attributes
+    ----------
+    x, y
+        Lists of ``N`` blocks ``A^k B`` ``(n, m)`` and ``(A^T)^k C^T`` ``(n, p)``.
+    markov
+        ``(2N, p, m)`` ``C A^k B``.
+    info
+        ``steps``, decay ratios, tail and norm estimates, ``hsv_error_estimate`` (absolute).
+    """
+
+    def __init__(self, x: list[np.ndarray], y: list[np.ndarray], markov: np.ndarray,
+                 info: dict[str, Any]) -> None:
+        self.x, self.y, self.markov, self.info = x, y, markov, info
+
+    @property
+    def steps(self) -> int:
+        return len(self.x)
+
+    def hankel(self) -> np.ndarray:
+        """``(p N, m N)`` block Hankel matrix ``[C A^(i+j) B]`` ``= L_o^T L_c``."""
+        n_b = self.steps
+        _, p, m = self.markov.shape
+        idx = np.arange(n_b)[:, None] + np.arange(n_b)[None, :]
+        return self.markov[idx].transpose(0, 2, 1, 3).reshape(p * n_b, m * n_b)
+
+    def combine(self, which: str, coef: np.ndarray) -> np.ndarray:
+        """``L_c coef`` (``which='x'``, ``coef`` ``(m N, k)``) or ``L_o coef`` (``'y'``)."""
+        blocks = self.x if which == "x" else self.y
+        w = blocks[0].shape[1]
+        out = np.zeros((blocks[0].shape[0], coef.shape[1]))
+        for k, blk in enumerate(blocks):
+            out += blk @ coef[k * w:(k + 1) * w]
+        return out
+
+
+def impulse_snapshots(op: StandardOperator, tol: float = 1e-10, max_steps: int | None = None,
+                      memory_gb: float = 2.0, progress: bool = False) -> Snapshots:
+    """Zero-shift low-rank Smith factors: impulse responses until they decay by ``tol``.
+
+    Parameters
+    ----------
+    op
+        The standard form.
+    tol
+        Stop when ``||A^k B||_F <= tol max_j ||A^j B||_F`` and likewise for the adjoint.
+    max_steps
+        Upper bound on ``N``; default the number of steps that fit in ``memory_gb``.
+    memory_gb
+        Budget for the stored snapshots (``8 n (m + p) N`` bytes).
+    progress
+        Show a tqdm progress bar.
+
+    Raises
+    ------
+    ReductionError
+        The responses grow (unstable model) or do not decay within ``max_steps``.
+    """
+    n, m, p = op.n, op.b.shape[1], op.c.shape[0]
+    limit = max(int(memory_gb * 2**30 / (8.0 * n * max(m + p, 1))), 2)
+    max_steps = limit if max_steps is None else min(int(max_steps), limit)
+    x, y = op.b.copy(), op.c.T.copy()
+    xs, ys, mk, nx, ny = [], [], [], [], []
+    bar = None
+    if progress:
+        from tqdm import tqdm
+
+        bar = tqdm(desc="low-rank Smith", unit="step", leave=False)
+    t0 = time.perf_counter()
+    try:
+        while True:
+            xs.append(x)
+            ys.append(y)
+            nx.append(float(np.linalg.norm(x)))
+            ny.append(float(np.linalg.norm(y)))
+            x_next = op.apply(x)
+            mk.append(y.T @ x)
+            mk.append(y.T @ x_next)
+            k = len(xs)
+            if bar is not None:
+                bar.update()
+            peak_x, peak_y = max(nx), max(ny)
+            if nx[-1] <= tol * peak_x and ny[-1] <= tol * peak_y:
+                break
+            if k >= 20 and (nx[-1] > 1e6 * max(nx[:k // 2]) or ny[-1] > 1e6 * max(ny[:k // 2])):
+                raise UnstableResponseError(
+                    f"low-rank reduction: the impulse response grew by more than 1e6 in {k} "
+                    "steps -- the model is unstable")
+            if k >= max_steps:
+                rate = (nx[-1] / nx[-1 - k // 4]) ** (1.0 / max(k // 4, 1))
+                error = UnstableResponseError if rate >= 1.0 else ReductionError
+                raise error(
+                    f"low-rank reduction: the impulse response decayed only to "
+                    f"{nx[-1] / peak_x:.2e} (tol {tol:g}) in {k} steps (decay per step "
+                    f"~{rate:.6f}{', i.e. unstable or marginally stable' * (rate >= 1)}); "
+                    "raise memory_gb/max_steps, loosen tol, or use algorithm='dense'")
+            x = x_next
+            y = op.apply_transpose(y)
+    finally:
+        if bar is not None:
+            bar.close()
+    elapsed = time.perf_counter() - t0
+    steps = len(xs)
+    # tails: the next snapshot's norm continued geometrically at the late decay rate
+    x_last_next = float(np.linalg.norm(x_next))
+    y_next = float(np.linalg.norm(op.apply_transpose(y)))
+    lag = max(steps // 8, 1)
+    info: dict[str, Any] = {"steps": steps, "tol": tol, "snapshot_time_s": elapsed}
+    tails = []
+    for norms, nxt, name in ((nx, x_last_next, "controllability"), (ny, y_next,
+                                                                     "observability")):
+        rate = (norms[-1] / norms[-1 - lag]) ** (1.0 / lag) if steps > lag and norms[-1 - lag] \
+            else 0.0
+        rate = float(min(rate, 0.999999))
+        tail = float(nxt / np.sqrt(1.0 - rate**2))
+        fro = float(np.sqrt(np.sum(np.square(norms))))
+        info[f"{name}_decay_per_step"] = rate
+        info[f"{name}_tail_estimate"] = tail
+        info[f"{name}_factor_norm"] = fro
+        tails.append((tail, fro))
+    (tc, lc), (to, lo) = tails
+    info["hsv_error_estimate"] = float(to * (lc + tc) + lo * tc)
+    return Snapshots(xs, ys, np.array(mk), info)
+
+
+class _Factors(NamedTuple):
+    op: Any
+    sub: UnstableSubspace | None
+    snaps: Snapshots
+    u: np.ndarray
+    hsv: np.ndarray
+    z: np.ndarray
+    svd_start: float
+    svd_end: float
+
+
+def _factors(model: DiscreteLTI, solves: DescriptorSolves | None, tol: float,
+             max_steps: int | None, memory_gb: float, progress: bool, unstable: str,
+             margin: float, top: int, hsv_count: int | None) -> _Factors:
+    """Snapshots (of the stable part, deflating unstable poles if need be) and the leading
+    singular triplets of their Hankel matrix."""
+    if unstable not in ("deflate", "error"):
+        raise ValueError(f"unstable = {unstable!r}: allowed values are 'deflate', 'error'")
+    n = model.n_states
+    op: Any = StandardOperator(model, solves)
+    sub = None
+    try:
+        snaps = impulse_snapshots(op, tol, max_steps, memory_gb, progress)
+    except UnstableResponseError as exc:
+        if unstable == "error":
+            raise ReductionError(f"{exc}. Reduce a stable model (e.g. the aerodynamics before "
+                                 "coupling), pass unstable='deflate' to keep the unstable "
+                                 "poles exactly, or use algorithm='dense'") from exc
+        sub = unstable_subspace(op.apply, op.apply_transpose, n, margin)
+        if sub.size == 0:
+            raise ReductionError(f"{exc}, but no pole with |z| >= 1 - {margin:g} was found "
+                                 "(marginally stable?); use algorithm='dense'") from exc
+        op = DeflatedOperator(op, sub)
+        snaps = impulse_snapshots(op, tol, max_steps, memory_gb, progress)
+    t1 = time.perf_counter()
+    h = snaps.hankel()
+    top = top - (0 if sub is None else sub.size)
+    k = min(max(top + 10, 50) if hsv_count is None else max(hsv_count, top), *h.shape)
+    u, hsv, z = leading_svd(h, k)
+    return _Factors(op, sub, snaps, u, hsv, z, t1, time.perf_counter())
+
+
+def lowrank_reduce(model: DiscreteLTI, order: int, method: str = "residualise",
+                   solves: DescriptorSolves | None = None, tol: float = 1e-10,
+                   hsv_count: int | None = None, max_steps: int | None = None,
+                   memory_gb: float = 2.0, progress: bool = False, unstable: str = "deflate",
+                   margin: float = 1e-8) -> ReductionResult:
+    """Balanced residualisation or truncation of a large stable model, never forming
+    ``n x n`` matrices (see the module notes for the method and its accuracy).
+
+    Parameters
+    ----------
+    model
+        A stable :class:`~aeroctrl.lti.DiscreteLTI`, typically descriptor with sparse
+        matrices (e.g. ``LinearUVLM.lti(inputs, outputs, sparse=True)``).
+    order
+        ROM order (``0``: static gain for residualisation).
+    method
+        ``"residualise"`` or ``"truncate"``.
+    solves
+        Structured solves with ``E`` and ``(sigma E - A)`` (a
+        :class:`~aeroctrl.aero.linear.LinearUVLM` for its own model); default sparse LU.
+    tol
+        Relative decay of the impulse responses at which the Smith iteration stops.
+    hsv_count
+        How many leading HSVs to compute and return (default ``max(order + 10, 50)``).
+    max_steps, memory_gb
+        Limits of :func:`impulse_snapshots`.
+    progress
+        Progress bar for the iteration.
+    unstable
+        What to do when the impulse response grows: ``"deflate"`` (find the poles with
+        ``|z| >= 1 - margin`` by Arnoldi, reduce the stable part and keep them exactly, with a
+        :class:`~aeroctrl.rom.core.RomWarning`; :mod:`aeroctrl.rom.unstable`) or ``"error"``.
+    margin
+        Stability margin for ``"deflate"``.
+
+    Returns
+    -------
+    ReductionResult
+        ``(rom, projection, hsv)`` with the leading ``hsv_count`` HSVs (of the stable part).
+    """
+    return lowrank_reduce_orders(model, [order], method, solves, tol, hsv_count, max_steps,
+                                 memory_gb, progress, unstable, margin)[0]
+
+
+def lowrank_reduce_orders(model: DiscreteLTI, orders: Sequence[int],
+                          method: str = "residualise", solves: DescriptorSolves | None = None,
+                          tol: float = 1e-10, hsv_count: int | None = None,
+                          max_steps: int | None = None, memory_gb: float = 2.0,
+                          progress: bool = False, unstable: str = "deflate",
+                          margin: float = 1e-8) -> list[ReductionResult]:
+    """:func:`lowrank_reduce` for several orders from one set of snapshots and one SVD
+    (arguments as there; ``hsv_count`` defaults to ``max(max(orders) + 10, 50)``)."""
+    check_method(method)
+    n = model.n_states
+    orders = [check_order(r, n) for r in orders]
+    t0 = time.perf_counter()
+    f = _factors(model, solves, tol, max_steps, memory_gb, progress, unstable, margin,
+                 max(orders, default=0), hsv_count)
+    op, sub, snaps, u, hsv, z = f.op, f.sub, f.snaps, f.u, f.hsv, f.z
+    nu = 0 if sub is None else sub.size
+    low = [r for r in orders if r < nu]
+    if low:
+        raise ReductionError(f"order = {low[0]} is below the {nu} unstable poles of the model "
+                             f"(|z| up to {np.abs(sub.poles).max():.6g}): they are kept "
+                             f"exactly, so the order must be at least {nu}")
+    t1, t2 = f.svd_start, f.svd_end
+    nmin = minimal_order(hsv, n)
+    out = []
+    for order in orders:
+        t3 = time.perf_counter()
+        r = order - nu
+        info = dict(snaps.info)
+        info.update(states=n, requested_order=order, hsv_computed=int(hsv.size), n_unstable=nu)
+        if r > nmin:
+            warnings.warn(f"order {order} exceeds the {nmin} HSVs above n eps sigma_1 that the "
+                          f"low-rank factors resolve (of {hsv.size} computed): the ROM has "
+                          f"order {nu + nmin}", RomWarning, stacklevel=3)
+            r = nmin
+        scale = 1.0 / np.sqrt(hsv[:r])
+        v = snaps.combine("x", z[:, :r] * scale)
+        w = biorthogonalise(v, snaps.combine("y", u[:, :r] * scale))
+        if method == "truncate":
+            a_r, b_r, c_r, d_r = truncate(op.apply, op.b, op.c, op.d, v, w)
+            lift, input_lift = v, None
+        else:
+            a_r, b_r, c_r, d_r, lift, input_lift = residualise(op.solve_i_minus_a, op.b,
+                                                               op.c, op.d, v, w)
+        if nu:
+            warnings.warn(
+                f"model has {nu} unstable pole(s) (|z| >= 1 - {margin:g}, largest |z| = "
+                f"{np.abs(sub.poles).max():.6g}; largest stable pole found |z| = "
+                f"{sub.largest_stable:.6g}): the stable part was reduced to {r} states and "
+                f"the unstable poles were kept exactly as the first {nu} states of the ROM "
+                f"(order {nu + r})", RomWarning, stacklevel=3)
+            a_u, b_u, c_u = op.unstable_part()
+            a_r = sla.block_diag(a_u, a_r)
+            b_r = np.vstack([b_u, b_r])
+            c_r = np.hstack([c_u, c_r])
+            lift = np.hstack([sub.x, lift])
+            w = np.hstack([sub.m_inv_yt.T, w])
+            info["unstable_poles"] = sub.poles.tolist()
+        rel_est = float(info["hsv_error_estimate"] / hsv[0]) if hsv.size and hsv[0] > 0 \
+            else float("nan")
+        info.update(order=nu + r, hsv_error_estimate_relative=rel_est, svd_time_s=t2 - t1,
+                    time_s=(t2 - t0) + time.perf_counter() - t3)
+        proj = Projection(V=lift, W=w, input_lift=input_lift, input_offset=op.offset,
+                          method=method, algorithm="lowrank", n_unstable=nu, info=info)
+        out.append(ReductionResult(assemble_rom(model, a_r, b_r, c_r, d_r), proj, hsv))
+    return out
+
+
+def lowrank_hankel_singular_values(model: DiscreteLTI, count: int = 50,
+                                   solves: DescriptorSolves | None = None, tol: float = 1e-10,
+                                   memory_gb: float = 2.0, progress: bool = False,
+                                   margin: float = 1e-8) -> tuple[np.ndarray, dict[str, Any]]:
+    """The leading ``count`` HSVs of a large model (of its stable part, unstable poles being
+    deflated as in :func:`lowrank_reduce`) and the iteration's diagnostics."""
+    f = _factors(model, solves, tol, None, memory_gb, progress, "deflate", margin, 0, count)
+    if f.sub is not None:
+        warnings.warn(f"model has {f.sub.size} unstable pole(s): these are the HSVs of its "
+                      "stable part", RomWarning, stacklevel=2)
+    return f.hsv[:count], dict(f.snaps.info)
+
+
+__all__ = ["DescriptorSolves", "MatrixSolves", "ShiftedSolve", "Snapshots", "StandardOperator",
+           "UnstableResponseError", "impulse_snapshots", "lowrank_hankel_singular_values",
+           "lowrank_reduce",
+           "lowrank_reduce_orders"]
