@@ -183,7 +183,7 @@ def cmd_demo(args: argparse.Namespace) -> int:
 
 
 # --- bench ------------------------------------------------------------------------------------
-BENCHMARKS = ("uvlm", "linear", "beam", "plant")
+BENCHMARKS = ("uvlm", "linear", "beam", "plant", "rom")
 
 
 def _load_benchmark(name: str) -> Any:
@@ -210,6 +210,111 @@ def cmd_bench(args: argparse.Namespace) -> int:
         module.write_json(result, Path(args.output))
     _emit(result, args.json, module.format_table)
     return 0
+
+
+# --- reduce -----------------------------------------------------------------------------------
+REDUCE_MODELS = ("aero", "aeroelastic")
+
+
+def _reduction_model(case: Any, kind: str, n_modes: int) -> tuple[Any, Any, dict[str, Any]]:
+    """The full model ``aeroctrl reduce`` reduces, its structured solves and a description.
+
+    ``aero``: with a ``[beam]`` the modal aerodynamics of eq 5.7 (inputs ``[q'; q]`` of
+    ``n_modes`` in-vacuo modes and the flaps, outputs the generalised forces; thesis 6.2), else
+    the linear UVLM in pitch about the first surface's elastic axis, plunge rate and its flaps,
+    outputs CL and CM. ``aeroelastic``: route (a) coupled modal model at the case's condition
+    (inputs flaps and gust, unstable beyond flutter).
+    """
+    from .aero.linear import LinearUVLM
+
+    if case.aero is None:
+        raise CaseError(f"{case.source}: aeroctrl reduce needs [[surfaces]] (aerodynamics)")
+    if case.beam is None:
+        if kind != "aero":
+            raise CaseError(f"--model {kind}: {case.source} has no [beam]; allowed: aero")
+        from .aero import linear_io as lio
+        from .aero.kinematics import flap_hinge
+        from .aero.uvlm import uvlm_from_case
+
+        uv, sections = uvlm_from_case(case)
+        lm = LinearUVLM(uv, uv.steady(), case.scaling)
+        s0 = case.surfaces[0]
+        pivot = (s0.origin[0] + s0.elastic_axis * s0.chord_at(0.0), 0.0, s0.origin[2])
+        hinges = [flap_hinge(uv.lattice, sections, s0.name, cs) for cs in s0.control_surfaces]
+        inputs = lio.aerofoil_input_map(lm, pivot, hinges[0] if hinges else None)
+        a = case.aero
+        outputs = lio.coefficient_gain(lm, a.reference_area, a.reference_chord, pivot,
+                                       names=("CL", "CM"))
+        return lm.lti(inputs, outputs, sparse=True), lm, {
+            "model": "linear UVLM (" + ", ".join(inputs.names) + " -> CL, CM)"}
+    from .coupling.linear_case import LinearSettings, build_linear
+
+    lin = build_linear(case, LinearSettings(n_modes=n_modes, gust=kind == "aeroelastic"))
+    if kind == "aeroelastic":
+        return lin.modal(sparse=True), None, {
+            "model": f"coupled modal aeroelastic model, {n_modes} modes (route a)"}
+    model = lin.modal_aero().lti(sparse=True)
+    return model, lin.lm, {"model": f"modal aerodynamics (eq 5.7), {n_modes} modes"}
+
+
+def cmd_reduce(args: argparse.Namespace) -> int:
+    import time
+    import warnings
+
+    from .case import load_case
+    from .io import artifact_key, cache_dir, save_artifact
+    from .rom import ReductionError, RomWarning, reduce, summary
+    from .rom.artifact import plot_hsv, result_to_arrays
+
+    if args.order < 0:
+        raise CaseError(f"--order = {args.order}: must be a non-negative integer")
+    if args.modes < 1:
+        raise CaseError(f"--modes = {args.modes}: must be a positive integer")
+    case = load_case(args.case, args.set)
+    model, solves, desc = _reduction_model(case, args.model, args.modes)
+    t0 = time.perf_counter()
+    with warnings.catch_warnings(record=True) as caught:
+        warnings.simplefilter("always", RomWarning)
+        try:
+            result = reduce(model, args.order, args.method, algorithm=args.algorithm,
+                            solves=solves, progress=show_progress(args))
+        except ValueError as exc:
+            if isinstance(exc, ReductionError):
+                raise
+            raise CaseError(str(exc)) from None
+    elapsed = time.perf_counter() - t0
+    notes = [str(w.message) for w in caught if issubclass(w.category, RomWarning)]
+    settings = {"order": args.order, "method": args.method, "algorithm": args.algorithm,
+                "model": args.model, "modes": args.modes}
+    key = artifact_key("rom", case.digest(), settings)
+    path = cache_dir() / f"rom_{case.name}_{key}.npz"
+    arrays, meta = result_to_arrays(result, {"case": case.name, "source": case.source,
+                                             "case_digest": case.digest(),
+                                             "settings": settings, **desc})
+    save_artifact(path, arrays, meta)
+    out = summary(result)
+    out.update(artifact=str(path), case=case.name, reduce_time_s=elapsed, notes=notes,
+               inputs=list(result.rom.input_names), outputs=list(result.rom.output_names),
+               **desc)
+    if not args.no_plot:
+        out["figure"] = str(plot_hsv(result.hsv, path.with_suffix(".png"), result.rom.n_states,
+                                     f"{case.name}: {desc['model']}"))
+    _emit(out, args.json, _reduce_text)
+    return 0
+
+
+def _reduce_text(r: dict[str, Any]) -> str:
+    hsv = r["hankel_singular_values"]
+    lines = [f"{r['case']}: {r['model']}, {r['states']} states -> order {r['order']} "
+             f"({r['method']}, {r['algorithm']}, {r['reduce_time_s']:.2f} s)"]
+    lines += [f"  note: {n}" for n in r["notes"]]
+    lines.append(f"  Hankel singular values (sigma_j/sigma_1, first {min(len(hsv), 20)}):")
+    if hsv:
+        lines += [f"    {j + 1:3d}: {s:.6e}  {s / hsv[0]:.3e}" for j, s in enumerate(hsv[:20])]
+    lines.append(f"  artifact: {r['artifact']}")
+    if "figure" in r:
+        lines.append(f"  figure: {r['figure']}")
+    return "\n".join(lines)
 
 
 # --- parser -----------------------------------------------------------------------------------
@@ -253,6 +358,19 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--output", metavar="PATH", help="also write the JSON results to PATH")
     p.add_argument("--json", action="store_true", help="print one JSON object as the last line")
     p.set_defaults(func=cmd_bench)
+    p = _case_parser(sub, "reduce", "balanced reduction (residualisation or truncation) of the "
+                     "case's modal aerodynamics -> ROM artifact, Hankel singular values")
+    p.add_argument("--order", type=int, required=True, help="ROM order r (0: static gain)")
+    p.add_argument("--method", choices=("residualise", "truncate"), default="residualise",
+                   help="balanced residualisation (keeps the steady gain, default) or truncation")
+    p.add_argument("--algorithm", choices=("auto", "dense", "lowrank"), default="auto",
+                   help="dense (Schur + Hammarling) or low-rank (large models); auto by size")
+    p.add_argument("--model", choices=REDUCE_MODELS, default="aero",
+                   help="aero: modal aerodynamics (eq 5.7; linear UVLM without a beam), "
+                   "aeroelastic: coupled modal model (route a)")
+    p.add_argument("--modes", type=int, default=4, help="structural modes (default 4)")
+    p.add_argument("--no-plot", action="store_true", help="do not write the HSV figure")
+    p.set_defaults(func=cmd_reduce)
     return parser
 
 
