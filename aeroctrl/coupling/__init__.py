@@ -7,7 +7,11 @@
 * :mod:`~aeroctrl.coupling.static` -- static aeroelastic equilibrium (fig 4.2, eq 4.16);
 * :mod:`~aeroctrl.coupling.plant` -- :class:`NonlinearPlant`, the staggered UVLM-beam time
   stepping of fig 4.3 / eq 4.17 with a ``step(u) -> y`` interface;
-* :mod:`~aeroctrl.coupling.gusts` -- design gusts (eq 6.11).
+* :mod:`~aeroctrl.coupling.gusts` -- design gusts (eq 6.11);
+* :mod:`~aeroctrl.coupling.planar`, :mod:`~aeroctrl.coupling.modal`,
+  :mod:`~aeroctrl.coupling.linear`, :mod:`~aeroctrl.coupling.linear_case` -- linear FSI maps
+  (eqs 4.7-4.10), modal aerodynamics (eq 5.7) and the coupled linear models (routes (a) modal
+  and (b) physical) of a case: ``build_linear(case).modal()`` / ``.physical()``.
 
 A plant from a case file in three lines::
 
@@ -38,6 +42,17 @@ _EXPORTS = {
     "PlantOutput": "plant",
     "StateLayout": "plant",
     "one_minus_cos": "gusts",
+    "LinearSettings": "linear_case",
+    "LinearAeroelastic": "linear_case",
+    "build_linear": "linear_case",
+    "ModalAerodynamics": "modal",
+    "ModalBasis": "modal",
+    "modal_aerodynamics": "modal",
+    "couple_modal": "linear",
+    "modal_model": "linear",
+    "physical_model": "linear",
+    "ModalStructure": "linear",
+    "modal_structure": "linear",
     "design_gusts": "gusts",
 }
 

@@ -1,0 +1,284 @@
+"""Linear aeroelastic models of a case file: the one entry point from ``models/*.toml``.
+
+:func:`build_linear` turns a case into its linearised pieces -- the linear UVLM, the linearised
+fluid-structure interface (:meth:`aeroctrl.coupling.interface.Interface.linearise`, the
+``Tas``/``Tsa`` of section 4.1.2), the in-vacuo modes, the flap input maps (one per control
+surface, ``[beta, beta']``) and the gust lag states (eq 5.6) -- and
+:class:`LinearAeroelastic` assembles from them:
+
+* :meth:`LinearAeroelastic.modal_aero` -- the modal aerodynamics of eq 5.7 (nondimensional, one
+  model for every speed and density);
+* :meth:`LinearAeroelastic.modal` -- route (a), :func:`~aeroctrl.coupling.linear.modal_model`;
+* :meth:`LinearAeroelastic.physical` -- route (b), :func:`~aeroctrl.coupling.linear.
+  physical_model`, about the undeformed or the static aeroelastic equilibrium.
+
+Both coupled models are :class:`~aeroctrl.lti.DiscreteLTI` with inputs ``[flaps...; gust w/V]``
+(rad, trailing edge down; gust velocity over the free-stream speed at the leading edge) and
+outputs ``[root bending strain, root torsion strain (1/m), tip displacement (m), q1..qn]``,
+sample time ``c/(M V)`` of the case (``time_step_seconds``)::
+
+    from aeroctrl import load_case
+    from aeroctrl.coupling.linear_case import build_linear
+    lin = build_linear(load_case("models/goland_gla.toml"))
+    plant = lin.physical()            # or lin.modal(): DiscreteLTI, inputs ('flap', 'gust w/V')
+
+:func:`lti_to_arrays` / :func:`lti_from_arrays` store such models as artifacts
+(:func:`aeroctrl.io.save_artifact`).
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+
+import numpy as np
+import scipy.sparse as sp
+
+from ..aero.kinematics import flap_hinge
+from ..aero.linear import LinearUVLM
+from ..aero.linear_io import GustLag, InputMap, flap_input_map, gust_lag
+from ..beam.linear import natural_modes
+from ..beam.model import BeamState
+from ..case import Case
+from ..errors import CaseError
+from ..lti import DiscreteLTI
+from ..scaling import Scaling
+from .interface import LinearInterface
+from .linear import PhysicalInterface, modal_model, physical_model, structural_outputs
+from .modal import ModalAerodynamics, ModalBasis, modal_aerodynamics
+from .model import Aeroelastic, build_aeroelastic
+from .planar import StructuralMap
+
+REFERENCES = ("undeformed", "static")
+
+
+@dataclass(frozen=True)
+class LinearSettings:
+    """Settings of the linear models of a case (part of an artifact's key).
+
+    Attributes
+    ----------
+    n_modes
+        Structural modes of the modal route and of the generalised-coordinate outputs.
+    reference
+        ``"undeformed"`` (the beam at rest, unloaded: the flutter and gust studies of the
+        thesis at zero incidence) or ``"static"`` (the static aeroelastic equilibrium of the
+        case, :func:`~aeroctrl.coupling.static.solve_static_aeroelastic`; route (b) only).
+    gust
+        Include the gust lag states and the gust input.
+    flap_rate
+        ``"difference"`` (one input per flap) or ``"input"`` (``beta`` and ``beta'``).
+    scheme
+        Structural integration of route (a): ``"zoh"`` (eq 3.40) or ``"newmark"``.
+    """
+
+    n_modes: int = 4
+    reference: str = "undeformed"
+    gust: bool = True
+    flap_rate: str = "difference"
+    scheme: str = "zoh"
+
+    def __post_init__(self) -> None:
+        if self.reference not in REFERENCES:
+            raise CaseError(f"reference = {self.reference!r}: allowed values are "
+                            f"{', '.join(REFERENCES)}")
+        if int(self.n_modes) < 1:
+            raise CaseError(f"n_modes = {self.n_modes}: must be a positive integer")
+
+    def as_dict(self) -> dict:
+        return {"n_modes": int(self.n_modes), "reference": self.reference,
+                "gust": bool(self.gust), "flap_rate": self.flap_rate, "scheme": self.scheme}
+
+
+@dataclass(frozen=True)
+class LinearAeroelastic:
+    """The linearised pieces of a case (see the module docstring).
+
+    Attributes
+    ----------
+    system
+        The nonlinear coupled system (:func:`~aeroctrl.coupling.model.build_aeroelastic`).
+    settings
+        The settings.
+    lm
+        Linear UVLM about the reference.
+    state
+        Beam reference state.
+    interface
+        Linearised interface about ``state`` (with the reference forces if loaded).
+    basis
+        In-vacuo modes about ``state`` over the structural DOFs, with the structural outputs.
+    flaps
+        Flap input maps ``[beta, beta']``, one per control surface.
+    gust
+        Gust lag states, or ``None``.
+    loaded
+        Whether the reference carries aerodynamic load.
+    """
+
+    system: Aeroelastic
+    settings: LinearSettings
+    lm: LinearUVLM
+    state: BeamState
+    interface: LinearInterface
+    basis: ModalBasis
+    flaps: tuple[InputMap, ...]
+    gust: GustLag | None
+    loaded: bool
+    _cache: dict = field(default_factory=dict, repr=False, compare=False)
+
+    @property
+    def case(self) -> Case:
+        return self.system.case
+
+    @property
+    def scaling(self) -> Scaling:
+        return self.lm.scaling
+
+    @property
+    def sample_time(self) -> float:
+        """Physical sample time (s) at the case's speed."""
+        return self.lm.dt * self.scaling.time
+
+    def modal_aero(self) -> ModalAerodynamics:
+        """The modal aerodynamics of eq 5.7 (built once; unloaded references only)."""
+        if "ma" not in self._cache:
+            if self.loaded:
+                raise CaseError(f"{self.case.source}: the modal aerodynamics need an unloaded "
+                                "reference (flight.alpha_deg = 0, no gravity); use the physical "
+                                "model (route b) about a loaded static equilibrium")
+            fsi = StructuralMap(self.interface.zeta_eta)
+            self._cache["ma"] = modal_aerodynamics(self.lm, fsi, self.basis, self.flaps,
+                                                   self.gust)
+        return self._cache["ma"]
+
+    def modal(self, velocity: float | None = None, density: float | None = None,
+              sparse: bool = True) -> DiscreteLTI:
+        """Route (a) at a condition (default the case's): modal aerodynamics + modal beam."""
+        s = self.settings
+        return modal_model(self.modal_aero(), velocity, density, flap_rate=s.flap_rate,
+                           gust=s.gust, scheme=s.scheme, sparse=sparse)
+
+    def physical_interface(self) -> PhysicalInterface:
+        li = self.interface
+        stiff = sp.csr_matrix(li.nodal_dead_eta) if self.loaded else None
+        return PhysicalInterface(li.zeta_eta, li.nodal_dead, None, stiff)
+
+    def physical(self, velocity: float | None = None, density: float | None = None,
+                 newmark_damping: float = 0.0, sparse: bool = True) -> DiscreteLTI:
+        """Route (b) at a condition (default the case's): monolithic model in beam DOFs.
+
+        A loaded reference is exact at the case's condition only (its load stiffness is that
+        of the reference loads).
+        """
+        if self.loaded and (velocity is not None or density is not None):
+            raise CaseError(f"{self.case.source}: the physical model about a loaded reference "
+                            "holds at the case's condition only; change flight.velocity / "
+                            "flight.density in the case instead")
+        return physical_model(self.lm, self.system.model, self.physical_interface(),
+                              self.basis, velocity, density, self.state, self.flaps, self.gust,
+                              self.settings.flap_rate, newmark_damping, sparse,
+                              gravity=_has_gravity(self.system.model))
+
+
+def build_linear(case: Case, settings: LinearSettings | None = None,
+                 progress: bool = False) -> LinearAeroelastic:
+    """Linearise a case (see the module docstring).
+
+    Parameters
+    ----------
+    case
+        A case with ``[[surfaces]]`` and a surface-following ``[beam]``.
+    settings
+        :class:`LinearSettings` (default 4 modes, undeformed reference, with gust).
+    progress
+        Progress output of the static solver (``reference = "static"``).
+
+    Raises
+    ------
+    CaseError
+        Bad case or settings (one line).
+    """
+    s = LinearSettings() if settings is None else settings
+    system = build_aeroelastic(case)
+    model = system.model
+    if model.free_flying:
+        raise CaseError(f"{case.source}: beam.boundary: the linear models support clamped "
+                        "wings (the rigid-body maps of eqs 4.11-4.13 are in "
+                        "aeroctrl.coupling.interface, not yet coupled here)")
+    nd = model.n_dof
+    if s.n_modes > nd:
+        raise CaseError(f"n_modes = {s.n_modes}: the beam has only {nd} DOFs")
+    if s.reference == "static":
+        from .static import solve_static_aeroelastic
+
+        sol = solve_static_aeroelastic(system, progress=progress)
+        state, forces = sol.beam, sol.forces
+        ref_aero = sol.reference_aero(system)
+    else:
+        state, forces = system.undeformed(), None
+        ref_aero = system.uvlm.steady()
+    lm = LinearUVLM(system.uvlm, ref_aero, case.scaling)
+    load = float(np.abs(lm.forces0).max(initial=0.0))
+    loaded = load > 1e-9 or (_has_gravity(model) and s.reference == "static")
+    li = system.interface.linearise(state, forces)
+    freq, shapes = natural_modes(model, state, s.n_modes, gravity=_has_gravity(model))
+    out, names = structural_outputs(model, shapes[:nd], state)
+    basis = ModalBasis(freq, shapes[:nd], out, names)
+    flaps = []
+    for spec in case.surfaces:
+        for control in spec.control_surfaces:
+            hinge = flap_hinge(system.lattice, system.sections, spec.name, control)
+            flaps.append(flap_input_map(lm, hinge, control.name))
+    gust = gust_lag(lm) if s.gust else None
+    return LinearAeroelastic(system, s, lm, state, li, basis, tuple(flaps), gust, loaded)
+
+
+def _has_gravity(model) -> bool:
+    return bool(np.any(np.asarray(model.gravity) != 0.0))
+
+
+# --- artifacts ------------------------------------------------------------------------------------
+_LTI_MATS = ("A", "B", "C", "D", "E")
+
+
+def lti_to_arrays(model: DiscreteLTI, prefix: str = "") -> tuple[dict[str, np.ndarray], dict]:
+    """Arrays (sparse matrices as CSR triplets) and JSON metadata of a :class:`DiscreteLTI`."""
+    arrays: dict[str, np.ndarray] = {}
+    meta: dict = {"dt": float(model.dt), "inputs_at_next_step": bool(model.inputs_at_next_step),
+                  "input_names": list(model.input_names),
+                  "output_names": list(model.output_names), "sparse": {}}
+    if model.scaling is not None:
+        sc = model.scaling
+        meta["scaling"] = [sc.chord, sc.velocity, sc.density]
+    for name in _LTI_MATS:
+        m = getattr(model, name)
+        if m is None:
+            continue
+        key = prefix + name
+        if sp.issparse(m):
+            m = sp.csr_matrix(m)
+            arrays[key + "_data"], arrays[key + "_indices"] = m.data, m.indices
+            arrays[key + "_indptr"] = m.indptr
+            meta["sparse"][name] = list(m.shape)
+        else:
+            arrays[key] = np.asarray(m)
+    return arrays, meta
+
+
+def lti_from_arrays(arrays: dict[str, np.ndarray], meta: dict, prefix: str = "") -> DiscreteLTI:
+    """Inverse of :func:`lti_to_arrays`."""
+    mats: dict = {}
+    for name in _LTI_MATS:
+        key = prefix + name
+        if name in meta["sparse"]:
+            mats[name] = sp.csr_matrix((arrays[key + "_data"], arrays[key + "_indices"],
+                                        arrays[key + "_indptr"]), shape=tuple(meta["sparse"][name]))
+        elif key in arrays:
+            mats[name] = arrays[key]
+        else:
+            mats[name] = None
+    sc = Scaling(*meta["scaling"]) if meta.get("scaling") else None
+    return DiscreteLTI(A=mats["A"], B=mats["B"], C=mats["C"], D=mats["D"], dt=float(meta["dt"]),
+                       E=mats["E"], inputs_at_next_step=bool(meta["inputs_at_next_step"]),
+                       scaling=sc, input_names=tuple(meta["input_names"]),
+                       output_names=tuple(meta["output_names"]))

@@ -1,0 +1,26 @@
+"""Coarse Goland models shared by the flutter tests (about a second each to build)."""
+
+from __future__ import annotations
+
+import pytest
+
+from aeroctrl import load_case
+from aeroctrl.coupling.linear_case import LinearSettings, build_linear
+
+
+def goland(m: int = 6, n: int = 12, **overrides: object):
+    """``models/goland.toml`` (rho = 1.02, zero incidence, 10-chord wake) at M x N."""
+    return load_case("models/goland.toml", {"aero.chordwise_panels": m,
+                                            "aero.spanwise_panels": n, **overrides})
+
+
+@pytest.fixture(scope="session")
+def coarse():
+    """Goland 6 x 12, four modes, flap and gust."""
+    return build_linear(goland(), LinearSettings(n_modes=4))
+
+
+@pytest.fixture(scope="session")
+def coarse_all_modes(coarse):
+    """Goland 6 x 12 with every structural mode (the modal route is then exact)."""
+    return build_linear(goland(), LinearSettings(n_modes=coarse.system.model.n_dof))
