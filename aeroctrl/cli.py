@@ -172,6 +172,36 @@ def _static_text(r: dict[str, Any]) -> str:
     return "\n".join(lines)
 
 
+# --- build / flutter (bodies in commands_models) ---------------------------------------------
+def cmd_build(args: argparse.Namespace) -> int:
+    from .case import load_case
+    from .commands_models import build_report, build_text
+
+    case = load_case(args.case, args.set)
+    result = build_report(case, args.model, args.modes, args.rebuild, show_progress(args))
+    _emit(result, args.json, build_text)
+    return 0
+
+
+def cmd_flutter(args: argparse.Namespace) -> int:
+    from .analysis.flutter import parse_speeds
+    from .case import load_case
+    from .commands_models import flutter_report, flutter_text
+    from .io import cache_dir
+
+    case = load_case(args.case, args.set)
+    try:
+        speeds = parse_speeds(args.speeds)
+    except ValueError as exc:
+        raise CaseError(str(exc)) from None
+    figure = None if args.no_plot else Path(args.figure or cache_dir() / f"flutter_{case.name}"
+                                            f"{'' if args.rom is None else f'_rom{args.rom}'}.png")
+    result = flutter_report(case, speeds, args.modes, args.rom, args.method, not args.no_refine,
+                            figure, show_progress(args))
+    _emit(result, args.json, flutter_text)
+    return 0
+
+
 # --- demo -------------------------------------------------------------------------------------
 def cmd_demo(args: argparse.Namespace) -> int:
     from .demo import run_demo
@@ -183,7 +213,7 @@ def cmd_demo(args: argparse.Namespace) -> int:
 
 
 # --- bench ------------------------------------------------------------------------------------
-BENCHMARKS = ("uvlm", "linear", "beam", "plant", "rom")
+BENCHMARKS = ("uvlm", "linear", "beam", "plant", "rom", "flutter")
 
 
 def _load_benchmark(name: str) -> Any:
@@ -344,6 +374,30 @@ def build_parser() -> argparse.ArgumentParser:
     p = _case_parser(sub, "static", "static aeroelastic equilibrium (tip displacement, twist, "
                      "root loads)")
     p.set_defaults(func=cmd_static)
+    p = _case_parser(sub, "build", "full-order linear aeroelastic model (flap and gust inputs, "
+                     "root strain outputs) -> artifact, loaded instead of rebuilt when unchanged")
+    p.add_argument("--model", choices=("physical", "modal"), default="physical",
+                   help="physical: monolithic model in beam DOFs (route b, default); modal: "
+                   "modal aerodynamics + modal beam (route a)")
+    p.add_argument("--modes", type=int, default=4, help="structural modes (default 4)")
+    p.add_argument("--rebuild", action="store_true", help="rebuild even if the artifact exists")
+    p.set_defaults(func=cmd_build)
+    p = _case_parser(sub, "flutter", "flutter speed and frequency by a speed sweep at the case's "
+                     "density, with a root-locus figure")
+    p.add_argument("--speeds", required=True, metavar="A:B:S",
+                   help="speeds A to B in steps of S (m/s), e.g. 80:180:5, or a list 80,90,100")
+    p.add_argument("--rom", type=int, default=None, metavar="R",
+                   help="reduce the modal aerodynamics to R balanced states first")
+    p.add_argument("--modes", type=int, default=4, help="structural modes (default 4)")
+    p.add_argument("--method", choices=("auto", "sparse", "dense"), default="auto",
+                   help="eigen-solves: shift-and-invert (sparse), all eigenvalues (dense) or "
+                   "by size (auto)")
+    p.add_argument("--no-refine", action="store_true",
+                   help="linear interpolation of the crossing only (no secant refinement)")
+    p.add_argument("--figure", metavar="PATH", help="root-locus figure (default "
+                   "models/generated/flutter_<case>.png)")
+    p.add_argument("--no-plot", action="store_true", help="do not write the figure")
+    p.set_defaults(func=cmd_flutter)
     p = sub.add_parser("demo", help="the main job end to end: UVLM loads against Theodorsen, "
                        "Wagner and Garrick, with figures", description="Run the demonstration.")
     p.add_argument("--out", default="demo_output", help="directory for figures and results JSON")

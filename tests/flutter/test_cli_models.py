@@ -1,0 +1,82 @@
+"""``aeroctrl build`` and ``aeroctrl flutter`` (coarse Goland 6 x 12; artifacts in a temporary
+cache)."""
+
+from __future__ import annotations
+
+import json
+
+import pytest
+
+from aeroctrl.cli import main
+
+COARSE = ["--set", "aero.chordwise_panels=6", "--set", "aero.spanwise_panels=12"]
+
+
+@pytest.fixture(autouse=True)
+def _cache(tmp_path, monkeypatch):
+    monkeypatch.setenv("AEROCTRL_CACHE", str(tmp_path / "cache"))
+
+
+def _json(capsys) -> dict:
+    return json.loads(capsys.readouterr().out.strip().splitlines()[-1])
+
+
+def test_build_saves_then_loads(capsys, tmp_path):
+    args = ["build", "models/goland_gla.toml", *COARSE, "--json"]
+    assert main(args) == 0
+    first = _json(capsys)
+    assert {"artifact", "states", "inputs", "outputs", "build_time_s"} <= set(first)
+    assert first["loaded"] is False and first["inputs"] == ["flap", "gust w/V"]
+    assert first["outputs"][:3] == ["root bending strain", "root torsion strain",
+                                    "tip displacement"]
+    assert main(args) == 0
+    second = _json(capsys)
+    assert second["loaded"] is True and second["artifact"] == first["artifact"]
+    assert second["states"] == first["states"]
+    # another case content -> another artifact
+    assert main([*args, "--set", "flight.velocity=120"]) == 0
+    third = _json(capsys)
+    assert third["artifact"] != first["artifact"] and third["loaded"] is False
+
+
+def test_flutter_json_and_figure(capsys, tmp_path):
+    fig = tmp_path / "locus.png"
+    assert main(["flutter", "models/goland.toml", *COARSE, "--speeds", "150:170:10",
+                 "--figure", str(fig), "--json"]) == 0
+    r = _json(capsys)
+    assert {"flutter_speed", "flutter_frequency_hz", "speeds", "critical_damping"} <= set(r)
+    assert r["speeds"] == [150.0, 160.0, 170.0]
+    # the coarse model's flutter point (tests/flutter/test_models.py: 162 m/s)
+    assert 160.0 < r["flutter_speed"] < 170.0 and fig.stat().st_size > 0
+
+
+def test_flutter_with_rom_matches_full_order(capsys):
+    """A 16-state balanced ROM of the modal aerodynamics flutters within 0.5 % of the full
+    order (thesis table 6.1: r >= 9 within 0.5 %)."""
+    from threadpoolctl import threadpool_limits  # small dense factorisations: 1 thread is fastest
+
+    common = ["flutter", "models/goland.toml", "--set", "aero.chordwise_panels=4", "--set",
+              "aero.spanwise_panels=8", "--speeds", "140:180:10", "--no-plot", "--json"]
+    with threadpool_limits(limits=1, user_api="blas"):
+        assert main(common) == 0
+        full = _json(capsys)
+        assert main([*common, "--rom", "16"]) == 0
+        rom = _json(capsys)
+    assert full["flutter_speed"] is not None and rom["rom_states"] <= 16
+    assert rom["flutter_speed"] == pytest.approx(full["flutter_speed"], rel=5e-3)
+
+
+@pytest.mark.parametrize("extra, message", [
+    (["--speeds", "170:150:10"], "--speeds"),
+    (["--speeds", "150:170:10", "--modes", "0"], "--modes"),
+    (["--speeds", "150:170:10", "--rom", "-1"], "--rom"),
+])
+def test_flutter_bad_input_is_one_line(capsys, extra, message):
+    assert main(["flutter", "models/goland.toml", *COARSE, "--no-plot", *extra]) == 2
+    err = capsys.readouterr().err.strip().splitlines()
+    assert len(err) == 1 and message in err[0]
+
+
+def test_flutter_needs_a_beam(capsys):
+    assert main(["flutter", "models/aerofoil.toml", "--speeds", "10:20:5"]) == 2
+    assert "[beam]" in capsys.readouterr().err
