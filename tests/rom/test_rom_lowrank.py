@@ -10,10 +10,11 @@ The low-rank method truncates the Gramians in time once the impulse responses ha
   accuracy divided by the gaps between HSVs, so 1e-6 relative to the largest response;
 * the residualised steady-state gain: exact by construction, 1e-10 relative.
 
-The Goland model is the stand-in for the modal aerodynamics of eq 5.7 (studies/rom_hsv.py:
-[q'; q] of 4 bending/torsion shapes -> their 4 generalised forces), at 6 x 12 x 60 (864
-states). The 10 x 20 x 100 comparison of the issue (2400 states; the dense reference takes
-about a minute) runs with ``AEROCTRL_SLOW=1`` and is recorded by the study.
+The Goland model of the fast tests is the stand-in for the modal aerodynamics of eq 5.7
+(studies/rom_hsv.py: [q'; q] of 4 bending/torsion shapes -> their 4 generalised forces), at
+6 x 12 x 60 (864 states). The 10 x 20 x 100 comparison of the issue, on the real modal
+aerodynamics (2400 states; the dense reference takes about a minute), runs with
+``AEROCTRL_SLOW=1`` and is recorded by studies/rom_hsv.py.
 """
 
 import os
@@ -33,7 +34,7 @@ from aeroctrl.rom import (
     reduce,
 )
 
-from .conftest import dc_gain, load_study, random_stable, rel
+from .conftest import ROOT, dc_gain, random_stable, rel
 
 
 def sparse_copy(model):
@@ -135,8 +136,17 @@ def test_goland_roms_agree_and_keep_the_steady_gain(goland_small, goland_dense):
 
 @pytest.mark.skipif(not os.environ.get("AEROCTRL_SLOW"), reason="about 90 s: AEROCTRL_SLOW=1")
 def test_goland_10x20x100_low_rank_hsvs_within_1e_4_of_dense():
-    lm, model = load_study().goland_standin(10, 20)
-    assert model.n_states == 2400
+    """The issue's check on the real modal aerodynamics of eq 5.7 (4 in-vacuo modes of the
+    Goland beam, [q'; q] -> Q) at 10 x 20 x 100 (2400 states; the dense reference costs
+    about 70 s of one core)."""
+    import importlib.util
+
+    spec = importlib.util.spec_from_file_location("rom_flutter_study",
+                                                  ROOT / "studies" / "rom_flutter.py")
+    study = importlib.util.module_from_spec(spec)
+    spec.loader.exec_module(study)
+    lin, _, model = study.build(10, 20)
+    assert model.n_states == 2400 and model.n_inputs == 8 and model.n_outputs == 4
     hsv_d = hankel_singular_values(model, algorithm="dense")
-    hsv = hankel_singular_values(model, algorithm="lowrank", count=20, solves=lm)
+    hsv = hankel_singular_values(model, algorithm="lowrank", count=20, solves=lin.lm)
     assert (np.abs(hsv - hsv_d[:20]) / hsv_d[:20]).max() < 1e-4
