@@ -40,7 +40,8 @@ def _check_algorithm(algorithm: str) -> str:
 def reduce(model: DiscreteLTI, order: int, method: str = "residualise", *,
            algorithm: str = "auto", solves: DescriptorSolves | None = None,
            tol: float = 1e-10, margin: float = 1e-8, hsv_count: int | None = None,
-           memory_gb: float = 2.0, progress: bool = False) -> ReductionResult:
+           memory_gb: float = 2.0, progress: bool = False,
+           store: bool | str = "auto") -> ReductionResult:
     """Balanced reduction of a discrete-time model to ``order`` states.
 
     Parameters
@@ -74,6 +75,9 @@ def reduce(model: DiscreteLTI, order: int, method: str = "residualise", *,
         Low-rank: budget of the stored snapshots.
     progress
         Low-rank: progress bar.
+    store
+        Low-rank: keep the snapshots (``True``), recompute them in a second pass (``False``,
+        ``O(n (m + p))`` memory) or keep them while they fit in ``memory_gb`` (``"auto"``).
 
     Returns
     -------
@@ -96,13 +100,14 @@ def reduce(model: DiscreteLTI, order: int, method: str = "residualise", *,
     """
     return reduce_orders(model, [order], method, algorithm=algorithm, solves=solves, tol=tol,
                          margin=margin, hsv_count=hsv_count, memory_gb=memory_gb,
-                         progress=progress)[0]
+                         progress=progress, store=store)[0]
 
 
 def reduce_orders(model: DiscreteLTI, orders: Sequence[int], method: str = "residualise", *,
                   algorithm: str = "auto", solves: DescriptorSolves | None = None,
                   tol: float = 1e-10, margin: float = 1e-8, hsv_count: int | None = None,
-                  memory_gb: float = 2.0, progress: bool = False) -> list[ReductionResult]:
+                  memory_gb: float = 2.0, progress: bool = False,
+                  store: bool | str = "auto") -> list[ReductionResult]:
     """:func:`reduce` for several orders at the cost of one (one Gramian computation; e.g. the
     orders of thesis table 6.1). Arguments as for :func:`reduce`; one
     :class:`ReductionResult` per order, in the order given."""
@@ -114,7 +119,7 @@ def reduce_orders(model: DiscreteLTI, orders: Sequence[int], method: str = "resi
     try:
         return lowrank_reduce_orders(model, orders, method, solves=solves, tol=tol,
                                      hsv_count=hsv_count, memory_gb=memory_gb,
-                                     progress=progress, margin=margin)
+                                     progress=progress, margin=margin, store=store)
     except ReductionError as exc:
         if algorithm == "lowrank" or n > DENSE_FALLBACK_LIMIT:
             raise

@@ -30,7 +30,13 @@ method to ~1e-10 relative (measured in tests/rom and studies/results/rom_hsv.jso
 
 Cost: ``N`` solves with ``E`` on ``m`` columns, ``N`` with ``E^T`` on ``p`` columns
 (``N`` ~ ``ln(1/tol) / ln(1/rho)``, ``rho`` the spectral radius: a few wake lengths for the
-UVLM), the storage of ``n (m + p) N`` doubles, and a randomised SVD of ``H_N``.
+UVLM), the storage of ``n (m + p) N`` doubles (0.71 GB for the 9600-state Goland model,
+``N = 773``), and a randomised SVD of ``H_N``. The factors' width ``(m + p) N`` is not small
+against ``n`` for the UVLM (the wake is a shift register, whose Gramians have no fast
+eigenvalue decay; only the Hankel singular values decay fast), so the snapshots need not be
+kept: with ``store=False`` (or ``"auto"`` beyond ``memory_gb``) only the ``2N`` Markov
+parameters are stored and the bases are accumulated by a second run of the same iterations,
+in ``O(n (m + p + r))`` memory at twice the iteration time.
 
 Unstable models have growing impulse responses (detected: growth by 1e6 over the first half of
 the run, or no decay within the step limit). By default the poles with ``|z| >= 1 - margin``
@@ -223,20 +229,24 @@ class Snapshots:
     Attributes
     ----------
     x, y
-        Lists of ``N`` blocks ``A^k B`` ``(n, m)`` and ``(A^T)^k C^T`` ``(n, p)``.
+        Lists of ``N`` blocks ``A^k B`` ``(n, m)`` and ``(A^T)^k C^T`` ``(n, p)``, or empty
+        when the responses were not stored (``op`` is then kept to recompute them).
     markov
         ``(2N, p, m)`` ``C A^k B``.
     info
-        ``steps``, decay ratios, tail and norm estimates, ``hsv_error_estimate`` (absolute).
+        ``steps``, decay ratios, tail and norm estimates, ``hsv_error_estimate`` (absolute),
+        ``stored`` (whether the snapshots are kept).
+    op
+        The operator that produced them (used to recompute unstored snapshots).
     """
 
     def __init__(self, x: list[np.ndarray], y: list[np.ndarray], markov: np.ndarray,
-                 info: dict[str, Any]) -> None:
-        self.x, self.y, self.markov, self.info = x, y, markov, info
+                 info: dict[str, Any], op: Any = None) -> None:
+        self.x, self.y, self.markov, self.info, self.op = x, y, markov, info, op
 
     @property
     def steps(self) -> int:
-        return len(self.x)
+        return int(self.info["steps"])
 
     def hankel(self) -> np.ndarray:
         """``(p N, m N)`` block Hankel matrix ``[C A^(i+j) B]`` ``= L_o^T L_c``."""
@@ -245,18 +255,37 @@ class Snapshots:
         idx = np.arange(n_b)[:, None] + np.arange(n_b)[None, :]
         return self.markov[idx].transpose(0, 2, 1, 3).reshape(p * n_b, m * n_b)
 
-    def combine(self, which: str, coef: np.ndarray) -> np.ndarray:
-        """``L_c coef`` (``which='x'``, ``coef`` ``(m N, k)``) or ``L_o coef`` (``'y'``)."""
-        blocks = self.x if which == "x" else self.y
-        w = blocks[0].shape[1]
-        out = np.zeros((blocks[0].shape[0], coef.shape[1]))
-        for k, blk in enumerate(blocks):
-            out += blk @ coef[k * w:(k + 1) * w]
-        return out
+    def combine(self, coef_x: np.ndarray, coef_y: np.ndarray
+                ) -> tuple[np.ndarray, np.ndarray]:
+        """``(L_c coef_x, L_o coef_y)`` for ``coef_x`` ``(m N, k)`` and ``coef_y``
+        ``(p N, k)``: from the stored blocks, or by running the two iterations again (the
+        same operations in the same order, so the same snapshots)."""
+        m, p = self.markov.shape[2], self.markov.shape[1]
+        if self.x:
+            n = self.x[0].shape[0]
+            out_x, out_y = np.zeros((n, coef_x.shape[1])), np.zeros((n, coef_y.shape[1]))
+            for k, (bx, by) in enumerate(zip(self.x, self.y, strict=True)):
+                out_x += bx @ coef_x[k * m:(k + 1) * m]
+                out_y += by @ coef_y[k * p:(k + 1) * p]
+            return out_x, out_y
+        op = self.op
+        x, y = op.b.copy(), op.c.T.copy()
+        out_x, out_y = np.zeros((op.n, coef_x.shape[1])), np.zeros((op.n, coef_y.shape[1]))
+        for k in range(self.steps):
+            out_x += x @ coef_x[k * m:(k + 1) * m]
+            out_y += y @ coef_y[k * p:(k + 1) * p]
+            if k + 1 < self.steps:
+                x = op.apply(x)
+                y = op.apply_transpose(y)
+        return out_x, out_y
+
+
+MAX_STEPS = 100_000  # without stored snapshots: the step limit of a non-decaying response
 
 
 def impulse_snapshots(op: StandardOperator, tol: float = 1e-10, max_steps: int | None = None,
-                      memory_gb: float = 2.0, progress: bool = False) -> Snapshots:
+                      memory_gb: float = 2.0, progress: bool = False,
+                      store: bool | str = "auto") -> Snapshots:
     """Zero-shift low-rank Smith factors: impulse responses until they decay by ``tol``.
 
     Parameters
@@ -266,11 +295,18 @@ def impulse_snapshots(op: StandardOperator, tol: float = 1e-10, max_steps: int |
     tol
         Stop when ``||A^k B||_F <= tol max_j ||A^j B||_F`` and likewise for the adjoint.
     max_steps
-        Upper bound on ``N``; default the number of steps that fit in ``memory_gb``.
+        Upper bound on ``N``; default the number of steps that fit in ``memory_gb`` with
+        ``store=True``, else ``MAX_STEPS``.
     memory_gb
         Budget for the stored snapshots (``8 n (m + p) N`` bytes).
     progress
         Show a tqdm progress bar.
+    store
+        ``True``: keep the snapshots (memory ``8 n (m + p) N`` bytes); ``False``: keep only
+        the Markov parameters (memory ``O(n (m + p))``; the bases are then formed by a second
+        pass, :meth:`Snapshots.combine`, which costs the same iterations again); ``"auto"``
+        (default): keep them until they would exceed ``memory_gb``, then drop them and go on
+        with the Markov parameters alone.
 
     Raises
     ------
@@ -278,8 +314,14 @@ def impulse_snapshots(op: StandardOperator, tol: float = 1e-10, max_steps: int |
         The responses grow (unstable model) or do not decay within ``max_steps``.
     """
     n, m, p = op.n, op.b.shape[1], op.c.shape[0]
-    limit = max(int(memory_gb * 2**30 / (8.0 * n * max(m + p, 1))), 2)
-    max_steps = limit if max_steps is None else min(int(max_steps), limit)
+    if store not in (True, False, "auto"):
+        raise ValueError(f"store = {store!r}: allowed values are True, False, 'auto'")
+    store_limit = max(int(memory_gb * 2**30 / (8.0 * n * max(m + p, 1))), 2)
+    if store is True:
+        max_steps = store_limit if max_steps is None else min(int(max_steps), store_limit)
+    else:
+        max_steps = MAX_STEPS if max_steps is None else int(max_steps)
+    keep = store is not False
     x, y = op.b.copy(), op.c.T.copy()
     xs, ys, mk, nx, ny = [], [], [], [], []
     bar = None
@@ -290,14 +332,17 @@ def impulse_snapshots(op: StandardOperator, tol: float = 1e-10, max_steps: int |
     t0 = time.perf_counter()
     try:
         while True:
-            xs.append(x)
-            ys.append(y)
+            if keep:
+                xs.append(x)
+                ys.append(y)
+                if store == "auto" and len(xs) >= store_limit:  # over budget: drop them
+                    xs, ys, keep = [], [], False
             nx.append(float(np.linalg.norm(x)))
             ny.append(float(np.linalg.norm(y)))
             x_next = op.apply(x)
             mk.append(y.T @ x)
             mk.append(y.T @ x_next)
-            k = len(xs)
+            k = len(nx)
             if bar is not None:
                 bar.update()
             peak_x, peak_y = max(nx), max(ny)
@@ -314,19 +359,22 @@ def impulse_snapshots(op: StandardOperator, tol: float = 1e-10, max_steps: int |
                     f"low-rank reduction: the impulse response decayed only to "
                     f"{nx[-1] / peak_x:.2e} (tol {tol:g}) in {k} steps (decay per step "
                     f"~{rate:.6f}{', i.e. unstable or marginally stable' * (rate >= 1)}); "
-                    "raise memory_gb/max_steps, loosen tol, or use algorithm='dense'")
+                    "raise memory_gb/max_steps, pass store=False, loosen tol, or use "
+                    "algorithm='dense'")
             x = x_next
             y = op.apply_transpose(y)
     finally:
         if bar is not None:
             bar.close()
     elapsed = time.perf_counter() - t0
-    steps = len(xs)
+    steps = len(nx)
     # tails: the next snapshot's norm continued geometrically at the late decay rate
     x_last_next = float(np.linalg.norm(x_next))
     y_next = float(np.linalg.norm(op.apply_transpose(y)))
     lag = max(steps // 8, 1)
-    info: dict[str, Any] = {"steps": steps, "tol": tol, "snapshot_time_s": elapsed}
+    info: dict[str, Any] = {"steps": steps, "tol": tol, "snapshot_time_s": elapsed,
+                            "stored": keep,
+                            "snapshot_memory_gb": 8.0 * n * (m + p) * steps / 2**30 * keep}
     tails = []
     for norms, nxt, name in ((nx, x_last_next, "controllability"), (ny, y_next,
                                                                      "observability")):
@@ -341,7 +389,7 @@ def impulse_snapshots(op: StandardOperator, tol: float = 1e-10, max_steps: int |
         tails.append((tail, fro))
     (tc, lc), (to, lo) = tails
     info["hsv_error_estimate"] = float(to * (lc + tc) + lo * tc)
-    return Snapshots(xs, ys, np.array(mk), info)
+    return Snapshots(xs, ys, np.array(mk), info, op)
 
 
 class _Factors(NamedTuple):
@@ -357,7 +405,8 @@ class _Factors(NamedTuple):
 
 def _factors(model: DiscreteLTI, solves: DescriptorSolves | None, tol: float,
              max_steps: int | None, memory_gb: float, progress: bool, unstable: str,
-             margin: float, top: int, hsv_count: int | None) -> _Factors:
+             margin: float, top: int, hsv_count: int | None,
+             store: bool | str = "auto") -> _Factors:
     """Snapshots (of the stable part, deflating unstable poles if need be) and the leading
     singular triplets of their Hankel matrix."""
     if unstable not in ("deflate", "error"):
@@ -366,7 +415,7 @@ def _factors(model: DiscreteLTI, solves: DescriptorSolves | None, tol: float,
     op: Any = StandardOperator(model, solves)
     sub = None
     try:
-        snaps = impulse_snapshots(op, tol, max_steps, memory_gb, progress)
+        snaps = impulse_snapshots(op, tol, max_steps, memory_gb, progress, store)
     except UnstableResponseError as exc:
         if unstable == "error":
             raise ReductionError(f"{exc}. Reduce a stable model (e.g. the aerodynamics before "
@@ -377,7 +426,7 @@ def _factors(model: DiscreteLTI, solves: DescriptorSolves | None, tol: float,
             raise ReductionError(f"{exc}, but no pole with |z| >= 1 - {margin:g} was found "
                                  "(marginally stable?); use algorithm='dense'") from exc
         op = DeflatedOperator(op, sub)
-        snaps = impulse_snapshots(op, tol, max_steps, memory_gb, progress)
+        snaps = impulse_snapshots(op, tol, max_steps, memory_gb, progress, store)
     t1 = time.perf_counter()
     h = snaps.hankel()
     top = top - (0 if sub is None else sub.size)
@@ -390,7 +439,7 @@ def lowrank_reduce(model: DiscreteLTI, order: int, method: str = "residualise",
                    solves: DescriptorSolves | None = None, tol: float = 1e-10,
                    hsv_count: int | None = None, max_steps: int | None = None,
                    memory_gb: float = 2.0, progress: bool = False, unstable: str = "deflate",
-                   margin: float = 1e-8) -> ReductionResult:
+                   margin: float = 1e-8, store: bool | str = "auto") -> ReductionResult:
     """Balanced residualisation or truncation of a large stable model, never forming
     ``n x n`` matrices (see the module notes for the method and its accuracy).
 
@@ -420,6 +469,11 @@ def lowrank_reduce(model: DiscreteLTI, order: int, method: str = "residualise",
         :class:`~aeroctrl.rom.core.RomWarning`; :mod:`aeroctrl.rom.unstable`) or ``"error"``.
     margin
         Stability margin for ``"deflate"``.
+    store
+        Keep the impulse-response snapshots (``True``), only their Markov parameters and
+        form the bases by a second pass (``False``: ``O(n (m + p))`` memory, twice the
+        iterations), or keep them while they fit in ``memory_gb`` (``"auto"``); see
+        :func:`impulse_snapshots`.
 
     Returns
     -------
@@ -427,7 +481,7 @@ def lowrank_reduce(model: DiscreteLTI, order: int, method: str = "residualise",
         ``(rom, projection, hsv)`` with the leading ``hsv_count`` HSVs (of the stable part).
     """
     return lowrank_reduce_orders(model, [order], method, solves, tol, hsv_count, max_steps,
-                                 memory_gb, progress, unstable, margin)[0]
+                                 memory_gb, progress, unstable, margin, store)[0]
 
 
 def lowrank_reduce_orders(model: DiscreteLTI, orders: Sequence[int],
@@ -435,7 +489,8 @@ def lowrank_reduce_orders(model: DiscreteLTI, orders: Sequence[int],
                           tol: float = 1e-10, hsv_count: int | None = None,
                           max_steps: int | None = None, memory_gb: float = 2.0,
                           progress: bool = False, unstable: str = "deflate",
-                          margin: float = 1e-8) -> list[ReductionResult]:
+                          margin: float = 1e-8, store: bool | str = "auto"
+                          ) -> list[ReductionResult]:
     """:func:`lowrank_reduce` for several orders from one set of snapshots and one SVD
     (arguments as there; ``hsv_count`` defaults to ``max(max(orders) + 10, 50)``)."""
     check_method(method)
@@ -443,7 +498,7 @@ def lowrank_reduce_orders(model: DiscreteLTI, orders: Sequence[int],
     orders = [check_order(r, n) for r in orders]
     t0 = time.perf_counter()
     f = _factors(model, solves, tol, max_steps, memory_gb, progress, unstable, margin,
-                 max(orders, default=0), hsv_count)
+                 max(orders, default=0), hsv_count, store)
     op, sub, snaps, u, hsv, z = f.op, f.sub, f.snaps, f.u, f.hsv, f.z
     nu = 0 if sub is None else sub.size
     low = [r for r in orders if r < nu]
@@ -453,6 +508,11 @@ def lowrank_reduce_orders(model: DiscreteLTI, orders: Sequence[int],
                              f"exactly, so the order must be at least {nu}")
     t1, t2 = f.svd_start, f.svd_end
     nmin = minimal_order(hsv, n)
+    # the bases of the largest order (one pass over the snapshots); smaller orders take their
+    # leading columns
+    r_max = max((min(order - nu, nmin) for order in orders), default=0)
+    scale = 1.0 / np.sqrt(hsv[:r_max])
+    v_all, w_all = snaps.combine(z[:, :r_max] * scale, u[:, :r_max] * scale)
     out = []
     for order in orders:
         t3 = time.perf_counter()
@@ -464,9 +524,8 @@ def lowrank_reduce_orders(model: DiscreteLTI, orders: Sequence[int],
                           f"low-rank factors resolve (of {hsv.size} computed): the ROM has "
                           f"order {nu + nmin}", RomWarning, stacklevel=3)
             r = nmin
-        scale = 1.0 / np.sqrt(hsv[:r])
-        v = snaps.combine("x", z[:, :r] * scale)
-        w = biorthogonalise(v, snaps.combine("y", u[:, :r] * scale))
+        v = v_all[:, :r]
+        w = biorthogonalise(v, w_all[:, :r])
         if method == "truncate":
             a_r, b_r, c_r, d_r = truncate(op.apply, op.b, op.c, op.d, v, w)
             lift, input_lift = v, None
@@ -502,8 +561,10 @@ def lowrank_hankel_singular_values(model: DiscreteLTI, count: int = 50,
                                    memory_gb: float = 2.0, progress: bool = False,
                                    margin: float = 1e-8) -> tuple[np.ndarray, dict[str, Any]]:
     """The leading ``count`` HSVs of a large model (of its stable part, unstable poles being
-    deflated as in :func:`lowrank_reduce`) and the iteration's diagnostics."""
-    f = _factors(model, solves, tol, None, memory_gb, progress, "deflate", margin, 0, count)
+    deflated as in :func:`lowrank_reduce`) and the iteration's diagnostics (the snapshots are
+    not stored: only the Markov parameters are needed)."""
+    f = _factors(model, solves, tol, None, memory_gb, progress, "deflate", margin, 0, count,
+                 store=False)
     if f.sub is not None:
         warnings.warn(f"model has {f.sub.size} unstable pole(s): these are the HSVs of its "
                       "stable part", RomWarning, stacklevel=2)

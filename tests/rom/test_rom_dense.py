@@ -159,10 +159,11 @@ def test_unstable_poles_are_kept_exactly_and_said_so():
         dense_reduce(model, 2)
     with pytest.raises(ReductionError, match="unstable"):
         lowrank_reduce(model, 7, unstable="error")
-    # the automatic choice: when the low-rank method gives up (here: a step budget too small
-    # for the response to decay) a small model falls back to the dense method, saying so
+    # the automatic choice: when the low-rank method gives up (here: snapshots that must be
+    # stored in a budget too small for the response to decay) a small model falls back to the
+    # dense method, saying so
     with pytest.warns(RomWarning, match="falling back to the dense method"):
-        rom_auto, proj_auto, _ = _auto_with_lowrank_first(model, 7, memory_gb=1e-5)
+        rom_auto, proj_auto, _ = _auto_with_lowrank_first(model, 7, memory_gb=1e-5, store=True)
     assert rom_auto.n_states == 7 and proj_auto.algorithm == "dense"
 
 

@@ -63,6 +63,27 @@ def test_random_models_match_the_dense_method(spec, method):
         assert np.abs(proj.W.T @ proj.V - np.eye(4)).max() < 1e-10
 
 
+@pytest.mark.parametrize("method", ["residualise", "truncate"])
+def test_snapshots_recomputed_instead_of_stored_give_the_same_rom(method):
+    """``store=False`` keeps only the Markov parameters and forms the bases by a second run of
+    the same iterations; ``"auto"`` drops the snapshots once over ``memory_gb``. The
+    arithmetic is the same (the order of the sums too), so the ROMs agree to round-off:
+    1e-12 relative."""
+    model = random_stable(seed=12, n=30, m=2, p=2, rho=0.9)
+    w = np.linspace(0.0, model.nyquist_frequency, 20)
+    ref, proj_ref, hsv_ref = lowrank_reduce(model, 5, method, store=True)
+    assert proj_ref.info["stored"] and proj_ref.info["snapshot_memory_gb"] > 0
+    for store, budget in ((False, 2.0), ("auto", 1e-6)):
+        rom, proj, hsv = lowrank_reduce(model, 5, method, store=store, memory_gb=budget)
+        assert not proj.info["stored"] and proj.info["snapshot_memory_gb"] == 0
+        assert proj.info["steps"] == proj_ref.info["steps"]
+        assert np.abs(hsv - hsv_ref).max() <= 1e-12 * hsv_ref[0]
+        assert rel(rom.frequency_response(w), ref.frequency_response(w)) < 1e-12
+        assert rel(proj.V, proj_ref.V) < 1e-12 and rel(proj.W, proj_ref.W) < 1e-12
+    with pytest.raises(ValueError, match="store"):
+        lowrank_reduce(model, 5, store="sometimes")
+
+
 def test_unstable_poles_are_deflated_and_kept_exactly():
     """Arnoldi finds the 3 poles outside the unit circle, the stable part is reduced, the
     ROM keeps them. Tolerances 1e-6 (transfer functions against the dense method's Schur
