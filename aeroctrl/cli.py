@@ -213,7 +213,7 @@ def cmd_demo(args: argparse.Namespace) -> int:
 
 
 # --- bench ------------------------------------------------------------------------------------
-BENCHMARKS = ("uvlm", "linear", "beam", "plant", "rom", "flutter")
+BENCHMARKS = ("uvlm", "linear", "beam", "plant", "rom", "flutter", "mpc")
 
 
 def _load_benchmark(name: str) -> Any:

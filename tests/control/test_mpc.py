@@ -15,11 +15,15 @@ U_MAX = np.radians(10.0)
 BACKENDS = ["fast", "osqp", "osqp_sparse", "casadi"]
 
 
+@pytest.mark.parametrize("backend", ["fast", "osqp", "casadi"])
 @pytest.mark.parametrize("H", [1, 2, 10, 60, 100])
-def test_unconstrained_mpc_equals_lqr_for_any_horizon(modal, H):
+def test_unconstrained_mpc_equals_lqr_for_any_horizon(modal, H, backend):
+    """With the DARE terminal weight the first move is -K x whatever the horizon: 1e-8
+    relative (measured: at most 5e-12 for fast and casadi; osqp through the exact
+    unconstrained polish, 4e-16)."""
     lqr = LQR(modal, Q=1.0, R=0.7, disturbance_inputs=[1])
     # bounds present but inactive for these small states
-    mpc = MPC(modal, Q=1.0, R=0.7, H=H, u_max=U_MAX, disturbance_inputs=[1])
+    mpc = MPC(modal, Q=1.0, R=0.7, H=H, u_max=U_MAX, disturbance_inputs=[1], backend=backend)
     rng = np.random.default_rng(H)
     for _ in range(5):
         x = rng.standard_normal(8) * 1e-4
@@ -38,10 +42,7 @@ def test_output_weighted_mpc_equals_lqr_with_cross_terms(aerofoil_model, backend
     x = rng.standard_normal(mpc.model.n) * 1e-3
     u_lqr = -lqr.K @ x
     u = mpc.solve_plan(mpc.theta(x))[0][0]
-    if backend == "osqp":  # an iterative solver: equal to its tolerance (1e-7 relative)
-        assert np.abs(u - u_lqr).max() <= 1e-8
-    else:
-        assert np.abs(u - u_lqr).max() <= 1e-8 * np.abs(u_lqr).max()
+    assert np.abs(u - u_lqr).max() <= 1e-8 * np.abs(u_lqr).max()
 
 
 def _gust_case(steps=300, amplitude=17.07):
@@ -178,7 +179,7 @@ def test_backends_match_the_reference_qp_on_the_aerofoil(aerofoil_model):
     n = ref.model.n
     thetas = [ref.theta(rng.standard_normal(n) * 0.02, preview=np.full((12, 1), 0.01 * k),
                         u_prev=np.radians([0.5 * k])) for k in range(4)]
-    _compare(ref, thetas, BACKENDS + ["casadi"], aerofoil_model, kw)
+    _compare(ref, thetas, BACKENDS, aerofoil_model, kw)
 
 
 def test_casadi_plugins_agree(modal):
@@ -198,3 +199,36 @@ def test_casadi_plugins_agree(modal):
 def test_open_loop_is_zero_input(modal):
     res = run_closed_loop(LinearPlant(modal, disturbance_inputs=[1]), ZeroInput(1), 5)
     assert np.all(res.inputs == 0)
+
+
+def test_fast_warm_starts_in_closed_loop_match_the_reference():
+    """The benchmark case (8 states, |u| <= 10 deg, H = 60, the 20 m gust): along the closed
+    loop the fast backend's warm-started plans -- most certified in the primal from the
+    shifted simple-bound working set, the others by the dual iteration -- equal the reference
+    QP solution (first move 1e-6 rad, objective 1e-8 relative; measured about 1e-13 and
+    1e-12)."""
+    m, g, plant = _gust_case(220)
+    kw = dict(Q=1.0, R=1.0, H=60, u_max=U_MAX, disturbance_inputs=[1])
+    mpc = MPC(m, **kw)
+    ref = MPC(m, backend="reference", **kw)
+    plant.reset()
+    checked, primal, largest = 0, 0, 0
+    for k in range(220):
+        x = plant.state
+        u_prev = mpc.u_prev
+        u = mpc.step(x)
+        primal += mpc.backend.solved_in_primal
+        if k % 11 == 5:
+            th = mpc.theta(x, u_prev=u_prev)
+            plan_r, st = ref.solve_plan(th)
+            assert st == Status.SOLVED
+            plan = mpc.plan
+            assert np.abs(plan[0] - plan_r[0]).max() <= 1e-6
+            j_r = ref.cost(plan_r, th)
+            assert abs(mpc.cost(plan, th) - j_r) <= 1e-8 * abs(j_r)
+            np.testing.assert_allclose(u, plan[0])
+            largest = max(largest, mpc.backend.working_set.size)
+            checked += 1
+        plant.step(u)
+    assert checked == 20 and largest >= 30  # long saturated stretches were checked
+    assert primal >= 20  # and the primal certification was exercised

@@ -22,8 +22,17 @@ to the parameter maps (``v_unc`` and ``A v_unc`` are affine in ``theta``), the G
 
 Warm start (explicit state of :class:`FastBackend`): the previous working set, shifted one step
 along the horizon (box and rate row ``i+1`` becomes row ``i``), starting from ``lambda = 0``;
-when the gust keeps the flap saturated the shifted set is usually optimal at once. A warm start
-that runs out of iterations is retried from the empty set before failing.
+when the gust keeps the flap saturated the shifted set is usually optimal at once. Building the
+dual factor of a large working set costs ``O(|W|^3)``, so a shifted set of simple bounds only
+(``v_i`` at a bound: the input limits, the slacks' non-negativity) that fixes more variables
+than it leaves free is first solved in the primal -- one Cholesky factor of the free block of
+the Hessian, ``O(|F|^3)`` -- with up to a few primal-dual active-set corrections (add the most
+violated bound, drop the most negative multiplier), and accepted only with the full KKT
+certificate (:func:`_primal_check`); otherwise the dual iteration runs from that set. A warm
+start that runs out of iterations is retried from the empty set before failing.
+
+Inner loops index row views from zero so that LLVM can drop Numba's negative-index checks and
+vectorise the dot products.
 
 All arrays -- constants, work space and the parameter vector -- are packed in one float and one
 integer array, and the MPC calls the compiled entry point directly, so that one call from
@@ -47,11 +56,14 @@ _W_LAM, _W_LST, _W_MW, _W_BL, _W_BU, _W_VUN, _W_V, _W_LF, _W_DF, _W_Z, _W_C = ra
 _W_UOUT = 31           # work slot of the limited first move (m)
 _M, _UPREV, _F_LIM = 32, 33, 34  # m, theta offset of u_prev, [u_min, u_max, du] (3 m floats)
 _F_WORK, _I_WORK, _F_THETA = 35, 36, 37  # where the work arrays and theta start
-_HEADER = 38
-# integer work: [nW, iterations, status, at_limit, warm, advance, finish, ...W (nv+1),
-# S (nv+1), inW (nc), oldW (nv+1), oldS (nv+1)]
-_IW_NW, _IW_IT, _IW_ST, _IW_SAT, _IW_WARM, _IW_ADV, _IW_FIN = 0, 1, 2, 3, 4, 5, 6
-_IW_W = 7
+_F_H, _F_AM, _I_BVAR = 38, 39, 40  # Hessian, constraint matrix, simple-bound variable per row
+_W_HFF, _W_D = 41, 42  # work: reduced Hessian (nv * nv), step d = v - v_unc (nv)
+_HEADER = 43
+_PRIMAL_TRIES = 4  # primal-dual active-set steps from a simple-bound warm start
+# integer work: [nW, iterations, status, at_limit, warm, advance, finish, primal, W (nv+1),
+# S (nv+1), inW (nc), oldW (nv+1), oldS (nv+1), free (nv), fix (nv)]
+_IW_NW, _IW_IT, _IW_ST, _IW_SAT, _IW_WARM, _IW_ADV, _IW_FIN, _IW_PRIMAL = range(8)
+_IW_W = 8
 # Reassociation lets LLVM vectorise the dot products of the LDL' updates; no 'nnan'/'ninf':
 # infinite bounds and the finiteness check must keep their IEEE meaning.
 _FM = {"reassoc", "contract", "nsz", "arcp"}
@@ -125,6 +137,165 @@ def _solve_ldl(lf, df, nw, rhs, out):
         out[i] = r
 
 
+@njit(cache=True, fastmath=_FM)
+def _primal_check(fd, idd, fw, iw, nv, nc, ncand, primal_tol, dual_tol):
+    """Solve from the warm-start working set (``oldW``/``oldS``, ``ncand`` rows) in the primal
+    when it holds only simple bounds (``v_i`` at a bound) and fixes more variables than it
+    leaves free: the KKT point of a set is then cheap, ``H_FF d_F = -H_FB d_B`` (``d = v -
+    v_unc``, ``F`` the free variables: one Cholesky factor of size ``|F|``), where the dual
+    factor would cost ``O(|W|^3)``. If a bound outside the set is violated it is added, if a
+    multiplier ``lambda = -s (H d)_i`` is negative the most negative is dropped, and the set is
+    solved again (a primal-dual active-set step), at most ``_PRIMAL_TRIES`` times. A set is
+    accepted only with the full KKT certificate -- every constraint within ``primal_tol``,
+    every multiplier non-negative -- so the result is the exact solution: it is written as the
+    solution's working set with its multipliers and its size returned (with the candidate
+    count). Otherwise -1, and the dual iteration proceeds from the candidate list as modified
+    here."""
+    hm = fd[idd[_F_H]:idd[_F_H] + nv * nv]
+    am = fd[idd[_F_AM]:idd[_F_AM] + nc * nv]
+    bvar = idd[idd[_I_BVAR]:idd[_I_BVAR] + nc]
+    bl = fw[idd[_W_BL]:idd[_W_BL] + nc]
+    bu = fw[idd[_W_BU]:idd[_W_BU] + nc]
+    lam = fw[idd[_W_LAM]:idd[_W_LAM] + nv + 1]
+    hff = fw[idd[_W_HFF]:idd[_W_HFF] + nv * nv]
+    d = fw[idd[_W_D]:idd[_W_D] + nv]
+    z = fw[idd[_W_Z]:idd[_W_Z] + nv + 1]
+    wset = iw[_IW_W:_IW_W + nv + 1]
+    sgn = iw[_IW_W + nv + 1:_IW_W + 2 * (nv + 1)]
+    base = _IW_W + 2 * (nv + 1) + nc
+    oldw = iw[base:base + nv + 1]
+    olds = iw[base + nv + 1:base + 2 * (nv + 1)]
+    free = iw[base + 2 * (nv + 1):base + 2 * (nv + 1) + nv]
+    fix = iw[base + 2 * (nv + 1) + nv:base + 2 * (nv + 1) + 2 * nv]
+    for _attempt in range(_PRIMAL_TRIES):
+        for i in range(nv):
+            fix[i] = -1
+        nb = 0
+        for t in range(ncand):
+            k = oldw[t]
+            var = bvar[k]
+            if var < 0:
+                return -1, ncand
+            b = bu[k] if olds[t] > 0 else bl[k]
+            if not np.isfinite(b):
+                continue
+            if fix[var] >= 0:
+                return -1, ncand
+            fix[var] = t
+            d[var] = b
+            nb += 1
+        nf = 0
+        for i in range(nv):
+            if fix[i] < 0:
+                free[nf] = i
+                nf += 1
+        if nb == 0 or nf >= nb:
+            return -1, ncand
+        # reduced system H_FF d_F = -H_FB d_B: Cholesky (row-major lower) in hff. Row views
+        # (loops from 0) let LLVM drop Numba's negative-index checks and vectorise the dots.
+        for a in range(nf):
+            d[free[a]] = 0.0
+        for a in range(nf):
+            hrow = hm[free[a] * nv:free[a] * nv + nv]
+            r = 0.0
+            for j in range(nv):
+                r -= hrow[j] * d[j]
+            z[a] = r
+            ra = hff[a * nf:a * nf + nf]
+            for c in range(a + 1):
+                rc = hff[c * nf:c * nf + nf]
+                sval = hrow[free[c]]
+                for e in range(c):
+                    sval -= ra[e] * rc[e]
+                if c == a:
+                    if sval <= 0.0:
+                        return -1, ncand
+                    ra[a] = np.sqrt(sval)
+                else:
+                    ra[c] = sval / rc[c]
+        for a in range(nf):
+            ra = hff[a * nf:a * nf + nf]
+            r = z[a]
+            for e in range(a):
+                r -= ra[e] * z[e]
+            z[a] = r / ra[a]
+        for a in range(nf - 1, -1, -1):
+            z[a] /= hff[a * nf + a]
+            za = z[a]
+            ra = hff[a * nf:a * nf + nf]
+            for e in range(a):
+                z[e] -= ra[e] * za
+        for a in range(nf):
+            d[free[a]] = z[a]
+        # primal feasibility of every row outside the set (bounds are relative to A v_unc)
+        worst = primal_tol
+        kadd = -1
+        sadd = 0
+        for k in range(nc):
+            var = bvar[k]
+            if var >= 0:
+                t = fix[var]
+                if t >= 0 and oldw[t] == k:
+                    continue
+                val = d[var]
+            else:
+                arow = am[k * nv:k * nv + nv]
+                val = 0.0
+                for j in range(nv):
+                    val += arow[j] * d[j]
+            if val - bu[k] > worst:
+                worst = val - bu[k]
+                kadd = k
+                sadd = 1
+            if bl[k] - val > worst:
+                worst = bl[k] - val
+                kadd = k
+                sadd = -1
+        if kadd >= 0:
+            if bvar[kadd] < 0 or fix[bvar[kadd]] >= 0 or ncand >= nv:
+                return -1, ncand
+            oldw[ncand] = kadd
+            olds[ncand] = sadd
+            ncand += 1
+            continue
+        # multipliers of the set: H d = -sum_i s_i lambda_i e_var(i)
+        nw = 0
+        big = 1.0
+        for t in range(ncand):
+            var = bvar[oldw[t]]
+            if fix[var] != t:
+                continue
+            hrow = hm[var * nv:var * nv + nv]
+            g = 0.0
+            for j in range(nv):
+                g += hrow[j] * d[j]
+            lam[t] = -olds[t] * g
+            if abs(lam[t]) > big:
+                big = abs(lam[t])
+            nw += 1
+        tdrop = -1
+        most = -dual_tol * big
+        for t in range(ncand):
+            if fix[bvar[oldw[t]]] == t and lam[t] < most:
+                most = lam[t]
+                tdrop = t
+        if tdrop >= 0:
+            for t in range(tdrop, ncand - 1):
+                oldw[t] = oldw[t + 1]
+                olds[t] = olds[t + 1]
+            ncand -= 1
+            continue
+        nw = 0
+        for t in range(ncand):
+            if fix[bvar[oldw[t]]] == t:
+                wset[nw] = oldw[t]
+                sgn[nw] = olds[t]
+                lam[nw] = lam[t]
+                nw += 1
+        return nw, ncand
+    return -1, ncand
+
+
 @njit(cache=True)
 def _dual_active_set(fd, idd, fw, iw, nv, nc, maxit, warm, advance):
     """The dual active-set iteration on the LDP; returns (status, iterations)."""
@@ -170,6 +341,13 @@ def _dual_active_set(fd, idd, fw, iw, nv, nc, maxit, warm, advance):
             if nw >= nv:
                 break
     ncand = nw
+    iw[_IW_PRIMAL] = 0
+    if ncand > 0:
+        nfix, ncand = _primal_check(fd, idd, fw, iw, nv, nc, ncand, primal_tol, dual_tol)
+        if nfix > 0:
+            iw[_IW_NW] = nfix
+            iw[_IW_PRIMAL] = 1
+            return 0, 1
     for k in range(nc):
         inw[k] = -1
     nw = 0
@@ -225,9 +403,9 @@ def _dual_active_set(fd, idd, fw, iw, nv, nc, maxit, warm, advance):
             mw[k] = 0.0
         for i in range(nw):
             f = -sgn[i] * lam[i]
-            row = wset[i] * nc
+            grow = g[wset[i] * nc:wset[i] * nc + nc]
             for k in range(nc):
-                mw[k] += f * g[row + k]
+                mw[k] += f * grow[k]
         worst = primal_tol
         kadd = -1
         sadd = 0
@@ -351,12 +529,12 @@ def fast_qp_solve(F, I):  # noqa: E741, N803
         t = theta[j]
         if t == 0.0:
             continue
-        o = j * nv
+        urow = uth[j * nv:j * nv + nv]
         for i in range(nv):
-            vun[i] += t * uth[o + i]
-        o = j * nc
+            vun[i] += t * urow[i]
+        crow = cth[j * nc:j * nc + nc]
         for k in range(nc):
-            mw[k] += t * cth[o + k]
+            mw[k] += t * crow[k]
         for p in range(lptr[j], lptr[j + 1]):
             bl[lidx[p]] += t * lval[p]
         for p in range(uptr[j], uptr[j + 1]):
@@ -392,9 +570,9 @@ def fast_qp_solve(F, I):  # noqa: E741, N803
         v[i] = vun[i]
     for i in range(nw):
         f = -sgn[i] * lam[i]
-        o = wset[i] * nv
+        krow = kt[wset[i] * nv:wset[i] * nv + nv]
         for c in range(nv):
-            v[c] += f * kt[o + c]
+            v[c] += f * krow[c]
     if finish:
         lim = fd[idd[_F_LIM]:idd[_F_LIM] + 3 * m]
         uout = fw[idd[_W_UOUT]:idd[_W_UOUT] + m]
@@ -422,6 +600,17 @@ def fast_qp_solve(F, I):  # noqa: E741, N803
         iw[_IW_SAT] = sat
         return 16 * sat + 32 * total
     return 32 * total
+
+
+def _simple_bound_variables(a: np.ndarray) -> np.ndarray:
+    """``(nc,)``: for each row of ``a`` that is a plain bound ``v_i`` (one coefficient, 1),
+    the variable ``i``; ``-1`` for a general row."""
+    out = np.full(a.shape[0], -1, np.int64)
+    for k, row in enumerate(a):
+        nz = np.nonzero(row)[0]
+        if nz.size == 1 and row[nz[0]] == 1.0:
+            out[k] = nz[0]
+    return out
 
 
 def _csc_by_column(m: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
@@ -520,21 +709,30 @@ class FastBackend(Backend):
         off += lim.size
         fd.append(np.zeros(1))
         off += 1
+        # the Hessian and the constraint matrix (primal check of simple-bound working sets)
+        for slot, arr in ((_F_H, h), (_F_AM, a)):
+            flat = np.ascontiguousarray(arr, float).ravel()
+            header[slot] = off
+            fd.append(flat)
+            off += flat.size
+        ints.append(("bvar", _simple_bound_variables(a)))
         ioff = _HEADER
         iparts = []
-        for slot, (_, arr) in zip(range(_I_LPTR, _I_FWD + 1), ints, strict=True):
+        for slot, (_, arr) in zip(list(range(_I_LPTR, _I_FWD + 1)) + [_I_BVAR], ints,
+                                  strict=True):
             header[slot] = ioff
             iparts.append(np.asarray(arr, np.int64))
             ioff += arr.size
+        work += [("hff", nv * nv), ("d", nv)]
         woff = 0
-        for slot, (_, size) in zip(list(range(_W_LAM, _W_C + 1)) + [_W_UOUT], work,
-                                   strict=True):
+        for slot, (_, size) in zip(list(range(_W_LAM, _W_C + 1)) + [_W_UOUT, _W_HFF, _W_D],
+                                   work, strict=True):
             header[slot] = woff
             woff += size
         header[_F_WORK] = off
         header[_F_THETA] = off + woff
         header[_I_WORK] = ioff + 1
-        n_iw = _IW_W + 4 * (nv + 1) + nc
+        n_iw = _IW_W + 4 * (nv + 1) + nc + 2 * nv
         self._F = np.concatenate(fd + [np.zeros(woff + nt)])
         self._I = np.concatenate([header] + iparts + [np.zeros(1 + n_iw, np.int64)])
         self._fw = self._F[off:off + woff]
@@ -593,6 +791,13 @@ class FastBackend(Backend):
     @property
     def at_limit(self) -> bool:
         return bool(self._iw[_IW_SAT])
+
+    @property
+    def solved_in_primal(self) -> bool:
+        """Whether the last solve was certified from the warm start in the primal (a
+        simple-bound working set, see :func:`_primal_check`) rather than by the dual
+        iteration."""
+        return bool(self._iw[_IW_PRIMAL])
 
     @property
     def last_iterations(self) -> int:

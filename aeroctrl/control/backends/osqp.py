@@ -7,8 +7,10 @@ solution shifted one step along the horizon (:attr:`ParametricQP.var_shift`/``co
 OSQP's default tolerances (1e-3) are far too loose for lightly damped aeroelastic models: the
 defaults here are ``eps_abs = eps_rel = 1e-7`` with solution polishing. A polished solve is the
 exact active-set solution (first move within 1e-12 rad of the reference on the seeded test
-problems); when polishing is not needed (no active constraint) or fails, the ADMM iterate is
-accurate to about ``eps`` relative, 1e-7 of the command. Tighter tolerances (1e-9) only add
+problems). OSQP skips polishing when no constraint is active; the condensed backend then takes
+the exact unconstrained minimiser ``-P^-1 q`` (factorised once) if it satisfies the constraints
+to ``eps_abs``. When polishing fails, the ADMM iterate is accurate to about ``eps`` relative,
+1e-7 of the command. Tighter tolerances (1e-9) only add
 iterations -- up to the iteration limit on badly conditioned problems with a terminal set,
 where 1e-7 converges. The tests check every backend against the reference QP.
 """
@@ -26,6 +28,7 @@ from ..qp import MPCProblem, ParametricQP
 from .base import Backend, Status
 
 _BIG = 1.0e20
+_POLISH_NO_ACTIVE_SET = 2  # OSQP 1.x info.status_polish: polishing skipped, no active set
 
 try:
     import ctypes
@@ -111,6 +114,16 @@ class OSQPBackend(Backend):
         self._have = False
         self.polished = False
         self._quiet = _QuietStdout() if self.settings.get("polishing") else None
+        # OSQP skips its polishing when no constraint is active (status_polish 2); the exact
+        # solution is then the unconstrained minimiser -P^-1 q (condensed: P dense, factorised
+        # once here), accepted when it satisfies every constraint to eps_abs
+        self._chol = None
+        if self.formulation == "condensed" and self.settings.get("polishing"):
+            import scipy.linalg as sla
+
+            self._chol = sla.cho_factor(np.asarray(qp.P, float), lower=True,
+                                        check_finite=False)
+            self._Ad = np.asarray(qp.A, float)
 
     def solve(self, theta: np.ndarray, advance: bool = True) -> int:
         qp = self.qp
@@ -133,10 +146,22 @@ class OSQPBackend(Backend):
         st = _status(int(res.info.status_val))
         if st == Status.SOLVED and res.x is not None:
             self.x[:] = res.x
+            if self._chol is not None and int(res.info.status_polish) == _POLISH_NO_ACTIVE_SET:
+                self._polish_unconstrained(q, lo, hi)
             self._y[:] = res.y
             self._have = True
         self.status = st
         return int(st)
+
+    def _polish_unconstrained(self, q: np.ndarray, lo: np.ndarray, hi: np.ndarray) -> None:
+        import scipy.linalg as sla
+
+        v = -sla.cho_solve(self._chol, q, check_finite=False)
+        tol = float(self.settings["eps_abs"])
+        av = self._Ad @ v
+        if np.all(av >= lo - tol) and np.all(av <= hi + tol):
+            self.x[:] = v
+            self.polished = True
 
     def reset(self) -> None:
         self._have = False
