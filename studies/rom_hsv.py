@@ -4,17 +4,14 @@ the dense one.
 
 The model. Thesis section 6.2 reduces the aerodynamics "modified for the beam modal
 degrees of freedom" (eq 5.7): inputs ``x_m = [q'; q]`` of 4 structural modes, outputs the 4
-generalised forces ``Q = Phi^T f``. Until the beam-coupled modal model exists (issue 5) this
-study uses a stand-in with exactly that structure on the same linear UVLM
-(:func:`goland_standin`): 4 smooth spanwise shapes -- first and second cantilever bending
-(heave of the whole chord) and first and second torsion (``sin(pi eta/2)``,
-``sin(3 pi eta/2)`` pitch about the elastic axis at 33 % chord) -- applied to the lattice
-through the translation/rotation input maps as displacement and rate inputs, and the
-generalised forces of the same shapes (``generalised_force_gain``): 8 inputs
-``[q1'..q4', q1..q4]``, 4 outputs. The real modes couple bending and torsion and the numbers
-differ, but the system class (a UVLM descriptor model with [rate; displacement] inputs of
-smooth shapes and their generalised forces) is the same, and the reduction code takes the
-modal model unchanged.
+generalised forces ``Q = Phi^T f``. The study uses exactly that model
+(:func:`goland_modal`: :meth:`LinearAeroelastic.modal_aero` of the Goland case, 4 in-vacuo
+modes, flaps held at zero; the same model as studies/rom_flutter.py). The tests use, and the
+study falls back to when the coupling modules are absent, a stand-in with the same structure
+on the same linear UVLM (:func:`goland_standin`): 4 smooth spanwise shapes -- first and second
+cantilever bending (heave of the whole chord) and first and second torsion
+(``sin(pi eta/2)``, ``sin(3 pi eta/2)`` pitch about the elastic axis at 33 % chord) -- as
+displacement and rate inputs, and the generalised forces of the same shapes.
 
 Goland at M x N x Mw = 20 x 40 x 200 (9600 states), 0 deg, ``V = 140 m/s`` (the aerodynamics
 are nondimensional: the HSVs and FRFs in reduced frequency do not depend on V).
@@ -136,20 +133,45 @@ def _frf_errors(h_full: np.ndarray, h_rom: np.ndarray) -> dict[str, float]:
                                        / np.abs(h_full[:, :, 0]).max())}
 
 
+def _rom_flutter_study() -> Any:
+    import importlib.util
+
+    path = Path(__file__).resolve().parent / "rom_flutter.py"
+    spec = importlib.util.spec_from_file_location("rom_flutter_study", path)
+    module = importlib.util.module_from_spec(spec)
+    spec.loader.exec_module(module)
+    return module
+
+
+def goland_modal(m: int, n: int) -> tuple[Any, Any, Any, str]:
+    """``(lm, model, frf, description)``: the Goland modal aerodynamics ``[q'; q] -> Q`` at
+    ``m x n x 10m`` -- the real ones of eq 5.7 (4 in-vacuo modes of the beam,
+    :mod:`aeroctrl.coupling.linear_case`) when available, else the stand-in -- and a function
+    ``k -> (4, 8, nk)`` of their full-order transfer functions (structured solves)."""
+    try:
+        lin, ma, model = _rom_flutter_study().build(m, n)
+    except ImportError:
+        lm, model = goland_standin(m, n)
+        inputs, outputs, _ = standin_maps(lm)
+        return lm, model, lambda k: lm.frequency_response(k, inputs, outputs), \
+            "stand-in modal aerodynamics (4 analytic shapes)"
+    return lin.lm, model, lambda k: ma.frequency_response(k)[:, :8], \
+        "modal aerodynamics (eq 5.7), 4 in-vacuo modes of the Goland beam"
+
+
 def large_case(m: int = 20, n: int = 40, orders: tuple[int, ...] = ORDERS,
                progress: bool = False) -> dict[str, Any]:
-    """Low-rank reduction of the 20 x 40 x 200 stand-in, FRFs of the ROMs against full order."""
+    """Low-rank reduction of the 20 x 40 x 200 model, FRFs of the ROMs against full order."""
     from aeroctrl.rom import reduce_orders
 
     t0 = time.perf_counter()
-    lm, model = goland_standin(m, n)
+    lm, model, frf, desc = goland_modal(m, n)
     build = time.perf_counter() - t0
     t0 = time.perf_counter()
     results = reduce_orders(model, orders, algorithm="lowrank", solves=lm, progress=progress)
     reduce_s = time.perf_counter() - t0
-    inputs, outputs, _ = standin_maps(lm)
     t0 = time.perf_counter()
-    h_full = modal_frf(lm.frequency_response(K, inputs, outputs), K)
+    h_full = modal_frf(frf(K), K)
     frf_s = time.perf_counter() - t0
     hsv = results[0].hsv
     roms = {}
@@ -157,7 +179,8 @@ def large_case(m: int = 20, n: int = 40, orders: tuple[int, ...] = ORDERS,
         h = modal_frf(res.rom.frequency_response(K), K)
         roms[str(r)] = {"order": res.rom.n_states, **_frf_errors(h_full, h), "frf": h}
     info = results[-1].projection.info
-    return {"size": f"{m}x{n}x{10 * m}", "states": model.n_states, "build_s": build,
+    return {"size": f"{m}x{n}x{10 * m}", "model": desc, "states": model.n_states,
+            "build_s": build,
             "reduce_all_orders_s": reduce_s, "full_frf_s": frf_s, "hsv": hsv,
             "hsv_normalised": hsv / hsv[0], "lowrank_info": info, "roms": roms,
             "full_frf": h_full}
@@ -167,7 +190,7 @@ def dense_check(m: int = 10, n: int = 20) -> dict[str, Any]:
     """Dense against low-rank HSVs and ROMs at ``m x n x 10m`` (the issue's 10 x 20 x 100)."""
     from aeroctrl.rom import hankel_singular_values, reduce_orders
 
-    lm, model = goland_standin(m, n)
+    lm, model, _, desc = goland_modal(m, n)
     t0 = time.perf_counter()
     hsv_dense = hankel_singular_values(model, algorithm="dense")
     dense_s = time.perf_counter() - t0
@@ -186,7 +209,8 @@ def dense_check(m: int = 10, n: int = 20) -> dict[str, Any]:
             "truncate": _frf_errors(h_full, modal_frf(tr.rom.frequency_response(K), K)),
             "truncation_bound_2_sum_discarded_over_sigma1":
                 float(2 * hsv_dense[r:].sum() / hsv_dense[0])}
-    return {"size": f"{m}x{n}x{10 * m}", "states": model.n_states, "dense_hsv_s": dense_s,
+    return {"size": f"{m}x{n}x{10 * m}", "model": desc, "states": model.n_states,
+            "dense_hsv_s": dense_s,
             "lowrank_reduce_s": low_s, "hsv_dense": hsv_dense[:50], "hsv_lowrank": hsv[:50],
             "leading_20_max_relative_error": float(rel_err.max()),
             "leading_20_relative_errors": rel_err,
@@ -217,8 +241,7 @@ def plot_hsv(big: dict[str, Any], check: dict[str, Any] | None, path: Path) -> N
     ax.set_ylim(1e-6, 1.5)
     ax.grid(True, which="both", lw=0.3)
     ax.legend(fontsize=8)
-    ax.set_title("Goland stand-in modal aerodynamics (4 shapes, [q'; q] -> Q): cf. fig 6.1",
-                 fontsize=9)
+    ax.set_title(f"Goland {big['model']}, [q'; q] -> Q: cf. fig 6.1", fontsize=8)
     fig.tight_layout()
     fig.savefig(path, dpi=130)
     plt.close(fig)
@@ -251,7 +274,7 @@ def plot_frf(big: dict[str, Any], path: Path) -> None:
             if jj == 0:
                 ax.set_ylabel(f"Q{i + 1}\nIm", fontsize=9)
     axes[0, 0].legend(fontsize=6)
-    fig.suptitle(f"Q_i/q_j of the Goland stand-in aerodynamics ({big['size']}), k in [0, 2] "
+    fig.suptitle(f"Q_i/q_j of the Goland {big['model']} ({big['size']}), k in [0, 2] "
                  "(o k=0, ^ k=1, v k=2): cf. fig 6.2", fontsize=10)
     fig.tight_layout()
     fig.savefig(path, dpi=120)
@@ -274,17 +297,15 @@ def main(quick: bool = False) -> dict[str, Any]:
     summary["hsv_normalised"] = big["hsv_normalised"][:50]
     result = {
         "study": "rom_hsv",
-        "model": "Goland linear UVLM, stand-in for the modal aerodynamics of eq 5.7: inputs "
-                 "[q1'..q4', q1..q4] of 4 spanwise shapes (cantilever bending 1 and 2 as heave, "
-                 "torsion sin(pi eta/2), sin(3 pi eta/2) about 33 % chord), outputs their "
-                 "generalised forces Q1..Q4; alpha = 0, wake 10 chords (Mw = 10 M)",
+        "model": f"Goland {big['model']}: inputs [q1'..q4', q1..q4], outputs the generalised "
+                 "forces Q1..Q4; alpha = 0, wake 10 chords (Mw = 10 M)",
         "method": "balanced residualisation (eqs 6.2-6.3), low-rank Smith factors + Hankel "
                   "square root (aeroctrl.rom.lowrank); frequency responses Q_i/q_j = "
                   "H[Q_i, q_j] + i k H[Q_i, q_j'] at k = " + f"{K[0]}:{K[1] - K[0]:.3g}:{K[-1]}",
         "large": summary,
         "dense_check": check,
-        "thesis": "fig 6.1: steep initial HSV drop; fig 6.2: r = 12 matches the full FRFs; "
-                  "table 6.1 (targets.toml goland_rom_flutter) needs the modal model (issue 5)",
+        "thesis": "fig 6.1: steep initial HSV drop; fig 6.2: r = 12 closely matches the full "
+                  "FRFs over the frequency range; table 6.1: studies/rom_flutter.py",
         "quick": quick,
     }
     write_json_atomic(OUT / ("rom_hsv_quick.json" if quick else "rom_hsv.json"), result)
