@@ -1,0 +1,206 @@
+"""The gust-load alleviation pipeline end to end at a coarse size (thesis 6.3): case file ->
+full-order coupled model -> balanced ROM -> MPC / LQR -> closed loop against the nonlinear plant.
+
+The coarse Goland wing is M = 6, N = 8 (four 3-noded elements) with a 5-chord wake: 442 states,
+stable at 140 m/s (M = 4 is not: its flutter speed falls below 140 m/s), about 10 s to build,
+reduce and run everything here. The thesis-size numbers are in studies/results/gla_*.json.
+"""
+
+from __future__ import annotations
+
+import json
+
+import numpy as np
+import pytest
+import scipy.sparse as sp
+import scipy.sparse.linalg as spla
+
+from aeroctrl import gla, load_case
+from aeroctrl.cli import main
+from aeroctrl.control.spec import load_controller_spec
+
+COARSE = {"aero.chordwise_panels": 6, "aero.spanwise_panels": 8, "aero.wake_chords": 5.0}
+DURATION = 0.3  # s: the gust (20 m at 140 m/s passes in 0.14 s) and the first response peaks
+
+
+@pytest.fixture(scope="module")
+def root(tmp_path_factory):
+    return tmp_path_factory.mktemp("gla_cache")
+
+
+@pytest.fixture(scope="module")
+def case():
+    return gla.gust_case("models/goland_gla.toml", 20.0, overrides=COARSE)
+
+
+@pytest.fixture(scope="module")
+def full(case, root):
+    return gla.full_order_model(case, root=root)
+
+
+@pytest.fixture(scope="module")
+def rom(full, root):
+    return gla.reduced_model(full, 8, root=root)
+
+
+@pytest.fixture(scope="module")
+def state_weighted(case, full, rom):
+    """MPC and saturated LQR with unit weights on the ROM states (thesis fig 6.10), nonlinear
+    plant."""
+    spec = load_controller_spec("controllers/goland_gla_mpc.toml")
+    return gla.gust_run(case, spec, "nonlinear", full=full, rom=rom, with_lqr=True,
+                        settings=gla.GlaSettings(duration=DURATION))
+
+
+def test_case_file_is_table_6_3():
+    c = load_case("models/goland_gla.toml")
+    assert (c.flight.velocity, c.flight.density, c.flight.alpha_deg) == (140.0, 1.02, 0.0)
+    assert (c.aero.chordwise_panels, c.aero.spanwise_panels) == (8, 20)
+    # table 6.3 gives 1.633 ms = c / (M V) rounded to four figures
+    assert c.aero.time_step == pytest.approx(1.633e-3, rel=1e-3)
+    cs = c.surfaces[0].control_surfaces[0]
+    assert (cs.hinge, cs.span_start, cs.span_end) == (0.75, 0.8, 1.0)
+    assert (c.gust.shape, c.gust.amplitude, c.gust.length) == ("one_minus_cos", 17.07, 20.0)
+
+
+def test_full_order_model_is_cached_and_stable(case, full, root):
+    assert full.model.input_names == ("flap", "gust w/V")
+    assert full.model.output_names == gla.MODEL_OUTPUTS
+    again = gla.full_order_model(case, root=root)
+    assert again.path == full.path and again.build_time_s == 0.0
+    for name in ("A", "B", "C", "E"):
+        assert (sp.csr_matrix(getattr(again.model, name))
+                != sp.csr_matrix(getattr(full.model, name))).nnz == 0
+    # below the flutter speed: every pole inside the unit circle (no unstable pole kept in
+    # the ROM); the most lightly damped one is the bending-torsion flutter mode
+    z = np.linalg.eigvals(rom_standard(full))
+    assert np.abs(z).max() < 1.0
+
+
+def rom_standard(full):
+    m = full.model
+    e = m.E.toarray()
+    return np.linalg.solve(e, m.A.toarray())
+
+
+def test_rom_steady_gains_equal_full_order(full, rom):
+    """Residualisation keeps the steady-state gain (eq 6.3) of the flap, on which it is
+    balanced, and -- through the gust column built in the same coordinates -- of the gust."""
+    m = full.model
+    e, f = sp.csc_matrix(m.E), sp.csc_matrix(m.A)
+    x = spla.splu(e - f).solve(sp.csr_matrix(m.B).toarray())
+    g_full = (sp.csr_matrix(m.C) @ x + sp.csr_matrix(m.D).toarray())[:2]
+    r = rom.model
+    g_rom = r.C @ np.linalg.solve(np.eye(r.n_states) - r.A, r.B) + r.D
+    np.testing.assert_allclose(g_rom, g_full, rtol=1e-8, atol=1e-10 * np.abs(g_full).max())
+
+
+def test_state_map_satisfies_the_linear_model(case, full, rom):
+    """The plant's state mapped into the full model's coordinates (StateMap) satisfies the
+    model's aerodynamic rows ``E x[k+1] = F x[k] + B u[k+1]`` to 1e-3 of their terms and its
+    Newmark displacement rows to 1e-4, for a 1 % gust and a small flap motion: the aerodynamic
+    residual is the gust-lag interpolation error (linear in the delay between samples, of order
+    (V dt / L)^2 = 2e-4), the displacement rows' the plant's geometric nonlinearity. A wrong
+    scaling, sign or ordering of any block (circulation, wake, rates, gust lags, flap history)
+    gives O(1)."""
+    small = gla.gust_case(case, amplitude=0.1707)
+    steps = 50
+    g = gla.gust_input(small, steps + 1, full.gust_reference)
+    plant = gla.nonlinear_plant(small)
+    smap = gla.StateMap(full, rom, g)
+    cmd = np.radians(0.05) * np.sin(0.3 * np.arange(steps))
+    xs, us = [], []
+    for k in range(steps):
+        x, u = smap.full_state(plant)
+        xs.append(x)
+        us.append(u)
+        plant.step([cmd[k]])
+    m = full.model
+    e, f, b = (sp.csr_matrix(a) for a in (m.E, m.A, m.B))
+    worst = {"aero": 0.0, "eta": 0.0, "gust": 0.0, "history": 0.0}
+    for k in range(5, steps - 1):
+        r = e @ xs[k + 1] - f @ xs[k] - b @ us[k + 1]
+        scale = np.abs(e @ xs[k + 1]) + np.abs(f @ xs[k]) + np.abs(b @ us[k + 1])
+        for name in worst:
+            a0, a1 = full.blocks[name]
+            worst[name] = max(worst[name], np.abs(r[a0:a1]).max() / scale[a0:a1].max())
+    assert worst["aero"] < 1e-3, worst
+    assert worst["eta"] < 1e-4, worst
+    assert worst["gust"] < 1e-12 and worst["history"] < 1e-12, worst
+
+
+def test_linear_and_nonlinear_open_loop_peaks_agree(case, full, rom):
+    """Thesis fig 6.6-6.7: the Goland wing is nearly linear under the design gust. The
+    full-order linear model's open-loop peaks match the nonlinear plant's within 2 %: the
+    plant's geometric nonlinearity is 0.4 % at this gust (studies/results/
+    extended_goland_gust.json) and its staggered load transfer (loads of step n on the beam,
+    where the monolithic model uses n + 1) shifts the response by about one sample."""
+    spec = load_controller_spec("controllers/goland_gla_lqr.toml")
+    s = gla.GlaSettings(duration=DURATION)
+    lin = gla.gust_run(case, spec, "linear", full=full, rom=rom, settings=s)["open_loop"]
+    nl = gla.gust_run(case, spec, "nonlinear", full=full, rom=rom, settings=s)["open_loop"]
+    for key in ("peak_root_torsion_strain", "peak_root_bending_strain", "peak_tip_displacement"):
+        assert lin[key] == pytest.approx(nl[key], rel=0.02), key
+    # the bending strain is negative when the wing bends up under an up-gust (kappa_2 < 0)
+    assert nl["signed_peak_root_bending_strain"] < 0 < nl["signed_peak_root_torsion_strain"]
+
+
+def test_state_weighted_mpc_and_lqr_against_the_nonlinear_plant(state_weighted):
+    """Thesis fig 6.10-6.11: unit weights on the balanced states lower the peak torsion strain
+    (thesis about -25 %) and raise the peak bending strain (about +13 %), MPC and LQR alike; the
+    MPC plans within the +-10 deg limit, the LQR's command is clipped to it."""
+    r = state_weighted
+    for run in ("closed_loop", "lqr"):
+        ch = r[run]["change_vs_open_loop"]
+        assert ch["peak_root_torsion_strain"] < -0.1, (run, ch)
+        assert ch["peak_root_bending_strain"] > 0.0, (run, ch)
+        assert r[run]["peak_flap_deg"] <= 10.0 + 1e-9
+    mpc, lqr = r["closed_loop"]["counters"], r["lqr"]["counters"]
+    assert mpc["solver_failures"] == 0 and mpc["fallback_shifted_plan"] == 0
+    assert lqr["saturated"] > 0 and r["lqr"]["peak_flap_deg"] == pytest.approx(10.0)
+    t = r["controller_time_us"]
+    assert 0 < t["min"] <= t["median"] <= t["p99"] <= t["max"]
+
+
+def test_kalman_output_feedback_on_the_linear_plant(case, full, rom):
+    """Beyond the thesis: the same MPC fed by a Kalman filter on the ROM from the two measured
+    strains (the gust unknown to it) still lowers the peak torsion strain."""
+    spec = load_controller_spec("controllers/goland_gla_mpc_kalman.toml")
+    r = gla.gust_run(case, spec, "linear", full=full, rom=rom,
+                     settings=gla.GlaSettings(duration=DURATION))
+    assert r["closed_loop"]["change_vs_open_loop"]["peak_root_torsion_strain"] < -0.05
+    assert r["closed_loop"]["peak_flap_deg"] <= 10.0 + 1e-9
+
+
+def test_cli_gust_json_keys(capsys, root, monkeypatch):
+    monkeypatch.setenv("AEROCTRL_CACHE", str(root / "models" / "generated"))
+    args = ["gust", "models/goland_gla.toml", "--controller", "controllers/goland_gla_lqr.toml",
+            "--plant", "rom", "--gust-length", "20", "--duration", "0.2", "--json"]
+    for k, v in COARSE.items():
+        args += ["--set", f"{k}={v}"]
+    assert main(args) == 0
+    r = json.loads(capsys.readouterr().out.strip().splitlines()[-1])
+    for run in ("open_loop", "closed_loop"):
+        for key in ("peak_root_bending_strain", "peak_root_torsion_strain",
+                    "peak_tip_displacement"):
+            assert key in r[run]
+    assert set(r["controller_time_us"]) == {"min", "median", "p99", "max"}
+    assert r["peak_flap_deg"] > 0 and r["peak_flap_rate_deg_s"] > 0
+    assert r["gust"]["length"] == 20.0 and r["plant"] == "rom"
+
+
+@pytest.mark.parametrize("extra,needle", [
+    (["--controller", "controllers/nope.toml"], "controllers/nope.toml: no such controller"),
+    (["--controller", "controllers/goland_gla_lqr.toml", "--gust-length", "-5"],
+     "--gust-length = -5.0: must be a positive length (m)"),
+    (["--controller", "controllers/goland_gla_lqr.toml", "--plant", "wind"],
+     "invalid choice: 'wind'"),
+])
+def test_cli_gust_bad_input(capsys, extra, needle):
+    try:
+        code = main(["gust", "models/goland_gla.toml", *extra])
+    except SystemExit as exc:  # argparse choices
+        code = exc.code
+    assert code == 2
+    err = capsys.readouterr().err.strip().splitlines()
+    assert len(err) == 1 and needle in err[0], err
