@@ -6,14 +6,23 @@ aerodynamics' nondimensional time (``dt = 2 V dt_s / c``, the model carries its
 :class:`~aeroctrl.scaling.Scaling`, so ``time_step_seconds`` and ``ln(z)/time_step_seconds``
 are physical):
 
-(a) :func:`modal_model` -- the modal aerodynamics of :mod:`aeroctrl.coupling.modal` in feedback
-    with the modal beam of eq 3.40 (zero-order hold, reduced time). The aerodynamics are
-    nondimensional, so a change of speed or density only rebuilds the ``2 nm x 2 nm`` structural
-    blocks (:func:`modal_structure`); the staggering is that of the thesis (section 2.4): the
-    structure advances with the forces of step ``n``, the fluid then sees its new kinematics::
+(a) :func:`modal_model` / :func:`couple_modal` -- modal aerodynamics (the full-order model of
+    :mod:`aeroctrl.coupling.modal`, or ANY nondimensional aerodynamic LTI with inputs
+    ``[q'; q] (+ flaps, gusts)`` and outputs ``Q``, e.g. a balanced ROM) in feedback with the
+    modal beam of eq 3.40 in reduced time. The aerodynamics are nondimensional, so a change of
+    speed or density only rebuilds the ``2 nm x 2 nm`` structural blocks
+    (:func:`modal_structure`). With ``scheme="zoh"`` (default, the thesis) the staggering is
+    that of section 2.4 / fig 4.1: the structure advances with the forces of step ``n``, the
+    fluid then sees its new kinematics::
 
         x_m[n+1] = A_m x_m[n] + B_m Q[n],     Q[n] = C_q x_a[n] + D_q x_m[n] (+ flaps, gusts)
-        E x_a[n+1] = F x_a[n] + B_q x_m[n+1] (+ flaps, gusts).
+        E x_a[n+1] = F x_a[n] + B_q x_m[n+1] (+ flaps, gusts);
+
+    with ``scheme="newmark"`` the structure uses the trapezoidal rule, implicit in ``Q[n+1]``,
+    the scheme of route (b): with every mode the two routes are then the same equations in
+    other coordinates (tests/flutter). The one-step lag of the zero-order hold is an
+    ``O(dt)`` phase error of the aerodynamic forces: on the coarse Goland model
+    (M = 6) it moves the critical eigenvalue by 1.4 % of its modulus.
 
 (b) :func:`physical_model` -- the monolithic model of eqs 4.18-4.19 in physical beam coordinates:
     the linear UVLM and the Newmark beam of eq 3.38 (:func:`aeroctrl.beam.linear.state_space`),
