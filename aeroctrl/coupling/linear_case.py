@@ -33,9 +33,8 @@ from dataclasses import dataclass, field
 import numpy as np
 import scipy.sparse as sp
 
-from ..aero.kinematics import flap_hinge
 from ..aero.linear import LinearUVLM
-from ..aero.linear_io import GustLag, InputMap, flap_input_map, gust_lag
+from ..aero.linear_io import GustLag, InputMap, gust_lag
 from ..beam.linear import natural_modes
 from ..beam.model import BeamState
 from ..case import Case
@@ -224,13 +223,24 @@ def build_linear(case: Case, settings: LinearSettings | None = None,
     freq, shapes = natural_modes(model, state, s.n_modes, gravity=_has_gravity(model))
     out, names = structural_outputs(model, shapes[:nd], state)
     basis = ModalBasis(freq, shapes[:nd], out, names)
-    flaps = []
-    for spec in case.surfaces:
-        for control in spec.control_surfaces:
-            hinge = flap_hinge(system.lattice, system.sections, spec.name, control)
-            flaps.append(flap_input_map(lm, hinge, control.name))
+    flaps = [interface_flap_map(lm, li, j) for j in range(len(li.flap_names))]
     gust = gust_lag(lm) if s.gust else None
     return LinearAeroelastic(system, s, lm, state, li, basis, tuple(flaps), gust, loaded)
+
+
+def interface_flap_map(lm: LinearUVLM, li: LinearInterface, index: int) -> InputMap:
+    """Inputs ``[beta, beta']`` (rad, rad per nondimensional time ``c/(2V)``) of control
+    surface ``index`` from the linearised interface: the hinge rotation of the flap's vertices
+    about the hinge line of the reference configuration (deformed or not; at the undeformed
+    reference this is :func:`~aeroctrl.aero.linear_io.flap_input_map`)."""
+    name = li.flap_names[index]
+    col = np.asarray(li.zeta_flap)[:, [index]]
+    m = StructuralMap(sp.csr_matrix(col)).input_map(lm, names=(name,))  # columns [b', b]
+    mat = sp.lil_matrix(m.matrix[:, [1, 0]])
+    dot = np.asarray(li.zetadot_flap)[:, index]
+    if np.any(dot):  # moving reference: d zeta_dot / d beta (m/s per rad) -> rate block
+        mat[:3 * lm.n_vertices, 0] = (dot / (2.0 * lm.scaling.velocity))[:, None]
+    return InputMap(mat.tocsr(), (name, name + "'"))
 
 
 def _has_gravity(model) -> bool:

@@ -173,3 +173,45 @@ def test_bad_scheme_is_one_line(coarse):
     with pytest.raises(ValueError, match="scheme = 'rk4': allowed values are zoh, newmark"):
         modal_model(coarse.modal_aero(), scheme="rk4")
     assert isinstance(StructuralMap, type)
+
+
+def test_interface_flap_map_is_the_hinge_rotation(coarse):
+    """At the undeformed reference the flap inputs from the linearised interface equal the
+    UVLM's own hinge-rotation map (aero.linear_io.flap_input_map), to round-off."""
+    from aeroctrl.aero.kinematics import flap_hinge
+    from aeroctrl.aero.linear_io import flap_input_map
+
+    s = coarse.system
+    surf = s.case.surfaces[0]
+    ref = flap_input_map(coarse.lm, flap_hinge(s.lattice, s.sections, surf.name,
+                                               surf.control_surfaces[0]), "flap")
+    ours = coarse.flaps[0]
+    assert ours.names == ref.names
+    assert abs(ours.matrix - ref.matrix).max() <= 1e-12 * abs(ref.matrix).max()
+
+
+def test_physical_model_about_a_loaded_static_equilibrium():
+    """Route (b) about the static aeroelastic equilibrium of a swept, twisted wing at 3 deg:
+    its steady flap gain (tip displacement per flap angle, z = 1) equals the central finite
+    difference of the nonlinear static equilibrium (solve_static_aeroelastic, flaps = +-1e-4
+    rad, eps_1 = 1e-9) within 1 % (measured 0.3 %: the static solver's wake is one stretched
+    row where the linear model's is the case's wake rows, planar in both)."""
+    from aeroctrl import load_case
+    from aeroctrl.coupling.linear_case import LinearSettings, build_linear
+    from aeroctrl.coupling.model import build_aeroelastic
+    from aeroctrl.coupling.static import solve_static_aeroelastic
+    from tests.coupling.conftest import wing_case
+
+    case = load_case(wing_case())
+    lin = build_linear(case, LinearSettings(n_modes=4, reference="static", gust=False))
+    assert lin.loaded
+    sys_b = lin.physical()
+    gain = sys_b.frequency_response(0.0)[:, 0, 0].real
+    tip_row = sys_b.output_names.index("tip displacement")
+    system = build_aeroelastic(case)
+    tip = system.model.tip_node()
+    h = 1e-4
+    z = [solve_static_aeroelastic(system, flaps=[s * h], tolerance=1e-9).beam.positions[tip, 2]
+         for s in (1.0, -1.0)]
+    fd = (z[0] - z[1]) / (2 * h)
+    assert gain[tip_row] == pytest.approx(fd, rel=0.01), (gain[tip_row], fd)
