@@ -43,11 +43,14 @@ def test_prediction_enhancement_removes_the_steady_offset(damped):
     lqr_pe = LQR(damped, Qy=[1.0, 0.0], R=1e-3, u_max=U_MAX, disturbance_inputs=[1],
                  prediction_enhancement=True, tracked_outputs=[0])
     lq = run_closed_loop(plant, lqr_pe, steps, measure=state_feedback())
+    # without PE the constant gust leaves an offset of 93 % of the peak (measured); with PE
+    # the tracked output's steady value is zero up to the decaying transient and rounding
+    # (measured 6e-15 of the peak after 15 s): 1e-8 leaves room for the transient only
     offset = abs(plain.outputs[-1, 0])
-    assert offset > 1e-3 * np.abs(plain.outputs[:, 0]).max()  # a real offset without PE
-    assert abs(pe.outputs[-1, 0]) < 1e-8 * offset * 1e3
-    assert abs(pe.outputs[-1, 0]) < 1e-6 * np.abs(pe.outputs[:, 0]).max()
-    assert abs(lq.outputs[-1, 0]) < 1e-6 * np.abs(lq.outputs[:, 0]).max()
+    assert offset > 0.5 * np.abs(plain.outputs[:, 0]).max()
+    assert abs(pe.outputs[-1, 0]) < 1e-8 * offset
+    assert abs(pe.outputs[-1, 0]) < 1e-8 * np.abs(pe.outputs[:, 0]).max()
+    assert abs(lq.outputs[-1, 0]) < 1e-8 * np.abs(lq.outputs[:, 0]).max()
     # the one-step prediction error is the constant disturbance's effect Bw w
     cm = ControlModel.of(damped, [1])
     np.testing.assert_allclose(pe_mpc._pe.offset, cm.Bw[:, 0], rtol=1e-9, atol=1e-14)
@@ -62,7 +65,8 @@ def test_offset_free_observer_removes_the_steady_offset(damped):
     mpc = MPC(damped, Qy=[1.0, 0.0], R=1e-3, H=20, u_max=U_MAX, disturbance_inputs=[1],
               estimator=obs, tracked_outputs=[0])
     res = run_closed_loop(plant, mpc, steps)  # output feedback: y only
-    assert abs(res.outputs[-1, 0]) < 1e-6 * np.abs(res.outputs[:, 0]).max()
+    # zero steady offset up to the observer's decaying transient (measured 3e-15 of the peak)
+    assert abs(res.outputs[-1, 0]) < 1e-8 * np.abs(res.outputs[:, 0]).max()
     kf_only = MPC(damped, Qy=[1.0, 0.0], R=1e-3, H=20, u_max=U_MAX, disturbance_inputs=[1],
                   estimator=KalmanFilter(damped, 1e-6, 1e-6, disturbance_inputs=[1]))
     res_kf = run_closed_loop(plant, kf_only, steps)

@@ -201,18 +201,21 @@ def test_open_loop_is_zero_input(modal):
     assert np.all(res.inputs == 0)
 
 
-def test_fast_warm_starts_in_closed_loop_match_the_reference():
-    """The benchmark case (8 states, |u| <= 10 deg, H = 60, the 20 m gust): along the closed
-    loop the fast backend's warm-started plans -- most certified in the primal from the
-    shifted simple-bound working set, the others by the dual iteration -- equal the reference
-    QP solution (first move 1e-6 rad, objective 1e-8 relative; measured about 1e-13 and
-    1e-12)."""
+@pytest.mark.parametrize("extra", [{"H": 60}, {"H": 30, "Qy": [1.0, 1.0], "y_max": 2e-3,
+                                             "y_min": -2e-3}], ids=["box", "box+soft"])
+def test_fast_warm_starts_in_closed_loop_match_the_reference(extra):
+    """The benchmark case (8 states, |u| <= 10 deg, the 20 m gust; H = 60, or H = 30 with
+    soft output bounds that the gust violates): along the closed loop the fast backend's
+    warm-started plans -- with box bounds only most are certified in the primal from the
+    shifted simple-bound working set, the others (and every one with active soft rows) by the
+    dual iteration -- equal the reference QP solution (first move 1e-6 rad, objective 1e-8
+    relative; measured about 1e-13 and 1e-12)."""
     m, g, plant = _gust_case(220)
-    kw = dict(Q=1.0, R=1.0, H=60, u_max=U_MAX, disturbance_inputs=[1])
+    kw = dict(Q=1.0, R=1.0, u_max=U_MAX, disturbance_inputs=[1], **extra)
     mpc = MPC(m, **kw)
     ref = MPC(m, backend="reference", **kw)
     plant.reset()
-    checked, primal, largest = 0, 0, 0
+    checked, primal, largest, slack = 0, 0, 0, 0.0
     for k in range(220):
         x = plant.state
         u_prev = mpc.u_prev
@@ -228,7 +231,11 @@ def test_fast_warm_starts_in_closed_loop_match_the_reference():
             assert abs(mpc.cost(plan, th) - j_r) <= 1e-8 * abs(j_r)
             np.testing.assert_allclose(u, plan[0])
             largest = max(largest, mpc.backend.working_set.size)
+            slack = max(slack, float(mpc.backend.x[mpc.qp.n_plan:].max(initial=0.0)))
             checked += 1
         plant.step(u)
-    assert checked == 20 and largest >= 30  # long saturated stretches were checked
-    assert primal >= 20  # and the primal certification was exercised
+    assert checked == 20 and largest >= extra["H"] // 2  # long saturated stretches checked
+    if "y_max" in extra:
+        assert slack > 1e-4  # the soft bounds were violated, their rows active
+    else:
+        assert primal >= 20  # the primal certification was exercised
