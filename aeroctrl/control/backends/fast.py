@@ -47,6 +47,7 @@ from numba import njit
 
 from ..qp import MPCProblem, ParametricQP
 from .base import Backend, Status
+from .ldl import _FM, _append, _remove, _solve_ldl, _solve_ldl_back
 
 # header of the integer data: sizes and offsets
 _NV, _NC, _NT, _MAXIT = 0, 1, 2, 3
@@ -64,79 +65,6 @@ _PRIMAL_TRIES = 4  # primal-dual active-set steps from a simple-bound warm start
 # S (nv+1), inW (nc), oldW (nv+1), oldS (nv+1), free (nv), fix (nv)]
 _IW_NW, _IW_IT, _IW_ST, _IW_SAT, _IW_WARM, _IW_ADV, _IW_FIN, _IW_PRIMAL = range(8)
 _IW_W = 8
-# Reassociation lets LLVM vectorise the dot products of the LDL' updates; no 'nnan'/'ninf':
-# infinite bounds and the finiteness check must keep their IEEE meaning.
-_FM = {"reassoc", "contract", "nsz", "arcp"}
-
-
-@njit(cache=True, fastmath=_FM)
-def _append(lf, df, nw, g, wset, sgn, k, sk, z, ld):
-    """Try to append constraint ``k`` (sign ``sk``) to the LDL' factor of ``G~_WW``.
-
-    Writes ``z = L^-1 g~`` and returns the new pivot (the caller decides whether it is
-    singular). On success the row ``nw`` of ``lf`` and ``df[nw]`` hold the new factor row."""
-    for i in range(nw):
-        r = sgn[i] * sk * g[wset[i] * ld + k]
-        for j in range(i):
-            r -= lf[i, j] * z[j]
-        z[i] = r
-    piv = g[k * ld + k]
-    for i in range(nw):
-        li = z[i] / df[i]
-        lf[nw, i] = li
-        piv -= li * z[i]
-    return piv
-
-
-@njit(cache=True, fastmath=_FM)
-def _remove(lf, df, nw, j, wset, sgn, lam, inw):
-    """Remove position ``j`` of the working set: rank-one update of the trailing factor, then
-    shift the rows and columns up."""
-    a = df[j]
-    nt = nw - j - 1
-    zz = np.empty(nt)
-    for t in range(nt):
-        zz[t] = lf[j + 1 + t, j]
-    for t in range(nt):
-        idx = j + 1 + t
-        p = zz[t]
-        dnew = df[idx] + a * p * p
-        beta = p * a / dnew
-        a = df[idx] * a / dnew
-        df[idx] = dnew
-        for r in range(idx + 1, nw):
-            zz[r - j - 1] -= p * lf[r, idx]
-            lf[r, idx] += beta * zz[r - j - 1]
-    inw[wset[j]] = -1
-    for i in range(j, nw - 1):
-        for c in range(j):
-            lf[i, c] = lf[i + 1, c]
-        for c in range(j, i):
-            lf[i, c] = lf[i + 1, c + 1]
-        df[i] = df[i + 1]
-        wset[i] = wset[i + 1]
-        sgn[i] = sgn[i + 1]
-        lam[i] = lam[i + 1]
-        inw[wset[i]] = i
-
-
-@njit(cache=True, fastmath=_FM)
-def _solve_ldl(lf, df, nw, rhs, out):
-    """``out = (L D L')^-1 rhs`` for the leading ``nw`` block."""
-    for i in range(nw):
-        r = rhs[i]
-        for j in range(i):
-            r -= lf[i, j] * out[j]
-        out[i] = r
-    for i in range(nw):
-        out[i] /= df[i]
-    for i in range(nw - 1, -1, -1):
-        r = out[i]
-        for j in range(i + 1, nw):
-            r -= lf[j, i] * out[j]
-        out[i] = r
-
-
 @njit(cache=True, fastmath=_FM)
 def _primal_check(fd, idd, fw, iw, nv, nc, ncand, primal_tol, dual_tol):
     """Solve from the warm-start working set (``oldW``/``oldS``, ``ncand`` rows) in the primal
@@ -460,18 +388,6 @@ def _dual_active_set(fd, idd, fw, iw, nv, nc, maxit, warm, advance):
         nw += 1
     iw[_IW_NW] = nw if status == 0 else 0
     return status, it
-
-
-@njit(cache=True, fastmath=_FM)
-def _solve_ldl_back(lf, df, nw, z):
-    """Given ``z = L^-1 r``, overwrite it with ``(L D L')^-1 r``."""
-    for i in range(nw):
-        z[i] /= df[i]
-    for i in range(nw - 1, -1, -1):
-        r = z[i]
-        for j in range(i + 1, nw):
-            r -= lf[j, i] * z[j]
-        z[i] = r
 
 
 @njit(cache=True)
