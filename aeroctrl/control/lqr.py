@@ -11,9 +11,11 @@ zero (or the given references).
 from __future__ import annotations
 
 from collections.abc import Sequence
+from time import perf_counter
 
 import numpy as np
 import scipy.linalg as sla
+from numba import njit
 
 from ..lti import DiscreteLTI
 from .law import ControlLaw
@@ -95,6 +97,36 @@ class LQR(ControlLaw):
                          prediction_enhancement=prediction_enhancement, estimator=estimator,
                          tracked_outputs=tracked_outputs)
         self.P, self.K = dare(cm, q, qy, r)
+        # plain state feedback (no estimator, no targets): one compiled call per step
+        m = cm.m
+        self._lean = self._pe is None and self.estimator is None and self.target is None
+        self._lo = np.full(m, -np.inf) if self.u_min is None else self.u_min.astype(float)
+        self._hi = np.full(m, np.inf) if self.u_max is None else self.u_max.astype(float)
+        self._du = np.full(m, np.inf) if self.du_max is None else self.du_max.astype(float)
+        self._u_out = np.zeros(m)
+        self._kc = np.ascontiguousarray(self.K, dtype=float)
+
+    def step(self, measurement: np.ndarray, preview: np.ndarray | None = None, *,
+             x_ref: np.ndarray | None = None, u_ref: np.ndarray | None = None,
+             y_ref: np.ndarray | None = None) -> np.ndarray:
+        """``u = -K x`` limited to the rate bound about the previous command and to the input
+        bounds (see :meth:`ControlLaw.step`); plain state feedback takes one compiled call."""
+        if self._lean and x_ref is None and u_ref is None and y_ref is None:
+            t0 = perf_counter()
+            x = np.asarray(measurement, dtype=float)
+            if x.shape == (self.model.n,):
+                sat = _saturated_gain(self._kc, x, self._u_prev, self._lo, self._hi, self._du,
+                                      self._u_out)
+                if sat >= 0:  # else a non-finite measurement: the general path holds u
+                    c = self.counters
+                    c.steps += 1
+                    self.saturated = sat == 1
+                    c.saturated += sat
+                    u = self._u_out.copy()
+                    self._remember(u, preview)
+                    self.last_time = perf_counter() - t0
+                    return u
+        return super().step(measurement, preview, x_ref=x_ref, u_ref=u_ref, y_ref=y_ref)
 
     def _command(self, x: np.ndarray, offset: np.ndarray | None, x_ref: np.ndarray | None,
                  u_ref: np.ndarray | None, preview: np.ndarray | None,
@@ -104,3 +136,24 @@ class LQR(ControlLaw):
         if u_ref is not None:
             u = u + u_ref
         return u
+
+
+@njit(cache=True)
+def _saturated_gain(k, x, u_prev, lo, hi, du, out):  # pragma: no cover - compiled
+    """``out = clip(-K x)`` to ``[max(lo, u_prev - du), min(hi, u_prev + du)]``; returns 1 if
+    a command lies on a limit (within 1e-9 relative), 0 if none, -1 for a non-finite one."""
+    m, n = k.shape
+    sat = 0
+    for i in range(m):
+        s = 0.0
+        for j in range(n):
+            s -= k[i, j] * x[j]
+        if not np.isfinite(s):
+            return -1
+        low = max(lo[i], u_prev[i] - du[i])
+        high = min(hi[i], u_prev[i] + du[i])
+        tol = 1e-9 * (1.0 + abs(s))
+        if s >= high - tol or s <= low + tol:
+            sat = 1
+        out[i] = min(max(s, low), high)
+    return sat
