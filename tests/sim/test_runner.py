@@ -169,3 +169,41 @@ def test_gust_argument_drives_the_plant_and_the_preview(model, tmp_path):
     assert all(e["norm2_vs_lqr"] == pytest.approx(1.0) for e in m["outputs"].values())
     with pytest.raises(ValueError, match="steps"):
         run_closed_loop(bare, lqr)
+
+
+def test_runner_drives_the_nonlinear_plant():
+    """The runner needs only ``step(u) -> y`` (and optional reset, dt, names): on the nonlinear
+    aeroelastic plant (coarse rigid Goland wing in a small gust) a fixed flap schedule given
+    through a controller reproduces the plant's own ``run`` exactly."""
+    from aeroctrl import load_case
+    from aeroctrl.coupling import NonlinearPlant, PlantSettings
+    from aeroctrl.coupling.gusts import one_minus_cos
+    from aeroctrl.coupling.model import build_aeroelastic
+
+    case = load_case("models/goland.toml", {"aero.chordwise_panels": 4,
+                                            "aero.spanwise_panels": 6, "aero.wake_chords": 4.0,
+                                            "beam.elements": 3})
+    gust = one_minus_cos(0.17, 20.0, lattice=build_aeroelastic(case).lattice)
+    settings = PlantSettings(structure="rigid", outputs=("lift",))
+    steps = 12
+    schedule = np.radians(np.linspace(0.0, 2.0, steps))[:, None]
+
+    class Schedule:
+        def __init__(self):
+            self.k = 0
+
+        def reset(self):
+            self.k = 0
+
+        def step(self, measurement, preview=None):
+            u = schedule[self.k]
+            self.k += 1
+            return u
+
+    plant = NonlinearPlant.from_case(case, settings, gust=gust)
+    res = run_closed_loop(plant, Schedule(), steps, label="nonlinear")
+    ref = NonlinearPlant.from_case(case, settings, gust=gust).run(steps, schedule)
+    assert res.output_names == ("lift",) and res.dt == plant.dt
+    np.testing.assert_array_equal(res.inputs, schedule)
+    np.testing.assert_allclose(res.outputs[1:], ref["y"][1:steps], rtol=1e-12, atol=1e-12)
+    assert np.abs(res.outputs).max() > 0
