@@ -219,7 +219,10 @@ def cmd_flutter(args: argparse.Namespace) -> int:
 
 # --- demo -------------------------------------------------------------------------------------
 def cmd_demo(args: argparse.Namespace) -> int:
-    from .demo import run_demo
+    if args.aerofoil:
+        from .demo import run_demo
+    else:
+        from .gla_demo import run_gla_demo as run_demo
 
     result = run_demo(Path(args.out), quick=args.quick, progress=show_progress(args))
     text = result.pop("_text")
@@ -427,10 +430,14 @@ def build_parser() -> argparse.ArgumentParser:
                    "models/generated/flutter_<case>.png)")
     p.add_argument("--no-plot", action="store_true", help="do not write the figure")
     p.set_defaults(func=cmd_flutter)
-    p = sub.add_parser("demo", help="the main job end to end: UVLM loads against Theodorsen, "
-                       "Wagner and Garrick, with figures", description="Run the demonstration.")
+    p = sub.add_parser("demo", help="the main job end to end: Goland gust-load alleviation "
+                       "(open loop, LQR, MPC against the nonlinear plant) with a table and a "
+                       "figure; --aerofoil: UVLM loads against Theodorsen, Wagner and Garrick",
+                       description="Run the demonstration.")
     p.add_argument("--out", default="demo_output", help="directory for figures and results JSON")
     p.add_argument("--quick", action="store_true", help="coarser, faster version")
+    p.add_argument("--aerofoil", action="store_true",
+                   help="the aerofoil demo (UVLM against Theodorsen, Wagner, Garrick)")
     p.add_argument("--json", action="store_true", help="print one JSON object as the last line")
     p.set_defaults(func=cmd_demo)
     p = sub.add_parser("bench", help="timing benchmarks (min/median/p99/max), ours and peers'",

@@ -1,4 +1,5 @@
-"""``aeroctrl demo``: the main job end to end.
+"""``aeroctrl demo --aerofoil``: the UVLM against analytical aerodynamics (the first demo; plain
+``aeroctrl demo`` is now the gust-load alleviation demo of :mod:`aeroctrl.gla_demo`).
 
 Runs the nonlinear UVLM on the thesis's verification cases and prints its loads against the
 analytical references: the unsteady induced drag of a plunging and a pitching aerofoil against

@@ -11,9 +11,10 @@ The pipeline, every stage a plain function::
 
 * :func:`full_order_model` -- the monolithic linear aeroelastic model of thesis eqs 4.18-4.19
   (:func:`aeroctrl.coupling.linear.physical_model`: linearised UVLM, Newmark beam with the same
-  algorithmic damping as the plant, planar FSI maps about the undeformed, unloaded reference of
-  the zero-incidence wing) with inputs ``[flap (rad), gust w/V at the gust reference line]``
-  (the gust lag states of eq 5.6) and outputs ``[root torsion strain, root bending strain
+  algorithmic damping as the plant, the linearised FSI interface about the undeformed, unloaded
+  reference of the zero-incidence wing; :func:`aeroctrl.coupling.linear_case.build_linear`)
+  with inputs ``[flap (rad), gust w/V at the gust reference line]`` (the gust lag states of
+  eq 5.6) and outputs ``[root torsion strain, root bending strain
   (1/m), tip vertical displacement (m)]`` -- the strains being ``kappa_1`` and ``kappa_2`` of the
   root node, the plant's :data:`aeroctrl.coupling.plant.OUTPUTS`. It is built once per case and
   settings and saved with :func:`aeroctrl.io.save_artifact` under a key of both.
@@ -151,8 +152,8 @@ def _assemble(case: Case, settings: GlaSettings) -> tuple[DiscreteLTI, dict[str,
     if abs(case.flight.alpha_deg) > 0 or case.flight.gravity:
         raise CaseError(f"{case.source}: flight.alpha_deg = {case.flight.alpha_deg}, "
                         f"flight.gravity = {case.flight.gravity}: the gust-alleviation model is "
-                        "linearised about the unloaded wing (zero incidence, no gravity) with the "
-                        "planar interface maps; allowed: alpha_deg = 0, gravity = false")
+                        "linearised about the unloaded wing (zero incidence, no gravity); "
+                        "allowed: alpha_deg = 0, gravity = false")
     if sum(len(s.control_surfaces) for s in case.surfaces) != 1:
         raise CaseError(f"{case.source}: surfaces.0.control_surfaces: the gust-alleviation "
                         f"pipeline needs exactly one control surface (the flap)")
@@ -293,7 +294,8 @@ def strain_model(full: FullOrder) -> DiscreteLTI:
                        input_names=m.input_names, output_names=m.output_names[:ROM_OUTPUTS])
 
 
-def _reduce(full: FullOrder, orders: Sequence[int], method: str) -> list[Reduced]:
+def _reduce(full: FullOrder, orders: Sequence[int], method: str,
+            algorithm: str = "dense") -> list[Reduced]:
     """Balance the flap -> strains model (thesis 6.3.2: the flap is the sole input of the
     balancing) and append the gust column of each ROM, consistent with the method: for
     truncation ``W^T B_w``; for residualisation (eqs 6.2-6.3 in full coordinates, see
@@ -308,7 +310,7 @@ def _reduce(full: FullOrder, orders: Sequence[int], method: str) -> list[Reduced
                        D=sp.csr_matrix(sm.D)[:, [0]], dt=sm.dt, E=sm.E,
                        inputs_at_next_step=True, scaling=sm.scaling,
                        input_names=sm.input_names[:1], output_names=sm.output_names)
-    results = reduce_orders(flap, list(orders), method, algorithm="dense")
+    results = reduce_orders(flap, list(orders), method, algorithm=algorithm)
     e, f = sp.csc_matrix(sm.E), sp.csc_matrix(sm.A)
     c = sp.csr_matrix(sm.C)
     bd = sp.csr_matrix(sm.B).toarray()
@@ -336,10 +338,14 @@ def _reduce(full: FullOrder, orders: Sequence[int], method: str) -> list[Reduced
 
 
 def reduced_models(full: FullOrder, orders: Sequence[int], method: str = "residualise", *,
-                   cache: bool = True, root: str | Path | None = None) -> list[Reduced]:
+                   algorithm: str = "dense", cache: bool = True,
+                   root: str | Path | None = None) -> list[Reduced]:
     """Balanced ROMs of several orders from one Gramian computation, cached per order
-    (inputs ``[flap, gust]``, balanced on the flap, see :func:`_reduce`)."""
-    paths = {r: cache_dir(root) / f"gla_rom_{artifact_key(full.key, r, method, 2)}.npz"
+    (inputs ``[flap, gust]``, balanced on the flap, see :func:`_reduce`); ``algorithm``
+    ``"dense"`` or ``"lowrank"`` (:func:`aeroctrl.rom.reduce`: at 2172 states their leading HSVs
+    agree to 2e-9, the low-rank one being about 3 times faster)."""
+    tag = [] if algorithm == "dense" else [algorithm]
+    paths = {r: cache_dir(root) / f"gla_rom_{artifact_key(full.key, r, method, 2, *tag)}.npz"
              for r in orders}
     out: dict[int, Reduced] = {}
     if cache:
@@ -353,7 +359,7 @@ def reduced_models(full: FullOrder, orders: Sequence[int], method: str = "residu
                 out[r] = Reduced(rom, a["W"], a["input_offset"], a["hsv"], method)
     todo = [r for r in orders if r not in out]
     if todo:
-        for r, red in zip(todo, _reduce(full, todo, method), strict=True):
+        for r, red in zip(todo, _reduce(full, todo, method, algorithm), strict=True):
             out[r] = red
             if cache:
                 rom = red.model

@@ -58,7 +58,7 @@ def test_bad_input_is_one_line_and_exit_2(args, needle):
 
 
 def test_demo_quick_writes_results_and_figures(tmp_path):
-    p = run("demo", "--quick", "--json", "--out", str(tmp_path))
+    p = run("demo", "--aerofoil", "--quick", "--json", "--out", str(tmp_path))
     assert p.returncode == 0, p.stderr
     r = last_json(p.stdout)
     assert set(r["garrick_rms_error"]) >= {"plunge_k0.1_joukowski", "pitch_k1_katz_plotkin"}

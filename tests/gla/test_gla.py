@@ -204,3 +204,36 @@ def test_cli_gust_bad_input(capsys, extra, needle):
     assert code == 2
     err = capsys.readouterr().err.strip().splitlines()
     assert len(err) == 1 and needle in err[0], err
+
+
+def test_gla_demo_quick_table_and_figure(tmp_path, root, full, rom):
+    """``aeroctrl demo --quick`` (the models come from this module's cache): open loop, LQR and
+    MPC against the nonlinear plant, a table, a figure and demo.json."""
+    from aeroctrl.gla_demo import run_gla_demo
+
+    r = run_gla_demo(tmp_path, quick=True, root=root)
+    assert set(r["runs"]) == {"open loop", "LQR", "MPC"}
+    assert "full-order model (loaded)" in r["stages_s"]
+    for name in ("LQR", "MPC"):
+        assert r["runs"][name]["change_vs_open_loop"]["peak_root_torsion_strain"] < -0.1
+        assert r["runs"][name]["peak_flap_deg"] <= 10.0 + 1e-9
+    assert "torsion 1/m" in r["_text"] and "MPC" in r["_text"]
+    assert (tmp_path / "gla_demo.png").stat().st_size > 10_000
+    assert json.loads((tmp_path / "demo.json").read_text())["rom_order"] == 8
+
+
+def test_dask_and_serial_sweeps_give_identical_tables(root, full, rom):
+    """A gust-length sweep through a dask.distributed local cluster returns the same table as
+    the serial path, to the last bit (same task function, deterministic solvers)."""
+    pytest.importorskip("distributed")
+    from aeroctrl.gla_sweep import COLUMNS, gust_length_sweep
+
+    kw = {"plant": "linear", "overrides": COARSE, "duration": 0.2, "root": root}
+    serial = gust_length_sweep("models/goland_gla.toml", "controllers/goland_gla_mpc.toml",
+                               [10.0, 40.0], **kw)
+    dist = gust_length_sweep("models/goland_gla.toml", "controllers/goland_gla_mpc.toml",
+                             [10.0, 40.0], scheduler="local", **kw)
+    assert [tuple(r) for r in serial] == [COLUMNS, COLUMNS]
+    assert serial == dist
+    assert serial[0]["open_loop_peak_root_torsion_strain"] > \
+        serial[1]["open_loop_peak_root_torsion_strain"]  # the 10 m gust twists the wing most

@@ -1,0 +1,349 @@
+"""Closed-loop gust-load alleviation of the Goland wing with MPC and LQR (thesis section 6.3.3,
+figs 6.10-6.16), against the nonlinear plant, on the critical 20 m '1 - cos' gust.
+
+The controllers are synthesised on the 8-state balanced ROM of ``models/goland_gla.toml``
+(:func:`aeroctrl.gla.reduced_model`) with |flap| <= 10 deg and full-state feedback (the plant's
+state mapped through the ROM's restriction, :class:`aeroctrl.gla.StateMap`):
+
+* ``state_weights`` (figs 6.10-6.11): unit weights on the balanced states and on the flap, MPC
+  with H = 100 and the saturated LQR;
+* ``output_weights`` (fig 6.12): unit weights on both root strains, and on the bending strain
+  only (R = 1, H = 100);
+* ``horizon_sweep`` (figs 6.13-6.16): bending-only MPC for H = 20 ... 300, without and with
+  prediction enhancement, for R = 1 and R = 0.1; 2- and inf-norms of the bending strain over the
+  LQR's; commanded flap and rates; controller time per step against H (fig 6.16, our fast
+  backend in Python, not the thesis's generated C).
+
+Every number is next to the thesis's (targets.toml ``[goland_gust_alleviation]``) in
+``studies/results/gla_control.json``; figures ``gla_control_*.png``.
+Run: ``python studies/gla_control.py [--quick]`` (about 15 minutes on a loaded 2-core machine;
+``--quick``: M = 6, N = 8 and three horizons).
+"""
+
+from __future__ import annotations
+
+import sys
+import time
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from aeroctrl import gla
+from aeroctrl.control.spec import load_controller_spec
+from aeroctrl.io import write_json_atomic
+
+HERE = Path(__file__).resolve().parent
+OUT = HERE / "results"
+CASE = HERE.parent / "models" / "goland_gla.toml"
+QUICK = {"aero.chordwise_panels": 6, "aero.spanwise_panels": 8, "aero.wake_chords": 5.0}
+HORIZONS = (20, 40, 60, 100, 150, 200, 300)
+THESIS = {
+    "state_weights": {"peak_torsion_change": -0.25, "peak_bending_change": 0.13,
+                      "mpc_saturates": False, "lqr_saturates": True,
+                      "text": "peak torsion strain -25 %, peak bending strain +13 % (MPC and LQR "
+                              "alike); LQR saturated for two periods, MPC not (fig 6.10-6.11)"},
+    "output_weights": {"both": {"peak_bending_change": -0.02, "peak_torsion_change": -0.08},
+                       "bending_only": {"peak_bending_change": -0.10,
+                                        "torsion": "relatively large increase"}},
+    "horizon_sweep": {
+        "R=1": {"lqr_norm2_bending_change": -0.023, "lqr_norminf_bending_change": -0.014,
+                "text": "MPC tends to LQR as H grows (no saturation); short horizons act more "
+                        "aggressively and perform better except the shortest; prediction "
+                        "enhancement helps at every H"},
+        "R=0.1": {"lqr_norm2_bending_change": -0.115, "lqr_norminf_bending_change": -0.010,
+                  "text": "MPC saturates quickly; worse than LQR at long horizons, marginally "
+                          "better at short ones; prediction enhancement helps"},
+        "max_flap_rate_deg_s": {"mpc_H150": 234.6, "lqr": 234.3},
+    },
+    "timing": {"horizon": 60, "mean_ms": 1.31, "max_ms": 2.9,
+               "solver": "muAO-MPC generated C, fixed iterations, 2.93 GHz Core i7"},
+    "source": "thesis 6.3.3; targets.toml [goland_gust_alleviation]",
+}
+
+
+def spec(name: str, *, states: float | None = None, outputs: Any = None, r: float = 1.0,
+         horizon: int = 100, pe: bool = False, kind: str = "mpc") -> Any:
+    """A controller specification (the keys of controllers/goland_gla_mpc.toml)."""
+    weights: dict[str, Any] = {"input": r}
+    if states is not None:
+        weights["states"] = states
+    if outputs is not None:
+        weights["outputs"] = outputs
+    d = {"name": name, "kind": kind, "model": {"rom_order": 8, "disturbance_inputs": [1]},
+         "weights": weights, "limits": {"input_max_deg": 10.0},
+         "estimator": {"kind": "prediction_enhancement" if pe else "state"}}
+    if kind == "mpc":
+        d["mpc"] = {"horizon": horizon, "backend": "fast"}
+    return load_controller_spec(d)
+
+
+def _history(run: Any, every: int = 1) -> dict[str, list]:
+    return {"time": run.time[::every].tolist(), "outputs": run.outputs[::every, :2].tolist(),
+            "flap": run.flap[::every].tolist()}
+
+
+def _norms(run: Any) -> dict[str, float]:
+    b = run.outputs[:, 1]
+    return {"norm2": float(np.sqrt(np.sum(b ** 2) * run.dt)), "norminf": float(np.abs(b).max())}
+
+
+def run(quick: bool = False, progress: bool = True) -> dict[str, Any]:
+    over = QUICK if quick else {}
+    case = gla.gust_case(CASE, gla.CRITICAL_LENGTH, overrides=over)
+    t0 = time.perf_counter()
+    su = gla.setup(case, "nonlinear", 8)
+    res: dict[str, Any] = {"study": "gla_control", "quick": quick, "thesis": THESIS,
+                           "grid": {"M": case.aero.chordwise_panels,
+                                    "N": case.aero.spanwise_panels, "dt": case.aero.time_step,
+                                    "full_order_states": su.full.n_states,
+                                    "rom_order": su.rom.order, "rom_method": su.rom.method,
+                                    "steps": su.steps},
+                           "gust": {"length": gla.CRITICAL_LENGTH, "u_design": gla.U_DESIGN},
+                           "setup_s": time.perf_counter() - t0}
+
+    def log(msg: str) -> None:
+        if progress:
+            print(f"  [{time.perf_counter() - t0:6.0f} s] {msg}", flush=True)
+
+    ol = su.open_loop()
+    res["open_loop"] = gla.run_summary(ol)
+    log("open loop")
+    # --- figs 6.10-6.11 -------------------------------------------------------------------------
+    sw = spec("mpc_state_weights", states=1.0)
+    runs = {"MPC (H = 100)": su.closed_loop(sw), "LQR": su.closed_loop(sw, lqr=True)}
+    res["state_weights"] = {k: gla.run_summary(v, ol) for k, v in runs.items()}
+    res["state_weights_histories"] = {"open loop": _history(ol, 2),
+                                      **{k: _history(v, 2) for k, v in runs.items()}}
+    log("state weights")
+    # --- fig 6.12 -------------------------------------------------------------------------------
+    ow = {"both strains": su.closed_loop(spec("mpc_output_weights", outputs=1.0)),
+          "bending only": su.closed_loop(spec("mpc_bending", outputs=[0.0, 1.0]))}
+    res["output_weights"] = {k: gla.run_summary(v, ol) for k, v in ow.items()}
+    res["output_weights_histories"] = {"open loop": _history(ol, 2),
+                                       **{k: _history(v, 2) for k, v in ow.items()}}
+    log("output weights")
+    # --- figs 6.13-6.16 -------------------------------------------------------------------------
+    # the same in "percent strain" (output weight 1e4 on kappa in 1/m): not the thesis's
+    # setting -- with kappa in 1/m and beta in rad, unit output weights barely move the flap
+    # (see "units" in the JSON); this shows what the weighting does when it acts
+    ow_pct = {"both strains x100": su.closed_loop(spec("mpc_output_weights_pct",
+                                                       outputs=1.0e4)),
+              "bending only x100": su.closed_loop(spec("mpc_bending_pct",
+                                                       outputs=[0.0, 1.0e4]))}
+    res["output_weights_percent_strain"] = {k: gla.run_summary(v, ol) for k, v in ow_pct.items()}
+    res["output_weights_histories"].update({k: _history(v, 2) for k, v in ow_pct.items()})
+    log("output weights (percent strain)")
+    res["horizon_sweep"] = _sweep(su, ol, (20, 100, 300) if quick else (20, 60, 150, 300), 1.0,
+                                  log)
+    res["horizon_sweep_percent_strain"] = _sweep(su, ol, (20, 100, 300) if quick else HORIZONS,
+                                                 1.0e4, log)
+    res["units"] = ("strains are root curvatures kappa_1, kappa_2 (1/m, about 0.01-0.03 under "
+                    "the design gust), the flap beta in rad: a unit weight on the strains against "
+                    "R = 1 on beta makes the strain cost ~1e-4 of a 0.1 rad flap's, so the "
+                    "bending-only controllers command < 0.2 deg. The thesis does not state its "
+                    "units; its flap rates of ~234 deg/s and saturation at R = 0.1 imply weights "
+                    "some 1e3-1e4 times larger relative to R. We do not rescale the thesis's "
+                    "setting; the *_percent_strain entries (weight 1e4, i.e. strain in per cent) "
+                    "are an extra, labelled as such.")
+    res["comparison"] = compare(res)
+    res["wall_time_s"] = time.perf_counter() - t0
+    return res
+
+
+def _try(su: Any, sp: Any, lqr: bool = False) -> tuple[Any, str | None]:
+    """A closed-loop run, or the solver's one-line error if the plant diverged."""
+    from aeroctrl.errors import AeroctrlError
+
+    try:
+        return su.closed_loop(sp, lqr=lqr), None
+    except AeroctrlError as exc:
+        return None, str(exc).split(" (history")[0]
+
+
+def _sweep(su: Any, ol: Any, horizons: tuple[int, ...], scale: float, log: Any
+           ) -> dict[str, Any]:
+    """Bending-only MPC (weight ``scale`` on the bending strain) over horizons, without and with
+    prediction enhancement, R = 1 and 0.1, normalised by the LQR of the same weights. A loop
+    that drives the plant to divergence is recorded as such (``diverged``)."""
+    sweep: dict[str, Any] = {}
+    ol_n = _norms(ol)
+    for r in (1.0, 0.1):
+        key = f"R={r:g}"
+        lqr, err = _try(su, spec("lqr_bending", outputs=[0.0, scale], r=r, kind="lqr"))
+        entry: dict[str, Any] = {"horizons": list(horizons), "mpc": {}, "mpc_pe": {}}
+        flaps: dict[str, Any] = {}
+        if lqr is None:
+            entry["lqr"] = {"diverged": err}
+            ln = None
+        else:
+            ln = _norms(lqr)
+            entry["lqr"] = {**gla.run_summary(lqr, ol),
+                            "norm2_bending_change_vs_open_loop": ln["norm2"] / ol_n["norm2"] - 1,
+                            "norminf_bending_change_vs_open_loop":
+                                ln["norminf"] / ol_n["norminf"] - 1}
+            flaps["LQR"] = _history(lqr, 2)
+        for h in horizons:
+            for pe in (False, True):
+                c, err = _try(su, spec(f"mpc_bending_H{h}{'_pe' if pe else ''}",
+                                       outputs=[0.0, scale], r=r, horizon=h, pe=pe))
+                if c is None:
+                    entry["mpc_pe" if pe else "mpc"][str(h)] = {"diverged": err}
+                    log(f"x{scale:g} {key} H = {h} PE = {pe}: diverged ({err[:60]})")
+                    continue
+                n = _norms(c)
+                s = gla.run_summary(c, ol)
+                s.update({"norm2_over_lqr": n["norm2"] / ln["norm2"] if ln else None,
+                          "norminf_over_lqr": n["norminf"] / ln["norminf"] if ln else None})
+                entry["mpc_pe" if pe else "mpc"][str(h)] = s
+                if h in (horizons[0], horizons[-1]):
+                    flaps[f"H = {h}" + (" with PE" if pe else "")] = _history(c, 2)
+                log(f"x{scale:g} {key} H = {h} PE = {pe}: 2-norm/LQR "
+                    f"{s['norm2_over_lqr'] or float('nan'):.4f}, inf/LQR "
+                    f"{s['norminf_over_lqr'] or float('nan'):.4f}, "
+                    f"median {s['controller_time_us']['median']:.0f} us")
+        entry["flap_histories"] = flaps
+        sweep[key] = entry
+    return sweep
+
+
+def compare(res: dict[str, Any]) -> dict[str, Any]:
+    """Our numbers next to the thesis's, with the qualitative checks of the issue."""
+    sw = res["state_weights"]
+    out: dict[str, Any] = {"state_weights": {}}
+    for name, s in sw.items():
+        ch = s["change_vs_open_loop"]
+        out["state_weights"][name] = {
+            "peak_torsion_change": ch["peak_root_torsion_strain"],
+            "thesis_peak_torsion_change": THESIS["state_weights"]["peak_torsion_change"],
+            "peak_bending_change": ch["peak_root_bending_strain"],
+            "thesis_peak_bending_change": THESIS["state_weights"]["peak_bending_change"],
+            "peak_flap_deg": s["peak_flap_deg"], "saturated_fraction": s["saturated_fraction"],
+            "commands_on_limit": s["counters"]["saturated"]}
+    ow = res["output_weights"]
+    out["output_weights"] = {
+        "both": {"peak_bending_change": ow["both strains"]["change_vs_open_loop"][
+                     "peak_root_bending_strain"],
+                 "peak_torsion_change": ow["both strains"]["change_vs_open_loop"][
+                     "peak_root_torsion_strain"],
+                 "thesis": THESIS["output_weights"]["both"]},
+        "bending_only": {"peak_bending_change": ow["bending only"]["change_vs_open_loop"][
+                             "peak_root_bending_strain"],
+                         "peak_torsion_change": ow["bending only"]["change_vs_open_loop"][
+                             "peak_root_torsion_strain"],
+                         "thesis": THESIS["output_weights"]["bending_only"]}}
+    out["output_weights_percent_strain"] = {
+        k: {"peak_bending_change": v["change_vs_open_loop"]["peak_root_bending_strain"],
+            "peak_torsion_change": v["change_vs_open_loop"]["peak_root_torsion_strain"],
+            "peak_flap_deg": v["peak_flap_deg"]}
+        for k, v in res["output_weights_percent_strain"].items()}
+    for name in ("horizon_sweep", "horizon_sweep_percent_strain"):
+        out[name] = _compare_sweep(res[name])
+    return out
+
+
+def _ok(s: dict[str, Any]) -> bool:
+    return "diverged" not in s and s.get("norm2_over_lqr") is not None
+
+
+def _compare_sweep(sweep: dict[str, Any]) -> dict[str, Any]:
+    hs = {}
+    for key, e in sweep.items():
+        hz = [str(h) for h in e["horizons"]]
+        both = [h for h in hz if _ok(e["mpc"][h]) and _ok(e["mpc_pe"][h])]
+        lqr = e["lqr"]
+        runs = [e[m][h] for m in ("mpc", "mpc_pe") for h in hz if "diverged" not in e[m][h]]
+        hs[key] = {
+            "lqr_diverged": "diverged" in lqr,
+            "lqr_norm2_bending_change": lqr.get("norm2_bending_change_vs_open_loop"),
+            "lqr_norminf_bending_change": lqr.get("norminf_bending_change_vs_open_loop"),
+            "thesis_lqr_norm2_bending_change": THESIS["horizon_sweep"][key][
+                "lqr_norm2_bending_change"],
+            "thesis_lqr_norminf_bending_change": THESIS["horizon_sweep"][key][
+                "lqr_norminf_bending_change"],
+            "mpc_norm2_over_lqr": {h: e["mpc"][h].get("norm2_over_lqr") for h in hz},
+            "mpc_pe_norm2_over_lqr": {h: e["mpc_pe"][h].get("norm2_over_lqr") for h in hz},
+            "diverged": [f"{m} H={h}" for m in ("mpc", "mpc_pe") for h in hz
+                         if "diverged" in e[m][h]],
+            "prediction_enhancement_helps_2norm_at": {
+                h: bool(e["mpc_pe"][h]["norm2_over_lqr"] <= e["mpc"][h]["norm2_over_lqr"])
+                for h in both},
+            "max_flap_rate_deg_s_mpc": max((s["peak_flap_rate_deg_s"] for s in runs),
+                                           default=None),
+            "max_flap_rate_deg_s_lqr": lqr.get("peak_flap_rate_deg_s"),
+            "controller_time_us_by_horizon": {h: e["mpc"][h]["controller_time_us"] for h in hz
+                                              if "diverged" not in e["mpc"][h]}}
+    return hs
+
+
+def figures(res: dict[str, Any], suffix: str = "") -> None:
+    import matplotlib
+
+    matplotlib.use("Agg")
+
+    from aeroctrl.gla_plots import time_histories
+
+    g = res["grid"]
+    time_histories(res["state_weights_histories"], OUT / f"gla_control_state_weights{suffix}.png",
+                   f"Critical gust, unit weights on the {g['rom_order']} balanced states and the "
+                   f"flap, |beta| <= 10 deg, nonlinear plant, M = {g['M']}, N = {g['N']} "
+                   "(thesis figs 6.10-6.11)")
+    time_histories(res["output_weights_histories"],
+                   OUT / f"gla_control_output_weights{suffix}.png",
+                   "MPC (H = 100) with unit weights on both root strains / on bending only "
+                   "(thesis fig 6.12)")
+    for name in ("horizon_sweep", "horizon_sweep_percent_strain"):
+        _sweep_figure(res, name, OUT / f"gla_control_{name.replace('_sweep', '')}{suffix}.png")
+
+
+def _sweep_figure(res: dict[str, Any], name: str, path: Path) -> None:
+    import matplotlib.pyplot as plt
+
+    from aeroctrl.gla_plots import save_figure
+
+    g = res["grid"]
+    fig, axes = plt.subplots(2, 3, figsize=(14, 7))
+    for row, (key, e) in enumerate(res[name].items()):
+        hz = e["horizons"]
+        for col, norm in enumerate(("norm2_over_lqr", "norminf_over_lqr")):
+            ax = axes[row, col]
+            for m, style, lab in (("mpc", "o-", "MPC"), ("mpc_pe", "s-", "MPC with PE")):
+                ok = [h for h in hz if e[m][str(h)].get(norm) is not None]
+                ax.plot(ok, [e[m][str(h)][norm] for h in ok], style, label=lab)
+            ax.axhline(1.0, color="k", lw=1, label="LQR")
+            ax.set_xlabel("H")
+            ax.set_ylabel(("||y||_2" if col == 0 else "||y||_inf") + " / LQR (bending)")
+            ax.set_title(f"{key}", fontsize=9)
+            ax.grid(alpha=0.3)
+            ax.legend(fontsize=8)
+        ax = axes[row, 2]
+        ok = [h for h in hz if "controller_time_us" in e["mpc"][str(h)]]
+        for stat, style in (("median", "o-"), ("p99", "^--"), ("max", "v:")):
+            ax.semilogy(ok, [e["mpc"][str(h)]["controller_time_us"][stat] for h in ok], style,
+                        label=stat)
+        ax.axhline(1e6 * g["dt"], color="r", lw=1, label="sample time")
+        ax.set_xlabel("H")
+        ax.set_ylabel("controller time per step [us]")
+        ax.set_title(f"{key}: MPC time per step (fast backend, Python call)", fontsize=9)
+        ax.grid(alpha=0.3, which="both")
+        ax.legend(fontsize=8)
+    units = "weight 1 on kappa (1/m)" if name == "horizon_sweep" else \
+        "weight 1e4 on kappa (per cent strain; not the thesis's setting)"
+    fig.suptitle(f"Bending-only MPC vs horizon, {units}, critical gust, nonlinear plant "
+                 "(thesis figs 6.13, 6.15, 6.16)", fontsize=10)
+    fig.tight_layout()
+    save_figure(fig, path)
+    plt.close(fig)
+
+
+if __name__ == "__main__":
+    quick = "--quick" in sys.argv
+    result = run(quick)
+    suffix = "_quick" if quick else ""
+    write_json_atomic(OUT / f"gla_control{suffix}.json", result)
+    figures(result, suffix)
+    c = result["comparison"]
+    for name, s in c["state_weights"].items():
+        print(f"{name}: torsion {100 * s['peak_torsion_change']:+.1f} % (thesis -25 %), bending "
+              f"{100 * s['peak_bending_change']:+.1f} % (thesis +13 %), peak flap "
+              f"{s['peak_flap_deg']:.2f} deg, {s['commands_on_limit']} commands on the limit")
