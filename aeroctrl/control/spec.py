@@ -114,7 +114,11 @@ BACKEND_OPTIONS: dict[str, dict[str, Field]] = {
                "warm_start": Field("bool", True, doc="shifted plan as initial guess")},
     "reference": {"tol": Field("float", 1e-12, positive=True, doc="Clarabel tolerances")},
 }
-BACKEND_OPTIONS["osqp_sparse"] = BACKEND_OPTIONS["osqp"]
+BACKEND_OPTIONS["osqp_sparse"] = {
+    **BACKEND_OPTIONS["osqp"],
+    "eps_abs": Field("float", 1e-8, positive=True, doc="absolute tolerance (polishing rarely "
+                     "succeeds on the sparse QP: the ADMM iterate must be accurate itself)"),
+    "eps_rel": Field("float", 1e-8, positive=True, doc="relative tolerance")}
 
 SECTIONS = {"": TOP, "model": MODEL, "weights": WEIGHTS, "limits": LIMITS, "mpc": MPC_FIELDS,
             "estimator": ESTIMATOR}

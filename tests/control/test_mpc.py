@@ -239,3 +239,26 @@ def test_fast_warm_starts_in_closed_loop_match_the_reference(extra):
         assert slack > 1e-4  # the soft bounds were violated, their rows active
     else:
         assert primal >= 20  # the primal certification was exercised
+
+
+@pytest.mark.parametrize("backend", ["osqp", "osqp_sparse", "casadi"])
+def test_warm_started_backends_first_move_in_closed_loop(backend):
+    """Along the benchmark's closed loop (H = 20, the 20 m gust, 160 steps) every warm-started
+    backend's command is the exact first move (the fast backend's, itself checked against the
+    reference above) to 1e-6 rad. OSQP on the sparse QP at eps 1e-7 was 4.2e-6 rad off here
+    (its polishing rarely succeeds); at its default 1e-8, 1.5e-8."""
+    m, g, plant = _gust_case(160)
+    kw = dict(Q=1.0, R=1.0, H=20, u_max=U_MAX, disturbance_inputs=[1])
+    mpc = MPC(m, backend=backend, **kw)
+    exact = MPC(m, **kw)
+    plant.reset()
+    worst = 0.0
+    for _ in range(160):
+        x = plant.state
+        th = mpc.theta(x, u_prev=mpc.u_prev)
+        u = mpc.step(x)
+        plan, st = exact.solve_plan(th)
+        assert st == Status.SOLVED and mpc.info.fallback is None
+        worst = max(worst, float(np.abs(u - plan[0]).max()))
+        plant.step(u)
+    assert worst <= 1e-6, worst

@@ -9,10 +9,11 @@ defaults here are ``eps_abs = eps_rel = 1e-7`` with solution polishing. A polish
 exact active-set solution (first move within 1e-12 rad of the reference on the seeded test
 problems). OSQP skips polishing when no constraint is active; the condensed backend then takes
 the exact unconstrained minimiser ``-P^-1 q`` (factorised once) if it satisfies the constraints
-to ``eps_abs``. When polishing fails, the ADMM iterate is accurate to about ``eps`` relative,
-1e-7 of the command. Tighter tolerances (1e-9) only add
-iterations -- up to the iteration limit on badly conditioned problems with a terminal set,
-where 1e-7 converges. The tests check every backend against the reference QP.
+to ``eps_abs``. When polishing fails -- nearly always on the sparse QP -- the answer is the ADMM
+iterate, whose first move was up to 6e-5 rad off at 1e-7 in closed loop: the sparse backend's
+default is therefore 1e-8 (at most 4.5e-7 rad); 1e-9 runs out of iterations on a seeded
+problem with a terminal set. The tests check every backend against the reference QP, cold and
+warm-started in closed loop.
 """
 
 from __future__ import annotations
@@ -94,13 +95,14 @@ class OSQPBackend(Backend):
 
     name = "osqp"
     formulation = "condensed"
+    extra_defaults: dict[str, Any] = {}
 
     def __init__(self, qp: ParametricQP, problem: MPCProblem, shift_warm_start: bool = True,
                  **settings: Any) -> None:
         import osqp
 
         super().__init__(qp, problem)
-        self.settings = {**DEFAULT_SETTINGS, **settings}
+        self.settings = {**DEFAULT_SETTINGS, **self.extra_defaults, **settings}
         self._P = sp.triu(sp.csc_matrix(qp.P), format="csc")
         self._A = sp.csc_matrix(qp.A)
         self._Q = sp.csr_matrix(qp.Q)
@@ -170,10 +172,17 @@ class OSQPBackend(Backend):
 
 
 class OSQPSparseBackend(OSQPBackend):
-    """OSQP on the sparse QP (states kept as variables, dynamics as equality rows)."""
+    """OSQP on the sparse QP (states kept as variables, dynamics as equality rows).
+
+    OSQP's polishing rarely succeeds on this formulation (1 solve in 260 along the benchmark's
+    closed loop at H = 60), so the ADMM iterate is the answer: at eps 1e-7 its first move was
+    up to 6e-5 rad off the exact one (benchmark, H = 100), at the default here, eps 1e-8, at
+    most 4.5e-7 rad (H = 60, 260 closed-loop steps; 1.25 times the iterations). At 1e-9 a
+    seeded problem with a terminal set runs out of iterations."""
 
     name = "osqp_sparse"
     formulation = "sparse"
+    extra_defaults: dict[str, Any] = {"eps_abs": 1e-8, "eps_rel": 1e-8}
 
 
 def _status(val: int) -> Status:
