@@ -11,9 +11,9 @@ problems). OSQP skips polishing when no constraint is active; the condensed back
 the exact unconstrained minimiser ``-P^-1 q`` (factorised once) if it satisfies the constraints
 to ``eps_abs``. When polishing fails -- nearly always on the sparse QP -- the answer is the ADMM
 iterate, whose first move was up to 6e-5 rad off at 1e-7 in closed loop: the sparse backend's
-default is therefore 1e-8 (at most 4.5e-7 rad); 1e-9 runs out of iterations on a seeded
-problem with a terminal set. The tests check every backend against the reference QP, cold and
-warm-started in closed loop.
+default is therefore 1e-8 (within 1e-6 rad up to H = 60, 4.2e-6 rad at H = 100); 1e-9 runs out
+of iterations on a seeded problem with a terminal set. The tests check every backend against
+the reference QP, cold and warm-started in closed loop.
 """
 
 from __future__ import annotations
@@ -177,8 +177,10 @@ class OSQPSparseBackend(OSQPBackend):
     OSQP's polishing rarely succeeds on this formulation (1 solve in 260 along the benchmark's
     closed loop at H = 60), so the ADMM iterate is the answer: at eps 1e-7 its first move was
     up to 6e-5 rad off the exact one (benchmark, H = 100), at the default here, eps 1e-8, at
-    most 4.5e-7 rad (H = 60, 260 closed-loop steps; 1.25 times the iterations). At 1e-9 a
-    seeded problem with a terminal set runs out of iterations."""
+    most 8.6e-7 rad for H <= 60 but 2.5e-6 and 4.2e-6 rad at H = 80 and 100 (benchmark,
+    1653 closed-loop steps each; about 1.25 times the iterations). At 1e-9 a seeded problem
+    with a terminal set runs out of iterations; set ``eps_abs``/``eps_rel`` = 1e-9 for long
+    horizons without one."""
 
     name = "osqp_sparse"
     formulation = "sparse"
