@@ -6,8 +6,8 @@ MPC (H = 100, |flap| <= 10 deg) of ``controllers/goland_gla_lqr.toml`` and
 ``controllers/goland_gla_mpc.toml``, flies the nonlinear plant through the critical 20 m
 '1 - cos' gust open loop and with each controller, prints a table of peak root strains and
 flap use, and writes one figure and a results JSON. ``--quick`` uses M = 6, N = 8 and a 5-chord
-wake (seconds); the full size takes a few minutes from a cold cache (the balanced reduction of
-the 2172-state model dominates) and well under a minute from a warm one.
+wake (seconds); the full size takes a few minutes from a cold cache (the low-rank balanced
+reduction of the 2172-state model dominates) and under a minute from a warm one.
 """
 
 from __future__ import annotations
@@ -57,7 +57,9 @@ def run_gla_demo(out: Path, quick: bool = False, progress: bool = False,
     t = time.perf_counter()
     full = gla.full_order_model(case, settings, root=root)
     t = stage("full-order model" + (" (loaded)" if full.build_time_s == 0 else ""), t)
-    rom = gla.reduced_model(full, 8, settings.rom_method, root=root)
+    # low-rank balancing for the large model (same ROM to 1e-9, about 3 times faster cold)
+    algorithm = "lowrank" if full.n_states > 1000 else "dense"
+    rom = gla.reduced_models(full, [8], settings.rom_method, algorithm=algorithm, root=root)[0]
     t = stage("balanced ROM", t)
     su = gla.setup(case, "nonlinear", 8, settings=settings, full=full, rom=rom)
     t = stage("nonlinear plant (static reference)", t)

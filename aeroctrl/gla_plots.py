@@ -49,7 +49,9 @@ def time_histories(runs: dict[str, dict[str, Any]], path: str | Path, title: str
     for ax in axes:
         ax.grid(alpha=0.3)
     axes[0].legend(fontsize=8)
-    fig.suptitle(title, fontsize=10)
+    import textwrap
+
+    fig.suptitle(textwrap.fill(title, 95), fontsize=9)
     fig.tight_layout()
     out = save_figure(fig, path)
     plt.close(fig)

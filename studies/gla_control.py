@@ -63,14 +63,14 @@ THESIS = {
 
 
 def spec(name: str, *, states: float | None = None, outputs: Any = None, r: float = 1.0,
-         horizon: int = 100, pe: bool = False, kind: str = "mpc") -> Any:
+         horizon: int = 100, pe: bool = False, kind: str = "mpc", order: int = 8) -> Any:
     """A controller specification (the keys of controllers/goland_gla_mpc.toml)."""
     weights: dict[str, Any] = {"input": r}
     if states is not None:
         weights["states"] = states
     if outputs is not None:
         weights["outputs"] = outputs
-    d = {"name": name, "kind": kind, "model": {"rom_order": 8, "disturbance_inputs": [1]},
+    d = {"name": name, "kind": kind, "model": {"rom_order": order, "disturbance_inputs": [1]},
          "weights": weights, "limits": {"input_max_deg": 10.0},
          "estimator": {"kind": "prediction_enhancement" if pe else "state"}}
     if kind == "mpc":
@@ -147,8 +147,62 @@ def run(quick: bool = False, progress: bool = True) -> dict[str, Any]:
                     "setting; the *_percent_strain entries (weight 1e4, i.e. strain in per cent) "
                     "are an extra, labelled as such.")
     res["comparison"] = compare(res)
+    res["differences_from_thesis"] = explain(res)
     res["wall_time_s"] = time.perf_counter() - t0
     return res
+
+
+def explain(res: dict[str, Any]) -> dict[str, str]:
+    """Why our numbers differ from the thesis's where they do (text from the numbers)."""
+    sw = res["comparison"]["state_weights"]
+    mpc, lqr = sw["MPC (H = 100)"], sw["LQR"]
+    return {
+        "state_weights": (
+            f"torsion {100 * mpc['peak_torsion_change']:+.1f} % (MPC) / "
+            f"{100 * lqr['peak_torsion_change']:+.1f} % (LQR) against -25 %, bending "
+            f"{100 * mpc['peak_bending_change']:+.1f} % / "
+            f"{100 * lqr['peak_bending_change']:+.1f} % against +13 %: the same trade "
+            "(torsion down by a third, bending up by a tenth), not the same numbers. Unit "
+            "weights on balanced states are not scale-free: the balanced coordinates scale with "
+            "the square roots of the HSVs, which scale with the units of "
+            "the flap (rad here) and of the strains (curvature, 1/m here), and the thesis states "
+            "neither; its ROM is also a truncation of a model with its own staggering, ours a "
+            "residualisation (GlaSettings.rom_method). Our MPC also reaches the 10 deg limit "
+            f"({mpc['commands_on_limit']} commands on it, LQR {lqr['commands_on_limit']}) where "
+            "the thesis's does not; ours plans within it (no solver failure or fallback), and "
+            "against the nonlinear plant the loop carries one sample more delay than its model "
+            "(the plant applies a command at the next sample)."),
+        "output_weights": (
+            "with kappa in 1/m and beta in rad, unit output weights make the strain cost about "
+            "1e-4 of the flap cost, so the output-weighted and bending-only controllers hardly "
+            "move the flap (peak rates below 3 deg/s against the thesis's 234 deg/s) and change "
+            "the peaks by < 0.3 %: the thesis's -2 %/-8 % and -10 % need output weights some "
+            "1e3-1e4 larger relative to R in these units. The *_percent_strain runs (weight 1e4) "
+            "act hard; bending-only then raises the peak bending on the thesis-size ROM (while at "
+            "the coarse M = 6, N = 8 the same weights lower it by about 20 %): the saturated, "
+            "gust-blind full-state LQR/MPC is not a disturbance-rejection design, and "
+            "prediction enhancement, which sees the gust's effect as a one-step prediction "
+            "error, is what lowers the bending "
+            "norms (to about 0.7 of the LQR's at every H)."),
+        "horizon_sweep": (
+            "without prediction enhancement MPC equals LQR to 1e-12 at every horizon while no "
+            "constraint is active (the terminal weight is the DARE solution), so 'MPC tends to "
+            "LQR as H grows' holds trivially here, from the shortest H; the thesis's short-H "
+            "differences presumably come from its terminal weight (not stated). Prediction "
+            "enhancement improves both "
+            "norms at every H, as in the thesis."),
+        "rom_order": (
+            "the 8-state ROM misses the first bending mode at this discretisation "
+            "(gla_rom.json); rom_order_sensitivity repeats the state-weight runs with 10 and 12 "
+            "states: the bending rise stays near +13 %, the torsion drop moves from about -15 % "
+            "(10 states) to -43 % (12 states), so the thesis's -25 % lies inside the spread of "
+            "our ROM orders rather than at the thesis's order."),
+        "timing": (
+            "controller times are the fast backend through the Python call on a shared, loaded "
+            "2-core machine (median tens of us; maxima of milliseconds are scheduler "
+            "preemption by the other jobs), against the thesis's generated C (1.31 ms mean at "
+            "H = 60)."),
+    }
 
 
 def _try(su: Any, sp: Any, lqr: bool = False) -> tuple[Any, str | None]:
@@ -336,8 +390,47 @@ def _sweep_figure(res: dict[str, Any], name: str, path: Path) -> None:
     plt.close(fig)
 
 
+def rom_sensitivity(res: dict[str, Any], orders: tuple[int, ...] = (10, 12)) -> dict[str, Any]:
+    """The state-weight runs (figs 6.10-6.11) again on ROMs of other orders: at this
+    discretisation the 8- and 10-state ROMs miss the flap -> strain response by 35-100 % below
+    k = 1.5 and 12 states are the first good ROM (studies/results/gla_rom.json). The ROMs come
+    from the low-rank balancing (cached by studies/gla_rom.py)."""
+    over = QUICK if res["quick"] else None
+    case = gla.gust_case(CASE, gla.CRITICAL_LENGTH, overrides=over)
+    full = gla.full_order_model(case)
+    out: dict[str, Any] = {"orders": list(orders), "algorithm": "lowrank"}
+    for order, rom in zip(orders, gla.reduced_models(full, orders, algorithm="lowrank"),
+                          strict=True):
+        su = gla.setup(case, "nonlinear", order, full=full, rom=rom)
+        ol = su.open_loop()
+        sw = spec(f"mpc_state_weights_r{order}", states=1.0, order=order)
+        runs = {"MPC (H = 100)": su.closed_loop(sw), "LQR": su.closed_loop(sw, lqr=True)}
+        out[str(order)] = {}
+        for k, v in runs.items():
+            s = gla.run_summary(v, ol)
+            out[str(order)][k] = {"peak_torsion_change": s["change_vs_open_loop"][
+                                      "peak_root_torsion_strain"],
+                                  "peak_bending_change": s["change_vs_open_loop"][
+                                      "peak_root_bending_strain"],
+                                  "peak_flap_deg": s["peak_flap_deg"],
+                                  "commands_on_limit": s["counters"]["saturated"],
+                                  "solver_failures": s["counters"]["solver_failures"]}
+            e = out[str(order)][k]
+            print(f"  r = {order} {k}: torsion {100 * e['peak_torsion_change']:+.1f} %, "
+                  f"bending {100 * e['peak_bending_change']:+.1f} %", flush=True)
+    return out
+
+
 if __name__ == "__main__":
     quick = "--quick" in sys.argv
+    if "--rom-sensitivity" in sys.argv:
+        import json
+
+        path = OUT / f"gla_control{'_quick' if quick else ''}.json"
+        result = json.loads(path.read_text())
+        result["rom_order_sensitivity"] = rom_sensitivity(result)
+        write_json_atomic(path, result)
+        sys.exit(0)
     result = run(quick)
     suffix = "_quick" if quick else ""
     write_json_atomic(OUT / f"gla_control{suffix}.json", result)

@@ -89,6 +89,23 @@ def run(quick: bool = False) -> dict[str, Any]:
                            "max_difference_from_full_over_peak": {"torsion": float(err[0]),
                                                                    "bending": float(err[1])}}
         res["forced"][f"{omega:g}"] = entry
+    # the 20 m design gust through each model (the ROM's gust column, gla._reduce): the ROMs
+    # are balanced on the flap only, as in the thesis, so their gust channel is approximate
+    gcase = gla.gust_case(case, amplitude=gla.U_DESIGN)
+    gw = gla.gust_input(gcase, steps + 1, full.gust_reference)
+    gust: dict[str, Any] = {}
+    for name, model in [("full order", full.model)] + [(f"ROM {r}", m.model)
+                                                        for r, m in {**roms, **more}.items()]:
+        from aeroctrl.sim import LinearPlant
+
+        p = LinearPlant(model, disturbance=gw[:, None], disturbance_inputs=[1])
+        y = np.array([p.reset()] + [p.step([0.0]) for _ in range(steps)])[:, :2]
+        gust[name] = {"peak_torsion": float(np.abs(y[:, 0]).max()),
+                      "peak_bending": float(np.abs(y[:, 1]).max())}
+    for g in gust.values():
+        g["peak_torsion_vs_full"] = g["peak_torsion"] / gust["full order"]["peak_torsion"] - 1
+        g["peak_bending_vs_full"] = g["peak_bending"] / gust["full order"]["peak_bending"] - 1
+    res["design_gust_open_loop"] = gust
     k = np.linspace(0.0, 3.0, 61)
     sm = gla.strain_model(full)
     frf = {"full order": sm.frequency_response(k)[:, 0, :]}
@@ -112,8 +129,26 @@ def run(quick: bool = False) -> dict[str, Any]:
                           "bending": np.degrees(np.unwrap(np.angle(h[1]))).tolist()},
             "max_error_over_peak_k_le_1.5": {"torsion": float(rel[0, low].max()),
                                              "bending": float(rel[1, low].max())}}
+    res["differences_from_thesis"] = explain(res)
     res["wall_time_s"] = time.perf_counter() - t0
     return res
+
+
+def explain(res: dict[str, Any]) -> str:
+    """How our ROMs compare with the thesis's statements (text from the numbers)."""
+    f = res["frf"]
+    e8, e10 = (f[f"ROM {r}"]["max_error_over_peak_k_le_1.5"] for r in (8, 10))
+    good = [n for n in f if n.startswith("ROM ")
+            and max(f[n]["max_error_over_peak_k_le_1.5"].values()) < 0.1]
+    return (f"the 8- and 10-state ROMs miss the flap -> strain FRF below k = 1.5 by "
+            f"{100 * max(e8.values()):.0f} % and {100 * max(e10.values()):.0f} % of its peak "
+            "(the thesis: 10 states good, 8 slightly off): the 8-state ROM's poles lie at "
+            "12.6, 33, 72 and 143 Hz -- the balancing ranks the lightly damped higher modes "
+            "(full model: 74 Hz at -0.84 /s, 12.5 Hz at -2.3 /s) above the first bending mode "
+            "(7.6 Hz, k = 0.33), which enters only from 12 states; ROMs within 10 % of the "
+            f"peak: {', '.join(good)}. The steady gains are exact (residualisation) at every "
+            "order. The control studies use 8 states as the thesis does, with the "
+            "sensitivity to 10 and 12 states in gla_control.json (rom_order_sensitivity).")
 
 
 def figure(res: dict[str, Any], path: Path) -> None:

@@ -19,28 +19,29 @@ from aeroctrl import gla, load_case
 from aeroctrl.cli import main
 from aeroctrl.control.spec import load_controller_spec
 
-COARSE = {"aero.chordwise_panels": 6, "aero.spanwise_panels": 8, "aero.wake_chords": 5.0}
+from .conftest import COARSE
+
 DURATION = 0.3  # s: the gust (20 m at 140 m/s passes in 0.14 s) and the first response peaks
 
 
 @pytest.fixture(scope="module")
-def root(tmp_path_factory):
-    return tmp_path_factory.mktemp("gla_cache")
+def root(gla_root):
+    return gla_root
 
 
 @pytest.fixture(scope="module")
-def case():
-    return gla.gust_case("models/goland_gla.toml", 20.0, overrides=COARSE)
+def case(gla_case):
+    return gla_case
 
 
 @pytest.fixture(scope="module")
-def full(case, root):
-    return gla.full_order_model(case, root=root)
+def full(gla_full):
+    return gla_full
 
 
 @pytest.fixture(scope="module")
-def rom(full, root):
-    return gla.reduced_model(full, 8, root=root)
+def rom(gla_rom):
+    return gla_rom
 
 
 @pytest.fixture(scope="module")
