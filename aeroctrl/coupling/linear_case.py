@@ -221,6 +221,7 @@ def build_linear(case: Case, settings: LinearSettings | None = None,
     loaded = load > 1e-9 or (_has_gravity(model) and s.reference == "static")
     li = system.interface.linearise(state, forces)
     freq, shapes = natural_modes(model, state, s.n_modes, gravity=_has_gravity(model))
+    shapes = _sign_convention(model, shapes)
     out, names = structural_outputs(model, shapes[:nd], state)
     basis = ModalBasis(freq, shapes[:nd], out, names)
     flaps = [interface_flap_map(lm, li, j) for j in range(len(li.flap_names))]
@@ -241,6 +242,17 @@ def interface_flap_map(lm: LinearUVLM, li: LinearInterface, index: int) -> Input
     if np.any(dot):  # moving reference: d zeta_dot / d beta (m/s per rad) -> rate block
         mat[:3 * lm.n_vertices, 0] = (dot / (2.0 * lm.scaling.velocity))[:, None]
     return InputMap(mat.tocsr(), (name, name + "'"))
+
+
+def _sign_convention(model, shapes: np.ndarray) -> np.ndarray:
+    """Mode shapes signed so that the largest of the six tip-node components is positive (the
+    same mode then has the same sign at every discretisation: modal FRFs Qi/qj compare)."""
+    d = model.node_dof[model.tip_node()]
+    if d < 0:
+        return shapes
+    tip = shapes[d:d + 6]
+    sign = np.sign(tip[np.argmax(np.abs(tip), axis=0), np.arange(shapes.shape[1])])
+    return shapes * np.where(sign == 0, 1.0, sign)[None, :]
 
 
 def _has_gravity(model) -> bool:
