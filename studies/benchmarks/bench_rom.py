@@ -1,7 +1,8 @@
 """Benchmark: balanced reduction of the Goland aerodynamics (issue 7).
 
-Model: the Goland linear UVLM with the stand-in for the modal aerodynamics of eq 5.7 (8 inputs
-``[q'; q]`` of 4 bending/torsion shapes, 4 generalised forces; ``studies/rom_hsv.py``) at
+Model: the Goland modal aerodynamics of eq 5.7 (8 inputs ``[q'; q]`` of 4 in-vacuo modes, 4
+generalised forces; ``studies/rom_flutter.py``; the stand-in shapes of ``studies/rom_hsv.py``
+if the coupling modules are absent) at
 M x N x Mw = 10 x 20 x 100, 15 x 30 x 150 and 20 x 40 x 200 (2400, 5400 and 9600 states),
 0 deg. Timed: ``aeroctrl.rom.reduce(model, 12)`` -- balanced residualisation to r = 12 --
 from the assembled descriptor model to the ROM and its projection (the model's assembly is
@@ -10,13 +11,18 @@ reported separately; ``bench linear`` times it).
 * aeroctrl low-rank (low-rank Smith + Hankel square root, the UVLM's structured solves),
   every size. Goal (issue 7): 9600 states in under 60 s and 4 GB.
 * aeroctrl dense (Schur + Hammarling, Slycot ``sb03od`` ``dico='D'``), the largest sizes it
-  can do here in reasonable time: O(n^3), ~1 min at 2400 states and ~13 min at 5400 on one
-  core (9600 would take over an hour; memory would still fit).
+  can do here in reasonable time: O(n^3), measured 84 s CPU at 2400 states and 884 s at 5400
+  on one core (2.9 GB peak); 9600 would take about 1.4 h (memory would still fit).
 * peer reference: Slycot ``ab09nd`` (``dico='D'``, balancing-free square-root SPA) on the
   dense standard form, the routine python-control would need for this (its ``balred`` and
   ``hankel_singular_values`` call continuous-time routines and are wrong for discrete time,
   so they are not timed). Slycot returns no projection; its time includes forming
   ``E^-1 F`` densely, as ours does.
+
+Times: wall clock (``perf_counter``) and CPU time of the process (``process_time``). The
+machine is shared by several engineers (load averages at start and end are recorded); with one
+BLAS thread the CPU time is what the wall time would be on an idle core, so the goal is judged
+on both.
 
 Each case runs in a fresh subprocess (its own peak RSS, ``ru_maxrss``), with
 ``OPENBLAS_NUM_THREADS=1`` by default: on this shared 2-core machine two BLAS threads are up to
@@ -66,13 +72,26 @@ def _rss_mb() -> float:
     return float("nan")
 
 
-def _study() -> Any:
+def _study(name: str = "rom_hsv") -> Any:
     import importlib.util
 
-    spec = importlib.util.spec_from_file_location("rom_hsv_study", STUDIES / "rom_hsv.py")
+    spec = importlib.util.spec_from_file_location(f"{name}_study", STUDIES / f"{name}.py")
     module = importlib.util.module_from_spec(spec)
     spec.loader.exec_module(module)
     return module
+
+
+def _model(m: int, n: int) -> tuple[Any, Any, str]:
+    """The Goland modal aerodynamics ``[q'; q] -> Q`` at ``m x n x 10m`` with the linear UVLM
+    (its structured solves): the real one of eq 5.7 (4 in-vacuo modes, studies/rom_flutter.py)
+    when :mod:`aeroctrl.coupling.linear_case` is available, else the stand-in shapes of
+    studies/rom_hsv.py (same sizes and structure)."""
+    try:
+        lin, _, model = _study("rom_flutter").build(m, n)
+        return lin.lm, model, "modal aerodynamics (eq 5.7), 4 in-vacuo modes"
+    except ImportError:
+        lm, model = _study().goland_standin(m, n)
+        return lm, model, "stand-in modal aerodynamics (4 analytic shapes)"
 
 
 def _worker(m: int, n: int, algorithm: str, repeats: int) -> dict[str, Any]:
@@ -83,11 +102,12 @@ def _worker(m: int, n: int, algorithm: str, repeats: int) -> dict[str, Any]:
     from aeroctrl.rom import reduce, slycot_reduce
 
     t0 = time.perf_counter()
-    lm, model = _study().goland_standin(m, n)
+    lm, model, kind = _model(m, n)
     build = time.perf_counter() - t0
     before = _rss_mb()
-    times, out = [], {}
+    times, cpu, out = [], [], {}
     for _ in range(repeats):
+        c0 = time.process_time()
         t0 = time.perf_counter()
         if algorithm == "slycot":
             with warnings.catch_warnings():
@@ -98,8 +118,10 @@ def _worker(m: int, n: int, algorithm: str, repeats: int) -> dict[str, Any]:
             rom, proj, hsv = reduce(model, ORDER, algorithm=algorithm, solves=lm)
             info = proj.info
         times.append(time.perf_counter() - t0)
+        cpu.append(time.process_time() - c0)
     h = rom.frequency_response(K)
-    out.update(times_s=times, build_s=build, rss_before_reduction_mb=before,
+    out.update(model=kind, times_s=times, cpu_times_s=cpu, build_s=build,
+               rss_before_reduction_mb=before,
                peak_rss_mb=resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024.0,
                states=model.n_states, inputs=model.n_inputs, outputs=model.n_outputs,
                order=rom.n_states, hsv=[float(s) for s in hsv[:20]],
@@ -129,16 +151,19 @@ def _plan(quick: bool, peers: bool, threads: int) -> list[tuple[int, int, str, i
         return [(10, 20, "lowrank", 1, threads), (6, 12, "dense", 1, threads)]
     plan = [(10, 20, "lowrank", 5, threads), (15, 30, "lowrank", 3, threads),
             (20, 40, "lowrank", 3, threads), (20, 40, "lowrank", 1, 2),
-            (10, 20, "dense", 1, threads), (15, 30, "dense", 1, threads)]
+            (10, 20, "dense", 1, threads)]
     if peers:
         plan.append((10, 20, "slycot", 1, threads))
-    return plan
+    return plan + [(15, 30, "dense", 1, threads)]  # the longest last
 
 
 def run(quick: bool = False, peers: bool = True, progress: bool = False,
-        threads: int = 1) -> dict[str, Any]:
-    """Run the benchmark; returns the JSON-ready result of DESIGN.md's ``bench`` format."""
+        threads: int = 1, checkpoint: Path | None = None) -> dict[str, Any]:
+    """Run the benchmark; returns the JSON-ready result of DESIGN.md's ``bench`` format
+    (written to ``checkpoint`` after every case as well, if given, so that a long run that is
+    interrupted keeps the cases it finished)."""
     plan = _plan(quick, peers, threads)
+    load_start = os.getloadavg()
     it = plan
     if progress:
         from tqdm import tqdm
@@ -157,12 +182,23 @@ def run(quick: bool = False, peers: bool = True, progress: bool = False,
                       **_stats(r["times_s"]), "unit": "s", "peer": algorithm == "slycot",
                       "algorithm": algorithm, "chordwise": m, "spanwise": n,
                       "wake_rows": 10 * m, "repeats": repeats, "blas_threads": nthreads,
-                      **{k: v for k, v in r.items() if k not in ("times_s", "frf", "hsv")},
-                      "times_s": r["times_s"]})
+                      "cpu_s": _stats(r["cpu_times_s"]),
+                      **{k: v for k, v in r.items() if k not in ("times_s", "frf", "hsv",
+                                                                 "cpu_times_s")},
+                      "times_s": r["times_s"], "cpu_times_s": r["cpu_times_s"]})
+        if checkpoint is not None:
+            write_json(_result(plan, cases, raw, threads, load_start), checkpoint)
+    return _result(plan, cases, raw, threads, load_start)
+
+
+def _result(plan: list[tuple[int, int, str, int, int]], cases: list[dict[str, Any]],
+            raw: dict[tuple[int, str], dict[str, Any]], threads: int,
+            load_start: tuple[float, float, float]) -> dict[str, Any]:
     # agreement where two methods ran on the same size
     agreement = []
     for m, n, algorithm, _, nthreads in plan:
-        if algorithm == "lowrank" or nthreads != threads or (m, "lowrank") not in raw:
+        if algorithm == "lowrank" or nthreads != threads or (m, "lowrank") not in raw \
+                or (m, algorithm) not in raw:
             continue
         a, b = raw[(m, "lowrank")], raw[(m, algorithm)]
         ha, hb = np.asarray(a["hsv"]), np.asarray(b["hsv"])
@@ -174,15 +210,17 @@ def run(quick: bool = False, peers: bool = True, progress: bool = False,
                           "rom_frf_max_difference_relative":
                               float(np.abs(fa - fb).max() / np.abs(fb).max())})
     return {"benchmark": "rom", "case_file": "models/goland.toml",
-            "model": "Goland linear UVLM, stand-in modal aerodynamics (8 inputs [q'; q] of 4 "
-                     "shapes, 4 generalised forces; studies/rom_hsv.py), alpha = 0",
+            "model": f"Goland {cases[0]['model']}: 8 inputs [q'; q], 4 generalised forces, "
+                     "alpha = 0, wake 10 chords",
             "cases": cases, "agreement": agreement,
             "goal": {"states": 9600, "order": ORDER, "reduce_s": 60.0, "peak_memory_gb": 4.0},
             "peer_status": "Slycot ab09nd (dico='D') as the dense reference; python-control's "
                            "balred/hankel_singular_values not timed (continuous-time routines, "
                            "wrong for discrete time)",
             "machine": {"python": sys.version.split()[0], "platform": platform.platform(),
-                        "cpus": os.cpu_count(), "blas_threads": threads}}
+                        "cpus": os.cpu_count(), "blas_threads": threads,
+                        "load_average_start": list(load_start),
+                        "load_average_end": list(os.getloadavg())}}
 
 
 def write_json(result: dict[str, Any], path: Path = RESULTS) -> None:
@@ -192,11 +230,11 @@ def write_json(result: dict[str, Any], path: Path = RESULTS) -> None:
 
 def format_table(result: dict[str, Any]) -> str:
     rows = [f"{'case':84s} {'states':>6s} {'min':>7s} {'median':>7s} {'p99':>7s} "
-            f"{'max':>7s}  unit {'peak RSS':>9s}"]
+            f"{'max':>7s}  unit {'CPU med':>8s} {'peak RSS':>9s}"]
     for c in result["cases"]:
         rows.append(f"{c['name']:84s} {c['states']:6d} {c['min']:7.2f} {c['median']:7.2f} "
                     f"{c['p99']:7.2f} {c['max']:7.2f}  {c['unit']:4s} "
-                    f"{c['peak_rss_mb']:6.0f} MB")
+                    f"{c['cpu_s']['median']:8.2f} {c['peak_rss_mb']:6.0f} MB")
     for a in result["agreement"]:
         rows.append(f"{a['size']}: low-rank vs {a['against']}: leading 20 HSVs "
                     f"{a['leading_20_hsv_max_relative_difference']:.1e} relative, ROM FRFs "
@@ -205,8 +243,9 @@ def format_table(result: dict[str, Any]) -> str:
            and c["blas_threads"] == result["machine"]["blas_threads"]]
     if big:
         c = big[0]
-        rows.append(f"goal 9600 states -> r = 12 in < 60 s and < 4 GB: worst {c['max']:.1f} s, "
-                    f"{c['peak_rss_mb'] / 1024:.2f} GB peak RSS (model included)")
+        rows.append(f"goal 9600 states -> r = 12 in < 60 s and < 4 GB: worst {c['max']:.1f} s "
+                    f"wall, {c['cpu_s']['max']:.1f} s CPU, {c['peak_rss_mb'] / 1024:.2f} GB "
+                    "peak RSS (model included)")
     rows.append(result["peer_status"])
     return "\n".join(rows)
 
@@ -219,7 +258,7 @@ if __name__ == "__main__":
     quick = "--quick" in sys.argv
     nthreads = int(sys.argv[sys.argv.index("--threads") + 1]) if "--threads" in sys.argv else 1
     res = run(quick=quick, peers="--no-peers" not in sys.argv, progress=sys.stderr.isatty(),
-              threads=nthreads)
+              threads=nthreads, checkpoint=None if quick else RESULTS)
     if not quick:
         write_json(res)
     print(format_table(res))
