@@ -12,17 +12,21 @@ from aeroctrl.lti import DiscreteLTI
 ROOT = Path(__file__).resolve().parents[2]
 
 
-@pytest.fixture(autouse=True)
+@pytest.fixture(autouse=True, scope="package")
 def _one_blas_thread():
     """One BLAS thread: these tests do many small products and solves, for which two threads
     on this shared 2-core machine are up to 10x slower (measured: 5.4 s against 0.54 s for a
-    20-state low-rank reduction). Results are unaffected."""
+    20-state low-rank reduction; Slycot's sb03od at 864 states 10.4 s against 3.4 s). Results
+    are unaffected. Package scope: set up before the module- and session-scoped model
+    fixtures, and undone after the last test of tests/rom."""
     try:
         from threadpoolctl import threadpool_limits
     except ImportError:  # pragma: no cover
         yield
         return
-    with threadpool_limits(limits=1, user_api="blas"):
+    import slycot  # noqa: F401  (its own OpenBLAS: loaded first, so that it is limited too)
+
+    with threadpool_limits(limits=1):
         yield
 
 
