@@ -243,7 +243,7 @@ def eigs_near(pencil: Pencil, guess: complex, k: int = 4, v0: np.ndarray | None 
     with _blas_threads(1):
         op = pencil.shift_invert(sigma)
         mu, vec = spla.eigs(op, k=k, which="LM", v0=np.asarray(v0, complex), tol=tol,
-                            ncv=min(pencil.n - 1, max(4 * k + 12, 20)))
+                            ncv=min(pencil.n - 1, 2 * k + 6))
     z = sigma - 1.0 / mu
     return EigenSet(continuous(z, dt), pencil.observe(vec), vec)
 
@@ -402,7 +402,7 @@ class Track:
 
 
 def step_modes(pencil: Pencil, prev: Track, predictions: np.ndarray, method: str = "sparse",
-               k: int = 2, by_distance: bool = False) -> tuple[Track, np.ndarray | None]:
+               k: int = 1, by_distance: bool = False) -> tuple[Track, np.ndarray | None]:
     """The eigenvalues that continue each tracked mode on a new pencil.
 
     Returns
@@ -453,7 +453,7 @@ CONTINUATION = (1e-6, 0.01, 0.05, 0.15, 0.3, 0.5, 0.75, 1.0)
 
 
 def start_modes(pencil_at: Callable[[float, float], Pencil], speed: float, density: float,
-                initial: np.ndarray, method: str = "sparse", k: int = 2,
+                initial: np.ndarray, method: str = "sparse", k: int = 1,
                 fractions: Sequence[float] = CONTINUATION) -> Track:
     """The structural modes at ``speed`` by continuation in density from (near) vacuum.
 
@@ -474,7 +474,7 @@ def start_modes(pencil_at: Callable[[float, float], Pencil], speed: float, densi
 
 
 def track_modes(pencil_at: Callable[[float, float], Pencil], speeds: Sequence[float],
-                density: float, initial: np.ndarray, method: str = "sparse", k: int = 2,
+                density: float, initial: np.ndarray, method: str = "sparse", k: int = 1,
                 progress: bool = False) -> tuple[np.ndarray, list[np.ndarray], list[Track]]:
     """Track eigenvalues mode by mode through a speed sweep at one density.
 
@@ -561,7 +561,7 @@ def first_crossing(speeds: np.ndarray, eigenvalues: np.ndarray
 
 def refine_crossing(pencil_at: Callable[[float, float], Pencil], speeds: np.ndarray,
                     density: float, eigenvalues: np.ndarray, tracks: list[Track], bracket: int,
-                    mode: int, method: str = "sparse", k: int = 2, tol: float = 1e-3,
+                    mode: int, method: str = "sparse", k: int = 1, tol: float = 1e-3,
                     max_iterations: int = 10) -> tuple[float, float]:
     """Refine a bracketed crossing by regula falsi (Illinois) iterations on the speed.
 
@@ -596,7 +596,7 @@ def refine_crossing(pencil_at: Callable[[float, float], Pencil], speeds: np.ndar
 
 def flutter_sweep(pencil_at: Callable[[float, float], Pencil], speeds: Sequence[float],
                   density: float, initial: np.ndarray, method: str = "sparse",
-                  refine: bool = False, k: int = 2, progress: bool = False) -> FlutterResult:
+                  refine: bool = False, k: int = 1, progress: bool = False) -> FlutterResult:
     """Sweep, track and find the first damping crossing (see the module docstring).
 
     Parameters
@@ -614,9 +614,11 @@ def flutter_sweep(pencil_at: Callable[[float, float], Pencil], speeds: Sequence[
     refine
         Refine the crossing by regula falsi on the speed (else linear interpolation).
     k
-        Eigenvalues per shift-and-invert solve (default 2: the two nearest the prediction
-        converge in one Arnoldi pass; on the Goland wing a third and fourth lie among
-        aerodynamic eigenvalues and need restarts, three times the matrix-vector products).
+        Eigenvalues per shift-and-invert solve (default 1, the one nearest the prediction, with
+        an Arnoldi space of ``2 k + 6`` vectors: on the Goland wing 20 x 40 x 200 it converges
+        in 9 matrix-vector products, and the 21-speed sweep takes 21 s; ``k = 2`` gives the
+        tracking a second candidate for 6x the time; a third and fourth lie among
+        aerodynamic eigenvalues and need many restarts).
     progress
         Show a tqdm bar.
     """
@@ -636,7 +638,7 @@ def flutter_sweep(pencil_at: Callable[[float, float], Pencil], speeds: Sequence[
 
 def modal_flutter(aero: ModalAerodynamics | DiscreteLTI, speeds: Sequence[float],
                   density: float | None = None, basis: ModalBasis | None = None,
-                  method: str = "auto", refine: bool = False, k: int = 2,
+                  method: str = "auto", refine: bool = False, k: int = 1,
                   scheme: str = "zoh", progress: bool = False) -> FlutterResult:
     """Flutter sweep of route (a): modal aerodynamics + modal beam at ``density``.
 

@@ -7,7 +7,10 @@ Cases (statistics over ``repeats`` runs):
   rho = 1.02 kg/m^3; 9608 states) over 80:180:5 m/s (21 speeds): mode tracking from the
   in-vacuo modes (density continuation at the first speed), shift-and-invert eigen-solves near
   each tracked mode with the structured solve of the modal route (one K x K LU per shift) and
-  the secant refinement of the crossing. Goal (issue 5): under 60 s. The one-off build of the
+  the secant refinement of the crossing: ``_k1`` with one eigenvalue per solve (the default of
+  ``modal_flutter``, an Arnoldi space of 8 vectors), the unsuffixed case with two (10 vectors,
+  a second candidate for the tracking; many more restarts); the same flutter point.
+  Goal (issue 5): under 60 s. The one-off build of the
   modal aerodynamics (eq 5.7) is timed separately (``flutter_build_goland_20x40x200``).
 * ``flutter_sweep_goland_10x20`` and ``flutter_dense_speed_goland_10x20``: at 10 x 20 (2408
   states), the same sweep and the thesis's method -- a dense eigendecomposition of the coupled
@@ -55,13 +58,13 @@ def _modal_aero(m: int, n: int):
     return build_linear(case, LinearSettings(n_modes=4, gust=False)).modal_aero()
 
 
-def _sweep(ma, speeds, repeats: int, progress: bool):
+def _sweep(ma, speeds, repeats: int, progress: bool, k: int = 2):
     from aeroctrl.analysis.flutter import modal_flutter
 
     times, cpu, res = [], [], None
     for _ in range(repeats):
         t0, c0 = time.perf_counter(), time.process_time()
-        res = modal_flutter(ma, speeds, DENSITY, method="sparse", refine=True,
+        res = modal_flutter(ma, speeds, DENSITY, method="sparse", refine=True, k=k,
                             progress=progress)
         times.append(time.perf_counter() - t0)
         cpu.append(time.process_time() - c0)
@@ -74,7 +77,7 @@ def run(quick: bool = False, peers: bool = True, progress: bool = False,
     from aeroctrl.analysis.flutter import ModalPencil, eig_dense
 
     if repeats is None:
-        repeats = 1 if quick else 3
+        repeats = 1 if quick else 2
     cases = []
     sizes = [(10, 20)] if quick else [(10, 20), (20, 40)]
     speeds = SPEEDS[::4] if quick else SPEEDS
@@ -86,14 +89,17 @@ def run(quick: bool = False, peers: bool = True, progress: bool = False,
         common = {"peer": False, "panels": ma.n_rings, "wake_panels": ma.n_wake,
                   "states": states, "M": m, "N": n, "wake_rows": ma.wake_table.shape[0],
                   "modes": ma.n_modes, "density": DENSITY}
-        times, cpu, res = _sweep(ma, speeds, repeats, progress)
-        cases.append({"name": f"flutter_sweep_goland_{m}x{n}x{ma.wake_table.shape[0]}",
-                      **_stats(times, "s"), **common, "speeds": len(speeds),
-                      "speed_range": [float(speeds[0]), float(speeds[-1])],
-                      "flutter_speed": res.flutter_speed,
-                      "flutter_frequency_hz": res.flutter_frequency_hz,
-                      "method": "sparse shift-and-invert", "repeats": repeats,
-                      "cpu_median": float(np.median(cpu)), "goal_s": 60.0})
+        for k in ((2, 1) if m == 20 else (2,)):
+            times, cpu, res = _sweep(ma, speeds, repeats, progress, k)
+            suffix = "" if k == 2 else "_k1"
+            cases.append({"name": f"flutter_sweep_goland_{m}x{n}x{ma.wake_table.shape[0]}"
+                          + suffix, **_stats(times, "s"), **common, "speeds": len(speeds),
+                          "speed_range": [float(speeds[0]), float(speeds[-1])],
+                          "flutter_speed": res.flutter_speed,
+                          "flutter_frequency_hz": res.flutter_frequency_hz,
+                          "method": "sparse shift-and-invert", "eigenvalues_per_solve": k,
+                          "repeats": repeats, "cpu_median": float(np.median(cpu)),
+                          "goal_s": 60.0})
         cases.append({"name": f"flutter_build_goland_{m}x{n}x{ma.wake_table.shape[0]}",
                       **_stats([build_s], "s"), **common, "repeats": 1})
         if peers and m == 10:
