@@ -111,7 +111,7 @@ def _text(r: dict[str, Any], out: Path) -> str:
             f"{_pct(ch.get('peak_root_bending_strain')):>8} {s['peak_tip_displacement']:7.4f} "
             f"{s['peak_flap_deg']:9.2f} {s['peak_flap_rate_deg_s']:7.0f} {lim:9d} "
             f"{ct.get('median', 0.0):8.1f}")
-    lines += ["", "  thesis (figs 6.10-6.11): " + r["thesis"],
+    lines += ["", "  thesis: " + r["thesis"],
               "  'on limit': commands at +-10 deg (the LQR is clipped there; the MPC plans "
               "within it)",
               f"  figure: {r['figures'][0]}", f"  results: {out / 'demo.json'} "
