@@ -18,7 +18,7 @@ they are kept out of the table.
 
 from __future__ import annotations
 
-from collections.abc import Sequence
+from collections.abc import Callable, Sequence
 from pathlib import Path
 from typing import Any
 
@@ -87,8 +87,18 @@ def gust_length_sweep(case: str | Path, spec: str | Path, lengths: Sequence[floa
     reduced_model(full, s.rom_order, root=root)
     args = [(case, spec, float(L), plant, dict(overrides or {}), float(duration), root)
             for L in lengths]
+    return run_tasks(sweep_task, args, scheduler)
+
+
+def run_tasks(fn: Callable[..., Any], args: Sequence[tuple], scheduler: str | None = None
+              ) -> list[Any]:
+    """``[fn(*a) for a in args]``, serially (``scheduler=None``, the default) or through
+    ``dask.distributed``: ``"local"`` (a local cluster for the call) or a scheduler address
+    (``"tcp://host:8786"``). Results come back in the order of ``args``. Every sweep of
+    :mod:`aeroctrl.gla_sweep` and :mod:`aeroctrl.sweeps` runs through here."""
+    args = [tuple(a) for a in args]
     if scheduler is None:
-        return [sweep_task(*a) for a in args]
+        return [fn(*a) for a in args]
     try:
         from dask.distributed import Client, LocalCluster
     except ImportError:
@@ -97,13 +107,13 @@ def gust_length_sweep(case: str | Path, spec: str | Path, lengths: Sequence[floa
     if scheduler == "local":
         with LocalCluster(n_workers=1, threads_per_worker=1, processes=False,
                           dashboard_address=None) as cluster, Client(cluster) as client:
-            return _gather(client, args)
+            return _gather(client, fn, args)
     with Client(scheduler) as client:
-        return _gather(client, args)
+        return _gather(client, fn, args)
 
 
-def _gather(client: Any, args: list[tuple]) -> list[dict[str, Any]]:
-    futures = [client.submit(sweep_task, *a, pure=False) for a in args]
+def _gather(client: Any, fn: Callable[..., Any], args: list[tuple]) -> list[Any]:
+    futures = [client.submit(fn, *a, pure=False) for a in args]
     return client.gather(futures)
 
 

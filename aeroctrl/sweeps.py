@@ -1,0 +1,247 @@
+"""Horizon, weighting and flutter-speed sweeps, serial or through Dask (issue 9, item 6).
+
+::
+
+    rows = horizon_sweep("models/goland_gla.toml", "controllers/goland_gla_mpc.toml",
+                         [20, 50, 100], prediction_enhancement=True)        # serial
+    rows = weighting_sweep(..., [1.0, 0.1], kind="input", scheduler="local")  # dask local
+    res = flutter_speed_sweep("models/goland.toml", np.arange(150, 181, 2.5), chunks=4,
+                              scheduler="tcp://10.0.0.5:8786")              # a real cluster
+
+Every task is self-contained: plain arguments (case and spec paths, the swept parameter, case
+overrides, the cache root) in, one row out. The models are built (or loaded) once in the calling
+process and cached as artifacts; a task loads them from the shared cache by their content hash,
+so a worker needs the source tree and the cache directory, nothing else. All sweeps run through
+:func:`aeroctrl.gla_sweep.run_tasks`; serial (the default) and Dask execute the same task
+function and give the same table. Controller wall times differ between runs and are kept out
+of the tables.
+
+The flutter sweep splits the speeds into chunks; each chunk is a task that loads the modal
+aerodynamics artifact, finds the structural modes at its first speed by density continuation
+from vacuum (:func:`aeroctrl.analysis.flutter.start_modes`) and tracks them through its speeds.
+The gathering step joins the chunks (the columns are the in-vacuo modes in every chunk), and
+finds the first damping crossing by linear interpolation (:func:`first_crossing`), also across
+chunk boundaries. Serial and Dask give the same numbers. Against the one-piece
+``aeroctrl flutter`` sweep (sequential tracking, one start): with the dense eigensolver the
+eigenvalues and the interpolated crossing are identical whenever both track the same modes
+(tested at a coarse size); with shift-and-invert they agree to the eigensolver's tolerance
+(different shifts and start vectors), and the regula-falsi refinement of ``aeroctrl flutter``
+is not applied: the distributed result is the per-speed critical damping and the
+interpolated crossing (``interpolated_flutter_speed`` of ``aeroctrl flutter --json``).
+"""
+
+from __future__ import annotations
+
+import tomllib
+from collections.abc import Sequence
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from .errors import CaseError
+from .gla_sweep import COLUMNS, run_tasks, sweep_task
+
+HORIZON_COLUMNS = ("horizon", "prediction_enhancement") + COLUMNS
+"""The columns of a horizon sweep table."""
+
+WEIGHTING_COLUMNS = ("weight_kind", "weight") + COLUMNS
+"""The columns of a weighting sweep table (``weight``: R, or the output-weight scaling)."""
+
+WEIGHT_KINDS = ("input", "outputs")
+
+
+def _spec_dict(spec: str) -> dict[str, Any]:
+    try:
+        return tomllib.loads(Path(spec).read_text())
+    except FileNotFoundError:
+        raise CaseError(f"{spec}: no such controller specification") from None
+
+
+def horizon_task(case: str, spec: str, horizon: int, enhancement: bool, length: float,
+                 plant: str, overrides: dict[str, Any], duration: float,
+                 root: str) -> dict[str, Any]:
+    """One row of a horizon sweep: the spec with ``mpc.horizon = horizon`` (and
+    ``estimator.kind = "prediction_enhancement"`` with ``enhancement``) on the gust of
+    ``length``. Self-contained: reads the files and the cached model artifacts under ``root``."""
+    d = _spec_dict(spec)
+    d["mpc"] = {**d.get("mpc", {}), "horizon": int(horizon)}
+    if enhancement:
+        d["estimator"] = {**d.get("estimator", {}), "kind": "prediction_enhancement"}
+    return {"horizon": int(horizon), "prediction_enhancement": bool(enhancement),
+            **sweep_task(case, d, length, plant, overrides, duration, root)}
+
+
+def weighting_task(case: str, spec: str, kind: str, weight: float, length: float, plant: str,
+                   overrides: dict[str, Any], duration: float, root: str) -> dict[str, Any]:
+    """One row of a weighting sweep: ``kind = "input"`` sets ``weights.input = [weight]`` (R),
+    ``"outputs"`` multiplies the spec's ``weights.outputs`` by ``weight``."""
+    d = _spec_dict(spec)
+    w = dict(d.get("weights", {}))
+    if kind == "input":
+        w["input"] = [float(weight)]
+    elif kind == "outputs":
+        base = w.get("outputs")
+        if base is None or base == []:
+            raise CaseError(f"{spec}: weights.outputs is not set; an output-weight sweep "
+                            "scales it (use kind='input' or a spec with output weights)")
+        base = [base] if isinstance(base, (int, float)) else list(base)
+        w["outputs"] = [float(weight) * float(b) for b in base]
+    else:
+        raise CaseError(f"kind = {kind!r}: allowed values are {', '.join(WEIGHT_KINDS)}")
+    d["weights"] = w
+    return {"weight_kind": kind, "weight": float(weight),
+            **sweep_task(case, d, length, plant, overrides, duration, root)}
+
+
+def _prepare(case: str | Path, spec: str | Path, length: float, overrides: dict | None,
+             root: str | Path | None) -> str:
+    """Build (or load) the full-order model and the spec's ROM once, in the caller."""
+    from .control.spec import load_controller_spec
+    from .gla import full_order_model, gust_case, reduced_model
+
+    root = str(Path(root or ".").resolve())
+    full = full_order_model(gust_case(str(case), float(length), overrides=overrides or None),
+                            root=root)
+    reduced_model(full, load_controller_spec(spec).rom_order, root=root)
+    return root
+
+
+def horizon_sweep(case: str | Path, spec: str | Path, horizons: Sequence[int], *,
+                  prediction_enhancement: bool | Sequence[bool] = False,
+                  gust_length: float = 20.0, plant: str = "nonlinear",
+                  overrides: dict[str, Any] | None = None, duration: float = 0.9,
+                  scheduler: str | None = None,
+                  root: str | Path | None = None) -> list[dict[str, Any]]:
+    """The table of an MPC horizon sweep (one row per horizon and enhancement flag,
+    :data:`HORIZON_COLUMNS`).
+
+    ``prediction_enhancement``: a flag, or several (e.g. ``(False, True)``: both variants at
+    every horizon). Other parameters as :func:`aeroctrl.gla_sweep.gust_length_sweep`.
+    """
+    flags = ([bool(prediction_enhancement)] if isinstance(prediction_enhancement, bool)
+             else [bool(f) for f in prediction_enhancement])
+    root = _prepare(case, spec, gust_length, overrides, root)
+    args = [(str(case), str(spec), int(h), f, float(gust_length), plant, dict(overrides or {}),
+             float(duration), root) for f in flags for h in horizons]
+    return run_tasks(horizon_task, args, scheduler)
+
+
+def weighting_sweep(case: str | Path, spec: str | Path, weights: Sequence[float], *,
+                    kind: str = "input", gust_length: float = 20.0, plant: str = "nonlinear",
+                    overrides: dict[str, Any] | None = None, duration: float = 0.9,
+                    scheduler: str | None = None,
+                    root: str | Path | None = None) -> list[dict[str, Any]]:
+    """The table of a weighting sweep (:data:`WEIGHTING_COLUMNS`): input weights R
+    (``kind="input"``) or scalings of the output weights (``kind="outputs"``)."""
+    if kind not in WEIGHT_KINDS:
+        raise CaseError(f"kind = {kind!r}: allowed values are {', '.join(WEIGHT_KINDS)}")
+    root = _prepare(case, spec, gust_length, overrides, root)
+    args = [(str(case), str(spec), kind, float(w), float(gust_length), plant,
+             dict(overrides or {}), float(duration), root) for w in weights]
+    return run_tasks(weighting_task, args, scheduler)
+
+
+# --- flutter --------------------------------------------------------------------------------
+def _modal_aero(case: Any, n_modes: int, root: str, build: bool) -> Any:
+    """The modal aerodynamics artifact of ``case`` under ``root`` (keyed by the case content
+    and settings as :func:`aeroctrl.commands_models.load_or_build_modal_aero`)."""
+    from .commands_models import _key
+    from .coupling.linear_case import LinearSettings, build_linear
+    from .coupling.modal import ModalAerodynamics
+    from .io import cache_dir, load_artifact, save_artifact
+
+    s = LinearSettings(n_modes=n_modes)
+    path = cache_dir(root) / f"modal_aero_{case.name}_{_key(case, 'modal_aero', s.as_dict())}.npz"
+    if path.is_file():
+        return ModalAerodynamics.from_arrays(*load_artifact(path))
+    if not build:
+        raise CaseError(f"{path}: no modal aerodynamics artifact (build it in the caller)")
+    ma = build_linear(case, s).modal_aero()
+    arrays, meta = ma.to_arrays()
+    save_artifact(path, arrays, {**meta, "case": case.name, "settings": s.as_dict()})
+    return ma
+
+
+def flutter_task(case: str, overrides: dict[str, Any], n_modes: int, speeds: Sequence[float],
+                 method: str, k: int, root: str) -> dict[str, Any]:
+    """One chunk of a flutter sweep: the tracked eigenvalues (rad/s) of the structural modes at
+    ``speeds``, started by density continuation at the first speed. Self-contained: loads the
+    case and the modal aerodynamics artifact under ``root`` by its content hash."""
+    from .analysis.flutter import ModalPencil, _blas_threads, track_modes
+    from .case import load_case
+
+    c = load_case(case, overrides or {})
+    ma = _modal_aero(c, n_modes, root, build=False)
+    rho = float(c.flight.density)
+
+    def pencil_at(v: float, r: float) -> Any:
+        return ModalPencil(ma, v, r, "zoh")
+
+    if method == "auto":
+        method = "dense" if ma.n_aero_states + 2 * ma.n_modes < 600 else "sparse"
+    with _blas_threads(1):
+        lam, _, _ = track_modes(pencil_at, [float(v) for v in speeds], rho,
+                                1j * 2.0 * np.pi * ma.basis.frequencies_hz, method, k)
+    return {"speeds": [float(v) for v in speeds], "real": lam.real.tolist(),
+            "imag": lam.imag.tolist(), "method": method, "density": rho}
+
+
+def flutter_speed_sweep(case: str | Path, speeds: Sequence[float], *, chunks: int = 4,
+                        n_modes: int = 4, overrides: dict[str, Any] | None = None,
+                        method: str = "auto", k: int = 1, scheduler: str | None = None,
+                        root: str | Path | None = None) -> dict[str, Any]:
+    """A flutter sweep split into ``chunks`` independent tasks (serial by default).
+
+    Returns
+    -------
+    dict
+        ``rows`` (one per speed: ``speed``, ``critical_damping``, ``critical_mode`` (1-based),
+        ``damping_<j>`` and ``frequency_hz_<j>`` per mode), ``eigenvalues`` ``(ns, nm)``
+        complex, ``flutter_speed`` and ``flutter_frequency_hz`` (first crossing by linear
+        interpolation, ``None`` if none), ``flutter_mode`` (1-based), ``unstable_at_start``,
+        ``method``, ``density``, ``chunks``.
+    """
+    from .analysis.flutter import first_crossing
+    from .case import load_case
+
+    sp_ = np.asarray(speeds, float)
+    if sp_.size < 2 or np.any(np.diff(sp_) <= 0) or sp_[0] <= 0:
+        raise CaseError(f"speeds {sp_.tolist()}: need at least two increasing positive speeds")
+    if chunks < 1:
+        raise CaseError(f"chunks = {chunks}: must be a positive integer")
+    root = str(Path(root or ".").resolve())
+    c = load_case(str(case), overrides or {})
+    if c.aero is None or c.beam is None:
+        raise CaseError(f"{c.source}: a flutter sweep needs [[surfaces]] and [beam]")
+    _modal_aero(c, n_modes, root, build=True)  # built once here; tasks load it by hash
+    parts = [p for p in np.array_split(sp_, min(chunks, sp_.size)) if p.size]
+    args = [(str(case), dict(overrides or {}), int(n_modes), p.tolist(), method, int(k), root)
+            for p in parts]
+    out = run_tasks(flutter_task, args, scheduler)
+    lam = np.vstack([np.asarray(o["real"]) + 1j * np.asarray(o["imag"]) for o in out])
+    _, j, v, f = first_crossing(sp_, lam)
+    zeta = -lam.real / np.maximum(np.abs(lam), 1e-300)
+    rows = []
+    for i, s in enumerate(sp_):
+        row: dict[str, Any] = {"speed": float(s), "critical_damping": float(zeta[i].min()),
+                               "critical_mode": int(zeta[i].argmin()) + 1}
+        for m in range(lam.shape[1]):
+            row[f"damping_{m + 1}"] = float(zeta[i, m])
+            row[f"frequency_hz_{m + 1}"] = float(lam[i, m].imag / (2 * np.pi))
+        rows.append(row)
+    return {"rows": rows, "eigenvalues": lam, "flutter_speed": v, "flutter_frequency_hz": f,
+            "flutter_mode": None if j is None else j + 1,
+            "unstable_at_start": bool(np.any(lam[0].real > 0)), "method": out[0]["method"],
+            "density": out[0]["density"], "chunks": len(parts)}
+
+
+def format_flutter_table(res: dict[str, Any]) -> str:
+    """A text table of a flutter-speed sweep."""
+    lines = [f"{'V m/s':>7} {'crit zeta':>10} {'mode':>4}"]
+    for r in res["rows"]:
+        lines.append(f"{r['speed']:7.2f} {r['critical_damping']:10.5f} {r['critical_mode']:4d}")
+    lines.append("flutter: none in this range" if res["flutter_speed"] is None else
+                 f"flutter {res['flutter_speed']:.2f} m/s, {res['flutter_frequency_hz']:.3f} Hz "
+                 f"(mode {res['flutter_mode']})")
+    return "\n".join(lines)
