@@ -73,7 +73,8 @@ def test_simulation_matches_the_standard_form_and_the_frequency_response():
 
 
 def test_python_control_round_trip():
-    control = pytest.importorskip("control")
+    import control  # a core dependency: a missing one must fail, not skip
+
     s = random_model(seed=5)
     cs = s.to_control()
     w = np.linspace(0.05, 3.0, 6)

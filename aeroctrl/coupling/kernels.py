@@ -21,16 +21,9 @@ from __future__ import annotations
 import numpy as np
 from numba import njit
 
+from ..beam.rotations import cross as _cross
 from ..beam.rotations import crv2rot, crv2tan, dxtv, dxv, hess
-
-
-@njit(cache=True)
-def _cross(a, b):
-    out = np.empty(3)
-    out[0] = a[1] * b[2] - a[2] * b[1]
-    out[1] = a[2] * b[0] - a[0] * b[2]
-    out[2] = a[0] * b[1] - a[1] * b[0]
-    return out
+from ..beam.rotations import skew as _skew
 
 
 @njit(cache=True)
@@ -48,18 +41,6 @@ def _mtv(c, x):
     out = np.empty(3)
     for i in range(3):
         out[i] = c[0, i] * x[0] + c[1, i] * x[1] + c[2, i] * x[2]
-    return out
-
-
-@njit(cache=True)
-def _skew(v):
-    out = np.zeros((3, 3))
-    out[0, 1] = -v[2]
-    out[0, 2] = v[1]
-    out[1, 0] = v[2]
-    out[1, 2] = -v[0]
-    out[2, 0] = -v[1]
-    out[2, 1] = v[0]
     return out
 
 

@@ -68,6 +68,7 @@ def test_full_order_model_is_cached_and_stable(case, full, root):
     assert full.model.input_names == ("flap", "gust w/V")
     assert full.model.output_names == gla.MODEL_OUTPUTS
     again = gla.full_order_model(case, root=root)
+    # build_time_s is 0 exactly when the model was loaded from the cache, not assembled
     assert again.path == full.path and again.build_time_s == 0.0
     for name in ("A", "B", "C", "E"):
         assert (sp.csr_matrix(getattr(again.model, name))
@@ -226,7 +227,8 @@ def test_gla_demo_quick_table_and_figure(tmp_path, root, full, rom):
 def test_dask_and_serial_sweeps_give_identical_tables(root, full, rom):
     """A gust-length sweep through a dask.distributed local cluster returns the same table as
     the serial path, to the last bit (same task function, deterministic solvers)."""
-    pytest.importorskip("distributed")
+    pytest.importorskip("distributed", reason="dask.distributed is not installed "
+                        "(it comes with the test extra: pip install -e \".[test]\")")
     from aeroctrl.gla_sweep import COLUMNS, gust_length_sweep
 
     kw = {"plant": "linear", "overrides": COARSE, "duration": 0.2, "root": root}

@@ -23,8 +23,6 @@ from aeroctrl.rom.artifact import result_from_arrays
 
 from .conftest import ROOT, rel
 
-pytest.importorskip("aeroctrl.coupling.linear_case")
-
 
 def _study():
     import importlib.util
