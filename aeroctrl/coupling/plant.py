@@ -85,6 +85,12 @@ The per-step work is Numba (interface maps, Biot-Savart, beam element loops) and
 and beam factorisations); the Python layer only sequences it.  On a loaded 2-core machine the
 small dense factorisations run far faster single-threaded, so by default each step limits Numba
 and BLAS to one thread (``PlantSettings.threads``; BLAS limiting needs ``threadpoolctl``).
+
+Modules: this one holds :class:`NonlinearPlant` (construction, the step, the interface
+evaluation); :mod:`~aeroctrl.coupling.plant_settings` the settings and range limits,
+:mod:`~aeroctrl.coupling.plant_state` the state and output records,
+:mod:`~aeroctrl.coupling.plant_runs` the runs and the local incidence.  Their public names are
+importable from here.
 """
 
 from __future__ import annotations
@@ -93,7 +99,7 @@ import copy
 import time
 import warnings
 from collections.abc import Callable, Sequence
-from dataclasses import dataclass, field, replace
+from dataclasses import replace
 from typing import Any
 
 import numpy as np
@@ -109,265 +115,23 @@ from ..beam.strains import root_loads
 from ..case.load import Case
 from . import coordinates as _coords
 from . import kernels as K
+from . import plant_runs as _runs
 from .channels import OUTPUTS
 from .coordinates import StateLayout
-from .fsi import (
-    ACCELERATIONS,
-    COUPLINGS,
-    EXACT,
-    NONCONVERGENCE,
-    FSIRecord,
-    LoadVector,
-    accelerator,
-    solve_step,
-)
+from .fsi import EXACT, FSIRecord, LoadVector, accelerator, solve_step
 from .model import Aeroelastic, build_aeroelastic
+from .plant_settings import (
+    ATTACHED_FLOW_DEG,
+    DEFAULT_FLAP_LIMIT,
+    PlantRangeWarning,
+    PlantSettings,
+)
+from .plant_state import PlantOutput, PlantState
 from .static import StaticSolution, solve_static_aeroelastic
 from .threads import limited_threads as _threads
 
-DEFAULT_FLAP_LIMIT = float(np.radians(30.0))
-"""Default flap deflection limit (rad, 30 deg): beyond it a plain flap separates, which the UVLM
-(attached potential flow) cannot represent."""
-
-ATTACHED_FLOW_DEG = 15.0
-"""Default edge of the attached-flow range of local incidence (deg): a thin wing stalls near
-it, and the UVLM, which has no stall, over-predicts the loads beyond."""
-
-
-class PlantRangeWarning(UserWarning):
-    """The plant ran outside the range its aerodynamics represent (local incidence beyond the
-    attached-flow range: the UVLM has no stall)."""
-
-
-@dataclass(frozen=True)
-class PlantSettings:
-    """Settings of the nonlinear plant.
-
-    Parameters
-    ----------
-    structure
-        ``"flexible"`` (the beam moves) or ``"rigid"`` (the beam is held at the reference:
-        pure UVLM with flap motion).
-    aerodynamics
-        ``False`` drops the aerodynamic loads (and skips the UVLM): pure beam dynamics.
-    newmark_damping
-        Algorithmic damping ``alpha`` of eq 3.27 (``theta1 = 1/2 + alpha``); the thesis's gust
-        runs use 0.005 ("0.5 % Newmark damping"), 0 is the energy-conserving trapezoidal rule.
-        A linear model compared with the plant must use the same value.
-    tolerance
-        ``eps_2`` of the Newton sub-iterations (thesis 1e-5).
-    newton
-        ``"modified"`` (reuse the iteration matrix within a step) or ``"full"``.
-    flap_limit
-        Largest flap deflection magnitude (rad), default :data:`DEFAULT_FLAP_LIMIT` (30 deg);
-        ``inf`` for none (on purpose: the UVLM has no flap separation).
-    flap_rate_limit
-        Largest flap rate magnitude (rad/s); ``inf`` for none.
-    attached_flow_deg
-        Local incidence (deg) beyond which the plant warns (:class:`PlantRangeWarning`),
-        default :data:`ATTACHED_FLOW_DEG`; ``0 < attached_flow_deg < 90``.
-    outputs
-        Names from :data:`OUTPUTS` returned by :meth:`NonlinearPlant.step`, in order.
-    threads
-        Numba and BLAS threads used inside a step (``None``: leave as they are).
-    coupling
-        ``"strong"`` (default: FSI sub-iterations in every step until the interface loads are
-        consistent, see the module docstring) or ``"staggered"`` (the thesis's loosely coupled
-        scheme, eq 4.17: the beam steps under the loads of step ``n``).
-    fsi_tolerance
-        Strong coupling: relative residual ``rho`` of the interface loads to reach in every
-        step (:mod:`aeroctrl.coupling.fsi`: change of the nodal loads over the last
-        sub-iteration relative to their deviation from the reference).
-    fsi_max_iterations
-        Strong coupling: interface evaluations (beam step + UVLM step) allowed per step.
-    fsi_acceleration
-        ``"iqn-ils"`` (interface quasi-Newton, default), ``"aitken"`` (dynamic relaxation) or
-        ``"none"`` (constant relaxation ``fsi_relaxation``).
-    fsi_reuse
-        IQN-ILS: time steps whose secant pairs are reused (0: none).
-    fsi_relaxation
-        Relaxation factor of an update without secant information (the first of a run, every
-        update with ``"none"``; Aitken's initial factor).
-    fsi_nonconvergence
-        ``"raise"`` (default: :class:`~aeroctrl.errors.ConvergenceError` with the residual
-        history) or ``"warn"`` (:class:`~aeroctrl.coupling.fsi.FSIConvergenceWarning`, the last
-        sub-iteration is accepted and recorded as not converged).
-    fsi_near_wake_rows
-        Strong coupling: wake vertex rows (from the trailing edge) whose induced velocity is
-        re-evaluated on the lattice of every FSI sub-iteration; the rows beyond are the same
-        in every sub-iteration of a step and their velocity is evaluated once per step, on the
-        first sub-iteration's lattice (:meth:`aeroctrl.aero.uvlm.UVLM.step_frozen_far_wake`).
-        ``None``: every row on every sub-iteration (the exact path).  The difference is the far
-        wake's velocity change over the lattice's motion between sub-iterations of one step;
-        on the Goland GLA case it is below the FSI tolerance
-        (tests/coupling/test_plant_speed.py).
-    """
-
-    structure: str = "flexible"
-    aerodynamics: bool = True
-    newmark_damping: float = 0.0
-    tolerance: float = 1e-5
-    newton: str = "modified"
-    flap_limit: float = DEFAULT_FLAP_LIMIT
-    flap_rate_limit: float = float("inf")
-    attached_flow_deg: float = ATTACHED_FLOW_DEG
-    outputs: tuple[str, ...] = ("root_bending_strain", "root_torsion_strain")
-    threads: int | None = 1
-    coupling: str = "strong"
-    fsi_tolerance: float = 1e-6
-    fsi_max_iterations: int = 30
-    fsi_acceleration: str = "iqn-ils"
-    fsi_reuse: int = 16
-    fsi_relaxation: float = 1.0
-    fsi_nonconvergence: str = "raise"
-    fsi_near_wake_rows: int | None = 8
-
-    def __post_init__(self) -> None:
-        for key, allowed in (("coupling", COUPLINGS), ("fsi_acceleration", ACCELERATIONS),
-                             ("fsi_nonconvergence", NONCONVERGENCE)):
-            if getattr(self, key) not in allowed:
-                raise ValueError(f"PlantSettings.{key} = {getattr(self, key)!r}: allowed values "
-                                 f"are {', '.join(allowed)}")
-        if not (isinstance(self.fsi_tolerance, int | float) and 0 < self.fsi_tolerance < 1):
-            raise ValueError(f"PlantSettings.fsi_tolerance = {self.fsi_tolerance!r}: allowed "
-                             "values are 0 < fsi_tolerance < 1 (relative residual)")
-        near = self.fsi_near_wake_rows
-        if near is not None and (isinstance(near, bool) or not isinstance(near, int)
-                                 or near < 1):
-            raise ValueError(f"PlantSettings.fsi_near_wake_rows = {near!r}: allowed values are "
-                             "integers >= 1 or None (every wake row in every sub-iteration)")
-        for key, low in (("fsi_max_iterations", 1), ("fsi_reuse", 0)):
-            v = getattr(self, key)
-            if isinstance(v, bool) or not isinstance(v, int) or v < low:
-                raise ValueError(f"PlantSettings.{key} = {v!r}: allowed values are integers "
-                                 f">= {low}")
-        if not 0 < self.fsi_relaxation <= 1:
-            raise ValueError(f"PlantSettings.fsi_relaxation = {self.fsi_relaxation!r}: allowed "
-                             "values are 0 < fsi_relaxation <= 1")
-        if self.structure not in ("flexible", "rigid"):
-            raise ValueError(f"PlantSettings.structure = {self.structure!r}: allowed values "
-                             "are flexible, rigid")
-        if self.newton not in ("modified", "full"):
-            raise ValueError(f"PlantSettings.newton = {self.newton!r}: allowed values are "
-                             "modified, full")
-        if self.newmark_damping < 0:
-            raise ValueError(f"PlantSettings.newmark_damping = {self.newmark_damping}: must be "
-                             ">= 0")
-        for key, unit in (("flap_limit", "rad"), ("flap_rate_limit", "rad/s")):
-            v = getattr(self, key)
-            if isinstance(v, bool) or not isinstance(v, int | float) or not v > 0:
-                raise ValueError(f"PlantSettings.{key} = {v!r}: allowed values are positive "
-                                 f"numbers ({unit}) or inf for no limit")
-        a = self.attached_flow_deg
-        if isinstance(a, bool) or not isinstance(a, int | float) or not 0 < a < 90:
-            raise ValueError(f"PlantSettings.attached_flow_deg = {a!r}: allowed values are 0 < "
-                             "attached_flow_deg < 90 (deg)")
-        bad = [o for o in self.outputs if o not in OUTPUTS]
-        if bad:
-            raise ValueError(f"PlantSettings.outputs: unknown {bad}; allowed: {list(OUTPUTS)}")
-
-
-@dataclass(frozen=True)
-class PlantOutput:
-    """Physical outputs at one time (totals, not deviations).
-
-    Attributes
-    ----------
-    time
-        (s).
-    root_strains
-        (6,) ``[gamma; kappa]`` at the starboard root node, material frame (-, 1/m).
-    tip_position, tip_displacement
-        (3,) tip node in G and its displacement from the undeformed position (m).
-    tip_twist_deg
-        Tip twist from the undeformed orientation (deg, nose-up).
-    aero_force, aero_moment
-        (3,) aerodynamic resultant (N) and moment about the case's moment reference (N m), G.
-    flaps, flap_rates
-        (nf,) deflections (rad) and rates (rad/s).
-    incidence_deg
-        Largest magnitude of the local incidence over the spanwise stations (deg; see the
-        module docstring), 0 without aerodynamics.
-    """
-
-    time: float
-    root_strains: np.ndarray
-    tip_position: np.ndarray
-    tip_displacement: np.ndarray
-    tip_twist_deg: float
-    aero_force: np.ndarray
-    aero_moment: np.ndarray
-    flaps: np.ndarray
-    flap_rates: np.ndarray
-    incidence_deg: float = 0.0
-
-    def value(self, name: str) -> float:
-        """One output by name.
-
-        Parameters
-        ----------
-        name
-            One of :data:`OUTPUTS`.
-
-        Returns
-        -------
-        float
-            Its value (1/m, m, deg or N; totals, not deviations).
-        """
-        if name == "root_bending_strain":
-            return float(self.root_strains[4])
-        if name == "root_torsion_strain":
-            return float(self.root_strains[3])
-        if name.startswith("tip_displacement_"):
-            return float(self.tip_displacement["xyz".index(name[-1])])
-        if name == "tip_twist_deg":
-            return float(self.tip_twist_deg)
-        if name == "lift":
-            return float(self.aero_force[2])
-        raise KeyError(f"unknown output {name!r}; allowed: {list(OUTPUTS)}")
-
-
-@dataclass(frozen=True)
-class PlantState:
-    """The plant at one sample (immutable).
-
-    Attributes
-    ----------
-    step, time
-        Sample counter and time (s).
-    beam
-        Beam state (with consistent accelerations).
-    aero
-        UVLM state (circulation, wake, forces).
-    flaps, flap_rates
-        (nf,) deflections (rad) and rates (rad/s).
-    loads
-        Beam loads of this sample: follower loads of the current aerodynamic forces plus
-        the case's tip loads (the loads of the staggered scheme's next step, and the
-        predictor of the strongly coupled one).
-    output
-        Physical outputs at this sample.
-    factor
-        LU factorisation of the AIC if the lattice has not deformed since it was made
-        (rigid structure, steady flaps), else ``None``.
-    aero_loads
-        The aerodynamic part of ``loads`` (``loads = aero_loads + model.loads``).
-    fsi
-        How the step that reached this sample was coupled (iterations, residual), ``None``
-        at a reference or reset state.
-    """
-
-    step: int
-    time: float
-    beam: BeamState
-    aero: UVLMState
-    flaps: np.ndarray
-    flap_rates: np.ndarray
-    loads: Loads
-    output: PlantOutput
-    factor: tuple | None = field(default=None, repr=False, compare=False)
-    aero_loads: Loads | None = field(default=None, repr=False, compare=False)
-    fsi: FSIRecord | None = None
+__all__ = ["ATTACHED_FLOW_DEG", "DEFAULT_FLAP_LIMIT", "OUTPUTS", "NonlinearPlant",
+           "PlantOutput", "PlantRangeWarning", "PlantSettings", "PlantState", "StateLayout"]
 
 
 class NonlinearPlant:
@@ -673,38 +437,7 @@ class NonlinearPlant:
             scheme) and ``fsi_residual`` (steps,) (final relative residual of the interface
             loads, :class:`~aeroctrl.coupling.fsi.FSIRecord`).
         """
-        recs = [self._state.output]
-        ys = [self.output()]
-        us = []
-        fsi = []
-        it = range(steps)
-        if progress:
-            from tqdm.auto import tqdm
-
-            it = tqdm(it, desc="nonlinear plant", unit="step", leave=False)
-        for n in it:
-            if inputs is None:
-                u = np.zeros(self.n_inputs)
-            elif callable(inputs):
-                u = np.asarray(inputs(self.time + self.dt, ys[-1]), float)
-            else:
-                u = np.asarray(inputs[n], float)
-            ys.append(self.step(u))
-            us.append(np.asarray(u, float).reshape(self.n_inputs))
-            recs.append(self._state.output)
-            fsi.append(self._state.fsi)
-        out = {"time": np.array([r.time for r in recs]), "y": np.array(ys),
-               "u": np.array(us).reshape(steps, self.n_inputs),
-               "flaps": np.array([r.flaps for r in recs]),
-               "root_strains": np.array([r.root_strains for r in recs]),
-               "tip_displacement": np.array([r.tip_displacement for r in recs]),
-               "aero_force": np.array([r.aero_force for r in recs])}
-        for name in OUTPUTS:
-            out[name] = np.array([r.value(name) for r in recs])
-        out["incidence_deg"] = np.array([r.incidence_deg for r in recs])
-        out["fsi_iterations"] = np.array([f.iterations for f in fsi], dtype=int)
-        out["fsi_residual"] = np.array([f.residual for f in fsi], dtype=float)
-        return out
+        return _runs.run(self, steps, inputs, progress)
 
     # --- stepping -----------------------------------------------------------------------------
     def _advance(self, st: PlantState, command: np.ndarray) -> PlantState:
@@ -768,24 +501,7 @@ class NonlinearPlant:
         st = state or self._state
         if not self.settings.aerodynamics:
             return np.zeros(0)
-        uv = self.system.uvlm
-        zeta, zdot = st.aero.zeta, st.aero.zeta_dot
-        rel = uv.atmosphere(zeta, st.time) - zdot
-        out = []
-        lat = self.system.lattice
-        for sf in lat.surfaces:
-            sl = slice(sf.vertex_offset, sf.vertex_offset + sf.vertices)
-            g = zeta[sl].reshape(sf.m + 1, sf.n + 1, 3)
-            v = rel[sl].reshape(sf.m + 1, sf.n + 1, 3).mean(axis=0)
-            chord = g[-1] - g[0]
-            span = np.gradient(g[0], axis=0) if sf.n > 0 else np.tile([0.0, 1.0, 0.0],
-                                                                      (sf.n + 1, 1))
-            c_hat = chord / np.linalg.norm(chord, axis=1, keepdims=True)
-            up = np.cross(c_hat, span)
-            up /= np.linalg.norm(up, axis=1, keepdims=True)
-            out.append(np.degrees(np.arctan2(np.einsum("ij,ij->i", v, up),
-                                             np.einsum("ij,ij->i", v, c_hat))))
-        return np.concatenate(out)
+        return _runs.local_incidence_deg(self.system, st.aero, st.time)
 
     def _with_incidence(self, st: PlantState) -> PlantState:
         inc = self.local_incidence_deg(st)

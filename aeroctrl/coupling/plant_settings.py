@@ -1,0 +1,159 @@
+"""Settings of the nonlinear aeroelastic plant and its range limits (validated on construction).
+
+:class:`PlantSettings` is what :class:`~aeroctrl.coupling.plant.NonlinearPlant` is configured
+with (structure, coupling, tolerances, actuator limits, outputs); :data:`DEFAULT_FLAP_LIMIT` and
+:data:`ATTACHED_FLOW_DEG` are the edges of the range the UVLM represents, and
+:class:`PlantRangeWarning` is raised when a run leaves it.  All names are importable from
+:mod:`aeroctrl.coupling.plant`.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+
+from .channels import OUTPUTS
+from .fsi import ACCELERATIONS, COUPLINGS, NONCONVERGENCE
+
+DEFAULT_FLAP_LIMIT = float(np.radians(30.0))
+"""Default flap deflection limit (rad, 30 deg): beyond it a plain flap separates, which the UVLM
+(attached potential flow) cannot represent."""
+
+ATTACHED_FLOW_DEG = 15.0
+"""Default edge of the attached-flow range of local incidence (deg): a thin wing stalls near
+it, and the UVLM, which has no stall, over-predicts the loads beyond."""
+
+
+class PlantRangeWarning(UserWarning):
+    """The plant ran outside the range its aerodynamics represent (local incidence beyond the
+    attached-flow range: the UVLM has no stall)."""
+
+
+@dataclass(frozen=True)
+class PlantSettings:
+    """Settings of the nonlinear plant.
+
+    Parameters
+    ----------
+    structure
+        ``"flexible"`` (the beam moves) or ``"rigid"`` (the beam is held at the reference:
+        pure UVLM with flap motion).
+    aerodynamics
+        ``False`` drops the aerodynamic loads (and skips the UVLM): pure beam dynamics.
+    newmark_damping
+        Algorithmic damping ``alpha`` of eq 3.27 (``theta1 = 1/2 + alpha``); the thesis's gust
+        runs use 0.005 ("0.5 % Newmark damping"), 0 is the energy-conserving trapezoidal rule.
+        A linear model compared with the plant must use the same value.
+    tolerance
+        ``eps_2`` of the Newton sub-iterations (thesis 1e-5).
+    newton
+        ``"modified"`` (reuse the iteration matrix within a step) or ``"full"``.
+    flap_limit
+        Largest flap deflection magnitude (rad), default :data:`DEFAULT_FLAP_LIMIT` (30 deg);
+        ``inf`` for none (on purpose: the UVLM has no flap separation).
+    flap_rate_limit
+        Largest flap rate magnitude (rad/s); ``inf`` for none.
+    attached_flow_deg
+        Local incidence (deg) beyond which the plant warns (:class:`PlantRangeWarning`),
+        default :data:`ATTACHED_FLOW_DEG`; ``0 < attached_flow_deg < 90``.
+    outputs
+        Names from :data:`OUTPUTS` returned by :meth:`NonlinearPlant.step`, in order.
+    threads
+        Numba and BLAS threads used inside a step (``None``: leave as they are).
+    coupling
+        ``"strong"`` (default: FSI sub-iterations in every step until the interface loads are
+        consistent, see the module docstring) or ``"staggered"`` (the thesis's loosely coupled
+        scheme, eq 4.17: the beam steps under the loads of step ``n``).
+    fsi_tolerance
+        Strong coupling: relative residual ``rho`` of the interface loads to reach in every
+        step (:mod:`aeroctrl.coupling.fsi`: change of the nodal loads over the last
+        sub-iteration relative to their deviation from the reference).
+    fsi_max_iterations
+        Strong coupling: interface evaluations (beam step + UVLM step) allowed per step.
+    fsi_acceleration
+        ``"iqn-ils"`` (interface quasi-Newton, default), ``"aitken"`` (dynamic relaxation) or
+        ``"none"`` (constant relaxation ``fsi_relaxation``).
+    fsi_reuse
+        IQN-ILS: time steps whose secant pairs are reused (0: none).
+    fsi_relaxation
+        Relaxation factor of an update without secant information (the first of a run, every
+        update with ``"none"``; Aitken's initial factor).
+    fsi_nonconvergence
+        ``"raise"`` (default: :class:`~aeroctrl.errors.ConvergenceError` with the residual
+        history) or ``"warn"`` (:class:`~aeroctrl.coupling.fsi.FSIConvergenceWarning`, the last
+        sub-iteration is accepted and recorded as not converged).
+    fsi_near_wake_rows
+        Strong coupling: wake vertex rows (from the trailing edge) whose induced velocity is
+        re-evaluated on the lattice of every FSI sub-iteration; the rows beyond are the same
+        in every sub-iteration of a step and their velocity is evaluated once per step, on the
+        first sub-iteration's lattice (:meth:`aeroctrl.aero.uvlm.UVLM.step_frozen_far_wake`).
+        ``None``: every row on every sub-iteration (the exact path).  The difference is the far
+        wake's velocity change over the lattice's motion between sub-iterations of one step;
+        on the Goland GLA case it is below the FSI tolerance
+        (tests/coupling/test_plant_speed.py).
+    """
+
+    structure: str = "flexible"
+    aerodynamics: bool = True
+    newmark_damping: float = 0.0
+    tolerance: float = 1e-5
+    newton: str = "modified"
+    flap_limit: float = DEFAULT_FLAP_LIMIT
+    flap_rate_limit: float = float("inf")
+    attached_flow_deg: float = ATTACHED_FLOW_DEG
+    outputs: tuple[str, ...] = ("root_bending_strain", "root_torsion_strain")
+    threads: int | None = 1
+    coupling: str = "strong"
+    fsi_tolerance: float = 1e-6
+    fsi_max_iterations: int = 30
+    fsi_acceleration: str = "iqn-ils"
+    fsi_reuse: int = 16
+    fsi_relaxation: float = 1.0
+    fsi_nonconvergence: str = "raise"
+    fsi_near_wake_rows: int | None = 8
+
+    def __post_init__(self) -> None:
+        for key, allowed in (("coupling", COUPLINGS), ("fsi_acceleration", ACCELERATIONS),
+                             ("fsi_nonconvergence", NONCONVERGENCE)):
+            if getattr(self, key) not in allowed:
+                raise ValueError(f"PlantSettings.{key} = {getattr(self, key)!r}: allowed values "
+                                 f"are {', '.join(allowed)}")
+        if not (isinstance(self.fsi_tolerance, int | float) and 0 < self.fsi_tolerance < 1):
+            raise ValueError(f"PlantSettings.fsi_tolerance = {self.fsi_tolerance!r}: allowed "
+                             "values are 0 < fsi_tolerance < 1 (relative residual)")
+        near = self.fsi_near_wake_rows
+        if near is not None and (isinstance(near, bool) or not isinstance(near, int)
+                                 or near < 1):
+            raise ValueError(f"PlantSettings.fsi_near_wake_rows = {near!r}: allowed values are "
+                             "integers >= 1 or None (every wake row in every sub-iteration)")
+        for key, low in (("fsi_max_iterations", 1), ("fsi_reuse", 0)):
+            v = getattr(self, key)
+            if isinstance(v, bool) or not isinstance(v, int) or v < low:
+                raise ValueError(f"PlantSettings.{key} = {v!r}: allowed values are integers "
+                                 f">= {low}")
+        if not 0 < self.fsi_relaxation <= 1:
+            raise ValueError(f"PlantSettings.fsi_relaxation = {self.fsi_relaxation!r}: allowed "
+                             "values are 0 < fsi_relaxation <= 1")
+        if self.structure not in ("flexible", "rigid"):
+            raise ValueError(f"PlantSettings.structure = {self.structure!r}: allowed values "
+                             "are flexible, rigid")
+        if self.newton not in ("modified", "full"):
+            raise ValueError(f"PlantSettings.newton = {self.newton!r}: allowed values are "
+                             "modified, full")
+        if self.newmark_damping < 0:
+            raise ValueError(f"PlantSettings.newmark_damping = {self.newmark_damping}: must be "
+                             ">= 0")
+        for key, unit in (("flap_limit", "rad"), ("flap_rate_limit", "rad/s")):
+            v = getattr(self, key)
+            if isinstance(v, bool) or not isinstance(v, int | float) or not v > 0:
+                raise ValueError(f"PlantSettings.{key} = {v!r}: allowed values are positive "
+                                 f"numbers ({unit}) or inf for no limit")
+        a = self.attached_flow_deg
+        if isinstance(a, bool) or not isinstance(a, int | float) or not 0 < a < 90:
+            raise ValueError(f"PlantSettings.attached_flow_deg = {a!r}: allowed values are 0 < "
+                             "attached_flow_deg < 90 (deg)")
+        bad = [o for o in self.outputs if o not in OUTPUTS]
+        if bad:
+            raise ValueError(f"PlantSettings.outputs: unknown {bad}; allowed: {list(OUTPUTS)}")
+

@@ -1,0 +1,122 @@
+"""The records of the nonlinear plant: its physical outputs at one sample and its state.
+
+:class:`PlantOutput` holds the totals (not deviations) a sample's outputs are read from
+(:meth:`PlantOutput.value`, the channels of :data:`aeroctrl.coupling.channels.OUTPUTS`);
+:class:`PlantState` is the immutable state of :class:`~aeroctrl.coupling.plant.NonlinearPlant`
+at one sample.  Both are importable from :mod:`aeroctrl.coupling.plant`.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+
+import numpy as np
+
+from ..aero.uvlm import UVLMState
+from ..beam.model import BeamState, Loads
+from .channels import OUTPUTS
+from .fsi import FSIRecord
+
+
+@dataclass(frozen=True)
+class PlantOutput:
+    """Physical outputs at one time (totals, not deviations).
+
+    Attributes
+    ----------
+    time
+        (s).
+    root_strains
+        (6,) ``[gamma; kappa]`` at the starboard root node, material frame (-, 1/m).
+    tip_position, tip_displacement
+        (3,) tip node in G and its displacement from the undeformed position (m).
+    tip_twist_deg
+        Tip twist from the undeformed orientation (deg, nose-up).
+    aero_force, aero_moment
+        (3,) aerodynamic resultant (N) and moment about the case's moment reference (N m), G.
+    flaps, flap_rates
+        (nf,) deflections (rad) and rates (rad/s).
+    incidence_deg
+        Largest magnitude of the local incidence over the spanwise stations (deg; see the
+        module docstring), 0 without aerodynamics.
+    """
+
+    time: float
+    root_strains: np.ndarray
+    tip_position: np.ndarray
+    tip_displacement: np.ndarray
+    tip_twist_deg: float
+    aero_force: np.ndarray
+    aero_moment: np.ndarray
+    flaps: np.ndarray
+    flap_rates: np.ndarray
+    incidence_deg: float = 0.0
+
+    def value(self, name: str) -> float:
+        """One output by name.
+
+        Parameters
+        ----------
+        name
+            One of :data:`OUTPUTS`.
+
+        Returns
+        -------
+        float
+            Its value (1/m, m, deg or N; totals, not deviations).
+        """
+        if name == "root_bending_strain":
+            return float(self.root_strains[4])
+        if name == "root_torsion_strain":
+            return float(self.root_strains[3])
+        if name.startswith("tip_displacement_"):
+            return float(self.tip_displacement["xyz".index(name[-1])])
+        if name == "tip_twist_deg":
+            return float(self.tip_twist_deg)
+        if name == "lift":
+            return float(self.aero_force[2])
+        raise KeyError(f"unknown output {name!r}; allowed: {list(OUTPUTS)}")
+
+
+@dataclass(frozen=True)
+class PlantState:
+    """The plant at one sample (immutable).
+
+    Attributes
+    ----------
+    step, time
+        Sample counter and time (s).
+    beam
+        Beam state (with consistent accelerations).
+    aero
+        UVLM state (circulation, wake, forces).
+    flaps, flap_rates
+        (nf,) deflections (rad) and rates (rad/s).
+    loads
+        Beam loads of this sample: follower loads of the current aerodynamic forces plus
+        the case's tip loads (the loads of the staggered scheme's next step, and the
+        predictor of the strongly coupled one).
+    output
+        Physical outputs at this sample.
+    factor
+        LU factorisation of the AIC if the lattice has not deformed since it was made
+        (rigid structure, steady flaps), else ``None``.
+    aero_loads
+        The aerodynamic part of ``loads`` (``loads = aero_loads + model.loads``).
+    fsi
+        How the step that reached this sample was coupled (iterations, residual), ``None``
+        at a reference or reset state.
+    """
+
+    step: int
+    time: float
+    beam: BeamState
+    aero: UVLMState
+    flaps: np.ndarray
+    flap_rates: np.ndarray
+    loads: Loads
+    output: PlantOutput
+    factor: tuple | None = field(default=None, repr=False, compare=False)
+    aero_loads: Loads | None = field(default=None, repr=False, compare=False)
+    fsi: FSIRecord | None = None
+
