@@ -38,6 +38,7 @@ _EXPORTS = {
     "PlantState": "plant",
     "PlantOutput": "plant",
     "StateLayout": "plant",
+    "FlightReference": "plant_flight",
     "LinearSettings": "linear.build",
     "LinearAeroelastic": "linear.build",
     "build_linear": "linear.build",

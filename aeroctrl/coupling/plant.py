@@ -109,6 +109,7 @@ from ..aero.uvlm import UVLMState
 from ..beam.dynamic import initial_accelerations
 from ..beam.dynamic import step as beam_step
 from ..beam.model import BeamState, Loads
+from ..beam.rigid import mass_properties
 from ..beam.rotations import crv2rot, quat2rot, rot2crv
 from ..beam.static import solve_static
 from ..beam.strains import root_loads
@@ -116,10 +117,11 @@ from ..case.load import Case
 from . import coordinates as _coords
 from . import kernels as K
 from . import plant_runs as _runs
-from .channels import OUTPUTS
+from .channels import FLIGHT_OUTPUTS, OUTPUTS
 from .coordinates import StateLayout
 from .fsi import EXACT, FSIRecord, LoadVector, accelerator, solve_step
 from .model import Aeroelastic, build_aeroelastic
+from .plant_flight import FlightReference, flight_state
 from .plant_settings import (
     ATTACHED_FLOW_DEG,
     DEFAULT_FLAP_LIMIT,
@@ -130,8 +132,9 @@ from .plant_state import PlantOutput, PlantState
 from .static import StaticSolution, solve_static_aeroelastic
 from .threads import limited_threads as _threads
 
-__all__ = ["ATTACHED_FLOW_DEG", "DEFAULT_FLAP_LIMIT", "OUTPUTS", "NonlinearPlant",
-           "PlantOutput", "PlantRangeWarning", "PlantSettings", "PlantState", "StateLayout"]
+__all__ = ["ATTACHED_FLOW_DEG", "DEFAULT_FLAP_LIMIT", "FLIGHT_OUTPUTS", "OUTPUTS",
+           "FlightReference", "NonlinearPlant", "PlantOutput", "PlantRangeWarning",
+           "PlantSettings", "PlantState", "StateLayout"]
 
 
 class NonlinearPlant:
@@ -145,9 +148,12 @@ class NonlinearPlant:
     settings
         :class:`PlantSettings`.
     reference
-        The reference condition: a :class:`StaticSolution`, ``"undeformed"``, or ``None`` for
-        the default (the static aeroelastic equilibrium; the undeformed wing for a rigid
-        structure; the beam's static equilibrium without aerodynamics).
+        The reference condition: a :class:`StaticSolution`, a
+        :class:`~aeroctrl.coupling.plant_flight.FlightReference` (free flying: initial beam
+        state and attitude, circulation, flaps -- e.g. a trim result), ``"undeformed"``, or
+        ``None`` for the default (the static aeroelastic equilibrium; the undeformed wing for a
+        rigid structure; the beam's static equilibrium without aerodynamics; free flying, the
+        undeformed aircraft at rest in the moving air, :mod:`~aeroctrl.coupling.plant_flight`).
     progress
         Progress bar for the reference's static solution.
 
@@ -159,7 +165,8 @@ class NonlinearPlant:
     """
 
     def __init__(self, system: Aeroelastic, settings: PlantSettings | None = None,
-                 reference: StaticSolution | str | None = None, progress: bool = False) -> None:
+                 reference: StaticSolution | FlightReference | str | None = None,
+                 progress: bool = False) -> None:
         self.system = system
         self.settings = settings or PlantSettings()
         s = self.settings
@@ -173,8 +180,22 @@ class NonlinearPlant:
         self._range_peak = 0.0
         self.dt = float(system.uvlm.settings.time_step)
         m = system.model
+        ff = m.free_flying
+        bad = [o for o in s.outputs if o in FLIGHT_OUTPUTS] if not ff else []
+        if bad:
+            raise ValueError(f"PlantSettings.outputs: {bad} are free-flight outputs; this case's "
+                             f"beam is clamped (beam.boundary), allowed: {list(OUTPUTS)}")
+        aero0 = None
         with _threads(s.threads):
-            if isinstance(reference, StaticSolution):
+            if ff and (reference is None or reference == "undeformed"):
+                reference = FlightReference.undeformed(system)
+            if isinstance(reference, FlightReference):
+                if not ff:
+                    raise ValueError("reference = FlightReference: allowed for a free-flying "
+                                     "case only (beam.boundary = \"free_flying\"); this beam is "
+                                     "clamped")
+                ref, aero0 = reference.resolve(system, s.aerodynamics)
+            elif isinstance(reference, StaticSolution):
                 ref = reference
             elif reference == "undeformed" or (reference is None and s.structure == "rigid"):
                 ref = self._undeformed_reference()
@@ -183,18 +204,24 @@ class NonlinearPlant:
             elif reference is None:
                 ref = solve_static_aeroelastic(system, progress=progress)
             else:
-                raise ValueError(f"reference = {reference!r}: a StaticSolution, 'undeformed' "
-                                 "or None")
+                raise ValueError(f"reference = {reference!r}: allowed are a StaticSolution, a "
+                                 "FlightReference (free flying), 'undeformed' or None")
             self.reference = ref
-            aero0 = ref.reference_aero(system) if s.aerodynamics else system.uvlm.steady(
-                ref.zeta, np.zeros_like(ref.zeta))
+            if aero0 is None:
+                aero0 = ref.reference_aero(system) if s.aerodynamics else system.uvlm.steady(
+                    ref.zeta, np.zeros_like(ref.zeta))
         e0 = int(np.nonzero(m.element_member == 0)[0][0])
         self._root = (np.ascontiguousarray(m.connectivity[e0]),
                       np.ascontiguousarray(m.dn_nodes[e0]),
                       np.ascontiguousarray(m.gamma0_nodes[e0]),
                       np.ascontiguousarray(m.kappa0_nodes[e0]),
                       int(list(m.connectivity[e0]).index(m.root_node(0))))
-        self._tip0 = system.rotation @ m.positions[system.tip_node]
+        # free flight: the reference attitude and the weight m g dividing the load factor
+        self._flight = ((np.array(ref.beam.quaternion, float),
+                         mass_properties(m, ref.beam).mass
+                         * system.case.flight.gravity_acceleration) if ff else None)
+        c_tip = quat2rot(np.ascontiguousarray(ref.beam.quaternion)) if ff else system.rotation
+        self._tip0 = c_tip @ m.positions[system.tip_node]
         self.timing = {"structure": 0.0, "interface": 0.0, "aerodynamics": 0.0, "steps": 0,
                        "evaluations": 0}
         self._initial = self._with_incidence(
@@ -225,7 +252,7 @@ class NonlinearPlant:
     def from_case(cls, case: Case, settings: PlantSettings | None = None, *,
                   gust: VerticalGust | SampledGust | Sequence[VerticalGust | SampledGust]
                   | np.ndarray | None = None,
-                  reference: StaticSolution | str | None = None,
+                  reference: StaticSolution | FlightReference | str | None = None,
                   progress: bool = False) -> NonlinearPlant:
         """The plant of a case file: its free stream and ``[gust]``, plus ``gust``.
 
@@ -432,7 +459,7 @@ class NonlinearPlant:
             ``tip_displacement`` (steps + 1, 3) (from undeformed), ``aero_force``
             (steps + 1, 3), ``incidence_deg`` (steps + 1,) (largest local incidence
             magnitude, :attr:`PlantOutput.incidence_deg`), plus every output of
-            :data:`OUTPUTS` by name (totals), and per
+            :data:`OUTPUTS` (free flying also of :data:`FLIGHT_OUTPUTS`) by name (totals), and per
             step ``fsi_iterations`` (steps,) (interface evaluations: 1 for the staggered
             scheme) and ``fsi_residual`` (steps,) (final relative residual of the interface
             loads, :class:`~aeroctrl.coupling.fsi.FSIRecord`).
@@ -593,12 +620,20 @@ class NonlinearPlant:
                              np.ascontiguousarray(beam.crv), dn, g0, k0, k)
         c_ga = quat2rot(np.ascontiguousarray(beam.quaternion))
         tip = np.asarray(beam.origin) + c_ga @ np.asarray(beam.positions[sysm.tip_node])
+        flight = None
+        if self._flight is not None:  # the elastic tip displacement, in the reference axes
+            q_ref, weight = self._flight
+            c_ref = quat2rot(np.ascontiguousarray(q_ref))
+            tip_d = c_ref @ np.asarray(beam.positions[sysm.tip_node]) - self._tip0
+            flight = flight_state(beam, q_ref, np.asarray(force, float), weight)
+        else:
+            tip_d = tip - self._tip0
         n = sysm.tip_node
         rel = rot2crv(np.ascontiguousarray(crv2rot(np.ascontiguousarray(m.crv[n])).T
                                            @ crv2rot(np.ascontiguousarray(beam.crv[n]))))
-        out = PlantOutput(beam.time, eps, tip, tip - self._tip0, float(np.degrees(rel[0])),
+        out = PlantOutput(beam.time, eps, tip, tip_d, float(np.degrees(rel[0])),
                           np.asarray(force, float), np.asarray(moment, float),
-                          np.array(flaps, float), np.array(flap_rates, float))
+                          np.array(flaps, float), np.array(flap_rates, float), flight=flight)
         return PlantState(step, beam.time, beam, aero, np.array(flaps, float),
                           np.array(flap_rates, float), loads, out, factor, aero_loads)
 

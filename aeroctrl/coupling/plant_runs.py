@@ -16,7 +16,7 @@ from typing import TYPE_CHECKING, Any
 import numpy as np
 
 from ..aero.uvlm import UVLMState
-from .channels import OUTPUTS
+from .channels import FLIGHT_OUTPUTS, OUTPUTS
 from .model import Aeroelastic
 
 if TYPE_CHECKING:  # pragma: no cover
@@ -66,7 +66,7 @@ def run(plant: NonlinearPlant, steps: int,
            "root_strains": np.array([r.root_strains for r in recs]),
            "tip_displacement": np.array([r.tip_displacement for r in recs]),
            "aero_force": np.array([r.aero_force for r in recs])}
-    for name in OUTPUTS:
+    for name in OUTPUTS + (FLIGHT_OUTPUTS if recs[0].flight is not None else ()):
         out[name] = np.array([r.value(name) for r in recs])
     out["incidence_deg"] = np.array([r.incidence_deg for r in recs])
     out["fsi_iterations"] = np.array([f.iterations for f in fsi], dtype=int)

@@ -13,7 +13,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from .channels import OUTPUTS
+from .channels import FLIGHT_OUTPUTS, OUTPUTS
 from .fsi import ACCELERATIONS, COUPLINGS, NONCONVERGENCE
 
 DEFAULT_FLAP_LIMIT = float(np.radians(30.0))
@@ -58,7 +58,9 @@ class PlantSettings:
         Local incidence (deg) beyond which the plant warns (:class:`PlantRangeWarning`),
         default :data:`ATTACHED_FLOW_DEG`; ``0 < attached_flow_deg < 90``.
     outputs
-        Names from :data:`OUTPUTS` returned by :meth:`NonlinearPlant.step`, in order.
+        Names from :data:`~aeroctrl.coupling.channels.OUTPUTS` (and, for a free-flying case,
+        :data:`~aeroctrl.coupling.channels.FLIGHT_OUTPUTS`) returned by
+        :meth:`NonlinearPlant.step`, in order.
     threads
         Numba and BLAS threads used inside a step (``None``: leave as they are).
     coupling
@@ -153,7 +155,8 @@ class PlantSettings:
         if isinstance(a, bool) or not isinstance(a, int | float) or not 0 < a < 90:
             raise ValueError(f"PlantSettings.attached_flow_deg = {a!r}: allowed values are 0 < "
                              "attached_flow_deg < 90 (deg)")
-        bad = [o for o in self.outputs if o not in OUTPUTS]
+        bad = [o for o in self.outputs if o not in OUTPUTS + FLIGHT_OUTPUTS]
         if bad:
-            raise ValueError(f"PlantSettings.outputs: unknown {bad}; allowed: {list(OUTPUTS)}")
+            raise ValueError(f"PlantSettings.outputs: unknown {bad}; allowed: {list(OUTPUTS)}, "
+                             f"and for a free-flying case {list(FLIGHT_OUTPUTS)}")
 

@@ -14,8 +14,9 @@ import numpy as np
 
 from ..aero.uvlm import UVLMState
 from ..beam.model import BeamState, Loads
-from .channels import OUTPUTS
+from .channels import FLIGHT_OUTPUTS, OUTPUTS
 from .fsi import FSIRecord
+from .plant_flight import FlightState
 
 
 @dataclass(frozen=True)
@@ -29,7 +30,10 @@ class PlantOutput:
     root_strains
         (6,) ``[gamma; kappa]`` at the starboard root node, material frame (-, 1/m).
     tip_position, tip_displacement
-        (3,) tip node in G and its displacement from the undeformed position (m).
+        (3,) tip node in G and its displacement from the undeformed position (m); free
+        flying, the displacement is relative to the body frame A, in the reference attitude's
+        axes (``C_GA,ref (R_tip - R_tip,0)``: the elastic part, without the rigid-body
+        motion, as the free-flying linear model's ``tip_displacement_z``).
     tip_twist_deg
         Tip twist from the undeformed orientation (deg, nose-up).
     aero_force, aero_moment
@@ -39,6 +43,9 @@ class PlantOutput:
     incidence_deg
         Largest magnitude of the local incidence over the spanwise stations (deg; see the
         module docstring), 0 without aerodynamics.
+    flight
+        Body velocity, rates, attitude, position and load factor of a free-flying plant
+        (:class:`~aeroctrl.coupling.plant_flight.FlightState`), ``None`` when clamped.
     """
 
     time: float
@@ -51,6 +58,7 @@ class PlantOutput:
     flaps: np.ndarray
     flap_rates: np.ndarray
     incidence_deg: float = 0.0
+    flight: FlightState | None = None
 
     def value(self, name: str) -> float:
         """One output by name.
@@ -58,12 +66,12 @@ class PlantOutput:
         Parameters
         ----------
         name
-            One of :data:`OUTPUTS`.
+            One of :data:`OUTPUTS` or, free flying, of :data:`FLIGHT_OUTPUTS`.
 
         Returns
         -------
         float
-            Its value (1/m, m, deg or N; totals, not deviations).
+            Its value (1/m, m, deg, N, m/s, rad/s, rad or -; totals, not deviations).
         """
         if name == "root_bending_strain":
             return float(self.root_strains[4])
@@ -75,7 +83,17 @@ class PlantOutput:
             return float(self.tip_twist_deg)
         if name == "lift":
             return float(self.aero_force[2])
-        raise KeyError(f"unknown output {name!r}; allowed: {list(OUTPUTS)}")
+        if name in FLIGHT_OUTPUTS and self.flight is not None:
+            f = self.flight
+            k = FLIGHT_OUTPUTS.index(name)
+            if k < 9:
+                return float(np.concatenate([f.body_velocity, f.body_rates, f.attitude])[k])
+            return float(f.origin[2]) if name == "altitude" else float(f.load_factor)
+        if name in FLIGHT_OUTPUTS:
+            raise KeyError(f"output {name!r} is a free-flight output; a clamped plant has "
+                           f"{list(OUTPUTS)}")
+        raise KeyError(f"unknown output {name!r}; allowed: {list(OUTPUTS)} and, free flying, "
+                       f"{list(FLIGHT_OUTPUTS)}")
 
 
 @dataclass(frozen=True)

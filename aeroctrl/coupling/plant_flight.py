@@ -1,0 +1,185 @@
+"""Free flight of the nonlinear plant: its reference and its flight outputs.
+
+A free-flying case (``beam.boundary = "free_flying"``) carries a body frame A whose velocity
+``beta = [v_A; omega_A]`` (A components), attitude quaternion (of ``C_GA``) and origin ``r_G``
+the beam integrates with its Newmark step (:func:`aeroctrl.beam.dynamic.step`: the velocity
+rule for ``beta``, the exact rotation for the mean rate for the attitude, the trapezoidal rule
+on ``C_GA v_A`` for the origin).  The plant steps it like the clamped wing; what free flight
+adds is here.
+
+Frames and free stream (the convention of the free-flying linear model,
+:mod:`aeroctrl.coupling.linear.build`): the UVLM, its wake and the gusts live in the inertial
+frame G, in which the *air moves* at the case's free stream ``V`` along ``x_G`` (the UVLM's
+atmosphere) and the aircraft is at rest at its reference (``beta = 0``).  A body velocity
+``v_A`` is therefore a deviation from the reference flight: ``body_velocity_x > 0`` is the
+aircraft drifting aft (downstream), i.e. an airspeed loss.  The lattice follows A (its
+vertices ``r_G + C_GA (R + ...)`` and velocities include ``C_GA (v_A + omega_A x R)``,
+:meth:`aeroctrl.coupling.interface.Interface.lattice_kinematics`), the wake is shed from the
+moving trailing edge and convected in G, and the gusts are evaluated at the lattice's inertial
+positions.  Gravity (``flight.gravity``) acts along ``-z_G`` and follows the attitude in A.
+
+Reference: until a trim solver provides one, a free-flying plant starts from the undeformed,
+unloaded aircraft at rest in G (A = the case frame pitched by ``flight.alpha_deg``) with the
+steady UVLM solution and a planar wake on it -- an equilibrium of the stepping only for a
+symmetric wing at zero incidence without gravity (the reference of the free-flying linear
+model); otherwise it is the start of the untrimmed aircraft's motion.  A
+:class:`FlightReference` passes another start (a trim result: deformed beam state, attitude,
+circulation, flap deflections) to :class:`~aeroctrl.coupling.plant.NonlinearPlant`.
+
+Flight outputs (:data:`aeroctrl.coupling.channels.FLIGHT_OUTPUTS`): ``v_A`` and ``omega_A``
+(A components), the attitude rotation ``Theta`` of A from the reference attitude (the
+rotation vector of ``C_GA,ref^T C_GA``, A components; ``attitude_y`` is the pitch attitude,
+nose-up), the altitude (``z_G`` of the A origin, up) and the load factor ``n_z`` (the
+aerodynamic force along ``z_A`` over the aircraft's weight ``m g``, ``g`` the case's
+``flight.gravity_acceleration`` whether gravity is on or not: 1 in trimmed level flight).
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, replace
+
+import numpy as np
+
+from ..aero.uvlm import UVLMState
+from ..beam.model import BeamState
+from ..beam.rotations import quat2rot, rot2crv
+from .model import Aeroelastic
+from .static import StaticSolution
+
+
+@dataclass(frozen=True)
+class FlightReference:
+    """Where a free-flying plant starts, and what its outputs are deviations from.
+
+    Attributes
+    ----------
+    beam
+        Beam state: deformation (``positions``, ``crv`` (m, rad, A frame)), attitude
+        (``quaternion`` of ``C_GA``), ``origin`` (m, G) and body velocity ``beta``
+        (``[v_A; omega_A]``, m/s and rad/s, A; zero for the aircraft at rest in the moving
+        air, the convention of the module docstring); its accelerations are made consistent
+        with the loads by the plant.
+    flaps
+        ``(nf,)`` control-surface deflections (rad, trailing edge down); default zero.
+    circulation
+        ``(K,)`` ring circulation (m^2/s) of the reference lattice, e.g. from a trim solver;
+        the planar wake of the case's length takes the trailing-edge values of its strips.
+        Default: the steady UVLM solution on the reference lattice (the fixed point of the
+        stepping when the reference is an equilibrium).
+    """
+
+    beam: BeamState
+    flaps: np.ndarray | None = None
+    circulation: np.ndarray | None = None
+
+    @staticmethod
+    def undeformed(system: Aeroelastic) -> FlightReference:
+        """The untrimmed reference: the undeformed aircraft at rest in G, attitude the case's
+        incidence, flaps zero, steady circulation.
+
+        Parameters
+        ----------
+        system
+            The coupled system.
+        """
+        return FlightReference(system.undeformed())
+
+    def resolve(self, system: Aeroelastic, aerodynamics: bool = True
+                ) -> tuple[StaticSolution, UVLMState]:
+        """The reference as the plant holds it: a :class:`StaticSolution` (geometry, forces,
+        loads of the reference) and the UVLM state the plant starts from.
+
+        Parameters
+        ----------
+        system
+            The coupled system (its UVLM, interface and beam).
+        aerodynamics
+            ``False``: the UVLM state is the steady solution at rest (no loads are used).
+
+        Raises
+        ------
+        ValueError
+            Arrays of the wrong size (one line naming the attribute).
+        """
+        iface = system.interface
+        nf = iface.n_flaps
+        flaps = np.zeros(nf) if self.flaps is None else np.asarray(self.flaps, float).ravel()
+        if flaps.size != nf:
+            raise ValueError(f"FlightReference.flaps has {flaps.size} entries: allowed are "
+                             f"{nf} deflections (rad), one per control surface "
+                             f"{list(iface.flap_names)}")
+        zeta, zeta_dot = iface.lattice_kinematics(self.beam, flaps, np.zeros(nf))
+        uv = system.uvlm
+        aero = uv.steady(zeta, zeta_dot if aerodynamics else np.zeros_like(zeta))
+        if self.circulation is not None:
+            gamma = np.asarray(self.circulation, float).ravel()
+            if gamma.size != aero.gamma.size or not np.all(np.isfinite(gamma)):
+                raise ValueError(f"FlightReference.circulation: {gamma.size} values; allowed "
+                                 f"are {aero.gamma.size} finite ring circulations (m^2/s)")
+            # the steady wake's rings carry their strip's trailing-edge value (Gamma_w = T Gamma)
+            wake_gamma = gamma[_wake_source_rings(uv)]
+            aero = replace(aero, gamma=gamma, wake_gamma=wake_gamma, loads=None)
+            aero = replace(aero, loads=uv.loads(aero))
+        forces = aero.loads.vertex_forces if aerodynamics else np.zeros_like(zeta)
+        loads = (iface.nodal_loads(self.beam, forces, flaps) + system.model.loads
+                 if aerodynamics else system.model.loads)
+        sol = StaticSolution(self.beam, zeta, forces, np.array(aero.gamma), loads, flaps,
+                             bool(np.any(system.model.gravity)), (), ())
+        return sol, aero
+
+
+def _wake_source_rings(uv) -> np.ndarray:
+    """``(Kw,)`` the bound (trailing-edge) ring whose circulation each ring of the UVLM's
+    steady planar wake carries (as :meth:`aeroctrl.aero.uvlm.UVLM.steady` sets it)."""
+    surfaces = uv.wake_lattice.surfaces
+    mw = uv.settings.wake_rows
+    strip = np.concatenate([np.tile(np.arange(g.n), mw) + sum(h.n for h in surfaces[:i])
+                            for i, g in enumerate(surfaces)])
+    return np.asarray(uv.te_rings)[strip]
+
+
+@dataclass(frozen=True)
+class FlightState:
+    """The flight quantities of one sample (totals).
+
+    Attributes
+    ----------
+    body_velocity, body_rates
+        ``(3,)`` ``v_A`` (m/s) and ``omega_A`` (rad/s), A components.
+    attitude
+        ``(3,)`` rotation vector of A from the reference attitude (rad, A components).
+    origin
+        ``(3,)`` A origin in G (m).
+    load_factor
+        ``n_z`` (-): aerodynamic force along ``z_A`` over ``m g``.
+    """
+
+    body_velocity: np.ndarray
+    body_rates: np.ndarray
+    attitude: np.ndarray
+    origin: np.ndarray
+    load_factor: float
+
+
+def flight_state(beam: BeamState, reference_quaternion: np.ndarray, aero_force: np.ndarray,
+                 weight: float) -> FlightState:
+    """The :class:`FlightState` of a beam state.
+
+    Parameters
+    ----------
+    beam
+        The beam state (``beta``, ``quaternion``, ``origin``).
+    reference_quaternion
+        ``(4,)`` attitude of the reference.
+    aero_force
+        ``(3,)`` aerodynamic resultant (N, G).
+    weight
+        ``m g`` (N) dividing the load factor.
+    """
+    c = quat2rot(np.ascontiguousarray(beam.quaternion))
+    c0 = quat2rot(np.ascontiguousarray(reference_quaternion))
+    theta = rot2crv(np.ascontiguousarray(c0.T @ c))
+    nz = float((c.T @ np.asarray(aero_force, float))[2]) / weight
+    b = np.asarray(beam.beta, float)
+    return FlightState(b[:3].copy(), b[3:].copy(), np.asarray(theta, float),
+                       np.array(beam.origin, float), nz)
