@@ -11,7 +11,7 @@ from typing import Any
 from ..errors import CaseError
 from .common import emit, json_flag, overwrite_flag, show_progress
 
-BENCHMARKS = ("uvlm", "linear", "beam", "plant", "rom", "flutter", "mpc")
+BENCHMARKS = ("uvlm", "linear", "beam", "plant", "free_flight", "rom", "flutter", "mpc")
 
 
 def add_parser(sub: Any) -> None:
