@@ -86,6 +86,17 @@ and beam factorisations); the Python layer only sequences it.  On a loaded 2-cor
 small dense factorisations run far faster single-threaded, so by default each step limits Numba
 and BLAS to one thread (``PlantSettings.threads``; BLAS limiting needs ``threadpoolctl``).
 
+Free flight (``beam.boundary = "free_flying"``, :mod:`~aeroctrl.coupling.plant_flight`): the
+same step with the body freedoms -- the beam integrates the A frame's velocity, attitude and
+position, the lattice follows A in the inertial frame G where the air moves at the free stream
+(the convention of the free-flying linear model), the wake is shed and convected in G, gusts
+act at the lattice's inertial positions, gravity (``flight.gravity``) follows the attitude.
+The reference is the undeformed aircraft at rest in the moving air unless a
+:class:`~aeroctrl.coupling.plant_flight.FlightReference` (e.g. a trim result) is given;
+outputs add :data:`~aeroctrl.coupling.channels.FLIGHT_OUTPUTS` (body velocity and rates,
+attitude, altitude, load factor) and the tip displacement becomes the elastic one (relative
+to A).  Checked against the free-flying linear model in tests/coupling/test_free_flying_plant.py.
+
 Modules: this one holds :class:`NonlinearPlant` (construction, the step, the interface
 evaluation); :mod:`~aeroctrl.coupling.plant_settings` the settings and range limits,
 :mod:`~aeroctrl.coupling.plant_state` the state and output records,

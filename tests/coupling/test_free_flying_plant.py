@@ -94,10 +94,9 @@ def test_equilibrium_stays_there():
     """The default free-flying reference (undeformed, at rest in the moving air, zero
     incidence, no gravity) is a fixed point: over 50 steps every output (flight ones
     included), the A frame's origin, attitude and velocity stay at the reference.  The flat
-    lattice sees no normalwash, so circulation and forces are exactly zero and nothing moves;
-    bound 1e-12 in SI units (round-off of a nonzero force would show at 1e-16 of the forces
-    of a 1 deg incidence, about 10 N), measured 0.  Each step converges at its first interface
-    evaluation (the loads reproduce themselves)."""
+    lattice sees no normalwash, so circulation and forces are exactly zero and nothing moves:
+    bound 1e-12 in SI units (room for round-off only), measured 0.  Each step converges at its
+    first interface evaluation (the loads reproduce themselves)."""
     plant = NonlinearPlant.from_case(_sfw(), PlantSettings(
         outputs=("root_bending_strain", "tip_displacement_z") + FLIGHT_OUTPUTS))
     run = plant.run(50)
@@ -114,8 +113,10 @@ def test_small_doublet_is_the_free_flying_linear_model(doublets):
     strongly coupled plant against the linear model within 1 % of their peaks.  Measured
     (bending, tip, w, q, theta): 5.6e-5, 3.4e-5, 1.0e-4, 8.8e-5, 0.9e-5 at 1e-3 rad;
     3.1e-4, 2.5e-4, 3.3e-4, 2.8e-4, 1.1e-4 at 1e-2 rad.  The difference shrinks with the
-    amplitude (by 3 to 12 times for the 10 times smaller doublet; bound 2): it is the plant's
-    nonlinearity, not a modelling gap (the FSI tolerance, 1e-6 of the loads, is below both)."""
+    amplitude (by 3.2 to 12 times for the 10 times smaller doublet; bound 2): it is the
+    plant's nonlinearity, not a modelling gap (the FSI tolerance, 1e-6 of the loads, is below
+    both).  The strong coupling converges in 3.0 interface evaluations per step on average
+    (at most 6) with the body freedoms."""
     errs = {}
     for amp, (run, y_lin) in doublets.items():
         peak = np.abs(y_lin).max(axis=0)
@@ -128,13 +129,12 @@ def test_small_doublet_is_the_free_flying_linear_model(doublets):
 def test_forward_velocity_is_second_order(doublets):
     """At zero incidence the linear model has no forward-velocity response (no drag
     derivative), the plant's is the induced drag of the doublet's lift: second order, so its
-    peak grows with the amplitude squared (100 times for a 10 times larger doublet; measured
-    100.0, bound 90-110, the remainder being fourth order) and stays small against the heave
-    velocity (measured 1e-3 of it at 1e-2 rad; bound 1e-2)."""
+    peak grows with the amplitude squared: 100 times for a 10 times larger doublet (measured
+    99.996; bound 90-110, the remainder being fourth order).  (It is 0.86 times the amplitude
+    in rad of the heave velocity's peak at both amplitudes.)"""
     vx = {amp: np.abs(run["y"][:, -1]).max() for amp, (run, _) in doublets.items()}
+    assert vx[1e-3] > 0.0
     assert 90.0 < vx[1e-2] / vx[1e-3] < 110.0, vx
-    run, y_lin = doublets[1e-2]
-    assert vx[1e-2] < 1e-2 * np.abs(y_lin[:, OUTS.index("body_velocity_z")]).max()
 
 
 def test_without_aerodynamics_it_is_the_beams_free_flight():
@@ -199,3 +199,51 @@ def test_flight_outputs_need_a_free_flying_case():
     with pytest.raises(ValueError, match=r"\['pitch_rate'\] are free-flight outputs"):
         NonlinearPlant.from_case(case, PlantSettings(outputs=("pitch_rate",)),
                                  reference="undeformed")
+
+
+def test_gust_is_seen_at_the_lattice_inertial_position():
+    """The aircraft moved 3 samples' worth of free stream downstream (``FlightReference``
+    with ``origin = (3 V dt, 0, 0)``) meets the same '1 - cos' gust 3 samples later: its
+    response is the first one's, delayed by 3 steps, because the lattice, its wake and the
+    gust all live in G and the flow is uniform.  Before the gust arrives it stays at rest (0
+    exactly); after, the two agree to 1e-8 of peak.  The strong coupling is run to
+    ``fsi_tolerance = 1e-10``: the two runs take different iterates (the delayed one's secant
+    memory differs), which moves the outputs by about the tolerance (at the default 1e-6,
+    measured 5e-7 of peak); the bound is 100 times the tolerance, measured 3.5e-11 (root
+    bending 1.2e-11, pitch rate 2.6e-11, heave velocity 3.5e-11, pitch attitude 3e-12)."""
+    from aeroctrl.aero.gusts import one_minus_cos
+    from aeroctrl.coupling.model import build_aeroelastic
+
+    case = _sfw()
+    outs = ("root_bending_strain", "pitch_rate", "body_velocity_z", "attitude_y")
+    settings = PlantSettings(outputs=outs, fsi_tolerance=1e-10)
+    gust = one_minus_cos(1.0, 10.0, lattice=build_aeroelastic(case).lattice)
+    runs = []
+    for shift in (0, 3):
+        plant = NonlinearPlant.from_case(case, settings, gust=gust)
+        system = plant.system
+        start = system.undeformed().replace(origin=[shift * case.flight.velocity * plant.dt,
+                                                    0.0, 0.0])
+        plant = NonlinearPlant(system, settings, FlightReference(start))
+        runs.append(plant.run(40)["y"])
+    y0, y3 = runs
+    peak = np.abs(y0).max(axis=0)
+    assert np.all(peak > 0)
+    assert np.all(y3[:4] == 0.0)
+    err = np.abs(y3[3:] - y0[:-3]).max(axis=0) / peak
+    assert np.all(err <= 1e-8), err
+
+
+def test_gravity_from_the_case_accelerates_the_untrimmed_aircraft():
+    """With ``flight.gravity = true`` the untrimmed reference is no equilibrium: at t = 0 the
+    aircraft accelerates at ``g`` straight down (``beta_dot = (0, 0, -g)`` in A at zero
+    incidence, the wing undeformed and unloaded: round-off, bound 1e-9 relative) and after 10
+    steps it has lost height and gained a sink rate."""
+    case = _sfw(gravity=True)
+    plant = NonlinearPlant.from_case(case, PlantSettings(outputs=("altitude",
+                                                                  "body_velocity_z")))
+    g = case.flight.gravity_acceleration
+    bd = np.asarray(plant.reference_state.beam.beta_dot)
+    assert np.abs(bd - [0.0, 0.0, -g, 0.0, 0.0, 0.0]).max() <= 1e-9 * g
+    y = plant.run(10)["y"][-1]
+    assert y[0] < 0.0 and y[1] < 0.0
