@@ -196,6 +196,11 @@ class NonlinearPlant:
         if bad:
             raise ValueError(f"PlantSettings.outputs: {bad} are free-flight outputs; this case's "
                              f"beam is clamped (beam.boundary), allowed: {list(OUTPUTS)}")
+        if ff and s.structure == "rigid":
+            raise ValueError("PlantSettings.structure = 'rigid' holds the beam at its reference, "
+                             "which would hold a free-flying aircraft in space; allowed for "
+                             "beam.boundary = free_flying: flexible (a stiff beam for a rigid "
+                             "aircraft)")
         aero0 = None
         with _threads(s.threads):
             if ff and (reference is None or reference == "undeformed"):

@@ -38,7 +38,8 @@ class PlantSettings:
     ----------
     structure
         ``"flexible"`` (the beam moves) or ``"rigid"`` (the beam is held at the reference:
-        pure UVLM with flap motion).
+        pure UVLM with flap motion; refused for a free-flying case, which it would hold in
+        space).
     aerodynamics
         ``False`` drops the aerodynamic loads (and skips the UVLM): pure beam dynamics.
     newmark_damping

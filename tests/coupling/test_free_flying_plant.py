@@ -194,7 +194,10 @@ def test_flight_reference_argument(elevon_case):
 
 
 def test_flight_outputs_need_a_free_flying_case():
-    """Asking a clamped plant for a flight output is one clear error naming the outputs."""
+    """Asking a clamped plant for a flight output is one clear error naming the outputs, and
+    a free-flying plant is not silently held in space by a rigid structure."""
+    with pytest.raises(ValueError, match="structure = 'rigid' holds the beam"):
+        NonlinearPlant.from_case(_sfw(), PlantSettings(structure="rigid"))
     case = load_case(wing_case(flight__alpha_deg=0.0))
     with pytest.raises(ValueError, match=r"\['pitch_rate'\] are free-flight outputs"):
         NonlinearPlant.from_case(case, PlantSettings(outputs=("pitch_rate",)),
