@@ -169,11 +169,10 @@ def test_without_aerodynamics_it_is_the_beams_free_flight():
 
 
 def test_flight_reference_argument(elevon_case):
-    """A :class:`FlightReference` is the plant's start: the default one and one with the
-    steady circulation passed explicitly give the same reference state (its loads to 1e-12 of
-    their size: the same steady solution, loads recomputed from the given circulation), a
-    trimmed-like start with an attitude and flaps moves the lattice with it, and bad sizes are
-    one clear error line."""
+    """A :class:`FlightReference` is the plant's start: one with deflected flaps and its
+    steady circulation passed explicitly has the steady solution's loads (to 1e-12 of their
+    size: loads recomputed from the given circulation), its load factor is the lift over the
+    aircraft's weight, and bad sizes are one clear error line."""
     settings = PlantSettings(outputs=("pitch_rate", "load_factor"))
     p0 = NonlinearPlant.from_case(elevon_case, settings)
     system = p0.system
@@ -186,6 +185,13 @@ def test_flight_reference_argument(elevon_case):
     assert np.abs(f0).max() > 1.0  # the flaps load the wing
     assert np.abs(f0 - aero.loads.vertex_forces).max() <= 1e-12 * np.abs(f0).max()
     assert np.array_equal(p1.reference_state.flaps, flaps)
+    # its load factor: the lift over the case's weight, 153.1 kg (the total mass the case
+    # file's beam length was fitted to; the mass quadrature is exact, the fitted semispan has 8
+    # digits): bound 1e-6 relative, measured 1.2e-9
+    lift = p1.reference_state.aero.loads.force[2]
+    nz = p1.reference_output.value("load_factor")
+    assert nz == pytest.approx(lift / (153.1 * elevon_case.flight.gravity_acceleration),
+                               rel=1e-6)
     assert np.array_equal(p0.reference_state.beam.quaternion, beam.quaternion)
     with pytest.raises(ValueError, match="FlightReference.flaps has 2 entries"):
         FlightReference(beam, [0.0, 0.0]).resolve(system)
