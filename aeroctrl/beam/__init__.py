@@ -1,6 +1,8 @@
 """Geometrically-exact composite beam (thesis chapter 3).
 
-Modules: :mod:`~aeroctrl.beam.rotations` (CRV, quaternions, T, A1), :mod:`~aeroctrl.beam.points`
+Modules: :mod:`~aeroctrl.beam.rotations` (CRV, T, A1 and their derivatives),
+:mod:`~aeroctrl.beam.quaternions` (quaternions, the rotation logarithm),
+:mod:`~aeroctrl.beam.linalg3` (3x3 helpers), :mod:`~aeroctrl.beam.points`
 (point kernels and the derivation of residuals and tangents), :mod:`~aeroctrl.beam.elements`
 (Numba element and nodal loops), :mod:`~aeroctrl.beam.scatter` (global assembly kernels),
 :mod:`~aeroctrl.beam.model` (model, state, loads), :mod:`~aeroctrl.beam.assembly` (global residual

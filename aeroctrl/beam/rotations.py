@@ -42,12 +42,10 @@ With ``a1 = alpha'/phi``, ``a2 = (alpha'' - alpha'/phi)/phi^2`` (and ``b1``, ``b
 by Taylor series in ``phi^2`` below ``phi = 0.5`` (eq 3.4 and 3.6 tend to the identity; the
 series coefficients of ``g1 = g'/phi`` and ``g2`` follow term by term from those of ``g``).
 
-Quaternions ``chi = [chi0, chi_v]`` parameterise ``C_GA`` (eq 3.2).  The attitude propagation
-used here is ``chi_dot = 1/2 chi (x) [0, omega_A]``, i.e. ``chi0_dot = -1/2 omega . chi_v``,
-``chi_v_dot = 1/2 (chi0 omega - omega x chi_v)``, which makes ``d C_GA/dt = C_GA skew(omega_A)``
-hold exactly with eq 3.2; the flattened eq 3.3 of the thesis text reads with the opposite sign on
-``chi0 omega``, which is inconsistent with eq 3.2 (checked numerically in the tests), so we take
-the consistent form.
+Quaternions (eqs 3.2-3.3) and the rotation-matrix logarithm are in
+:mod:`aeroctrl.beam.quaternions`, the 3-vector and 3x3 helpers (``skew``, ``cross``, ``matvec``,
+the ``*_into`` products, ...) in :mod:`aeroctrl.beam.linalg3`; their names are re-exported here,
+so ``from aeroctrl.beam.rotations import quat_step, skew`` keeps working.
 
 All functions are ``numba.njit(cache=True)`` and operate on float64 arrays of shape (3,), (3, 3)
 or (4,).
@@ -58,6 +56,81 @@ from __future__ import annotations
 import numpy as np
 from numba import njit
 
+from .linalg3 import (
+    cross,
+    cross_into,
+    matmul,
+    matTmul,
+    matTvec,
+    matvec,
+    mm3_into,
+    mmt3_into,
+    mtm3_into,
+    mtv3_into,
+    mv3_into,
+    put,
+    skew,
+    skew_into,
+    transpose3,
+)
+from .quaternions import (
+    crv_nearest,
+    quat2crv,
+    quat2rot,
+    quat_multiply,
+    quat_rate,
+    quat_step,
+    rot2crv,
+    rot2quat,
+)
+
+__all__ = [
+    "cross",
+    "cross_into",
+    "matmul",
+    "matTmul",
+    "matTvec",
+    "matvec",
+    "mm3_into",
+    "mmt3_into",
+    "mtm3_into",
+    "mtv3_into",
+    "mv3_into",
+    "put",
+    "skew",
+    "skew_into",
+    "transpose3",
+    "crv_nearest",
+    "quat2crv",
+    "quat2rot",
+    "quat_multiply",
+    "quat_rate",
+    "quat_step",
+    "rot2crv",
+    "rot2quat",
+    "coefficients",
+    "xmat_into",
+    "xmat_co",
+    "xmat",
+    "crv2rot",
+    "crv2tan",
+    "dxv_into",
+    "dxv_co",
+    "dxv",
+    "dxtv_into",
+    "dxtv_co",
+    "dxtv",
+    "hess_into",
+    "hess_co",
+    "hess_rows_into",
+    "hess",
+    "dx_into",
+    "dx_co",
+    "dx",
+    "a1_operator",
+    "rotation_about",
+]
+
 _SERIES_LIMIT = 0.5
 _NTERMS = 11
 
@@ -67,176 +140,6 @@ _C_ALPHA = np.array([(-1.0) ** k / _fact[2 * k + 1] for k in range(_NTERMS)])  #
 _C_BETA = np.array([(-1.0) ** k / _fact[2 * k + 2] for k in range(_NTERMS)])  # (1-cos p)/p^2
 _T_ALPHA = -_C_BETA  # (cos p - 1)/p^2
 _T_BETA = np.array([(-1.0) ** k / _fact[2 * k + 3] for k in range(_NTERMS)])  # (p-sin p)/p^3
-
-
-@njit(cache=True)
-def skew(v: np.ndarray) -> np.ndarray:
-    """Skew-symmetric cross-product matrix ``skew(v) w = v x w``.
-
-    Parameters
-    ----------
-    v : (3,) float64
-
-    Returns
-    -------
-    (3, 3) float64
-    """
-    out = np.zeros((3, 3))
-    out[0, 1] = -v[2]
-    out[0, 2] = v[1]
-    out[1, 0] = v[2]
-    out[1, 2] = -v[0]
-    out[2, 0] = -v[1]
-    out[2, 1] = v[0]
-    return out
-
-
-@njit(cache=True)
-def cross(a: np.ndarray, b: np.ndarray) -> np.ndarray:
-    """Cross product ``a x b`` of two 3-vectors.
-
-    Parameters
-    ----------
-    a, b : (3,) float64
-
-    Returns
-    -------
-    (3,) float64
-    """
-    out = np.empty(3)
-    out[0] = a[1] * b[2] - a[2] * b[1]
-    out[1] = a[2] * b[0] - a[0] * b[2]
-    out[2] = a[0] * b[1] - a[1] * b[0]
-    return out
-
-
-@njit(cache=True)
-def matvec(a: np.ndarray, x: np.ndarray) -> np.ndarray:
-    """``a x`` (explicit loops: cheap to compile).
-
-    Parameters
-    ----------
-    a : (m, n) float64
-    x : (n,) float64
-
-    Returns
-    -------
-    (m,) float64
-    """
-    m, n = a.shape
-    out = np.zeros(m)
-    for i in range(m):
-        acc = 0.0
-        for j in range(n):
-            acc += a[i, j] * x[j]
-        out[i] = acc
-    return out
-
-
-@njit(cache=True)
-def matTvec(a: np.ndarray, x: np.ndarray) -> np.ndarray:  # noqa: N802
-    """``a^T x``.
-
-    Parameters
-    ----------
-    a : (m, n) float64
-    x : (m,) float64
-
-    Returns
-    -------
-    (n,) float64
-    """
-    m, n = a.shape
-    out = np.zeros(n)
-    for i in range(m):
-        xi = x[i]
-        for j in range(n):
-            out[j] += a[i, j] * xi
-    return out
-
-
-@njit(cache=True)
-def matmul(a: np.ndarray, b: np.ndarray) -> np.ndarray:
-    """``a b`` (skips zero entries of ``a``).
-
-    Parameters
-    ----------
-    a : (m, k) float64
-    b : (k, n) float64
-
-    Returns
-    -------
-    (m, n) float64
-    """
-    m, k = a.shape
-    n = b.shape[1]
-    out = np.zeros((m, n))
-    for i in range(m):
-        for p in range(k):
-            aip = a[i, p]
-            if aip != 0.0:
-                for j in range(n):
-                    out[i, j] += aip * b[p, j]
-    return out
-
-
-@njit(cache=True)
-def matTmul(a: np.ndarray, b: np.ndarray) -> np.ndarray:  # noqa: N802
-    """``a^T b`` (skips zero entries of ``a``).
-
-    Parameters
-    ----------
-    a : (k, m) float64
-    b : (k, n) float64
-
-    Returns
-    -------
-    (m, n) float64
-    """
-    k, m = a.shape
-    n = b.shape[1]
-    out = np.zeros((m, n))
-    for p in range(k):
-        for i in range(m):
-            api = a[p, i]
-            if api != 0.0:
-                for j in range(n):
-                    out[i, j] += api * b[p, j]
-    return out
-
-
-@njit(cache=True)
-def put(dst: np.ndarray, i0: int, j0: int, src: np.ndarray, scale: float) -> None:
-    """In place ``dst[i0:i0+m, j0:j0+n] += scale * src`` (explicit loops).
-
-    Parameters
-    ----------
-    dst : (M, N) float64
-        Accumulated into.
-    i0, j0 : int
-        Row and column of the block's first entry in ``dst``.
-    src : (m, n) float64
-    scale : float
-    """
-    m, n = src.shape
-    for i in range(m):
-        for j in range(n):
-            dst[i0 + i, j0 + j] += scale * src[i, j]
-
-
-@njit(cache=True)
-def transpose3(a: np.ndarray) -> np.ndarray:
-    """Transpose of a (3, 3) matrix as a new C-contiguous array.
-
-    Parameters
-    ----------
-    a : (3, 3) float64
-    """
-    out = np.empty((3, 3))
-    for i in range(3):
-        for j in range(3):
-            out[i, j] = a[j, i]
-    return out
 
 
 @njit(cache=True)
@@ -621,113 +524,6 @@ def hess_rows_into(out: np.ndarray, u: np.ndarray, h: np.ndarray, k: np.ndarray,
 
 
 @njit(cache=True)
-def mm3_into(out: np.ndarray, a: np.ndarray, b: np.ndarray) -> None:
-    """``out = a b`` for (3, 3) matrices (out must not alias a or b).
-
-    Parameters
-    ----------
-    out : (3, 3) float64
-        Overwritten.
-    a, b : (3, 3) float64
-    """
-    for i in range(3):
-        for j in range(3):
-            out[i, j] = a[i, 0] * b[0, j] + a[i, 1] * b[1, j] + a[i, 2] * b[2, j]
-
-
-@njit(cache=True)
-def mtm3_into(out: np.ndarray, a: np.ndarray, b: np.ndarray) -> None:
-    """``out = a^T b`` for (3, 3) matrices (out must not alias a or b).
-
-    Parameters
-    ----------
-    out, a, b
-        As :func:`mm3_into`.
-    """
-    for i in range(3):
-        for j in range(3):
-            out[i, j] = a[0, i] * b[0, j] + a[1, i] * b[1, j] + a[2, i] * b[2, j]
-
-
-@njit(cache=True)
-def mmt3_into(out: np.ndarray, a: np.ndarray, b: np.ndarray) -> None:
-    """``out = a b^T`` for (3, 3) matrices (out must not alias a or b).
-
-    Parameters
-    ----------
-    out, a, b
-        As :func:`mm3_into`.
-    """
-    for i in range(3):
-        for j in range(3):
-            out[i, j] = a[i, 0] * b[j, 0] + a[i, 1] * b[j, 1] + a[i, 2] * b[j, 2]
-
-
-@njit(cache=True)
-def mv3_into(out: np.ndarray, a: np.ndarray, x: np.ndarray) -> None:
-    """``out = a x`` for a (3, 3) matrix (out must not alias x).
-
-    Parameters
-    ----------
-    out : (3,) float64
-        Overwritten.
-    a : (3, 3) float64
-    x : (3,) float64
-    """
-    for i in range(3):
-        out[i] = a[i, 0] * x[0] + a[i, 1] * x[1] + a[i, 2] * x[2]
-
-
-@njit(cache=True)
-def mtv3_into(out: np.ndarray, a: np.ndarray, x: np.ndarray) -> None:
-    """``out = a^T x`` for a (3, 3) matrix (out must not alias x).
-
-    Parameters
-    ----------
-    out, a, x
-        As :func:`mv3_into`.
-    """
-    for i in range(3):
-        out[i] = a[0, i] * x[0] + a[1, i] * x[1] + a[2, i] * x[2]
-
-
-@njit(cache=True)
-def cross_into(out: np.ndarray, a: np.ndarray, b: np.ndarray) -> None:
-    """``out = a x b`` (out must not alias a or b).
-
-    Parameters
-    ----------
-    out : (3,) float64
-        Overwritten.
-    a, b : (3,) float64
-    """
-    out[0] = a[1] * b[2] - a[2] * b[1]
-    out[1] = a[2] * b[0] - a[0] * b[2]
-    out[2] = a[0] * b[1] - a[1] * b[0]
-
-
-@njit(cache=True)
-def skew_into(out: np.ndarray, v: np.ndarray) -> None:
-    """``out = skew(v)``.
-
-    Parameters
-    ----------
-    out : (3, 3) float64
-        Overwritten.
-    v : (3,) float64
-    """
-    out[0, 0] = 0.0
-    out[1, 1] = 0.0
-    out[2, 2] = 0.0
-    out[0, 1] = -v[2]
-    out[0, 2] = v[1]
-    out[1, 0] = v[2]
-    out[1, 2] = -v[0]
-    out[2, 0] = -v[1]
-    out[2, 1] = v[0]
-
-
-@njit(cache=True)
 def hess(u: np.ndarray, m: np.ndarray, v: np.ndarray, which: int) -> np.ndarray:
     """Hessian ``d^2 (m . X(u) v) / du^2`` (3, 3, symmetric) for constant m, v.
 
@@ -819,198 +615,6 @@ def a1_operator(psi: np.ndarray, h: np.ndarray) -> np.ndarray:
         Constant vector (e.g. ``psi_dot``, rad/s).
     """
     return dxv(psi, h, 1)
-
-
-@njit(cache=True)
-def rot2quat(c: np.ndarray) -> np.ndarray:
-    """Unit quaternion ``[q0, qv]`` (4,) with ``exp(skew(theta n)) = c``, q0 >= 0 (Shepperd).
-
-    Parameters
-    ----------
-    c : (3, 3) float64
-        Rotation matrix.
-    """
-    tr = c[0, 0] + c[1, 1] + c[2, 2]
-    q = np.empty(4)
-    if tr >= max(c[0, 0], c[1, 1], c[2, 2]):
-        s = 2.0 * np.sqrt(1.0 + tr)
-        q[0] = 0.25 * s
-        q[1] = (c[2, 1] - c[1, 2]) / s
-        q[2] = (c[0, 2] - c[2, 0]) / s
-        q[3] = (c[1, 0] - c[0, 1]) / s
-    elif c[0, 0] >= c[1, 1] and c[0, 0] >= c[2, 2]:
-        s = 2.0 * np.sqrt(1.0 + c[0, 0] - c[1, 1] - c[2, 2])
-        q[0] = (c[2, 1] - c[1, 2]) / s
-        q[1] = 0.25 * s
-        q[2] = (c[0, 1] + c[1, 0]) / s
-        q[3] = (c[0, 2] + c[2, 0]) / s
-    elif c[1, 1] >= c[2, 2]:
-        s = 2.0 * np.sqrt(1.0 + c[1, 1] - c[0, 0] - c[2, 2])
-        q[0] = (c[0, 2] - c[2, 0]) / s
-        q[1] = (c[0, 1] + c[1, 0]) / s
-        q[2] = 0.25 * s
-        q[3] = (c[1, 2] + c[2, 1]) / s
-    else:
-        s = 2.0 * np.sqrt(1.0 + c[2, 2] - c[0, 0] - c[1, 1])
-        q[0] = (c[1, 0] - c[0, 1]) / s
-        q[1] = (c[0, 2] + c[2, 0]) / s
-        q[2] = (c[1, 2] + c[2, 1]) / s
-        q[3] = 0.25 * s
-    if q[0] < 0.0:
-        q = -q
-    return q / np.sqrt(q[0] ** 2 + q[1] ** 2 + q[2] ** 2 + q[3] ** 2)
-
-
-@njit(cache=True)
-def quat2crv(q: np.ndarray) -> np.ndarray:
-    """CRV (3,) with angle in [0, pi] of a unit quaternion.
-
-    Parameters
-    ----------
-    q : (4,) float64
-        Unit quaternion ``[q0, qv]`` (either sign).
-    """
-    qq = q
-    if qq[0] < 0.0:
-        qq = -q
-    sv = np.sqrt(qq[1] ** 2 + qq[2] ** 2 + qq[3] ** 2)
-    phi = 2.0 * np.arctan2(sv, qq[0])
-    out = np.zeros(3)
-    if sv < 1e-12:
-        # phi ~ 2 sv / q0: first-order small-angle limit
-        out[0] = 2.0 * qq[1]
-        out[1] = 2.0 * qq[2]
-        out[2] = 2.0 * qq[3]
-        return out
-    for i in range(3):
-        out[i] = phi * qq[i + 1] / sv
-    return out
-
-
-@njit(cache=True)
-def rot2crv(c: np.ndarray) -> np.ndarray:
-    """CRV psi (3,), |psi| <= pi, with ``crv2rot(psi) = c`` (c = C_AB; the logarithm of eq 3.4).
-
-    Parameters
-    ----------
-    c : (3, 3) float64
-        Rotation matrix ``C_AB``.
-    """
-    return quat2crv(rot2quat(c))
-
-
-@njit(cache=True)
-def crv_nearest(psi: np.ndarray, ref: np.ndarray) -> np.ndarray:
-    """The CRV equivalent to psi (same rotation, angle shifted by multiples of 2 pi) nearest ref.
-
-    Nodal CRVs of a continuous beam must vary continuously; the logarithm alone may jump by
-    ``2 pi n`` across the angle pi.
-
-    Parameters
-    ----------
-    psi : (3,) float64, rad
-        CRV to shift (candidates ``n (phi + 2 pi k)``, ``k = -2..2``).
-    ref : (3,) float64, rad
-        Reference CRV (e.g. the neighbouring node's).
-    """
-    phi = np.sqrt(psi[0] ** 2 + psi[1] ** 2 + psi[2] ** 2)
-    best = psi.copy()
-    dbest = np.sum((psi - ref) ** 2)
-    if phi < 1e-12:
-        return best
-    n = psi / phi
-    for k in (-2, -1, 1, 2):
-        cand = n * (phi + 2.0 * np.pi * k)
-        d = np.sum((cand - ref) ** 2)
-        if d < dbest:
-            dbest = d
-            best = cand
-    return best
-
-
-@njit(cache=True)
-def quat2rot(q: np.ndarray) -> np.ndarray:
-    """``C_GA`` (3, 3) of a unit quaternion, eq 3.2.
-
-    Parameters
-    ----------
-    q : (4,) float64
-        Unit quaternion ``[q0, qv]`` of the body frame A relative to G.
-    """
-    q0 = q[0]
-    qv = np.empty(3)
-    for i in range(3):
-        qv[i] = q[i + 1]
-    out = 2.0 * q0 * skew(qv)
-    for i in range(3):
-        out[i, i] += 2.0 * q0 * q0 - 1.0
-    for i in range(3):
-        for j in range(3):
-            out[i, j] += 2.0 * qv[i] * qv[j]
-    return out
-
-
-@njit(cache=True)
-def quat_multiply(p: np.ndarray, q: np.ndarray) -> np.ndarray:
-    """Hamilton product ``p (x) q`` of quaternions.
-
-    Parameters
-    ----------
-    p, q : (4,) float64
-        Quaternions ``[q0, qv]``.
-    """
-    out = np.empty(4)
-    out[0] = p[0] * q[0] - p[1] * q[1] - p[2] * q[2] - p[3] * q[3]
-    out[1] = p[0] * q[1] + p[1] * q[0] + p[2] * q[3] - p[3] * q[2]
-    out[2] = p[0] * q[2] - p[1] * q[3] + p[2] * q[0] + p[3] * q[1]
-    out[3] = p[0] * q[3] + p[1] * q[2] - p[2] * q[1] + p[3] * q[0]
-    return out
-
-
-@njit(cache=True)
-def quat_rate(q: np.ndarray, omega: np.ndarray) -> np.ndarray:
-    """Attitude propagation ``chi_dot`` (4,) for body angular velocity omega_A (3,), eq 3.3.
-
-    ``chi_dot = 1/2 chi (x) [0, omega]``, consistent with ``d C_GA/dt = C_GA skew(omega)``.
-
-    Parameters
-    ----------
-    q : (4,) float64
-        Attitude quaternion ``chi`` of ``C_GA``.
-    omega : (3,) float64, rad/s
-        Body angular velocity in A components.
-    """
-    w = np.zeros(4)
-    for i in range(3):
-        w[i + 1] = omega[i]
-    return 0.5 * quat_multiply(q, w)
-
-
-@njit(cache=True)
-def quat_step(q: np.ndarray, omega: np.ndarray, dt: float) -> np.ndarray:
-    """Exact attitude update (4,) for a constant body rate, renormalised.
-
-    Parameters
-    ----------
-    q : (4,) float64
-        Attitude quaternion ``chi`` of ``C_GA`` at the start.
-    omega : (3,) float64, rad/s
-        Constant body angular velocity ``omega_A``.
-    dt : float, s
-        Time step.
-    """
-    w = np.sqrt(omega[0] ** 2 + omega[1] ** 2 + omega[2] ** 2)
-    half = 0.5 * w * dt
-    d = np.zeros(4)
-    d[0] = np.cos(half)
-    if w > 1e-14:
-        s = np.sin(half) / w
-    else:
-        s = 0.5 * dt
-    for i in range(3):
-        d[i + 1] = omega[i] * s
-    out = quat_multiply(q, d)
-    return out / np.sqrt(np.sum(out * out))
 
 
 def rotation_about(axis: np.ndarray | tuple[float, float, float], angle: float) -> np.ndarray:
