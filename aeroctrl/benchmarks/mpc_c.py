@@ -35,6 +35,7 @@ through Python, 2.93 GHz i7): 1.31 ms mean, 2.9 ms max at H = 60.
 
 from __future__ import annotations
 
+import os
 import tempfile
 import time
 from pathlib import Path
@@ -46,14 +47,19 @@ from . import common
 
 HORIZONS = {"full": (10, 20, 40, 60, 80, 100), "quick": (10, 60), "smoke": (10,)}
 """Horizons of a run by size."""
+TAIL_REPLAYS = {"full": 2000, "quick": 1000, "smoke": 5}
+"""Replays of the C step's tail study (at H = 60, or the largest horizon of the size)."""
 PEERS = {"daqp": "daqp", "osqp_codegen": "osqp", "cvxpygen": "cvxpygen",
          "tinympc": "tinympc"}
 """Peer name -> package."""
 UNAVAILABLE = {
-    "tinympc": "not installed: tinympc 0.0.8 (the newest on the package index) requires "
-               "scipy < 1.12 on Python < 3.13, against the scipy 1.17 aeroctrl runs on, so it "
-               "cannot join the bench extra; not timed in this round",
+    "tinympc": "not installed: tinympc 0.0.8 (the newest on the package index; checked with "
+               "pip download tinympc==0.0.8 --no-deps, a source distribution only) declares "
+               "Requires-Dist scipy<1.12.0,>=0.13.2 for python_version < 3.13, and aeroctrl "
+               "runs on Python 3.11 with scipy 1.17 (numpy 2), so it cannot join the bench "
+               "extra without downgrading scipy for the whole environment; not timed",
 }
+"""Peers that cannot run here, and why (recorded in ``peers`` and ``peer_status``)."""
 
 NAME = "mpc_c"
 THESIS = {"mean_ms": 1.31, "max_ms": 2.9, "horizon": 60, "source": "thesis fig 6.16, "
@@ -385,9 +391,89 @@ def _worst_step_us(times: np.ndarray, repeats: int) -> float:
     return float(np.asarray(times).reshape(repeats, -1).min(axis=0).max() * 1e6)
 
 
+GOAL_P99_US = 30.0
+"""The tail goal of the C step at H = 60 (us, ``c_from_c``)."""
+
+
+def tail_study(times: np.ndarray, iterations: np.ndarray, replays: int,
+               load_before: list[float] | None, goal_us: float = GOAL_P99_US,
+               slowest: int = 20) -> dict[str, Any]:
+    """The tail of the C step's times over many replays of one run, and its cause.
+
+    Every replay flies the same measurements from ``init``, so a step's iteration count (its
+    work) is the same in every replay and a step's fastest replay is its time without
+    preemption. A sample far above its own step's fastest replay was preempted (the OS, a
+    loaded machine); a step whose fastest replay is itself slow is slow by its work.
+
+    Parameters
+    ----------
+    times
+        ``(replays * steps,)`` per-step times (s), replay after replay.
+    iterations
+        ``(steps,)`` active-set iterations of each step (both attempts).
+    replays
+        Replays in ``times``.
+    load_before
+        Load averages (1, 5, 15 min) when the replays started.
+    goal_us
+        The p99 goal (us).
+    slowest
+        How many of the slowest samples to list.
+
+    Returns
+    -------
+    dict
+        ``p50/p99/p99_9/max`` of all samples (us); the same of each step's fastest replay
+        (``work_*``); the iteration count's median, p99 and max over the steps; the slowest
+        samples with their step, iteration count and that step's fastest replay; how many
+        samples exceed the goal and how many of those are preempted (more than 5 times their
+        step's fastest replay); how many steps exceed it even at their fastest replay (slow by
+        their work) and their fewest iterations; the median time per iteration of the
+        multi-iteration steps at their fastest; the load averages before and after; whether
+        the goal is met.
+    """
+    its = np.asarray(iterations, int)
+    t = np.asarray(times, float).reshape(replays, its.size) * 1e6
+    best = t.min(axis=0)
+    flat = t.ravel()
+    order = np.argsort(flat)[::-1][:slowest]
+    rows = [{"us": float(flat[i]), "step": int(i % its.size),
+             "iterations": int(its[i % its.size]),
+             "step_fastest_us": float(best[i % its.size])} for i in order]
+    over = flat > goal_us
+    steps_over = np.nonzero(over.reshape(replays, its.size))[1]
+    preempted = flat[over] > 5.0 * best[steps_over]
+    slow_work = best > goal_us
+    multi = its >= 2
+    load_after = common.load_average()
+
+    def pct(a: np.ndarray) -> dict[str, float]:
+        return {"p50": float(np.percentile(a, 50)), "p99": float(np.percentile(a, 99)),
+                "p99_9": float(np.percentile(a, 99.9)), "max": float(a.max())}
+
+    p = pct(flat)
+    return {"replays": replays, "samples": int(flat.size), "unit": "us", **p,
+            **{f"work_{k}": v for k, v in pct(best).items()},
+            "iterations_median": float(np.median(its)),
+            "iterations_p99": float(np.percentile(its, 99)), "iterations_max": int(its.max()),
+            "slowest": rows, "goal_p99_us": goal_us, "goal_met": p["p99"] <= goal_us,
+            "samples_over_goal": int(over.sum()),
+            "over_goal_preempted": int(preempted.sum()),
+            "over_goal_max_iterations": int(its[steps_over].max()) if over.any() else None,
+            "steps_over_goal_at_fastest": int(slow_work.sum()),
+            "steps_over_goal_at_fastest_min_iterations": (
+                int(its[slow_work].min()) if slow_work.any() else None),
+            "work_us_per_iteration_median": (
+                float(np.median(best[multi] / its[multi])) if multi.any() else None),
+            "load_average_before": load_before, "load_average_after": load_after,
+            "cpus": os.cpu_count()}
+
+
 def _one_horizon(mpc: Any, unit: float, metres: float, steps: int, repeats: int,
-                 peers: bool, table: dict[str, str], smoke: bool) -> dict[str, Any]:
-    """Every case and the iteration bound at one horizon."""
+                 peers: bool, table: dict[str, str], smoke: bool,
+                 tail_replays: int = 0) -> dict[str, Any]:
+    """Every case and the iteration bound at one horizon (``tail_replays``: the C step's tail
+    over that many more replays, :func:`tail_study`)."""
     from ..control.codegen import NativeController, compile_shared, export_c
     from ..control.codegen.bound import iteration_study, one_minus_cos
 
@@ -416,6 +502,10 @@ def _one_horizon(mpc: Any, unit: float, metres: float, steps: int, repeats: int,
         for _ in range(repeats - 1):
             t_ctypes = np.concatenate([t_ctypes, _c_loop(ctl, run_)[1]])
         t_c = _c_replay(ctl, run_, repeats)
+        tail = None
+        if tail_replays:
+            load0 = common.load_average()
+            tail = tail_study(_c_replay(ctl, run_, tail_replays), its, tail_replays, load0)
         err = float(np.abs(cmds_c - run_["cmds"]).max())
         bound = iteration_study(ctl, mpc.model, design, held)
         size = _binary_size(lib)
@@ -431,7 +521,8 @@ def _one_horizon(mpc: Any, unit: float, metres: float, steps: int, repeats: int,
         cases.append({"name": "c_from_c", **common.stats(t_c, "us", mean=True), "peer": False,
                       **common_kw, "worst_step_us": _worst_step_us(t_c, repeats),
                       "median_multi_iteration_steps_us": (
-                          float(np.median(t_c[active]) * 1e6) if active.any() else None)})
+                          float(np.median(t_c[active]) * 1e6) if active.any() else None),
+                      **({"tail": tail} if tail else {})})
         cases.append({"name": "c_ctypes", **common.stats(t_ctypes, "us", mean=True),
                       "peer": False, **common_kw,
                       "worst_step_us": _worst_step_us(t_ctypes, repeats)})
@@ -501,8 +592,10 @@ def run(quick: bool = False, peers: bool = True, progress: bool = False,
     cases: list[dict[str, Any]] = []
     bounds, exports = [], {}
     for h in HORIZONS[size]:
+        tail = (TAIL_REPLAYS[size] if h == (60 if 60 in HORIZONS[size] else HORIZONS[size][-1])
+                else 0)
         one = _one_horizon(_design(smoke, h, rom), unit, metres, steps, repeats, peers, table,
-                           smoke)
+                           smoke, tail)
         fast_med = next(c["median"] for c in one["cases"] if c["name"] == "fast")
         for c in one["cases"]:
             c["ratio_to_fast_median"] = c["median"] / fast_med
@@ -525,6 +618,26 @@ def run(quick: bool = False, peers: bool = True, progress: bool = False,
     return result
 
 
+def _tail_lines(result: dict[str, Any]) -> list[str]:
+    """The text of the tail studies of a result."""
+    out = []
+    for c in result["cases"]:
+        t = c.get("tail")
+        if t:
+            out.append(
+                f"c_from_c tail at H = {c['horizon']} ({t['replays']} replays, {t['samples']} "
+                f"steps): p50 {t['p50']:.3g}, p99 {t['p99']:.3g}, p99.9 {t['p99_9']:.3g}, max "
+                f"{t['max']:.4g} us (goal p99 <= {t['goal_p99_us']:g}: "
+                f"{'met' if t['goal_met'] else 'NOT met'}); without preemption (each step's "
+                f"fastest replay) p99 {t['work_p99']:.3g}, max {t['work_max']:.3g} us; "
+                f"iterations p99 {t['iterations_p99']:g}, max {t['iterations_max']}; "
+                f"{t['samples_over_goal']} samples over the goal, {t['over_goal_preempted']} of "
+                f"them preempted, {t['steps_over_goal_at_fastest']} steps over it at their "
+                f"fastest (>= {t['steps_over_goal_at_fastest_min_iterations']} iterations); "
+                f"load {t['load_average_before']} -> {t['load_average_after']}")
+    return out
+
+
 def format_table(result: dict[str, Any]) -> str:
     """The text of a result.
 
@@ -540,7 +653,7 @@ def format_table(result: dict[str, Any]) -> str:
     return "\n".join([
         f"{NAME}: {result['design']}, {result['steps']} steps x {result['repeats']}",
         common.format_cases(result["cases"], ("horizon",)),
-        "iteration bound by horizon:", *lines,
+        "iteration bound by horizon:", *lines, *_tail_lines(result),
         f"thesis: {THESIS['mean_ms']} ms mean, {THESIS['max_ms']} ms max at H = 60",
         common.format_peers(result)])
 

@@ -3,8 +3,10 @@
 The generated pair is compiled with the system C compiler (strict C99, -Werror) and called
 through ctypes along closed loops on a seeded 8-state modal ROM; each loop is driven by the
 Python controller's commands so that both see the same states. Stated tolerances: first move
-within 1e-9 rad in float64 and 1e-4 rad in float32 (about 1e-6 measured); the hard input and
-rate bounds hold to round-off in every case, also when the iteration cap forces the fallback.
+within 1e-9 rad in float64; in float32 1e-4 rad on the one-flap model (about 1e-6 measured) and,
+on a two-flap model, within a per-row tolerance measured on design loops with a 10x margin
+(bound.float32_tolerance) and checked on held-out loops; the hard input and rate bounds hold to
+round-off in every case, also when the iteration cap forces the fallback.
 """
 
 from __future__ import annotations
@@ -13,8 +15,15 @@ import numpy as np
 import pytest
 
 from aeroctrl.control.codegen import NativeController, compile_shared, export_c, find_compiler
+from aeroctrl.control.codegen.bound import (
+    closed_loop,
+    float32_tolerance,
+    on_hard_bound,
+    one_minus_cos,
+)
 from aeroctrl.control.estimation import DisturbanceObserver, KalmanFilter
 from aeroctrl.control.mpc import MPC
+from aeroctrl.lti import DiscreteLTI
 from aeroctrl.sim.synthetic import modal_model
 
 pytestmark = pytest.mark.skipif(find_compiler() is None,
@@ -78,12 +87,42 @@ def test_float64_matches_fast_along_a_closed_loop(model, tmp_path):
     assert rates.max() >= RATE * mpc.model.dt * (1 - 1e-9)  # constraints active in the loop
 
 
-def test_float32_within_its_stated_bound(model, tmp_path):
+def test_float32_within_its_budget_on_the_one_flap_model(model, tmp_path):
     mpc = _mpc(model)
     ctl = _native(mpc, tmp_path, "float")
     err, cmds = _loop(mpc, ctl, model)
-    assert err <= 1e-4
+    assert err <= 1e-4  # the documented budget of this model (about 1e-6 measured)
     _check_bounds(cmds, mpc.model.dt, tol=1e-6)
+
+
+def _two_flap_model():
+    """The modal model with a second command column (another seeded model's input influence,
+    scaled), so that the float32 tolerance has two rows to tell apart."""
+    base, other = modal_model(4, seed=3), modal_model(4, seed=4)
+    b = np.column_stack([base.B[:, 0], 0.7 * other.B[:, 0], base.B[:, 1]])
+    return DiscreteLTI(base.A, b, base.C, np.zeros((base.C.shape[0], 3)), base.dt,
+                       input_names=("u1", "u2", "w"))
+
+
+def test_float32_within_its_per_row_tolerance_on_held_out_loops(tmp_path):
+    # Per command row, the tolerance is 10 x the largest float32-vs-float64 first-move
+    # difference over four design gusts (floor: 4 float32 spacings of the row's largest
+    # command), as bound.float32_tolerance states; three other gusts must stay within it.
+    # The hard bounds hold to 1e-6 rad (the float32 rounding of 5 deg is 1e-8 rad).
+    mdl = _two_flap_model()
+    mpc = MPC(mdl, Q=1.0, R=1.0, H=30, u_max=U_MAX, rate_max=RATE, disturbance_inputs=[2],
+              y_min=-0.5, y_max=0.5)
+    c64, c32 = _native(mpc, tmp_path), _native(mpc, tmp_path, "float")
+    design = [one_minus_cos(200, ln, a, start=2) for ln in (20, 60) for a in (4.0, 8.0)]
+    held = [one_minus_cos(200, ln, a, start=2) for ln, a in ((30, 6.0), (45, 7.0), (90, 5.0))]
+    r = float32_tolerance(c64, c32, mpc.model, design, held)
+    tol = np.array(r["tolerance"])
+    assert tol.shape == (2,)
+    assert r["within"], r
+    assert np.all(np.array(r["held_out_max"]) <= tol)
+    rec = closed_loop(c64, mpc.model, held[0], shadow=c32)
+    _check_bounds(rec.shadow, mpc.model.dt, tol=1e-6)
+    assert np.any(on_hard_bound(c64, rec.commands))  # the constraints are active in the loop
 
 
 @pytest.mark.parametrize("kind", ["prediction_enhancement", "kalman", "observer"])

@@ -24,6 +24,24 @@ active-set method terminates finitely, but its worst case over all states is com
 A state outside what the runs covered may need more iterations than the cap; the step then
 falls back (flagged), within the hard bounds, and the closed loop is no longer the exact one.
 
+What this does and does not give:
+
+* the iteration count: **measured**, not proven. The cap is a measured worst case times a
+  margin; what is proven is that a step which reaches it falls back (flagged) within the hard
+  bounds, and that runs which stay under it are exact. This is the "cap with a certified
+  fallback" form of the bound; no a-priori iteration bound is claimed;
+* the time of a step: the bounded work above is a bound in operations (``2 cap`` iterations of
+  ``O(nv^2 + nc nv)``), not in microseconds. Measured at H = 60 (``mpc_c`` benchmark,
+  ``studies/benchmarks/results/mpc_c_tail.json``): a step costs about 5 us per iteration at its
+  fastest, so the steps with 4 or more iterations exceed 30 us whatever the load, and the p99
+  of a gust run with a saturated stretch is set by the iteration count; preemption on a
+  loaded machine adds the millisecond outliers (p99.9, max);
+* the float32 build: its first move differs from the float64 one by the rounding of the data
+  and of the solve, amplified by the conditioning of the working set; no bound is proven.
+  :func:`float32_tolerance` measures one per command row on design loops (10 x the largest
+  difference, floored at 4 float32 spacings of the row's largest command) and checks it on
+  held-out loops.
+
 Use::
 
     exp = export_c(mpc, tmp)                       # default cap 4 (nv + nc) per attempt
@@ -59,6 +77,9 @@ class LoopRecord:
         ``(steps,)`` the C status and fallback codes.
     active
         ``(steps,)`` constraint rows in the optimal working set.
+    shadow
+        ``(steps, nu)`` commands of a shadow controller stepped with the same measurements
+        (``None``: none flown).
     """
 
     commands: np.ndarray
@@ -66,6 +87,7 @@ class LoopRecord:
     status: np.ndarray
     fallback: np.ndarray
     active: np.ndarray
+    shadow: np.ndarray | None = None
 
 
 def one_minus_cos(steps: int, length: int, amplitude: float, start: int = 0) -> np.ndarray:
@@ -88,7 +110,7 @@ def one_minus_cos(steps: int, length: int, amplitude: float, start: int = 0) -> 
 
 
 def closed_loop(native: Any, model: Any, gust: np.ndarray, x0: np.ndarray | None = None,
-                cap: int | None = None) -> LoopRecord:
+                cap: int | None = None, shadow: Any = None) -> LoopRecord:
     """The exported controller closing the loop on a linear model.
 
     Parameters
@@ -104,10 +126,16 @@ def closed_loop(native: Any, model: Any, gust: np.ndarray, x0: np.ndarray | None
         Initial state (default zero).
     cap
         Iteration cap per attempt (``None``: the exported one).
+    shadow
+        Another compiled export of the same controller (e.g. its float32 build), stepped with
+        the same measurements and previews so that both see the same states; its commands
+        are recorded, not applied.
     """
     s = native.export.sizes
     native.set_max_iterations(0 if cap is None else int(cap))
     native.init()
+    if shadow is not None:
+        shadow.init()
     x = np.zeros(model.n) if x0 is None else np.array(x0, float)
     u_prev = np.zeros(model.m)
     w = np.asarray(gust, float)
@@ -115,12 +143,14 @@ def closed_loop(native: Any, model: Any, gust: np.ndarray, x0: np.ndarray | None
         "state", "prediction_enhancement")
     preview = bool(native.export.extra.get("preview", False))
     pad = np.concatenate([w, np.zeros(h)])
-    cmds, its, st, fb, act = [], [], [], [], []
+    cmds, its, st, fb, act, sh = [], [], [], [], [], []
     for k in range(w.size):
         w_prev = pad[k - 1:k] if k else np.zeros(1)
         meas = x if state_fb else model.C @ x + model.D @ u_prev + model.Dw @ w_prev
         pv = pad[k:k + h, None] if preview else pad[k:k + 1, None]
         u = native.step(meas, pv)
+        if shadow is not None:
+            sh.append(np.array(shadow.step(meas, pv), float))
         cmds.append(u)
         its.append(native.iterations)
         st.append(native.status)
@@ -130,7 +160,7 @@ def closed_loop(native: Any, model: Any, gust: np.ndarray, x0: np.ndarray | None
         u_prev = u
     native.set_max_iterations(0)
     return LoopRecord(np.array(cmds), np.array(its), np.array(st), np.array(fb),
-                      np.array(act))
+                      np.array(act), np.array(sh) if shadow is not None else None)
 
 
 def on_hard_bound(native: Any, commands: np.ndarray, rtol: float = 1e-9) -> np.ndarray:
@@ -155,6 +185,71 @@ def on_hard_bound(native: Any, commands: np.ndarray, rtol: float = 1e-9) -> np.n
         du = np.abs(np.diff(commands, axis=0, prepend=np.zeros((1, commands.shape[1]))))
         on |= np.any(du >= np.array(ex["du_max"]) * (1 - rtol), axis=1)
     return on
+
+
+FLOAT32_MARGIN = 10.0
+"""Margin of the float32 tolerance over the largest difference measured on the design loops."""
+FLOAT32_ULPS = 4.0
+"""Floor of the float32 tolerance: this many float32 spacings of the row's largest command."""
+
+
+def float32_tolerance(native: Any, single: Any, model: Any, design: Sequence[np.ndarray],
+                      held_out: Sequence[np.ndarray], margin: float = FLOAT32_MARGIN,
+                      ulps: float = FLOAT32_ULPS) -> dict[str, Any]:
+    """The float32 build's first-move tolerance per command row, measured and checked.
+
+    Measured, not proven: the float32 export (constants rounded to 9 digits, float32
+    arithmetic, primal tolerance ``1e-3``) is stepped along the float64 export's closed loops
+    (:func:`closed_loop` with ``shadow``); per command row ``i``
+
+        tol_i = max(margin * max_k |u32_i - u64_i| over the design loops,
+                    ulps * spacing_float32(max_k |u64_i|)),
+
+    i.e. the largest difference seen on the design gusts times ``margin`` (default 10), but
+    never below a few float32 spacings of the row's largest command (the rounding of the
+    command itself). The held-out gusts (not used to set it) are then flown and their largest
+    difference per row compared with ``tol``. A difference comes from the float32 rounding
+    of the data and of the solve, amplified by the conditioning of the active working set; a
+    state whose working set is worse conditioned than any the design loops met may exceed it.
+
+    Parameters
+    ----------
+    native
+        The float64 (``precision="double"``) build, which flies the loops.
+    single
+        The float32 (``precision="float"``) build of the same controller.
+    model
+        The plant (the MPC's own model).
+    design, held_out
+        Gust series that set the tolerance, and that check it.
+    margin
+        Factor over the largest design difference.
+    ulps
+        Floor in float32 spacings of the row's largest command.
+
+    Returns
+    -------
+    dict
+        ``tolerance`` (per row, command units), ``design_max`` and ``held_out_max`` (per row),
+        ``held_out_ratio`` (per row, held-out max / tolerance; <= 1 where it holds),
+        ``within`` (every row), ``margin``, ``ulps``, ``command_scale`` (per row, largest
+        |u64| over all loops).
+    """
+    d = [closed_loop(native, model, w, shadow=single) for w in design]
+    h = [closed_loop(native, model, w, shadow=single) for w in held_out]
+
+    def worst(runs: Sequence[LoopRecord]) -> np.ndarray:
+        return np.max([np.abs(r.shadow - r.commands).max(axis=0) for r in runs], axis=0)
+
+    d_max, h_max = worst(d), worst(h)
+    scale = np.max([np.abs(r.commands).max(axis=0) for r in d + h], axis=0)
+    floor = ulps * np.spacing(scale.astype(np.float32)).astype(float)
+    tol = np.maximum(margin * d_max, floor)
+    ratio = h_max / tol
+    return {"tolerance": tol.tolist(), "design_max": d_max.tolist(),
+            "held_out_max": h_max.tolist(), "held_out_ratio": ratio.tolist(),
+            "within": bool(np.all(h_max <= tol)), "margin": margin, "ulps": ulps,
+            "command_scale": scale.tolist()}
 
 
 def _largest_difference(a: Sequence[LoopRecord], b: Sequence[LoopRecord]) -> float:
