@@ -166,7 +166,7 @@ def cycles() -> list[list[str]]:
 def test_the_scanner_sees_function_level_and_relative_imports():
     deps = imports()
     assert "aeroctrl.lti" in deps["aeroctrl.rom.core"]
-    assert "aeroctrl.errors" in deps["aeroctrl.io"]
+    assert "aeroctrl.errors" in deps["aeroctrl.io.files"]
     assert any(d.startswith("aeroctrl.coupling.linear") for d in
     deps["aeroctrl.coupling.interface"])
 
