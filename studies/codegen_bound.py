@@ -10,9 +10,20 @@ deg, state feedback) on the 8-state balanced ROM of ``models/goland_gla.toml``, 
   17.07 m/s choose the cap (twice the worst count), 15-100 m gusts at 1.25 and 1.75 times are
   flown with and without it; what is proven and what is measured is in
   :mod:`aeroctrl.control.codegen.bound`;
+* ``float32`` (per horizon, next to the iteration bound): the float32 build's first-move
+  tolerance per command row, :func:`aeroctrl.control.codegen.bound.float32_tolerance` -- 10
+  times the largest float32-vs-float64 difference over the design gusts (floor: 4 float32
+  spacings of the row's largest command), then checked on the held-out gusts;
 * ``nonlinear``: the critical 20 m gust on the nonlinear plant, 0.3 s, the Python MPC (``fast``)
   and the C controller in the loop (:class:`~aeroctrl.control.codegen.NativeController` as the
   control law); peaks of both and the largest flap difference.
+
+What is proven and what is measured: proven by the generated code's structure -- bounded work
+per step (at most 2 attempts x cap iterations), every command within the hard input and rate
+bounds, and bit-identical commands to the uncapped solver on any run that stays under the cap
+(a capped step is flagged and falls back); measured, not proven -- the iteration count (the
+cap is the design gusts' worst count times 2, checked on held-out gusts) and the float32
+tolerance. No a-priori bound on the iteration count is claimed.
 
 Writes ``studies/results/codegen_bound.json``. Run: ``python studies/codegen_bound.py
 [--quick]`` (``--quick``: M = 6, N = 8, the test suite's coarse models, written to
@@ -31,7 +42,7 @@ from typing import Any
 import numpy as np
 
 from aeroctrl.control.codegen import NativeController, compile_shared, export_c
-from aeroctrl.control.codegen.bound import iteration_study, one_minus_cos
+from aeroctrl.control.codegen.bound import float32_tolerance, iteration_study, one_minus_cos
 from aeroctrl.control.spec import build_controller, load_controller_spec
 from aeroctrl.io import write_json_atomic
 from aeroctrl.workflows import gla
@@ -77,10 +88,14 @@ def run(quick: bool = False) -> dict[str, Any]:
                                    rom.model)
             exp = export_c(mpc, Path(tmp) / f"h{h}", name="gla")
             nat = NativeController(exp, compile_shared(exp))
+            e32 = export_c(mpc, Path(tmp) / f"h{h}_f32", name="gla32", precision="float")
+            nat32 = NativeController(e32, compile_shared(e32))
             rows.append({"horizon": h, "nv": exp.sizes["nv"], "nc": exp.sizes["nc"],
-                         **iteration_study(nat, mpc.model, design, held)})
-            print(f"  H = {h}: worst {rows[-1]['worst_design']}, cap {rows[-1]['cap']}",
-                  flush=True)
+                         **iteration_study(nat, mpc.model, design, held),
+                         "float32": float32_tolerance(nat, nat32, mpc.model, design, held)})
+            print(f"  H = {h}: worst {rows[-1]['worst_design']}, cap {rows[-1]['cap']}, float32 "
+                  f"tolerance {rows[-1]['float32']['tolerance']} (held out "
+                  f"{rows[-1]['float32']['held_out_max']})", flush=True)
         res["iteration_bound"] = rows
         su = gla.setup(case, "nonlinear", 8, full=full, rom=rom,
                        settings=gla.GlaSettings(duration=0.3))
