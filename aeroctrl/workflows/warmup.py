@@ -41,9 +41,11 @@ import numpy as np
 
 KERNEL_MODULES = (
     "aeroctrl.aero.kernels", "aeroctrl.aero.linear_kernels", "aeroctrl.beam.rotations",
+    "aeroctrl.beam.linalg3", "aeroctrl.beam.quaternions",
     "aeroctrl.beam.points", "aeroctrl.beam.elements", "aeroctrl.beam.scatter",
     "aeroctrl.coupling.kernels", "aeroctrl.control.backends.ldl",
-    "aeroctrl.control.backends.fast", "aeroctrl.control.lqr",
+    "aeroctrl.control.backends.fast", "aeroctrl.control.backends.fast_primal",
+    "aeroctrl.control.lqr",
 )
 """The modules that define ``njit`` kernels."""
 

@@ -247,7 +247,7 @@ def test_fast_rate_limited_warm_path_matches_the_reference(seed):
     """Rate-limited random problems (|u| <= u_max, |du| <= rate_max dt; 2-4 modes, H = 10-40,
     a seeded random gust) along a closed loop: every fast plan -- warm-started from the
     shifted working set of box and rate rows, certified in the primal on its trees of rate
-    rows (:func:`~aeroctrl.control.backends.fast._primal_check`) or by the dual iteration --
+    rows (:func:`~aeroctrl.control.backends.fast_primal._primal_check`) or by the dual iteration --
     is the reference QP solution (cvxpy + Clarabel): first move within 1e-6 rad, whole plan
     within 1e-5 rad, objective within 1e-8 relative (measured at most 8e-9 rad, 3e-7 rad and
     1e-10: the interior point's accuracy); and it is the cold solve of the same QP by the dual

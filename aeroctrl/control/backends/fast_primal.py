@@ -1,0 +1,296 @@
+"""The primal check of a structured warm start of the ``fast`` backend.
+
+A shifted working set of *structured* rows only -- simple bounds ``v_i`` and pairs
+``v_i - v_j`` -- that leaves fewer degrees of freedom than it has rows is solved in the primal
+(see :mod:`aeroctrl.control.backends.fast`, "Warm start"): the active rows form a forest on the
+variables whose pinned trees are fixed by propagation along the rate rows, the free trees'
+values take one Cholesky factor of the reduced Hessian, and the multipliers a back
+substitution along each tree; a few primal-dual active-set corrections follow, and the set is
+accepted only with the full KKT certificate.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+from numba import njit
+
+from .fast_layout import (
+    _F_AM,
+    _F_BC,
+    _F_H,
+    _I_BVAR,
+    _I_BVAR2,
+    _I_VPTR,
+    _I_VROWS,
+    _IW_W,
+    _PRIMAL_TRIES,
+    _W_BL,
+    _W_BU,
+    _W_D,
+    _W_HFF,
+    _W_LAM,
+    _W_LST,
+    _W_SC,
+    _W_Z,
+)
+from .ldl import _FM
+
+
+@njit(cache=True, fastmath=_FM)
+def _primal_check(fd, idd, fw, iw, nv, nc, ncand, primal_tol, dual_tol):
+    """Solve from the warm-start working set (``oldW``/``oldS``, ``ncand`` rows) in the primal
+    when every row of it is *structured* -- a simple bound ``c v_i`` or a pair ``c v_i + c'
+    v_j`` (the input bounds and the input-rate bounds ``u_i - u_(i-1)``; the first rate row,
+    about the parameter ``u_prev``, is a simple bound) -- and it leaves fewer degrees of freedom
+    than it has rows.
+
+    The active rows form a graph on the variables: a pair row is an edge, a simple bound a
+    pin. A working set whose graph is a forest with at most one pin per tree is linearly
+    independent, and fixes ``d = v - v_unc`` of a pinned tree completely (propagated from the
+    pin along the edges, breadth first) and of a free tree up to one value (``d_i = s_i r +
+    o_i``): the KKT point is one Cholesky factor of the reduced Hessian ``N' H N`` of the free
+    trees (``O(f^3)``, ``f`` trees; ``N`` the +-1 pattern of the trees), where the dual factor
+    would cost ``O(|W|^3)``. The multipliers ``A_W' S lambda = -H d`` are then a back
+    substitution from the leaves of each tree towards its pin. If a row outside the set is
+    violated it is added, if a multiplier is negative the most negative is dropped, and the
+    set is solved again (a primal-dual active-set step), at most ``_PRIMAL_TRIES`` times. A set
+    is accepted only with the full KKT certificate -- every constraint within ``primal_tol``,
+    every multiplier non-negative -- so the result is the exact solution: it is written as the
+    solution's working set with its multipliers and its size returned (with the candidate
+    count). Otherwise (a general row, a cycle, two pins on a tree, a non-positive pivot) -1,
+    and the dual iteration proceeds from the candidate list as modified here."""
+    hm = fd[idd[_F_H]:idd[_F_H] + nv * nv]
+    am = fd[idd[_F_AM]:idd[_F_AM] + nc * nv]
+    bvar = idd[idd[_I_BVAR]:idd[_I_BVAR] + nc]
+    bvar2 = idd[idd[_I_BVAR2]:idd[_I_BVAR2] + nc]
+    bc1 = fd[idd[_F_BC]:idd[_F_BC] + nc]
+    bc2 = fd[idd[_F_BC] + nc:idd[_F_BC] + 2 * nc]
+    vptr = idd[idd[_I_VPTR]:idd[_I_VPTR] + nv + 1]
+    vrows = idd[idd[_I_VROWS]:]
+    bl = fw[idd[_W_BL]:idd[_W_BL] + nc]
+    bu = fw[idd[_W_BU]:idd[_W_BU] + nc]
+    lam = fw[idd[_W_LAM]:idd[_W_LAM] + nv + 1]
+    bnd = fw[idd[_W_LST]:idd[_W_LST] + nv + 1]
+    hff = fw[idd[_W_HFF]:idd[_W_HFF] + nv * nv]
+    d = fw[idd[_W_D]:idd[_W_D] + nv]
+    sc = fw[idd[_W_SC]:idd[_W_SC] + nv]
+    z = fw[idd[_W_Z]:idd[_W_Z] + nv + 1]
+    wset = iw[_IW_W:_IW_W + nv + 1]
+    sgn = iw[_IW_W + nv + 1:_IW_W + 2 * (nv + 1)]
+    pos = iw[_IW_W + 2 * (nv + 1):_IW_W + 2 * (nv + 1) + nc]  # the dual's inW, free here
+    base = _IW_W + 2 * (nv + 1) + nc
+    oldw = iw[base:base + nv + 1]
+    olds = iw[base + nv + 1:base + 2 * (nv + 1)]
+    base += 2 * (nv + 1)
+    comp = iw[base:base + nv]
+    par = iw[base + nv:base + 2 * nv]
+    order = iw[base + 2 * nv:base + 3 * nv]
+    fst = iw[base + 3 * nv:base + 4 * nv + 1]
+    for _attempt in range(_PRIMAL_TRIES):
+        for k in range(nc):
+            pos[k] = -1
+        nset = 0
+        for t in range(ncand):
+            k = oldw[t]
+            if bvar[k] < 0:
+                return -1, ncand
+            b = bu[k] if olds[t] > 0 else bl[k]
+            if not np.isfinite(b):
+                continue
+            pos[k] = t
+            bnd[t] = b
+            nset += 1
+        for i in range(nv):
+            comp[i] = -1
+        # trees with a pin first, grown from the pin; then the free trees
+        nord = 0
+        ncomp = 0
+        nfree = 0
+        for sweep in range(2):
+            nroot = ncand if sweep == 0 else nv
+            for q in range(nroot):
+                if sweep == 0:
+                    k = oldw[q]
+                    if pos[k] != q or bvar2[k] >= 0:
+                        continue
+                    root = bvar[k]
+                    if comp[root] >= 0:
+                        return -1, ncand  # a second pin on a tree
+                    d[root] = bnd[q] / bc1[k]
+                    sc[root] = 0.0
+                    par[root] = k
+                else:
+                    root = q
+                    if comp[root] >= 0:
+                        continue
+                    fst[nfree] = nord
+                    nfree += 1
+                    d[root] = 0.0
+                    sc[root] = 1.0
+                    par[root] = -1
+                comp[root] = ncomp
+                head = nord
+                order[nord] = root
+                nord += 1
+                while head < nord:
+                    j = order[head]
+                    head += 1
+                    for p in range(vptr[j], vptr[j + 1]):
+                        k = vrows[p]
+                        t = pos[k]
+                        if t < 0 or k == par[j]:
+                            continue
+                        if bvar2[k] < 0:
+                            return -1, ncand  # a second pin on a tree
+                        o = bvar[k]
+                        cj, co = bc2[k], bc1[k]
+                        if o == j:
+                            o = bvar2[k]
+                            cj, co = bc1[k], bc2[k]
+                        if comp[o] >= 0:
+                            return -1, ncand  # a cycle
+                        comp[o] = ncomp
+                        par[o] = k
+                        d[o] = (bnd[t] - cj * d[j]) / co
+                        sc[o] = -cj * sc[j] / co
+                        order[nord] = o
+                        nord += 1
+                ncomp += 1
+        fst[nfree] = nord
+        if nset == 0 or nfree >= nset:
+            return -1, ncand
+        # reduced system (N'HN) r = -N'H d0 of the free trees: rows of H only at free
+        # variables (row views from zero let LLVM vectorise the dots)
+        for a in range(nfree):
+            ra = hff[a * nfree:a * nfree + nfree]
+            for c in range(a + 1):
+                ra[c] = 0.0
+            r = 0.0
+            for p in range(fst[a], fst[a + 1]):
+                i = order[p]
+                si = sc[i]
+                hrow = hm[i * nv:i * nv + nv]
+                s = 0.0
+                for j in range(nv):
+                    s += hrow[j] * d[j]
+                r -= si * s
+                for c in range(a + 1):
+                    s = 0.0
+                    for pp in range(fst[c], fst[c + 1]):
+                        jj = order[pp]
+                        s += hrow[jj] * sc[jj]
+                    ra[c] += si * s
+            z[a] = r
+        for a in range(nfree):  # Cholesky (row-major lower, in place)
+            ra = hff[a * nfree:a * nfree + nfree]
+            for c in range(a + 1):
+                rc = hff[c * nfree:c * nfree + nfree]
+                sval = ra[c]
+                for e in range(c):
+                    sval -= ra[e] * rc[e]
+                if c == a:
+                    if sval <= 0.0:
+                        return -1, ncand
+                    ra[a] = np.sqrt(sval)
+                else:
+                    ra[c] = sval / rc[c]
+        for a in range(nfree):
+            ra = hff[a * nfree:a * nfree + nfree]
+            r = z[a]
+            for e in range(a):
+                r -= ra[e] * z[e]
+            z[a] = r / ra[a]
+        for a in range(nfree - 1, -1, -1):
+            z[a] /= hff[a * nfree + a]
+            za = z[a]
+            ra = hff[a * nfree:a * nfree + nfree]
+            for e in range(a):
+                z[e] -= ra[e] * za
+        for a in range(nfree):
+            za = z[a]
+            for p in range(fst[a], fst[a + 1]):
+                i = order[p]
+                d[i] += sc[i] * za
+        # primal feasibility of every row outside the set (bounds are relative to A v_unc)
+        worst = primal_tol
+        kadd = -1
+        sadd = 0
+        for k in range(nc):
+            if pos[k] >= 0:
+                continue
+            var = bvar[k]
+            if var >= 0:
+                val = bc1[k] * d[var]
+                if bvar2[k] >= 0:
+                    val += bc2[k] * d[bvar2[k]]
+            else:
+                arow = am[k * nv:k * nv + nv]
+                val = 0.0
+                for j in range(nv):
+                    val += arow[j] * d[j]
+            if val - bu[k] > worst:
+                worst = val - bu[k]
+                kadd = k
+                sadd = 1
+            if bl[k] - val > worst:
+                worst = bl[k] - val
+                kadd = k
+                sadd = -1
+        if kadd >= 0:
+            if bvar[kadd] < 0 or ncand >= nv:
+                return -1, ncand
+            oldw[ncand] = kadd
+            olds[ncand] = sadd
+            ncand += 1
+            continue
+        # multipliers: A_W' mu = -H d (mu = S lambda), leaves first (reverse breadth-first
+        # order), the residual of a free tree's root is zero by construction
+        for q in range(nord):
+            i = order[q]
+            if par[i] < 0:
+                z[i] = 0.0  # a free root: its residual is zero, never read
+                continue
+            hrow = hm[i * nv:i * nv + nv]
+            g = 0.0
+            for j in range(nv):
+                g += hrow[j] * d[j]
+            z[i] = -g
+        big = 1.0
+        for q in range(nord - 1, -1, -1):
+            i = order[q]
+            k = par[i]
+            if k < 0:
+                continue
+            if bvar2[k] < 0:
+                mu = z[i] / bc1[k]
+            elif bvar[k] == i:
+                mu = z[i] / bc1[k]
+                z[bvar2[k]] -= bc2[k] * mu
+            else:
+                mu = z[i] / bc2[k]
+                z[bvar[k]] -= bc1[k] * mu
+            t = pos[k]
+            lam[t] = olds[t] * mu
+            if abs(mu) > big:
+                big = abs(mu)
+        tdrop = -1
+        most = -dual_tol * big
+        for t in range(ncand):
+            if pos[oldw[t]] == t and lam[t] < most:
+                most = lam[t]
+                tdrop = t
+        if tdrop >= 0:
+            for t in range(tdrop, ncand - 1):
+                oldw[t] = oldw[t + 1]
+                olds[t] = olds[t + 1]
+            ncand -= 1
+            continue
+        nw = 0
+        for t in range(ncand):
+            if pos[oldw[t]] == t:
+                wset[nw] = oldw[t]
+                sgn[nw] = olds[t]
+                lam[nw] = lam[t]
+                nw += 1
+        return nw, ncand
+    return -1, ncand
