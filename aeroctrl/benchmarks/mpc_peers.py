@@ -21,6 +21,7 @@ package it imports (``package``); :data:`PEER_CLASSES` lists them.
 from __future__ import annotations
 
 import warnings
+from abc import ABC, abstractmethod
 from typing import Any
 
 import numpy as np
@@ -29,7 +30,65 @@ import scipy.sparse as sp
 from .common import failed, not_installed
 
 
-class OSQPPlain:
+class _Peer(ABC):
+    """A peer controller: ``step(x) -> u``, one Python call like ``MPC.step``."""
+
+    name = ""
+    package = ""
+
+    def step(self, x: np.ndarray) -> np.ndarray:
+        """The first move of the QP at state ``x``.
+
+        Parameters
+        ----------
+        x
+            ``(n,)`` the state.
+
+        Returns
+        -------
+        numpy.ndarray
+            ``(1,)`` the move (rad).
+        """
+        return self._move(x)
+
+    @abstractmethod
+    def _move(self, x: np.ndarray) -> np.ndarray:
+        """The move of :meth:`step`."""
+
+
+class _CondensedPeer(_Peer):
+    """A peer on the condensed QP's rows (:func:`_rows`; the parameters of its subclasses)
+    that updates the linear term, and the first rate row's bounds, per step; the first move is
+    limited as aeroctrl's controllers limit theirs."""
+
+    def __init__(self, hess: np.ndarray, gx: np.ndarray, u_max: float,
+                 du: float | None = None) -> None:
+        self.gx = gx
+        self.u_max = u_max
+        self.a, self.lo, self.hi = _rows(hess.shape[0], u_max, du)
+        self.du = du
+        self.u_prev = 0.0
+
+    def reset(self) -> None:
+        """Back to the first step: the previous command is zero (the solver's own warm start
+        is kept, as in the box-only case)."""
+        self.u_prev = 0.0
+
+    @abstractmethod
+    def _solve(self, q: np.ndarray, rate: bool) -> np.ndarray:
+        """Update the solver's linear term ``q`` (and, if ``rate``, the bounds ``lo, hi``),
+        solve, and return the plan's first entry ``(1,)``."""
+
+    def _move(self, x: np.ndarray) -> np.ndarray:
+        if self.du is not None:
+            _rate_bounds(self.lo, self.hi, self.u_max, self.du, self.u_prev)
+        u = _limit(self._solve(self.gx @ x, self.du is not None), self.u_max, self.du,
+                   self.u_prev)
+        self.u_prev = float(u[0])
+        return u
+
+
+class OSQPPlain(_CondensedPeer):
     """OSQP on the condensed QP, default settings.
 
     Parameters
@@ -52,47 +111,21 @@ class OSQPPlain:
                  du: float | None = None) -> None:
         import osqp
 
-        nv = hess.shape[0]
-        self.gx = gx
-        self.u_max = u_max
-        a, self.lo, self.hi = _rows(nv, u_max, du)
-        self.du = du
-        self.u_prev = 0.0
+        super().__init__(hess, gx, u_max, du)
         self.solver = osqp.OSQP()
-        self.solver.setup(sp.triu(sp.csc_matrix(hess), format="csc"), np.zeros(nv),
-                          sp.csc_matrix(a), self.lo, self.hi, verbose=False)
+        self.solver.setup(sp.triu(sp.csc_matrix(hess), format="csc"), np.zeros(hess.shape[0]),
+                          sp.csc_matrix(self.a), self.lo, self.hi, verbose=False)
         self.version = osqp.__version__
 
-    def reset(self) -> None:
-        """Back to the first step: the previous command is zero (the solver's own warm start
-        is kept, as in the box-only case)."""
-        self.u_prev = 0.0
-
-    def step(self, x: np.ndarray) -> np.ndarray:
-        """The first move of the QP at state ``x``.
-
-        Parameters
-        ----------
-        x
-            ``(n,)`` the state.
-
-        Returns
-        -------
-        numpy.ndarray
-            ``(1,)`` the move (rad).
-        """
-        if self.du is None:
-            self.solver.update(q=self.gx @ x)
+    def _solve(self, q: np.ndarray, rate: bool) -> np.ndarray:
+        if rate:
+            self.solver.update(q=q, l=self.lo, u=self.hi)
         else:
-            _rate_bounds(self.lo, self.hi, self.u_max, self.du, self.u_prev)
-            self.solver.update(q=self.gx @ x, l=self.lo, u=self.hi)
-        res = self.solver.solve(raise_error=False)
-        u = _limit(res.x[:1], self.u_max, self.du, self.u_prev)
-        self.u_prev = float(u[0])
-        return u
+            self.solver.update(q=q)
+        return self.solver.solve(raise_error=False).x[:1]
 
 
-class CvxpyOSQP:
+class CvxpyOSQP(_Peer):
     """cvxpy, parametrised in the state, solved by OSQP.
 
     Parameters
@@ -121,25 +154,13 @@ class CvxpyOSQP:
         self.version = cp.__version__
         self._cp = cp
 
-    def step(self, x: np.ndarray) -> np.ndarray:
-        """The first move of the QP at state ``x``.
-
-        Parameters
-        ----------
-        x
-            ``(n,)`` the state.
-
-        Returns
-        -------
-        numpy.ndarray
-            ``(1,)`` the move (rad).
-        """
+    def _move(self, x: np.ndarray) -> np.ndarray:
         self.x0.value = x
         self.problem.solve(solver=self._cp.OSQP, warm_start=True)
         return np.clip(self.u.value[:1], -self.u_max, self.u_max)
 
 
-class DAQPCondensed:
+class DAQPCondensed(_CondensedPeer):
     """DAQP's workspace on the condensed QP (simple bounds), warm-started.
 
     Parameters
@@ -162,50 +183,25 @@ class DAQPCondensed:
                  du: float | None = None) -> None:
         import daqp
 
+        super().__init__(hess, gx, u_max, du)
         nv = hess.shape[0]
-        self.gx = gx
-        self.u_max = u_max
-        a, self.lo, self.hi = _rows(nv, u_max, du)
-        self.du = du
-        self.u_prev = 0.0
         self.model = daqp.Model()
         exit_flag, _ = self.model.setup(np.ascontiguousarray(hess), np.zeros(nv),
-                                        np.ascontiguousarray(a[nv:]), self.hi, self.lo,
+                                        np.ascontiguousarray(self.a[nv:]), self.hi, self.lo,
                                         np.zeros(self.lo.size, dtype=np.int32))
         if exit_flag < 0:
             raise RuntimeError(f"DAQP setup failed ({exit_flag})")
         self.version = _version("daqp")
 
-    def reset(self) -> None:
-        """Back to the first step: the previous command is zero (the solver's own warm start
-        is kept, as in the box-only case)."""
-        self.u_prev = 0.0
-
-    def step(self, x: np.ndarray) -> np.ndarray:
-        """The first move of the QP at state ``x``.
-
-        Parameters
-        ----------
-        x
-            ``(n,)`` the state.
-
-        Returns
-        -------
-        numpy.ndarray
-            ``(1,)`` the move (rad).
-        """
-        if self.du is None:
-            self.model.update(f=self.gx @ x)
+    def _solve(self, q: np.ndarray, rate: bool) -> np.ndarray:
+        if rate:
+            self.model.update(f=q, bupper=self.hi, blower=self.lo)
         else:
-            _rate_bounds(self.lo, self.hi, self.u_max, self.du, self.u_prev)
-            self.model.update(f=self.gx @ x, bupper=self.hi, blower=self.lo)
-        sol, _, _, _ = self.model.solve()
-        u = _limit(sol[:1], self.u_max, self.du, self.u_prev)
-        self.u_prev = float(u[0])
-        return u
+            self.model.update(f=q)
+        return self.model.solve()[0][:1]
 
 
-class DoMPC:
+class DoMPC(_Peer):
     """do-mpc on the same discrete-time model, costs and bounds (IPOPT).
 
     Parameters
@@ -259,19 +255,7 @@ class DoMPC:
         self.controller = ctl
         self.version = do_mpc.__version__
 
-    def step(self, x: np.ndarray) -> np.ndarray:
-        """The first move of the QP at state ``x``.
-
-        Parameters
-        ----------
-        x
-            ``(n,)`` the state.
-
-        Returns
-        -------
-        numpy.ndarray
-            ``(1,)`` the move (rad).
-        """
+    def _move(self, x: np.ndarray) -> np.ndarray:
         return np.asarray(self.controller.make_step(x.reshape(-1, 1))).ravel()
 
 
