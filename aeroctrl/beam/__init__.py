@@ -5,8 +5,10 @@ Modules: :mod:`~aeroctrl.beam.rotations` (CRV, T, A1 and their derivatives),
 :mod:`~aeroctrl.beam.linalg3` (3x3 helpers), :mod:`~aeroctrl.beam.points`
 (point kernels and the derivation of residuals and tangents), :mod:`~aeroctrl.beam.elements`
 (Numba element and nodal loops), :mod:`~aeroctrl.beam.scatter` (global assembly kernels),
-:mod:`~aeroctrl.beam.model` (model, state, loads), :mod:`~aeroctrl.beam.assembly` (global residual
-and tangents), :mod:`~aeroctrl.beam.static` (Newton-Raphson with load stepping),
+:mod:`~aeroctrl.beam.data` (model, state, loads),
+:mod:`~aeroctrl.beam.model` (building the model; the data types re-exported),
+:mod:`~aeroctrl.beam.assembly` (global residual and tangents),
+:mod:`~aeroctrl.beam.static` (Newton-Raphson with load stepping),
 :mod:`~aeroctrl.beam.dynamic` (Newmark-beta with Newton sub-iterations),
 :mod:`~aeroctrl.beam.linear` (M, C, K, modes, state-space and modal forms),
 :mod:`~aeroctrl.beam.strains` (strain and load outputs), :mod:`~aeroctrl.beam.rigid` (momenta,
