@@ -37,7 +37,8 @@ What this does and does not give:
   of a gust run with a saturated stretch is set by the iteration count; preemption on a
   loaded machine adds the millisecond outliers (p99.9, max);
 * the float32 build: its first move differs from the float64 one by the rounding of the data
-  and of the solve, amplified by the conditioning of the working set; no bound is proven.
+  and of the solve, amplified by the conditioning of the working set, and by its looser primal
+  tolerance (``1e-3``); no bound is proven.
   :func:`float32_tolerance` measures one per command row on design loops (10 x the largest
   difference, floored at 4 float32 spacings of the row's largest command) and checks it on
   held-out loops.
@@ -209,8 +210,10 @@ def float32_tolerance(native: Any, single: Any, model: Any, design: Sequence[np.
     never below a few float32 spacings of the row's largest command (the rounding of the
     command itself). The held-out gusts (not used to set it) are then flown and their largest
     difference per row compared with ``tol``. A difference comes from the float32 rounding
-    of the data and of the solve, amplified by the conditioning of the active working set; a
-    state whose working set is worse conditioned than any the design loops met may exceed it.
+    of the data and of the solve, amplified by the conditioning of the active working set, and
+    from the float32 build's looser primal tolerance (a plan accepted up to ``1e-3`` off an
+    output bound moves the first move with it); a state whose working set is worse
+    conditioned, or closer to degenerate, than any the design loops met may exceed it.
 
     Parameters
     ----------
