@@ -140,22 +140,31 @@ def flap_hinge(lattice: Lattice, sections: Mapping[str, SurfaceSections], surfac
     surface
         Name of the surface carrying the control surface.
     control
-        The control surface: hinge chord fraction and spanwise extent in ``|eta|`` (both
-        sides of a mirrored surface).
+        The control surface: hinge chord fraction and spanwise extent in ``|eta|`` on the
+        sides its ``ganging`` names (both sides of a mirrored surface unless ``starboard`` or
+        ``port``).
 
     Returns
     -------
     FlapHinge
-        Vertices aft of the hinge in the flap's columns, their hinge points and axes.
+        Vertices aft of the hinge in the flap's columns, their hinge points and axes (an
+        antisymmetric surface's port axes point to port: a positive input moves the starboard
+        trailing edge down and the port one up; its root column, shared by the two sides, does
+        not rotate).
     """
     grid = lattice.surface(surface)
     sec = sections[surface]
     aft = np.nonzero(sec.chord_fraction > control.hinge + 1e-12)[0]
     eta = np.abs(sec.eta)
-    cols = np.nonzero((eta >= control.span_start - 1e-12) & (eta <= control.span_end + 1e-12))[0]
+    inside = (eta >= control.span_start - 1e-12) & (eta <= control.span_end + 1e-12)
+    sign = np.where(sec.eta > 1e-12, control.side_sign(1),
+                    np.where(sec.eta < -1e-12, control.side_sign(-1),
+                             1.0 if control.ganging != "antisymmetric" else 0.0))
+    cols = np.nonzero(inside & (sign != 0.0))[0]
     hinge = sec.point(np.arange(sec.eta.size), control.hinge)
     tangent = np.gradient(hinge, axis=0) if hinge.shape[0] > 1 else np.array([[0.0, 1.0, 0.0]])
     tangent /= np.linalg.norm(tangent, axis=1)[:, None]
+    tangent *= sign[:, None]
     ii, jj = np.meshgrid(aft, cols, indexing="ij")
     return FlapHinge(np.asarray(grid.vertex(ii.ravel(), jj.ravel())), hinge[jj.ravel()],
                      tangent[jj.ravel()])

@@ -35,9 +35,11 @@ from .sections import (
     Flight,
     GustSpec,
     SurfaceSpec,
+    TrimSpec,
     _derive_aero,
     _parse_surface,
     _strips,
+    parse_trim,
 )
 
 TOP_FIELDS: dict[str, Field] = {
@@ -48,6 +50,7 @@ TOP_FIELDS: dict[str, Field] = {
     "surfaces": Field("tables", [], "lifting surfaces [[surfaces]]"),
     "gust": Field("table", None, "atmospheric gust [gust]"),
     "beam": Field("table", None, "structural model [beam] (see the beam documentation)"),
+    "trim": Field("table", None, "level-flight trim of a free-flying case [trim]"),
 }
 
 
@@ -78,6 +81,8 @@ class Case:
         File the case was read from, or ``"<dict>"``.
     raw
         The input after overrides, used for hashing artifacts.
+    trim
+        The ``[trim]`` settings (defaults when absent; used by free-flying cases).
     """
 
     name: str
@@ -89,6 +94,7 @@ class Case:
     beam: BeamSpec | None
     source: str
     raw: Mapping[str, Any] = field(repr=False, compare=False)
+    trim: TrimSpec = field(default_factory=TrimSpec)
 
     @property
     def scaling(self) -> Scaling:
@@ -292,7 +298,7 @@ def load_case(
         if top["beam"] is None:
             raise CaseError(f"{source}: a case needs [[surfaces]] (aerodynamics), [beam] "
                             "(structure) or both; found neither")
-        for key in ("flight", "aero", "gust"):
+        for key in ("flight", "aero", "gust", "trim"):
             check(top[key] is None, source, key, "[...]",
                   "only allowed together with [[surfaces]]")
         return Case(top["name"], top["description"], None, None, (), None,
@@ -330,6 +336,7 @@ def load_case(
         beam=None if top["beam"] is None else parse_beam(top["beam"], source, surfaces),
         source=source,
         raw=raw,
+        trim=parse_trim(top["trim"], surfaces, source),
     )
 
 

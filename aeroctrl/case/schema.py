@@ -27,8 +27,9 @@ class Field:
     Parameters
     ----------
     kind
-        One of ``"float"``, ``"int"``, ``"bool"``, ``"str"``, ``"floats"`` (a number or a list of
-        numbers, returned as a tuple of floats), ``"vector3"`` (three numbers), ``"table"`` (a
+        One of ``"float"``, ``"int"``, ``"bool"``, ``"str"``, ``"strs"`` (a string or a list
+        of strings, returned as a tuple), ``"floats"`` (a number or a list of numbers,
+        returned as a tuple of floats), ``"vector3"`` (three numbers), ``"table"`` (a
         sub-table, returned unchanged for the caller to parse) or ``"tables"`` (a list of tables).
     default
         Value used when the key is absent; :data:`REQUIRED` makes the key mandatory.
@@ -152,6 +153,12 @@ def convert(value: Any, f: Field, key: str, source: str) -> Any:
                 f"{source}: {key} = {_fmt(value)}: allowed values are {', '.join(f.choices)}"
             )
         return value
+    if f.kind == "strs":
+        items = list(value) if isinstance(value, list | tuple) else [value]
+        if not all(isinstance(v, str) for v in items):
+            raise CaseError(f"{source}: {key} = {_fmt(value)}: must be a string or a list of "
+                            "strings")
+        return tuple(items)
     if f.kind in ("floats", "vector3"):
         items = list(value) if isinstance(value, list | tuple) else [value]
         lengths = (3,) if f.kind == "vector3" else f.length

@@ -85,12 +85,37 @@ SURFACE_FIELDS: dict[str, Field] = {
 }
 
 
+GANGING = ("symmetric", "antisymmetric", "starboard", "port")
+"""Allowed ``ganging`` of a control surface (a surface without mirror has its starboard side
+only: ``symmetric`` or ``starboard``)."""
+
+_SIDES = {"symmetric": (1, -1), "antisymmetric": (1, -1), "starboard": (1,), "port": (-1,)}
+
+
 CONTROL_SURFACE_FIELDS: dict[str, Field] = {
     "name": Field("str", doc="control surface name (the input's name)"),
     "hinge": Field("float", doc="hinge line, fraction of chord from the leading edge",
                    low=0.0, high=1.0),
     "span_start": Field("float", doc="inboard edge, fraction of span", low=0.0, high=1.0),
     "span_end": Field("float", doc="outboard edge, fraction of span", low=0.0, high=1.0),
+    "ganging": Field("str", "symmetric", "how the sides of a mirrored surface share the one "
+                     "input: both trailing edges down (symmetric, an elevator), starboard down "
+                     "and port up (antisymmetric, an aileron), or one side only",
+                     choices=GANGING),
+}
+
+
+TRIM_FIELDS: dict[str, Field] = {
+    "elevator": Field("strs", None, "control surfaces deflected together as the elevator of "
+                      "the level-flight trim (names; symmetric ganging); default: every "
+                      "symmetric control surface"),
+    "thrust": Field("bool", True, "solve for a thrust (positive forward, along -x_A) at the "
+                    "A origin that balances the drag (false: drag ignored; only the vertical "
+                    "force and the pitching moment are balanced)"),
+    "tolerance": Field("float", 1e-8, "trim convergence: resultant force over the weight and "
+                       "moment over weight x reference chord", positive=True, high=1e-2),
+    "max_iterations": Field("int", 20, "Newton iterations of the trim", positive=True,
+                            high=1000),
 }
 
 
@@ -143,12 +168,26 @@ class AeroSettings:
 
 @dataclass(frozen=True)
 class ControlSurface:
-    """A trailing-edge control surface; deflection positive trailing edge down."""
+    """A trailing-edge control surface; deflection positive trailing edge down (on the
+    starboard side for ``ganging = "antisymmetric"``, whose port side deflects the other way)."""
 
     name: str
     hinge: float
     span_start: float
     span_end: float
+    ganging: str = "symmetric"
+
+    @property
+    def sides(self) -> tuple[int, ...]:
+        """Sides the surface deflects: ``+1`` starboard (eta > 0), ``-1`` port (eta < 0)."""
+        return _SIDES[self.ganging]
+
+    def side_sign(self, side: int) -> float:
+        """Deflection per unit input on a side (``+1`` starboard, ``-1`` port): 1, -1 (the
+        port side of an antisymmetric surface) or 0 (a side it does not cover)."""
+        if side not in self.sides:
+            return 0.0
+        return -1.0 if (self.ganging == "antisymmetric" and side < 0) else 1.0
 
 
 @dataclass(frozen=True)
@@ -200,6 +239,42 @@ class SurfaceSpec:
 
 
 @dataclass(frozen=True)
+class TrimSpec:
+    """Level-flight trim settings of a free-flying case; see :data:`TRIM_FIELDS`."""
+
+    elevator: tuple[str, ...] | None = None
+    thrust: bool = True
+    tolerance: float = 1e-8
+    max_iterations: int = 20
+
+
+def parse_trim(table: Mapping[str, Any] | None, surfaces: Sequence[SurfaceSpec],
+               source: str) -> TrimSpec:
+    """Validate a ``[trim]`` table (``None``: the defaults).
+
+    Parameters
+    ----------
+    table
+        The table as read, or ``None``.
+    surfaces
+        The validated surfaces (the elevator names must be symmetric control surfaces).
+    source
+        Case file name for messages.
+    """
+    t = parse_table({} if table is None else table, TRIM_FIELDS, "trim", source)
+    if t["elevator"] is not None:
+        sym = [c.name for s in surfaces for c in s.control_surfaces if c.ganging == "symmetric"]
+        names = list(t["elevator"])
+        check(len(names) > 0, source, "trim.elevator", names, "name at least one control "
+              "surface")
+        for n in names:
+            check(n in sym, source, "trim.elevator", n, "allowed values are the symmetric "
+                  f"control surfaces: {', '.join(sym) if sym else '(none)'}")
+        t["elevator"] = tuple(names)
+    return TrimSpec(**t)
+
+
+@dataclass(frozen=True)
 class GustSpec:
     """A vertical atmospheric gust convected with the free stream."""
 
@@ -241,9 +316,13 @@ def _parse_surface(
               "must lie strictly between 0 (leading edge) and 1 (trailing edge)")
         check(c["span_start"] < c["span_end"], source, f"{cw}.span_end", c["span_end"],
               f"must exceed span_start = {c['span_start']}")
+        check(s["mirror"] or c["ganging"] in ("symmetric", "starboard"), source,
+              f"{cw}.ganging", c["ganging"], f"{where} is not mirrored (one starboard side): "
+              "allowed values are symmetric, starboard")
         controls.append(ControlSurface(**c))
     for a, b in ((a, b) for a in controls for b in controls if a is not b):
-        if a.span_start < b.span_end and b.span_start < a.span_end:
+        if (a.span_start < b.span_end and b.span_start < a.span_end
+                and set(a.sides) & set(b.sides)):
             raise CaseError(f"{source}: {where}.control_surfaces: {a.name!r} and {b.name!r} "
                             "overlap in span; control surfaces of a surface must not overlap")
     cnames = [c.name for c in controls]

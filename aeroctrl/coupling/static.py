@@ -63,7 +63,8 @@ class StaticSolution:
     circulation
         (K,) ring circulation of the steady solution (m^2/s).
     loads
-        Beam loads at the equilibrium: aerodynamic follower loads plus the case's tip loads.
+        Beam loads at the equilibrium: aerodynamic follower loads plus the case's tip loads
+        (and any ``extra_loads``).
     flaps
         (nf,) flap deflections of the equilibrium (rad).
     gravity
@@ -128,8 +129,17 @@ def solve_static_aeroelastic(
     relaxation: float = 1.0,
     progress: bool = False,
     threads: int | None = 1,
+    attitude: Sequence[float] | np.ndarray | None = None,
+    extra_loads: Loads | None = None,
+    initial: BeamState | None = None,
+    hold_body: bool = False,
 ) -> StaticSolution:
     """Static aeroelastic equilibrium of a clamped structure (fig 4.2).
+
+    A free-flying structure has no static equilibrium unless trimmed
+    (:func:`aeroctrl.coupling.trim.solve_trim`); ``hold_body=True`` solves its flexible
+    equilibrium with the A frame held at ``attitude`` (the body node fixed in A, its reaction
+    being the resultant that a trim drives to zero).
 
     Parameters
     ----------
@@ -152,6 +162,17 @@ def solve_static_aeroelastic(
     threads
         Numba and BLAS threads inside the solve (see :mod:`aeroctrl.coupling.threads`);
         ``None`` leaves them as they are.
+    attitude
+        (4,) quaternion of ``C_GA`` (the A frame's attitude, which sets the incidence and the
+        direction of gravity); default the system's (``flight.alpha_deg``).
+    extra_loads
+        Further beam loads (e.g. a thrust on the body node), stepped with the others; default
+        none.
+    initial
+        Starting configuration (its deformation; attitude from ``attitude``); default
+        undeformed.  With ``load_steps=1`` a warm start from a nearby equilibrium.
+    hold_body
+        Required for a free-flying structure (see above); ignored for a clamped one.
 
     Returns
     -------
@@ -165,16 +186,19 @@ def solve_static_aeroelastic(
     """
     with limited_threads(threads):
         return _solve(system, load_steps, tolerance, max_iterations, gravity, flaps, relaxation,
-                      progress)
+                      progress, attitude, extra_loads, initial, hold_body)
 
 
 def _solve(system: Aeroelastic, load_steps: int | None, tolerance: float | None,
            max_iterations: int, gravity: bool | None, flaps: Sequence[float] | np.ndarray | None,
-           relaxation: float, progress: bool) -> StaticSolution:
+           relaxation: float, progress: bool, attitude: Sequence[float] | np.ndarray | None,
+           extra_loads: Loads | None, initial: BeamState | None,
+           hold_body: bool) -> StaticSolution:
     model0 = system.model
-    if model0.free_flying:
+    if model0.free_flying and not hold_body:
         raise ValueError("solve_static_aeroelastic: a free-flying structure has no static "
-                         "equilibrium without trim; use a clamped beam")
+                         "equilibrium without trim; use aeroctrl.coupling.trim.solve_trim, or "
+                         "hold_body=True for the flexible equilibrium with the A frame held")
     if not 0.0 < relaxation <= 1.0:
         raise ValueError(f"relaxation = {relaxation}: must lie in (0, 1]")
     iface = system.interface
@@ -185,7 +209,10 @@ def _solve(system: Aeroelastic, load_steps: int | None, tolerance: float | None,
     b = np.zeros(iface.n_flaps) if flaps is None else np.asarray(flaps, float)
     uv, far = _static_uvlm(system)
     chord = system.case.aero.reference_chord
-    state = system.undeformed()
+    state = system.undeformed() if initial is None else initial
+    if attitude is not None:
+        state = state.replace(quaternion=np.asarray(attitude, float).reshape(4))
+    extra = Loads.zeros(model0.n_nodes) if extra_loads is None else extra_loads
     zeta, _ = iface.lattice_kinematics(state, b)
     aero = uv.steady(zeta, far_field_chords=far, chord=chord)
     f = aero.loads.vertex_forces
@@ -202,7 +229,7 @@ def _solve(system: Aeroelastic, load_steps: int | None, tolerance: float | None,
     for step in steps:
         lam = step / n_steps
         model = replace(model0, gravity=lam * g_full)
-        tip = model0.loads.scaled(lam)
+        tip = model0.loads.scaled(lam) + extra.scaled(lam)
         f_used = f
         step_hist: list[float] = []
         eta = _dofs(model, state)
@@ -242,7 +269,7 @@ def _solve(system: Aeroelastic, load_steps: int | None, tolerance: float | None,
                 f"factor {lam:.4g}) after {it} iterations: eq 4.16 measure {step_hist[-1]:.3e} "
                 f">= tolerance {tol:.1e} (history: {hist}); try more load steps, relaxation "
                 "< 1, or check for static divergence", step_hist)
-    loads = iface.nodal_loads(state, f, b) + model0.loads
+    loads = iface.nodal_loads(state, f, b) + model0.loads + extra
     return StaticSolution(beam=state, zeta=zeta, forces=f, circulation=aero.gamma, loads=loads,
                           flaps=b, gravity=use_g, iterations=tuple(iterations),
                           history=tuple(history))
