@@ -261,7 +261,8 @@ def newmark_parameters(alpha: float) -> tuple[float, float]:
 
 def state_space(model: BeamModel, dt: float, state: BeamState | None = None,
                 loads: Loads | None = None, *, alpha: float = 0.0,
-                gravity: bool = True) -> BeamStateSpace:
+                gravity: bool = True, extra_stiffness: np.ndarray | None = None
+                ) -> BeamStateSpace:
     """Discrete-time physical state-space model of eq 3.38.
 
     The Newmark rules of eq 3.34 (``theta1, theta2`` of eq 3.27 with algorithmic damping
@@ -290,9 +291,20 @@ def state_space(model: BeamModel, dt: float, state: BeamState | None = None,
         Sample time (s).
     alpha
         Newmark algorithmic damping (>= 0).
+    extra_stiffness
+        ``(n_total, n_dof)``, or ``(n_total, n_dof + 3)`` for a free-flying model (the last
+        three columns added to ``K_attitude``): stiffness of loads that ``loads`` does not hold,
+        added to ``K`` (e.g. minus the derivative of aerodynamic generalised forces at fixed
+        vertex forces); default none.
     """
     lin = linearise(model, state, loads, gravity=gravity)
     nd = lin.n_dof
+    if extra_stiffness is not None:
+        extra = np.asarray(extra_stiffness, float)
+        k_new = lin.K.copy()
+        k_new[:, :nd] += extra[:, :nd]
+        katt = lin.K_attitude + extra[:, nd:] if extra.shape[1] > nd else lin.K_attitude
+        lin = LinearBeam(lin.M, lin.C, k_new, katt, lin.G, nd, lin.free_flying)
     nv = lin.M.shape[0]
     nat = 3 if lin.free_flying else 0
     nx = nd + nv + nat

@@ -13,14 +13,23 @@ surface, ``[beta, beta']``) and the gust lag states (eq 5.6) -- and
 * :meth:`LinearAeroelastic.physical` -- route (b), :func:`~aeroctrl.coupling.linear.coupled.
   physical_model`, about the undeformed or the static aeroelastic equilibrium.
 
-A free-flying case (``beam.boundary = "free_flying"``) is linearised about undeformed,
-unloaded flight without gravity (zero incidence, the A frame at rest in G and the air moving at
-``V``).  Route (b): the beam state is eq 3.38's ``[eta; eta_dot; v_A; omega_A; Theta]``, the
-body motion moves the lattice and the aerodynamic loads reach the rigid-body rows; the extra
-outputs are :data:`~aeroctrl.coupling.linear.coupled.RIGID_BODY_OUTPUTS`.  Route (a): the
-basis keeps the six rigid-body modes first (modes over ``[eta; int v_A; int omega_A]``, zero
-frequency), their rates moving the lattice through ``zetadot_rate``.  Not yet: a trimmed
-reference (gravity, incidence), rigid-body and load-factor outputs of route (a).
+A free-flying case (``beam.boundary = "free_flying"``) is linearised about its level-flight
+trim when the case has gravity (``reference = "trim"``, the default then:
+:func:`~aeroctrl.coupling.trim.solve_trim`, the A frame at rest in G pitched by the trim's
+alpha, the air moving at ``V``, the elevator deflected, the structure deformed and loaded), or
+about undeformed, unloaded flight without gravity (``reference = "undeformed"``, the default
+without gravity; zero incidence).  Route (b): the beam state is eq 3.38's ``[eta; eta_dot;
+v_A; omega_A; Theta]``, the body motion moves the lattice and the aerodynamic loads reach the
+rigid-body rows; the extra outputs are
+:data:`~aeroctrl.coupling.linear.coupled.RIGID_BODY_OUTPUTS` (``pitch_rate``, ``attitude_y``:
+the pitch attitude) and, about a trim, ``load_factor_z`` (the change of ``n_z``).  About a trim
+the beam carries gravity's stiffness (on ``eta`` and on the attitude ``Theta``, the rotation
+of ``g_A`` with A: :func:`aeroctrl.beam.linear.linearise`) and the load stiffness of the trim's
+aerodynamic forces at fixed forces (``force_eta``, ``force_attitude`` of the linearised
+interface, rigid-body rows included); the thrust is a constant body-fixed force at the A
+origin (no stiffness).  Route (a): the basis keeps the six rigid-body modes first (modes over
+``[eta; int v_A; int omega_A]``, zero frequency), their rates moving the lattice through
+``zetadot_rate``; unloaded references only.
 
 Both coupled models are :class:`~aeroctrl.lti.DiscreteLTI` with inputs ``[flaps...; gust w/V]``
 (rad, trailing edge down; gust velocity over the free-stream speed at the leading edge) and
@@ -38,7 +47,8 @@ builds each model of a case once is :mod:`aeroctrl.workflows.models`.
 
 from __future__ import annotations
 
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, replace
+from typing import TYPE_CHECKING
 
 import numpy as np
 import scipy.sparse as sp
@@ -57,7 +67,10 @@ from .interface import LinearInterface
 from .modal_aero import ModalAerodynamics, ModalBasis, modal_aerodynamics
 from .planar import StructuralMap
 
-REFERENCES = ("undeformed", "static")
+if TYPE_CHECKING:  # pragma: no cover
+    from ..trim import TrimResult
+
+REFERENCES = ("undeformed", "static", "trim")
 
 
 @dataclass(frozen=True)
@@ -71,8 +84,11 @@ class LinearSettings:
         modes; a free-flying case adds its six rigid-body modes in front).
     reference
         ``"undeformed"`` (the beam at rest, unloaded: the flutter and gust studies of the
-        thesis at zero incidence) or ``"static"`` (the static aeroelastic equilibrium of the
-        case, :func:`~aeroctrl.coupling.static.solve_static_aeroelastic`; route (b) only).
+        thesis at zero incidence), ``"static"`` (the static aeroelastic equilibrium of a clamped
+        case, :func:`~aeroctrl.coupling.static.solve_static_aeroelastic`; route (b) only) or
+        ``"trim"`` (the level-flight trim of a free-flying case with gravity,
+        :func:`~aeroctrl.coupling.trim.solve_trim`; route (b) only).  Default ``None``: ``"trim"``
+        for a free-flying case with ``flight.gravity = true``, otherwise ``"undeformed"``.
     gust
         Include the gust lag states and the gust input.
     flap_rate
@@ -82,13 +98,13 @@ class LinearSettings:
     """
 
     n_modes: int = 4
-    reference: str = "undeformed"
+    reference: str | None = None
     gust: bool = True
     flap_rate: str = "difference"
     scheme: str = "zoh"
 
     def __post_init__(self) -> None:
-        if self.reference not in REFERENCES:
+        if self.reference is not None and self.reference not in REFERENCES:
             raise CaseError(f"reference = {self.reference!r}: allowed values are "
                             f"{', '.join(REFERENCES)}")
         if int(self.n_modes) < 1:
@@ -123,6 +139,8 @@ class LinearAeroelastic:
         Gust lag states, or ``None``.
     loaded
         Whether the reference carries aerodynamic load.
+    trim
+        The :class:`~aeroctrl.coupling.trim.TrimResult` of a trimmed reference, else ``None``.
     """
 
     system: Aeroelastic
@@ -134,6 +152,7 @@ class LinearAeroelastic:
     flaps: tuple[InputMap, ...]
     gust: GustLag | None
     loaded: bool
+    trim: TrimResult | None = None
     _cache: dict = field(default_factory=dict, repr=False, compare=False)
 
     @property
@@ -191,13 +210,17 @@ class LinearAeroelastic:
         """The :class:`~aeroctrl.coupling.linear.coupled.PhysicalInterface` of route (b) (with
         the rigid-body and attitude maps when free-flying)."""
         li = self.interface
-        stiff = sp.csr_matrix(li.nodal_dead_eta) if self.loaded else None
         if not self.system.model.free_flying:
+            stiff = sp.csr_matrix(li.nodal_dead_eta) if self.loaded else None
             return PhysicalInterface(li.zeta_eta, li.nodal_dead, None, stiff)
         nd = li.n_dof
+        # a loaded free-flying reference: the generalised load stiffness, rigid rows included
+        force = (np.hstack([np.asarray(li.force_eta), np.asarray(li.force_attitude)])
+                 if self.loaded else None)
         return PhysicalInterface(li.zeta_eta, li.nodal_dead, sp.csr_matrix(li.zetadot_eta),
-                                 stiff, rigid_rate=sp.csr_matrix(li.zetadot_rate[:, nd:]),
-                                 attitude=li.zeta_attitude, attitude_rate=li.zetadot_attitude)
+                                 None, rigid_rate=sp.csr_matrix(li.zetadot_rate[:, nd:]),
+                                 attitude=li.zeta_attitude, attitude_rate=li.zetadot_attitude,
+                                 force_stiffness=force)
 
     def physical(self, velocity: float | None = None, density: float | None = None,
                  newmark_damping: float | None = None, sparse: bool = True) -> DiscreteLTI:
@@ -226,7 +249,8 @@ class LinearAeroelastic:
         return physical_model(self.lm, self.system.model, self.physical_interface(),
                               self.basis, velocity, density, self.state, self.flaps, self.gust,
                               self.settings.flap_rate, newmark_damping, sparse,
-                              gravity=_has_gravity(self.system.model))
+                              gravity=_has_gravity(self.system.model),
+                              weight=None if self.trim is None else self.trim.weight)
 
 
 def build_linear(case: Case, settings: LinearSettings | None = None,
@@ -242,6 +266,8 @@ def build_linear(case: Case, settings: LinearSettings | None = None,
     progress
         Progress output of the static solver (``reference = "static"``).
 
+    The reference actually used is ``result.settings.reference`` (the default resolved).
+
     Raises
     ------
     CaseError
@@ -250,15 +276,32 @@ def build_linear(case: Case, settings: LinearSettings | None = None,
     s = LinearSettings() if settings is None else settings
     system = build_aeroelastic(case)
     model = system.model
-    if model.free_flying and (s.reference != "undeformed" or _has_gravity(model)):
-        raise CaseError(f"{case.source}: beam.boundary = free_flying: the linear model is built "
-                        "about undeformed, unloaded flight without gravity (reference = "
-                        "'undeformed', flight.gravity = false, flight.alpha_deg = 0); a trimmed "
-                        "reference is not implemented yet")
+    if s.reference is None:
+        s = replace(s, reference="trim" if model.free_flying and _has_gravity(model)
+                    else "undeformed")
+    if model.free_flying and s.reference == "static":
+        raise CaseError(f"{case.source}: reference = 'static': a free-flying case has no static "
+                        "equilibrium; allowed values here are trim (with flight.gravity = true), "
+                        "undeformed (without gravity)")
+    if s.reference == "trim" and not model.free_flying:
+        raise CaseError(f"{case.source}: reference = 'trim': needs beam.boundary = free_flying; "
+                        "allowed values for a clamped case are undeformed, static")
+    if model.free_flying and s.reference == "undeformed" and _has_gravity(model):
+        raise CaseError(f"{case.source}: reference = 'undeformed' with flight.gravity = true: "
+                        "a free-flying wing under gravity is not in equilibrium there; use "
+                        "reference = 'trim' or flight.gravity = false")
     nd = model.n_dof
     if s.n_modes > nd:
         raise CaseError(f"n_modes = {s.n_modes}: the beam has only {nd} DOFs")
-    if s.reference == "static":
+    trim = None
+    flaps_ref = None
+    if s.reference == "trim":
+        from ..trim import solve_trim
+
+        trim = solve_trim(system)
+        state, forces, flaps_ref = trim.beam, trim.forces, trim.flaps
+        ref_aero = trim.reference_aero(system)
+    elif s.reference == "static":
         from ..static import solve_static_aeroelastic
 
         sol = solve_static_aeroelastic(system, progress=progress)
@@ -269,12 +312,13 @@ def build_linear(case: Case, settings: LinearSettings | None = None,
         ref_aero = system.uvlm.steady()
     lm = LinearUVLM(system.uvlm, ref_aero, case.scaling)
     load = float(np.abs(lm.forces0).max(initial=0.0))
-    loaded = load > 1e-9 or (_has_gravity(model) and s.reference == "static")
-    if model.free_flying and loaded:
+    loaded = load > 1e-9 or (_has_gravity(model) and s.reference in ("static", "trim"))
+    if model.free_flying and loaded and trim is None:
         raise CaseError(f"{case.source}: beam.boundary = free_flying: the reference carries "
                         f"aerodynamic load ({load:.3g} N at a vertex; flight.alpha_deg != 0?): "
-                        "a trimmed reference is not implemented yet")
-    li = system.interface.linearise(state, forces)
+                        "use flight.alpha_deg = 0, or flight.gravity = true for the trimmed "
+                        "reference")
+    li = system.interface.linearise(state, forces, flaps_ref)
     nrb = 6 if model.free_flying else 0  # the elastic modes follow the six rigid-body ones
     freq, shapes = natural_modes(model, state, s.n_modes + nrb, gravity=_has_gravity(model))
     freq = np.where(np.arange(freq.size) < nrb, 0.0, freq)
@@ -284,7 +328,7 @@ def build_linear(case: Case, settings: LinearSettings | None = None,
     basis = ModalBasis(freq, shapes if nrb else shapes[:nd], out, names)
     flaps = [interface_flap_map(lm, li, j) for j in range(len(li.flap_names))]
     gust = gust_lag(lm) if s.gust else None
-    return LinearAeroelastic(system, s, lm, state, li, basis, tuple(flaps), gust, loaded)
+    return LinearAeroelastic(system, s, lm, state, li, basis, tuple(flaps), gust, loaded, trim)
 
 
 def interface_flap_map(lm: LinearUVLM, li: LinearInterface, index: int) -> InputMap:

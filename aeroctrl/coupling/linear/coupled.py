@@ -53,7 +53,7 @@ import scipy.sparse as sp
 
 from ...aero.linear import LinearUVLM
 from ...aero.linear_maps import GustLag, InputMap
-from ...beam.linear import linearise, modal_state_space, state_space
+from ...beam.linear import input_matrix, linearise, modal_state_space, state_space
 from ...beam.model import BeamModel, BeamState
 from ...beam.strains import root_strain_matrix
 from ...lti import DiscreteLTI
@@ -434,6 +434,11 @@ class PhysicalInterface:
     attitude, attitude_rate
         ``(3Kz, 3)`` ``d zeta / d Theta`` (m/rad) and ``d zeta_dot / d Theta`` (m/s per rad) for
         a small rotation ``Theta`` of the A frame (A components), free-flying only.
+    force_stiffness
+        ``(n_total, n_dof + 3)`` derivative of the generalised forces of the reference vertex
+        forces with respect to ``[eta; Theta]`` at fixed forces (N per m or rad; the
+        ``force_eta`` and ``force_attitude`` of the linearised interface): the load stiffness of
+        a loaded free-flying reference (a trim), rigid-body rows included; or ``None``.
     """
 
     displacement: sp.csr_matrix
@@ -443,6 +448,7 @@ class PhysicalInterface:
     rigid_rate: sp.csr_matrix | None = None
     attitude: np.ndarray | None = None
     attitude_rate: np.ndarray | None = None
+    force_stiffness: np.ndarray | None = None
 
 
 def planar_interface(model: BeamModel, fsi: StructuralMap,
@@ -502,7 +508,8 @@ def physical_model(lm: LinearUVLM, model: BeamModel, interface: PhysicalInterfac
                    density: float | None = None, state: BeamState | None = None,
                    flaps: Sequence[InputMap] = (), gust: GustLag | None = None,
                    flap_rate: str = "difference", newmark_damping: float = 0.0,
-                   sparse: bool = True, gravity: bool = False) -> DiscreteLTI:
+                   sparse: bool = True, gravity: bool = False,
+                   weight: float | None = None) -> DiscreteLTI:
     """Route (b): the monolithic model of eqs 4.18-4.19 in physical beam coordinates.
 
     ``E_sys X[n+1] = A_sys X[n] + B_sys w[n+1]`` with ``X = [x_a; g; eta; eta_dot; history]``::
@@ -544,13 +551,20 @@ def physical_model(lm: LinearUVLM, model: BeamModel, interface: PhysicalInterfac
         Sparse (default) or dense matrices.
     gravity
         Linearise the beam with ``model.gravity`` (a deformed reference under gravity).
+    weight
+        ``m g`` (N) of a free-flying model: adds the output ``load_factor_z``, the change of
+        the aerodynamic resultant along ``z_A`` over the weight (the perturbation of ``n_z``;
+        positive up); default none.
     """
     if model.free_flying and interface.rigid_rate is None:
         raise ValueError("physical_model: a free-flying beam needs the rigid-body and attitude "
                          "maps of the interface (PhysicalInterface.rigid_rate, attitude)")
     sc = condition(lm, velocity, density)
     dt_s = lm.dt * sc.time
-    bss = state_space(model, dt_s, state, alpha=newmark_damping, gravity=gravity)
+    extra = (None if interface.force_stiffness is None
+             else -np.asarray(interface.force_stiffness, float))
+    bss = state_space(model, dt_s, state, alpha=newmark_damping, gravity=gravity,
+                      extra_stiffness=extra)
     nd = model.n_dof
     ns = bss.n_states
     s_mat = _kinematic_inputs(lm, interface, nd, ns, sc, model.free_flying)
@@ -634,7 +648,23 @@ def physical_model(lm: LinearUVLM, model: BeamModel, interface: PhysicalInterfac
         names += list(RIGID_BODY_OUTPUTS)
     c = sp.lil_matrix((out.shape[0], e.shape[0]))
     c[:, x0:x0 + out.shape[1]] = out
-    mats_out = [e, a, b, c.tocsr(), sp.csr_matrix((out.shape[0], b.shape[1]))]
+    if model.free_flying and weight is not None:
+        # resultant force along z_A of the aerodynamic loads at step n, over the weight
+        gz = input_matrix(model, ref)[nd + 2]
+        row = np.zeros(e.shape[0])
+        row[:na] = q_inf * gz @ lc
+        if g is not None:
+            row[na:na + ng] = q_inf * gz @ ld_g
+        row[x0:x0 + ns] = q_inf * gz @ ld_s
+        if interface.force_stiffness is not None:
+            fs = np.asarray(interface.force_stiffness, float)[nd + 2]
+            row[x0:x0 + nd] += fs[:nd]
+            row[x0 + ns - 3:x0 + ns] += fs[nd:]
+        if nh:
+            row[x0 + ns:] = q_inf * gz @ ld_v @ v_now
+        c = sp.vstack([c.tocsr(), sp.csr_matrix(row[None] / weight)], format="lil")
+        names.append("load_factor_z")
+    mats_out = [e, a, b, c.tocsr(), sp.csr_matrix((c.shape[0], b.shape[1]))]
     if not sparse:
         mats_out = [m.toarray() for m in mats_out]
     e, a, b, c, d = mats_out
