@@ -1,25 +1,35 @@
 """Body-freedom flutter of the swept flying wing from the free-flying linear model (thesis 5.4.2,
-fig 5.18), at coarse lattices.
+fig 5.18), at coarse lattices, about (a) the level-flight trim with gravity and (b) undeformed,
+unloaded flight without gravity.
 
 The free-flying coupled model (route (b), :func:`aeroctrl.coupling.linear.coupled.physical_model`
-with the rigid-body states of eq 3.38) about undeformed, unloaded flight without gravity (zero
-incidence; no trim -- the thesis's loci are about a trimmed reference, which is not built yet),
-``models/swept_flying_wing.toml`` (baseline lumped masses at 10 % span) at rho = 1.225, speeds
-4-50 m/s.  Every eigenvalue of the descriptor pencil is computed (dense) at each speed and
-converted to ``s = ln(z) / dt`` (1/s); branches are followed from their identification at
-``V_ID`` by nearest neighbour in ``s``.  Each eigenvector's symmetry is read from the two tip
-nodes' vertical displacements (``+1`` symmetric, ``-1`` antisymmetric).
+with the rigid-body states of eq 3.38), ``models/swept_flying_wing.toml`` (baseline lumped masses
+at 10 % span) at rho = 1.225:
 
-The discrete-time model's step is the aerodynamic one, ``c / (M V)``: at low speed the Nyquist
-frequency ``M V / (2 c)`` falls below the elastic modes (4 chordwise panels: 7 Hz at 4 m/s),
-so a branch is kept only where its frequency is below half the Nyquist frequency.
+(a) trimmed (the thesis's reference): at every speed the case is trimmed in level flight
+    (:func:`aeroctrl.coupling.trim.solve_trim`: alpha, elevator = the outer surfaces, thrust,
+    deformation, gravity 9.81 m/s^2) and linearised about that trim (gravity's stiffness, the
+    trim's load stiffness), 20-50 m/s (below about 18 m/s there is no level flight within
+    20 deg).  A loaded reference holds at its own speed only, so each speed is a new model; the
+    short-period, first-symmetric-bending and phugoid roots are followed by shift-invert
+    eigensolves near the previous root (identified at ``V_ID`` by frequency band and by the
+    symmetry of the eigenvector), and the bending root's zero crossing by secant steps on new
+    trims.
+(b) untrimmed: one model about the undeformed wing without gravity (``flight.gravity = false``,
+    zero incidence) rescaled to every speed; the same shift-invert tracking of the bending root
+    (``bending_crossing``); with ``--untrimmed-locus`` also the dense root locus of every root
+    at 4-50 m/s (``run_panels``, minutes under load).
+
+The discrete-time model's step is the aerodynamic one, ``c / (M V)``.
 
 The model's first symmetric bending is 8.0-9.0 Hz in vacuo against the thesis's 5.15 Hz (a
 geometry gap of the reconstructed case, ``studies/sfw_modes.py``), so the thesis's BFF speeds
 (40, 42, 54 m/s) are not expected; the study reports what this model gives.
 
 Writes ``studies/results/sfw_bff_linear.json`` and ``sfw_bff_linear.png``.  Run:
-``python studies/sfw_bff_linear.py [--panels M N ...]`` (about 2 min at 4 x 8).
+``python studies/sfw_bff_linear.py [--panels M N ...] [--bending-only M N ...]`` (9 min at 4 x 8
+on a loaded machine); ``--append --bending-only 6 12`` adds the 6 x 12 bending crossings to the
+committed results (another 5-10 min).
 """
 
 from __future__ import annotations
@@ -41,6 +51,7 @@ OUT = Path(__file__).resolve().parent / "results"
 CASE = Path(__file__).resolve().parents[1] / "models" / "swept_flying_wing.toml"
 RHO = 1.225
 V_ID = 30.0  # m/s: where the branches are identified (every elastic mode below Nyquist / 2)
+UNTRIMMED = {"flight.gravity": False}  # (b): undeformed, unloaded, no gravity
 THESIS_BFF = {"10% span": 40.0, "20% span": 42.0, "30% span": 54.0}  # m/s, fig 5.18
 
 
@@ -106,7 +117,7 @@ def crossing(lin, branch_v: np.ndarray, branch_s: np.ndarray, iters: int = 3):
 def run_panels(m: int, n: int, speeds: np.ndarray, wake: float) -> dict:
     t0 = time.perf_counter()
     case = load_case(CASE, {"aero.chordwise_panels": m, "aero.spanwise_panels": n,
-                            "aero.wake_chords": wake, "flight.velocity": V_ID})
+                            "aero.wake_chords": wake, "flight.velocity": V_ID, **UNTRIMMED})
     lin = build_linear(case, LinearSettings(n_modes=8, gust=False))
     s_id, sym, _ = spectrum(lin, V_ID, vectors=True)
     ids = identify(s_id, sym)
@@ -146,19 +157,149 @@ def run_panels(m: int, n: int, speeds: np.ndarray, wake: float) -> dict:
             "time_s": time.perf_counter() - t0}
 
 
-def roots_near(lin, v: float, s_guess: complex, k: int = 4) -> np.ndarray:
-    """The ``k`` eigenvalues ``s`` (1/s) at ``v`` nearest ``s_guess`` (shift-invert, one sparse
-    LU of ``A - exp(s_guess dt) E``)."""
+def eig_near(sys, s_guess: complex, k: int = 4, vectors: bool = False):
+    """The ``k`` eigenvalues ``s`` (1/s) of a descriptor model nearest ``s_guess`` (shift-invert,
+    one sparse LU of ``A - exp(s_guess dt) E``), and their vectors if ``vectors``."""
     import scipy.sparse as sp
     import scipy.sparse.linalg as spla
 
-    sys = lin.physical(velocity=v, density=RHO)
     dt = sys.time_step_seconds
     a, e = sp.csc_matrix(sys.A), sp.csc_matrix(sys.E)
     sig = np.exp(s_guess * dt)
     lu = spla.splu((a - sig * e).astype(complex).tocsc())
     op = spla.LinearOperator(a.shape, matvec=lambda x: lu.solve(e @ x), dtype=complex)
+    if vectors:
+        mu, vec = spla.eigs(op, k=k)
+        return np.log(sig + 1.0 / mu) / dt, vec
     return np.log(sig + 1.0 / spla.eigs(op, k=k, return_eigenvectors=False)) / dt
+
+
+def roots_near(lin, v: float, s_guess: complex, k: int = 4) -> np.ndarray:
+    """:func:`eig_near` of an unloaded model rescaled to ``v``."""
+    return eig_near(lin.physical(velocity=v, density=RHO), s_guess, k)
+
+
+# --- (a) about the level-flight trim, and the same tracking about the untrimmed reference -------
+BRANCHES = {  # guess at V_ID (1/s), frequency band (Hz), which eigenvectors qualify
+    "short period": (-3.3 + 14.2j, (1.5, 4.0), "longitudinal"),
+    "1st symmetric bending": (-1.0 + 2j * np.pi * 7.6, (4.5, 12.0), "symmetric"),
+    "phugoid": (-0.02 + 0.45j, (0.02, 0.3), "longitudinal"),
+}
+
+
+def indicators(lin, vec: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """Per eigenvector: symmetry from the two tip nodes' vertical displacements (+1 symmetric,
+    -1 antisymmetric) and the in-plane share ``(|v_x| + |v_z|) / |v|`` of the body velocity
+    (1: longitudinal)."""
+    model = lin.system.model
+    sl = physical_state_slices(lin.lm, model)
+    d0, d1 = (model.node_dof[model.tip_node(m)] + 2 for m in (0, 1))
+    x = vec[sl["eta"]]
+    a, b = x[d0], x[d1]
+    sym = (np.abs(a + b) - np.abs(a - b)) / np.maximum(np.abs(a) + np.abs(b), 1e-300)
+    v = np.abs(vec[sl["rigid_body"]][:3])
+    return sym, (v[0] + v[2]) / np.maximum(v.sum(axis=0), 1e-300)
+
+
+def pick(lin, sys, guess: complex, band: tuple[float, float], kind: str) -> complex | None:
+    """The qualifying eigenvalue nearest ``guess`` (``None`` if none of the six nearest)."""
+    s, vec = eig_near(sys, guess, k=6, vectors=True)
+    sym, lon = indicators(lin, vec)
+    f = s.imag / (2 * np.pi)
+    ok = (f > band[0]) & (f < band[1]) & ((sym > 0.5) if kind == "symmetric" else (lon > 0.5))
+    if not np.any(ok):
+        return None
+    c = s[ok]
+    return complex(c[np.argmin(np.abs(c - guess))])
+
+
+def track(model_at, speeds: np.ndarray, guess: complex, band, kind: str) -> dict:
+    """A branch identified at ``V_ID`` near ``guess`` and followed to every speed by the nearest
+    qualifying root; stops where it is lost (a jump above 35 % of |s|) or above Nyquist / 2."""
+    s0 = pick(*model_at(V_ID), guess, band, kind)
+    out = {} if s0 is None else {V_ID: s0}
+    for vs in (speeds[speeds > V_ID], speeds[speeds < V_ID][::-1]):
+        prev = s0
+        for v in vs if s0 is not None else ():
+            lin, sys = model_at(float(v))
+            c = pick(lin, sys, prev, band, kind)
+            nyq = 0.5 / sys.time_step_seconds
+            if c is None or abs(c - prev) > 0.35 * abs(prev) or c.imag / (2 * np.pi) > 0.5 * nyq:
+                break
+            out[float(v)] = c
+            prev = c
+    return dict(sorted(out.items()))
+
+
+def secant_crossing(model_at, branch: dict, band, kind: str, iters: int = 2):
+    """Speed and frequency (Hz) where a tracked branch's real part first crosses zero upwards
+    (secant steps on new models), or ``(None, None)``."""
+    vv, ss = np.array(list(branch)), np.array(list(branch.values()))
+    idx = np.nonzero((ss.real[:-1] < 0) & (ss.real[1:] >= 0))[0]
+    if idx.size == 0:
+        return None, None
+    i = int(idx[0])
+    va, vb, sa, sb = vv[i], vv[i + 1], ss[i], ss[i + 1]
+    for _ in range(iters):
+        vc = float(va - sa.real * (vb - va) / (sb.real - sa.real))
+        sc = pick(*model_at(vc), sa + (sb - sa) * (vc - va) / (vb - va), band, kind)
+        if sc is None:
+            break
+        va, sa, vb, sb = (vc, sc, vb, sb) if sc.real < 0 else (va, sa, vc, sc)
+    vc = float(va - sa.real * (vb - va) / (sb.real - sa.real))
+    return vc, float((sa.imag + (sb.imag - sa.imag) * (vc - va) / (vb - va)) / (2 * np.pi))
+
+
+def run_tracks(m: int, n: int, wake: float, speeds: np.ndarray, trimmed: bool,
+               names: tuple[str, ...] = tuple(BRANCHES)) -> dict:
+    """The tracked branches (``names``) and their crossings about the trim (a new trim and
+    model at every speed) or about the untrimmed reference (one model, rescaled)."""
+    t0 = time.perf_counter()
+    over = {"aero.chordwise_panels": m, "aero.spanwise_panels": n, "aero.wake_chords": wake}
+    models: dict[float, tuple] = {}
+    if trimmed:
+        def model_at(v: float):
+            if v not in models:
+                lin = build_linear(load_case(CASE, {**over, "flight.velocity": v}),
+                                   LinearSettings(n_modes=8, gust=False))
+                models[v] = (lin, lin.physical())
+                t = lin.trim
+                print(f"{m}x{n} trim at {v:.2f} m/s: alpha {np.degrees(t.alpha):.3f} deg, "
+                      f"elevator {np.degrees(t.elevator):.3f} deg, thrust {t.thrust:.2f} N",
+                      flush=True)
+            return models[v]
+    else:
+        base = build_linear(load_case(CASE, {**over, "flight.velocity": V_ID, **UNTRIMMED}),
+                            LinearSettings(n_modes=8, gust=False))
+
+        def model_at(v: float):
+            if v not in models:
+                models[v] = (base, base.physical(velocity=v, density=RHO))
+            return models[v]
+    branches = {}
+    for name, (guess, band, kind) in BRANCHES.items():
+        if name not in names or (name == "phugoid" and not trimmed):
+            continue  # no gravity: no phugoid
+        b = track(model_at, speeds, guess, band, kind)
+        vc, fc = secant_crossing(model_at, b, band, kind) if b else (None, None)
+        s_arr = np.array(list(b.values()))
+        branches[name] = {"speeds": list(b), "real": s_arr.real.tolist(),
+                          "frequency_hz": (s_arr.imag / (2 * np.pi)).tolist(),
+                          "damping_ratio": (-s_arr.real / np.abs(s_arr)).tolist(),
+                          "instability_speed": vc, "instability_frequency_hz": fc}
+        print(f"{m}x{n} {'trimmed' if trimmed else 'untrimmed'}: {name}: tracked "
+              f"{min(b, default=0):.0f}-{max(b, default=0):.0f} m/s, instability {vc} m/s at "
+              f"{fc} Hz", flush=True)
+    out = {"panels": [m, n], "wake_chords": wake, "identified_at": V_ID, "branches": branches}
+    if trimmed:
+        out["trim"] = {str(v): {"alpha_deg": float(np.degrees(lin.trim.alpha)),
+                                "elevator_deg": float(np.degrees(lin.trim.elevator)),
+                                "thrust_N": lin.trim.thrust,
+                                "newton_iterations": lin.trim.iterations}
+                       for v, (lin, _) in sorted(models.items())}
+    out["states"] = int(next(iter(models.values()))[1].n_states)
+    out["time_s"] = time.perf_counter() - t0
+    return out
 
 
 def bending_crossing(m: int, n: int, wake: float, speeds=(36.0, 40.0, 44.0, 48.0, 52.0, 56.0)
@@ -166,7 +307,7 @@ def bending_crossing(m: int, n: int, wake: float, speeds=(36.0, 40.0, 44.0, 48.0
     """The first symmetric bending root (least damped at 4.5-8.5 Hz near 6.5 Hz) at
     ``speeds`` and its zero crossing (linear interpolation then one secant step)."""
     case = load_case(CASE, {"aero.chordwise_panels": m, "aero.spanwise_panels": n,
-                            "aero.wake_chords": wake, "flight.velocity": V_ID})
+                            "aero.wake_chords": wake, "flight.velocity": V_ID, **UNTRIMMED})
     lin = build_linear(case, LinearSettings(n_modes=8, gust=False))
 
     def bending(v, guess=-1.0 + 2j * np.pi * 6.5):
@@ -198,33 +339,43 @@ def bending_crossing(m: int, n: int, wake: float, speeds=(36.0, 40.0, 44.0, 48.0
 
 
 def figure(results: dict) -> None:
+    """Per lattice: the tracked root loci about the trim (solid) and the untrimmed reference
+    (dashed), and the bending root's real part against speed."""
     import matplotlib
 
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
 
-    runs = results["runs"]
-    fig, axes = plt.subplots(1, len(runs), figsize=(6.5 * len(runs), 5), squeeze=False)
-    for ax, r in zip(axes[0], runs, strict=True):
-        for v, roots in r["all_roots"].items():
-            a = np.array(roots)
-            if a.size:
-                ax.scatter(a[:, 0], a[:, 1], s=3, c=[[float(v) / 50.0] * 3], marker=".")
-        for name, b in r["branches"].items():
-            ax.plot(b["real"], b["frequency_hz"], "-o", ms=3, label=name)
-            if b["instability_speed"] is not None:
-                ax.annotate(f"{b['instability_speed']:.1f} m/s", (0.0,
-                            b["instability_frequency_hz"]), xytext=(6, 4),
-                            textcoords="offset points", fontsize=8)
+    pairs = list(zip(results["trimmed"]["runs"], results["untrimmed"]["runs"], strict=True))
+    fig, axes = plt.subplots(len(pairs), 2, figsize=(13, 5 * len(pairs)), squeeze=False)
+    colours = {"short period": "C0", "1st symmetric bending": "C3", "phugoid": "C2"}
+    for (ax, ax2), (tr, un) in zip(axes, pairs, strict=True):
+        for run, style, label in ((tr, "-o", "trimmed"), (un, "--s", "untrimmed")):
+            for name, b in run["branches"].items():
+                ax.plot(b["real"], b["frequency_hz"], style, ms=3, color=colours[name],
+                        label=f"{name} ({label})")
+                if b["instability_speed"] is not None:
+                    ax.annotate(f"{b['instability_speed']:.1f} m/s ({label})",
+                                (0.0, b["instability_frequency_hz"]), xytext=(6, 4),
+                                textcoords="offset points", fontsize=8)
+            b = run["branches"]["1st symmetric bending"]
+            ax2.plot(b["speeds"], b["real"], style, ms=3, color="C3" if label == "trimmed"
+                     else "C7", label=f"1st symmetric bending ({label})")
         ax.axvline(0.0, color="k", lw=0.6)
         ax.set_xlim(-15, 12)
-        ax.set_ylim(0, 32)
+        ax.set_ylim(0, 12)
         ax.set_xlabel("Re s [1/s]")
         ax.set_ylabel("frequency [Hz]")
-        m, n = r["panels"]
-        ax.set_title(f"SFW root locus 4-50 m/s, rho = {RHO}, {m} x {n} panels per side")
+        m, n = tr["panels"]
+        ax.set_title(f"SFW tracked roots, rho = {RHO}, {m} x {n} panels per side")
         ax.grid(alpha=0.3)
-        ax.legend(fontsize=8, loc="upper left")
+        ax.legend(fontsize=7, loc="upper left")
+        ax2.axhline(0.0, color="k", lw=0.6)
+        ax2.set_xlabel("speed [m/s]")
+        ax2.set_ylabel("Re s of the bending root [1/s]")
+        ax2.set_title("body-freedom flutter: trimmed (gravity) vs untrimmed")
+        ax2.grid(alpha=0.3)
+        ax2.legend(fontsize=8)
     fig.tight_layout()
     save_figure(fig, OUT / "sfw_bff_linear.png")
     plt.close(fig)
@@ -237,28 +388,78 @@ def main(argv: list[str] | None = None) -> dict:
     p.add_argument("--wake", type=float, default=8.0, help="wake length in root chords")
     p.add_argument("--step", type=float, default=2.0, help="speed step (m/s)")
     p.add_argument("--convergence", type=int, nargs=2, action="append",
-                   help="panels of a bending-branch-only crossing search (repeatable)")
+                   help="panels of an untrimmed bending-branch-only crossing search "
+                   "(repeatable)")
+    p.add_argument("--bending-only", type=int, nargs=2, action="append",
+                   help="panels of a trimmed and untrimmed bending-branch crossing at 30-50 m/s "
+                   "(4 m/s steps; repeatable)")
+    p.add_argument("--append", action="store_true",
+                   help="run only --bending-only and add it to the existing results JSON")
+    p.add_argument("--untrimmed-locus", action="store_true",
+                   help="also the dense untrimmed root locus at 4-50 m/s (slow)")
     args = p.parse_args(argv)
+    if args.append:
+        return _append(args)
     panels = args.panels or [[4, 8]]
-    speeds = np.arange(4.0, 50.0 + 1e-9, args.step)
-    runs = []
-    for m, n in panels:
-        r = run_panels(m, n, speeds, args.wake)
-        runs.append(r)
-        for name, b in r["branches"].items():
-            print(f"{m}x{n}: {name}: tracked {b['speeds'][0]:.0f}-{b['speeds'][-1]:.0f} m/s, "
-                  f"instability {b['instability_speed']} m/s at "
-                  f"{b['instability_frequency_hz']} Hz")
+    speeds = np.arange(20.0, 50.0 + 1e-9, args.step)
+    trimmed = [run_tracks(m, n, args.wake, speeds, True) for m, n in panels]
+    untrimmed = [run_tracks(m, n, args.wake, speeds, False) for m, n in panels]
+    dense = [run_panels(m, n, np.arange(4.0, 50.0 + 1e-9, args.step), args.wake)
+             for m, n in panels] if args.untrimmed_locus else []
     conv = [bending_crossing(m, n, args.wake) for m, n in (args.convergence or [])]
-    for c in conv:
-        print(f"{c['panels']}: bending instability {c['instability_speed']} m/s at "
-              f"{c['instability_frequency_hz']} Hz")
-    results = {"case": CASE.name, "density": RHO, "reference": "undeformed, unloaded, no "
-               "gravity (not trimmed)", "thesis_bff_speed": THESIS_BFF, "runs": runs,
-               "bending_crossing_convergence": conv}
+    extra = _bending_only(args)
+    diff = _differences(list(zip(trimmed, untrimmed, strict=True)) + extra)
+    results = {"case": CASE.name, "density": RHO, "thesis_bff_speed": THESIS_BFF,
+               "trimmed": {"reference": "level-flight trim with gravity (9.81 m/s^2) at every "
+                           "speed: alpha, elevator (outer surfaces), thrust, deformation",
+                           "runs": trimmed},
+               "untrimmed": {"reference": "undeformed, unloaded, no gravity, zero incidence",
+                             "runs": untrimmed, "dense_root_locus": dense,
+                             "bending_crossing_convergence": conv},
+               "bending_only": [{"trimmed": a, "untrimmed": b} for a, b in extra],
+               "bff_speed": diff}
     OUT.mkdir(exist_ok=True)
     write_json_atomic(OUT / "sfw_bff_linear.json", results)
     figure(results)
+    return results
+
+
+def _bending_only(args) -> list[tuple[dict, dict]]:
+    """The trimmed and untrimmed bending branch at 30-50 m/s for each ``--bending-only``."""
+    coarse_v = np.arange(30.0, 50.0 + 1e-9, 4.0)
+    bend = ("1st symmetric bending",)
+    return [(run_tracks(m, n, args.wake, coarse_v, True, bend),
+             run_tracks(m, n, args.wake, coarse_v, False, bend))
+            for m, n in (args.bending_only or [])]
+
+
+def _differences(pairs: list[tuple[dict, dict]]) -> dict:
+    """Bending crossing speeds (m/s) trimmed, untrimmed and their difference, per lattice."""
+    diff = {}
+    for tr, un in pairs:
+        a = tr["branches"]["1st symmetric bending"]["instability_speed"]
+        b = un["branches"]["1st symmetric bending"]["instability_speed"]
+        diff[f"{tr['panels'][0]}x{tr['panels'][1]}"] = {
+            "trimmed": a, "untrimmed": b,
+            "difference": None if a is None or b is None else a - b}
+    print("BFF (bending crossing):", diff)
+    return diff
+
+
+def _append(args) -> dict:
+    """``--append``: the ``--bending-only`` runs added to the committed results (each run of
+    the script stays under ten minutes)."""
+    import json
+
+    path = OUT / "sfw_bff_linear.json"
+    results = json.loads(path.read_text())
+    extra = _bending_only(args)
+    results["bending_only"] = [e for e in results.get("bending_only", [])
+                               if tuple(e["trimmed"]["panels"]) not in
+                               {tuple(a["panels"]) for a, _ in extra}] + \
+        [{"trimmed": a, "untrimmed": b} for a, b in extra]
+    results["bff_speed"].update(_differences(extra))
+    write_json_atomic(path, results)
     return results
 
 

@@ -183,8 +183,14 @@ class ControlSurface:
         return _SIDES[self.ganging]
 
     def side_sign(self, side: int) -> float:
-        """Deflection per unit input on a side (``+1`` starboard, ``-1`` port): 1, -1 (the
-        port side of an antisymmetric surface) or 0 (a side it does not cover)."""
+        """Deflection per unit input on a side: 1, -1 (the port side of an antisymmetric
+        surface) or 0 (a side it does not cover).
+
+        Parameters
+        ----------
+        side
+            ``+1`` starboard (eta > 0) or ``-1`` port (eta < 0).
+        """
         if side not in self.sides:
             return 0.0
         return -1.0 if (self.ganging == "antisymmetric" and side < 0) else 1.0

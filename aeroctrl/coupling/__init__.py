@@ -5,6 +5,8 @@
 * :mod:`~aeroctrl.coupling.model` -- :func:`build_aeroelastic`: lattice, beam, interface and UVLM
   of a case;
 * :mod:`~aeroctrl.coupling.static` -- static aeroelastic equilibrium (fig 4.2, eq 4.16);
+* :mod:`~aeroctrl.coupling.trim` -- :func:`solve_trim`: level-flight trim of a free-flying case
+  with gravity (alpha, elevator, thrust, deformation), the reference of its linear models;
 * :mod:`~aeroctrl.coupling.plant` -- :class:`NonlinearPlant`, the UVLM-beam time stepping of
   fig 4.3 (strongly coupled by default, :mod:`~aeroctrl.coupling.fsi`; eq 4.17's staggered
   scheme as an option) with a ``step(u) -> y`` interface;
@@ -33,6 +35,8 @@ _EXPORTS = {
     "build_aeroelastic": "model",
     "StaticSolution": "static",
     "solve_static_aeroelastic": "static",
+    "TrimResult": "trim",
+    "solve_trim": "trim",
     "NonlinearPlant": "plant",
     "PlantSettings": "plant",
     "PlantState": "plant",

@@ -182,7 +182,13 @@ def elevator_vector(system: Aeroelastic) -> tuple[np.ndarray, tuple[str, ...]]:
 
 
 def pitch_attitude(alpha: float) -> np.ndarray:
-    """(4,) quaternion of a nose-up pitch about y by ``alpha`` (rad)."""
+    """(4,) quaternion of a nose-up pitch about y.
+
+    Parameters
+    ----------
+    alpha
+        Pitch angle (rad, nose up).
+    """
     c, s = np.cos(alpha), np.sin(alpha)
     return rot2quat(np.ascontiguousarray([[c, 0.0, s], [0.0, 1.0, 0.0], [-s, 0.0, c]]))
 
