@@ -355,8 +355,9 @@ def figure(results: dict) -> None:
                 ax.plot(b["real"], b["frequency_hz"], style, ms=3, color=colours[name],
                         label=f"{name} ({label})")
                 if b["instability_speed"] is not None:
-                    ax.annotate(f"{b['instability_speed']:.1f} m/s ({label})",
-                                (0.0, b["instability_frequency_hz"]), xytext=(6, 4),
+                    ax.annotate(f"{b['instability_speed']:.2f} m/s ({label})",
+                                (0.0, b["instability_frequency_hz"]),
+                                xytext=(6, 4 if label == "trimmed" else -12),
                                 textcoords="offset points", fontsize=8)
             b = run["branches"]["1st symmetric bending"]
             ax2.plot(b["speeds"], b["real"], style, ms=3, color="C3" if label == "trimmed"
@@ -395,11 +396,19 @@ def main(argv: list[str] | None = None) -> dict:
                    "(4 m/s steps; repeatable)")
     p.add_argument("--append", action="store_true",
                    help="run only --bending-only and add it to the existing results JSON")
+    p.add_argument("--figure", action="store_true",
+                   help="only redraw the figure from the results JSON")
     p.add_argument("--untrimmed-locus", action="store_true",
                    help="also the dense untrimmed root locus at 4-50 m/s (slow)")
     args = p.parse_args(argv)
     if args.append:
         return _append(args)
+    if args.figure:
+        import json
+
+        results = json.loads((OUT / "sfw_bff_linear.json").read_text())
+        figure(results)
+        return results
     panels = args.panels or [[4, 8]]
     speeds = np.arange(20.0, 50.0 + 1e-9, args.step)
     trimmed = [run_tracks(m, n, args.wake, speeds, True) for m, n in panels]

@@ -25,7 +25,9 @@ and ``M_y`` without.
 
 Solution: Newton on the augmented system with ``eta`` eliminated -- each evaluation of the trim
 residual ``R(alpha, delta, T)`` solves the flexible equations to convergence (warm started from
-the last equilibrium, eq 4.16 measure below ``1e-3`` of the trim tolerance), so ``R`` is the
+the last equilibrium, eq 4.16 measure below ``1e-3`` of the trim tolerance; if that fails, as
+the beam's Newton can from a distant configuration, load-stepped from the undeformed wing in
+``beam.load_steps``), so ``R`` is the
 augmented residual on the flexible equilibrium manifold and its Jacobian is the Schur complement
 of the augmented one.  The Jacobian columns of ``alpha`` and ``delta`` are forward finite
 differences (step :data:`FD_STEP` rad, each one more flexible solve); the thrust column is exact
@@ -283,11 +285,14 @@ def _newton(system: Aeroelastic, unit: np.ndarray, names: tuple[str, ...], tol: 
 
     def evaluate(p: np.ndarray) -> tuple[np.ndarray, np.ndarray, StaticSolution]:
         q = pitch_attitude(p[0])
+        kw = dict(tolerance=inner_tol, flaps=p[1] * unit, attitude=q,
+                  extra_loads=thrust_loads(system, p[2]), hold_body=True, threads=None)
         try:
-            sol = solve_static_aeroelastic(
-                system, load_steps=1, tolerance=inner_tol, flaps=p[1] * unit, attitude=q,
-                extra_loads=thrust_loads(system, p[2]), initial=cache["state"],
-                hold_body=True, threads=None)
+            try:  # warm start from the last equilibrium
+                sol = solve_static_aeroelastic(system, load_steps=1, initial=cache["state"],
+                                               **kw)
+            except ConvergenceError:  # far from it: load-stepped from the undeformed wing
+                sol = solve_static_aeroelastic(system, initial=system.undeformed(), **kw)
         except ConvergenceError as exc:
             raise ConvergenceError(
                 f"trim: the flexible equilibrium at alpha = {np.degrees(p[0]):.4g} deg, "
