@@ -122,7 +122,8 @@ def test_ganged_control_surfaces_move_the_mirrored_lattice_as_ganged(sfw):
     """On the mirrored SFW lattice a unit input of the antisymmetric ``inner`` surface moves
     each starboard vertex down exactly as far as its mirror image moves up; the symmetric
     ``outer`` surface moves both the same way; a ``starboard`` surface leaves the port side at
-    rest (round-off: 1e-14 m)."""
+    rest, and a ``port`` surface on the same span (allowed: they share no side) moves the port
+    side as the mirror image of the starboard one (round-off: 1e-14 m)."""
     system, _ = sfw
     st = system.undeformed()
     z0, _ = system.interface.lattice_kinematics(st)
@@ -139,6 +140,26 @@ def test_ganged_control_surfaces_move_the_mirrored_lattice_as_ganged(sfw):
     dz = one.interface.lattice_kinematics(one.undeformed(), b)[0] - z0
     port = z0[:, 1] < -1e-9
     assert np.abs(dz[port]).max() == 0.0 and np.abs(dz[~port, 2]).max() > 1e-3
+    # a port surface may share the starboard one's span (they do not overlap on a side)
+    import tomllib
+
+    with open(CASE, "rb") as fh:
+        raw = tomllib.load(fh)
+    raw["surfaces"][0]["control_surfaces"][0]["ganging"] = "starboard"
+    raw["surfaces"][0]["control_surfaces"].append(
+        {"name": "inner_port", "hinge": 0.75, "span_start": 0.25, "span_end": 0.5,
+         "ganging": "port"})
+    two = build_aeroelastic(load_case(raw, COARSE))
+    assert two.interface.flap_names == ("inner", "outer", "inner_port")
+    dz = two.interface.lattice_kinematics(two.undeformed(), [0.0, 0.0, 0.1])[0] - z0
+    assert np.abs(dz[~port]).max() == 0.0
+    # mirror images, except on the column at |eta| = 0.5 that "outer" shares (a column on the
+    # edge of two surfaces turns with the one listed last: "outer" in `one`, not in `two`)
+    edge = np.isclose(np.abs(z0[:, 1]), np.abs(z0[:, 1])[np.argmin(np.abs(
+        np.abs(z0[:, 1]) - 0.5 * system.case.surfaces[0].span))])
+    ref = one.interface.lattice_kinematics(one.undeformed(), b)[0][:, 2] - z0[:, 2]
+    np.testing.assert_allclose(dz[mirror, 2][~edge], ref[~edge], atol=1e-14)
+    assert np.abs(ref[~edge]).max() > 1e-3
 
 
 def _mirror_index(z: np.ndarray) -> np.ndarray:
