@@ -260,7 +260,8 @@ def run_tracks(m: int, n: int, wake: float, speeds: np.ndarray, trimmed: bool,
     if trimmed:
         def model_at(v: float):
             if v not in models:
-                lin = build_linear(load_case(CASE, {**over, "flight.velocity": v}),
+                lin = build_linear(load_case(CASE, {**over, "flight.velocity": v,
+                                                    "flight.gravity": True}),
                                    LinearSettings(n_modes=8, gust=False))
                 models[v] = (lin, lin.physical())
                 t = lin.trim

@@ -1,5 +1,6 @@
 """``aeroctrl static CASE``: static aeroelastic equilibrium, or the level-flight trim of a
-free-flying case (``beam.boundary = "free_flying"``, with gravity): JSON keys ``alpha_deg``,
+free-flying case (``beam.boundary = "free_flying"``; with gravity, ``flight.gravity_acceleration``,
+whatever ``flight.gravity`` says): JSON keys ``alpha_deg``,
 ``elevator_deg``, ``thrust_N``, ``tip_deflection`` (m), ``iterations`` and more
 (:func:`aeroctrl.coupling.trim.trim_summary`)."""
 
@@ -48,7 +49,7 @@ def run(args: argparse.Namespace) -> int:
         from ..coupling.model import build_aeroelastic
         from ..coupling.trim import solve_trim, trim_summary
 
-        system = build_aeroelastic(case)
+        system = build_aeroelastic(case, gravity=True)  # a trim balances the weight
         emit(trim_summary(system, solve_trim(system)), args.json, trim_text)
         return 0
     result = static_report(case, progress=show_progress(args))

@@ -238,8 +238,8 @@ def solve_trim(system: Aeroelastic, *, tolerance: float | None = None,
     Parameters
     ----------
     system
-        From :func:`~aeroctrl.coupling.model.build_aeroelastic` of a free-flying case with
-        ``flight.gravity = true`` and an elevator.
+        From :func:`~aeroctrl.coupling.model.build_aeroelastic` of a free-flying case with an
+        elevator, with gravity (``flight.gravity = true``, or ``gravity=True`` there).
     tolerance, max_iterations, thrust
         Override ``trim.tolerance``, ``trim.max_iterations`` and ``trim.thrust``.
     threads
@@ -265,7 +265,8 @@ def solve_trim(system: Aeroelastic, *, tolerance: float | None = None,
                         "solve_static_aeroelastic for a clamped one")
     if not np.any(np.asarray(model.gravity) != 0.0):
         raise CaseError(f"{case.source}: flight.gravity = false: a level-flight trim balances "
-                        "the weight; set flight.gravity = true")
+                        "the weight; set flight.gravity = true or build the system with "
+                        "build_aeroelastic(case, gravity=True)")
     spec = case.trim
     tol = spec.tolerance if tolerance is None else float(tolerance)
     n_max = spec.max_iterations if max_iterations is None else int(max_iterations)

@@ -29,7 +29,7 @@ from aeroctrl.coupling.trim import (
 from aeroctrl.errors import CaseError, ConvergenceError
 
 CASE = "models/swept_flying_wing.toml"
-COARSE = {"aero.chordwise_panels": 4, "aero.spanwise_panels": 8}
+COARSE = {"aero.chordwise_panels": 4, "aero.spanwise_panels": 8, "flight.gravity": True}
 STIFF = {f"beam.{k}": [1e4 * a, 1e4 * b] for k, (a, b) in
          {"EA": (1e7, 1e7), "GJ": (7.5e4, 3e4), "EI2": (4.5e4, 2e4), "EI3": (2.4e6, 1e6)}.items()}
 

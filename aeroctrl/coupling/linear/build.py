@@ -14,7 +14,7 @@ surface, ``[beta, beta']``) and the gust lag states (eq 5.6) -- and
   physical_model`, about the undeformed or the static aeroelastic equilibrium.
 
 A free-flying case (``beam.boundary = "free_flying"``) is linearised about its level-flight
-trim when the case has gravity (``reference = "trim"``, the default then:
+trim (``reference = "trim"``, with gravity; the default when ``flight.gravity = true``:
 :func:`~aeroctrl.coupling.trim.solve_trim`, the A frame at rest in G pitched by the trim's
 alpha, the air moving at ``V``, the elevator deflected, the structure deformed and loaded), or
 about undeformed, unloaded flight without gravity (``reference = "undeformed"``, the default
@@ -86,9 +86,10 @@ class LinearSettings:
         ``"undeformed"`` (the beam at rest, unloaded: the flutter and gust studies of the
         thesis at zero incidence), ``"static"`` (the static aeroelastic equilibrium of a clamped
         case, :func:`~aeroctrl.coupling.static.solve_static_aeroelastic`; route (b) only) or
-        ``"trim"`` (the level-flight trim of a free-flying case with gravity,
-        :func:`~aeroctrl.coupling.trim.solve_trim`; route (b) only).  Default ``None``: ``"trim"``
-        for a free-flying case with ``flight.gravity = true``, otherwise ``"undeformed"``.
+        ``"trim"`` (the level-flight trim of a free-flying case, with gravity whatever
+        ``flight.gravity`` says, :func:`~aeroctrl.coupling.trim.solve_trim`; route (b) only).
+        Default ``None``: ``"trim"`` for a free-flying case with ``flight.gravity = true``,
+        otherwise ``"undeformed"``.
     gust
         Include the gust lag states and the gust input.
     flap_rate
@@ -274,11 +275,12 @@ def build_linear(case: Case, settings: LinearSettings | None = None,
         Bad case or settings (one line).
     """
     s = LinearSettings() if settings is None else settings
-    system = build_aeroelastic(case)
-    model = system.model
+    free = case.beam is not None and case.beam.boundary == "free_flying"
     if s.reference is None:
-        s = replace(s, reference="trim" if model.free_flying and _has_gravity(model)
-                    else "undeformed")
+        s = replace(s, reference="trim" if free and case.flight.gravity else "undeformed")
+    # a trim balances the weight: its system has gravity whatever flight.gravity says
+    system = build_aeroelastic(case, gravity=True if s.reference == "trim" else None)
+    model = system.model
     if model.free_flying and s.reference == "static":
         raise CaseError(f"{case.source}: reference = 'static': a free-flying case has no static "
                         "equilibrium; allowed values here are trim (with flight.gravity = true), "

@@ -240,7 +240,7 @@ def test_swept_flying_wing_body_freedom_flutter_at_a_coarse_lattice():
     studies/sfw_bff_linear.py."""
     case = load_case("models/swept_flying_wing.toml",
                      {"aero.chordwise_panels": 4, "aero.spanwise_panels": 4,
-                      "aero.wake_chords": 6.0, "flight.gravity": False})
+                      "aero.wake_chords": 6.0})
     lin = build_linear(case, LinearSettings(n_modes=4, gust=False))
 
     def bending(v):

@@ -26,7 +26,8 @@ from aeroctrl.coupling.linear.coupled import physical_state_slices
 from aeroctrl.errors import CaseError
 
 CASE = "models/swept_flying_wing.toml"
-COARSE = {"aero.chordwise_panels": 4, "aero.spanwise_panels": 4, "aero.wake_chords": 6.0}
+COARSE = {"aero.chordwise_panels": 4, "aero.spanwise_panels": 4, "aero.wake_chords": 6.0,
+          "flight.gravity": True}
 V = 30.0
 
 
@@ -42,7 +43,9 @@ def _rotated(state, axis: int, angle: float):
 
 def test_the_default_reference_of_a_free_flying_case_with_gravity_is_its_trim(trimmed):
     """``reference = None`` resolves to ``"trim"`` (gravity on) and to ``"undeformed"`` without
-    gravity; the model has the trim's flap reference and the outputs the trim adds."""
+    gravity; the model has the trim's flap reference and the outputs the trim adds.  An explicit
+    ``reference = "trim"`` trims with gravity whatever ``flight.gravity`` says (the same trim to
+    round-off)."""
     assert trimmed.settings.reference == "trim" and trimmed.trim is not None and trimmed.loaded
     np.testing.assert_array_equal(trimmed.state.positions, trimmed.trim.beam.positions)
     names = trimmed.physical().output_names
@@ -52,6 +55,10 @@ def test_the_default_reference_of_a_free_flying_case_with_gravity_is_its_trim(tr
                         LinearSettings(n_modes=2, gust=False))
     assert free.settings.reference == "undeformed" and free.trim is None
     assert "load_factor_z" not in free.physical().output_names
+    explicit = build_linear(load_case(CASE, {**COARSE, "flight.gravity": False}),
+                            LinearSettings(n_modes=2, gust=False, reference="trim"))
+    assert explicit.trim.alpha == pytest.approx(trimmed.trim.alpha, rel=1e-12)
+    assert explicit.trim.elevator == pytest.approx(trimmed.trim.elevator, rel=1e-12)
 
 
 def test_the_attitude_stiffness_about_the_trim_is_the_residual_derivative(trimmed):
