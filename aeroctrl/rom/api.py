@@ -45,7 +45,8 @@ def reduce(model: DiscreteLTI, order: int, method: str = "residualise", *,
            memory_gb: float = 2.0, progress: bool = False,
            store: bool | str = "auto", band: tuple[float, float] | None = None,
            band_method: str = "exact", input_scale: Sequence[float] | None = None,
-           output_scale: Sequence[float] | None = None) -> ReductionResult:
+           output_scale: Sequence[float] | None = None,
+           iteration: str = "auto") -> ReductionResult:
     """Balanced reduction of a discrete-time model to ``order`` states.
 
     Parameters
@@ -102,6 +103,11 @@ def reduce(model: DiscreteLTI, order: int, method: str = "residualise", *,
     output_scale
         ``(p,)`` allowable value of each output in its own units (e.g. strain, 1/m); ``None``:
         ones. The ROM is returned in physical units; ``hsv`` are the scaled model's.
+    iteration
+        Low-rank: the impulse responses by the linear UVLM's trailing-edge recurrence
+        (``"wake"``), by the standard-form operator (``"operator"``), or ``"auto"``: the first
+        when ``solves`` is the linear UVLM the model was built from
+        (:func:`~aeroctrl.rom.lowrank.lowrank_reduce`).
 
     Returns
     -------
@@ -125,7 +131,8 @@ def reduce(model: DiscreteLTI, order: int, method: str = "residualise", *,
     return reduce_orders(model, [order], method, algorithm=algorithm, solves=solves, tol=tol,
                          margin=margin, hsv_count=hsv_count, memory_gb=memory_gb,
                          progress=progress, store=store, band=band, band_method=band_method,
-                         input_scale=input_scale, output_scale=output_scale)[0]
+                         input_scale=input_scale, output_scale=output_scale,
+                         iteration=iteration)[0]
 
 
 def reduce_orders(model: DiscreteLTI, orders: Sequence[int], method: str = "residualise", *,
@@ -134,14 +141,15 @@ def reduce_orders(model: DiscreteLTI, orders: Sequence[int], method: str = "resi
                   memory_gb: float = 2.0, progress: bool = False,
                   store: bool | str = "auto", band: tuple[float, float] | None = None,
                   band_method: str = "exact", input_scale: Sequence[float] | None = None,
-                  output_scale: Sequence[float] | None = None) -> list[ReductionResult]:
+                  output_scale: Sequence[float] | None = None,
+                  iteration: str = "auto") -> list[ReductionResult]:
     """:func:`reduce` for several orders at the cost of one (one Gramian computation; e.g. the
     orders of thesis table 6.1).
 
     Parameters
     ----------
     model, method, algorithm, solves, tol, margin, hsv_count, memory_gb, progress, store, band,
-    band_method, input_scale, output_scale
+    band_method, input_scale, output_scale, iteration
         As for :func:`reduce`.
     orders
         ROM orders, each as the ``order`` of :func:`reduce`.
@@ -159,7 +167,8 @@ def reduce_orders(model: DiscreteLTI, orders: Sequence[int], method: str = "resi
         results = reduce_orders(scale_model(model, su, sy), orders, method,
                                 algorithm=algorithm, solves=solves, tol=tol, margin=margin,
                                 hsv_count=hsv_count, memory_gb=memory_gb, progress=progress,
-                                store=store, band=band, band_method=band_method)
+                                store=store, band=band, band_method=band_method,
+                                iteration=iteration)
         return [unscale_result(res, model, su, sy) for res in results]
     if band is not None:
         check_band(band, model.dt)
@@ -177,7 +186,8 @@ def reduce_orders(model: DiscreteLTI, orders: Sequence[int], method: str = "resi
     try:
         return lowrank_reduce_orders(model, orders, method, solves=solves, tol=tol,
                                      hsv_count=hsv_count, memory_gb=memory_gb,
-                                     progress=progress, margin=margin, store=store)
+                                     progress=progress, margin=margin, store=store,
+                                     iteration=iteration)
     except ReductionError as exc:
         if algorithm == "lowrank" or n > DENSE_FALLBACK_LIMIT:
             raise
@@ -195,7 +205,7 @@ def _dense_bar(model: DiscreteLTI, progress: bool) -> Any:
 def hankel_singular_values(model: DiscreteLTI, *, algorithm: str = "auto",
                            count: int | None = None, solves: DescriptorSolves | None = None,
                            tol: float = 1e-10, margin: float = 1e-8, memory_gb: float = 2.0,
-                           progress: bool = False) -> np.ndarray:
+                           progress: bool = False, iteration: str = "auto") -> np.ndarray:
     """Hankel singular values of the (stable part of a) discrete-time model, decreasing.
 
     Parameters
@@ -206,7 +216,7 @@ def hankel_singular_values(model: DiscreteLTI, *, algorithm: str = "auto",
         ``"dense"``, ``"lowrank"`` or ``"auto"`` (as for :func:`reduce`).
     count
         How many to return (default: all for dense, 50 for low-rank).
-    solves, tol, margin, memory_gb, progress
+    solves, tol, margin, memory_gb, progress, iteration
         As for :func:`reduce`.
 
     Returns
@@ -219,7 +229,7 @@ def hankel_singular_values(model: DiscreteLTI, *, algorithm: str = "auto",
         hsv = hankel_singular_values_dense(model, margin)
         return hsv if count is None else hsv[:count]
     hsv, _ = lowrank_hankel_singular_values(model, 50 if count is None else count, solves,
-                                            tol, memory_gb, progress, margin)
+                                            tol, memory_gb, progress, margin, iteration)
     return hsv
 
 

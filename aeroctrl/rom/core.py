@@ -466,6 +466,69 @@ def leading_svd(h: np.ndarray, k: int, seed: int = 0, power: int = 4
     return q @ ub[:, :k], s[:k], zt[:k].T
 
 
+def _hankel_product(fm: np.ndarray, x: np.ndarray, n_b: int, size: int) -> np.ndarray:
+    """``H x`` for the block Hankel matrix ``[M_(i+j)]`` of ``n_b x n_b`` blocks given the
+    real FFT ``fm`` ``(size // 2 + 1, p, m)`` of its ``2 n_b`` blocks: a correlation, so a
+    product of FFTs (``size >= 2 n_b``: no wrap-around on the rows kept).
+
+    ``x`` is ``(m n_b, c)``; returns ``(p n_b, c)``."""
+    from scipy import fft
+
+    m, c = fm.shape[2], x.shape[1]
+    xr = x.reshape(n_b, m, c)[::-1]  # x'_t = x_(n_b - 1 - t)
+    fx = fft.rfft(xr, n=size, axis=0)
+    y = fft.irfft(fm @ fx, n=size, axis=0)[n_b - 1:2 * n_b - 1]
+    return y.reshape(-1, c)
+
+
+def hankel_leading_svd(markov: np.ndarray, k: int, seed: int = 0, power: int = 4
+                       ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """:func:`leading_svd` of the block Hankel matrix ``H = [M_(i+j)]`` ``(p N, m N)`` of
+    ``2N`` Markov parameters ``M_k`` ``(p, m)``, with its products by FFT.
+
+    The same algorithm, test matrix and branches as :func:`leading_svd` on the formed matrix;
+    only the products ``H X`` and ``H^T X`` differ: correlations of the parameters with the
+    columns, ``O(N log N (m + p) c)`` by real FFTs of length ``>= 2N`` instead of
+    ``2 p m N^2 c`` for the dense product (at 9600 states, ``N = 900``: ~0.2 s against ~5 s
+    of one core, and no ``p m N^2`` matrix). The FFT products' round-off is
+    ``~eps log N ||M|| ||X||``, the order of the dense product's.
+
+    Parameters
+    ----------
+    markov
+        ``(2N, p, m)`` Markov parameters.
+    k, seed, power
+        As :func:`leading_svd`.
+
+    Returns
+    -------
+    u, s, z
+        ``(p N, k)``, ``(k,)`` decreasing, ``(m N, k)``.
+    """
+    from scipy import fft
+
+    n_b = markov.shape[0] // 2
+    _, p, m = markov.shape
+    rows, cols = p * n_b, m * n_b
+    k = min(k, rows, cols)
+    width = k + max(k, 100)
+    if min(rows, cols) <= 1000 or 3 * width >= min(rows, cols):
+        idx = np.arange(n_b)[:, None] + np.arange(n_b)[None, :]
+        h = markov[idx].transpose(0, 2, 1, 3).reshape(rows, cols)
+        return leading_svd(h, k, seed, power)
+    size = fft.next_fast_len(2 * n_b, real=True)
+    fm = fft.rfft(markov[:2 * n_b], n=size, axis=0)
+    fmt = np.ascontiguousarray(fm.transpose(0, 2, 1))
+    rng = np.random.default_rng(seed)
+    q, _ = np.linalg.qr(_hankel_product(fm, rng.standard_normal((cols, width)), n_b, size))
+    for _ in range(power):
+        pp, _ = np.linalg.qr(_hankel_product(fmt, q, n_b, size))
+        q, _ = np.linalg.qr(_hankel_product(fm, pp, n_b, size))
+    ub, s, zt = sla.svd(_hankel_product(fmt, q, n_b, size).T, full_matrices=False,
+                        check_finite=False)
+    return q @ ub[:, :k], s[:k], zt[:k].T
+
+
 def assemble_rom(model: DiscreteLTI, a: np.ndarray, b: np.ndarray, c: np.ndarray,
                  d: np.ndarray) -> DiscreteLTI:
     """The reduced model with the full model's sample time, scaling and channel names.

@@ -68,6 +68,7 @@ from .core import (
     biorthogonalise,
     check_method,
     check_order,
+    hankel_leading_svd,
     leading_svd,
     minimal_order,
     residualise,
@@ -381,6 +382,78 @@ class Snapshots:
 MAX_STEPS = 100_000  # without stored snapshots: the step limit of a non-decaying response
 
 
+def decayed(nx: list[float], ny: list[float], tol: float, max_steps: int, advice: str) -> bool:
+    """Whether both impulse responses have decayed by ``tol`` relative to their largest
+    snapshot norm (``nx``, ``ny``: the norms so far, one per step).
+
+    Parameters
+    ----------
+    nx, ny
+        Norms of the forward and adjoint snapshots so far.
+    tol
+        Relative decay at which to stop.
+    max_steps
+        Step limit.
+    advice
+        What the step-limit error suggests.
+
+    Raises
+    ------
+    UnstableResponseError
+        Growth by 1e6 over the first half of the run (after 20 steps), or no decay at the
+        step limit.
+    ReductionError
+        Decay too slow to reach ``tol`` within ``max_steps``.
+    """
+    k = len(nx)
+    peak_x, peak_y = max(nx), max(ny)
+    if nx[-1] <= tol * peak_x and ny[-1] <= tol * peak_y:
+        return True
+    if k >= 20 and (nx[-1] > 1e6 * max(nx[:k // 2]) or ny[-1] > 1e6 * max(ny[:k // 2])):
+        raise UnstableResponseError(
+            f"low-rank reduction: the impulse response grew by more than 1e6 in {k} "
+            "steps -- the model is unstable")
+    if k >= max_steps:
+        rate = (nx[-1] / nx[-1 - k // 4]) ** (1.0 / max(k // 4, 1))
+        error = UnstableResponseError if rate >= 1.0 else ReductionError
+        raise error(
+            f"low-rank reduction: the impulse response decayed only to "
+            f"{nx[-1] / peak_x:.2e} (tol {tol:g}) in {k} steps (decay per step "
+            f"~{rate:.6f}{', i.e. unstable or marginally stable' * (rate >= 1)}); {advice}")
+    return False
+
+
+def tail_estimates(nx: list[float], ny: list[float], x_next: float, y_next: float
+                   ) -> dict[str, float]:
+    """The truncation diagnostics of the module notes: decay rates over the last eighth of the
+    run, tails (the next snapshot's norm continued geometrically), factor norms and the
+    HSV error estimate (absolute).
+
+    Parameters
+    ----------
+    nx, ny
+        Snapshot norms of the ``N`` steps run.
+    x_next, y_next
+        Norms of the snapshots ``N`` (the first ones left out).
+    """
+    steps = len(nx)
+    lag = max(steps // 8, 1)
+    info, tails = {}, []
+    for norms, nxt, name in ((nx, x_next, "controllability"), (ny, y_next, "observability")):
+        rate = (norms[-1] / norms[-1 - lag]) ** (1.0 / lag) if steps > lag and norms[-1 - lag] \
+            else 0.0
+        rate = float(min(rate, 0.999999))
+        tail = float(nxt / np.sqrt(1.0 - rate**2))
+        fro = float(np.sqrt(np.sum(np.square(norms))))
+        info[f"{name}_decay_per_step"] = rate
+        info[f"{name}_tail_estimate"] = tail
+        info[f"{name}_factor_norm"] = fro
+        tails.append((tail, fro))
+    (tc, lc), (to, lo) = tails
+    info["hsv_error_estimate"] = float(to * (lc + tc) + lo * tc)
+    return info
+
+
 def impulse_snapshots(op: StandardOperator, tol: float = 1e-10, max_steps: int | None = None,
                       memory_gb: float = 2.0, progress: bool = False,
                       store: bool | str = "auto") -> Snapshots:
@@ -440,25 +513,11 @@ def impulse_snapshots(op: StandardOperator, tol: float = 1e-10, max_steps: int |
             x_next = op.apply(x)
             mk.append(y.T @ x)
             mk.append(y.T @ x_next)
-            k = len(nx)
             if bar is not None:
                 bar.update()
-            peak_x, peak_y = max(nx), max(ny)
-            if nx[-1] <= tol * peak_x and ny[-1] <= tol * peak_y:
+            if decayed(nx, ny, tol, max_steps, "raise memory_gb/max_steps, pass store=False, "
+                       "loosen tol, or use algorithm='dense'"):
                 break
-            if k >= 20 and (nx[-1] > 1e6 * max(nx[:k // 2]) or ny[-1] > 1e6 * max(ny[:k // 2])):
-                raise UnstableResponseError(
-                    f"low-rank reduction: the impulse response grew by more than 1e6 in {k} "
-                    "steps -- the model is unstable")
-            if k >= max_steps:
-                rate = (nx[-1] / nx[-1 - k // 4]) ** (1.0 / max(k // 4, 1))
-                error = UnstableResponseError if rate >= 1.0 else ReductionError
-                raise error(
-                    f"low-rank reduction: the impulse response decayed only to "
-                    f"{nx[-1] / peak_x:.2e} (tol {tol:g}) in {k} steps (decay per step "
-                    f"~{rate:.6f}{', i.e. unstable or marginally stable' * (rate >= 1)}); "
-                    "raise memory_gb/max_steps, pass store=False, loosen tol, or use "
-                    "algorithm='dense'")
             x = x_next
             y = op.apply_transpose(y)
     finally:
@@ -469,25 +528,40 @@ def impulse_snapshots(op: StandardOperator, tol: float = 1e-10, max_steps: int |
     # tails: the next snapshot's norm continued geometrically at the late decay rate
     x_last_next = float(np.linalg.norm(x_next))
     y_next = float(np.linalg.norm(op.apply_transpose(y)))
-    lag = max(steps // 8, 1)
     info: dict[str, Any] = {"steps": steps, "tol": tol, "snapshot_time_s": elapsed,
                             "stored": keep,
                             "snapshot_memory_gb": 8.0 * n * (m + p) * steps / 2**30 * keep}
-    tails = []
-    for norms, nxt, name in ((nx, x_last_next, "controllability"), (ny, y_next,
-                                                                     "observability")):
-        rate = (norms[-1] / norms[-1 - lag]) ** (1.0 / lag) if steps > lag and norms[-1 - lag] \
-            else 0.0
-        rate = float(min(rate, 0.999999))
-        tail = float(nxt / np.sqrt(1.0 - rate**2))
-        fro = float(np.sqrt(np.sum(np.square(norms))))
-        info[f"{name}_decay_per_step"] = rate
-        info[f"{name}_tail_estimate"] = tail
-        info[f"{name}_factor_norm"] = fro
-        tails.append((tail, fro))
-    (tc, lc), (to, lo) = tails
-    info["hsv_error_estimate"] = float(to * (lc + tc) + lo * tc)
+    info.update(tail_estimates(nx, ny, x_last_next, y_next))
     return Snapshots(xs, ys, np.array(mk), info, op)
+
+
+ITERATIONS = ("auto", "wake", "operator")
+"""``iteration`` of :func:`lowrank_reduce`: the impulse responses by the linear UVLM's
+trailing-edge recurrence (``"wake"``, :mod:`aeroctrl.rom.wake_snapshots`), by the standard-form
+operator with the descriptor solves (``"operator"``), or the first when ``solves`` is a linear
+UVLM whose blocks the model is made of and the second otherwise (``"auto"``)."""
+
+
+def _wake_snapshots(op: StandardOperator, solves: Any, iteration: str, tol: float,
+                    max_steps: int | None, progress: bool) -> Snapshots | None:
+    """The snapshots by the wake recurrence, or ``None`` for the operator path (``"auto"``
+    without the structure, or an unstable model: the operator path deflates it)."""
+    if iteration == "operator" or (iteration == "auto" and solves is None):
+        return None
+    from .wake_snapshots import WakeRecurrence, WakeStructureError, wake_snapshots
+
+    try:
+        rec = WakeRecurrence(op, solves)
+    except WakeStructureError as exc:
+        if iteration == "wake":
+            raise ReductionError(f"iteration = 'wake': {exc}; pass the LinearUVLM or "
+                                 "ModalAerodynamics the model was built from, or "
+                                 "iteration='operator'") from exc
+        return None
+    try:
+        return wake_snapshots(rec, tol, max_steps, progress)
+    except UnstableResponseError:
+        return None
 
 
 class _Factors(NamedTuple):
@@ -504,16 +578,21 @@ class _Factors(NamedTuple):
 def _factors(model: DiscreteLTI, solves: DescriptorSolves | None, tol: float,
              max_steps: int | None, memory_gb: float, progress: bool, unstable: str,
              margin: float, top: int, hsv_count: int | None,
-             store: bool | str = "auto") -> _Factors:
+             store: bool | str = "auto", iteration: str = "auto") -> _Factors:
     """Snapshots (of the stable part, deflating unstable poles if need be) and the leading
     singular triplets of their Hankel matrix."""
     if unstable not in ("deflate", "error"):
         raise ValueError(f"unstable = {unstable!r}: allowed values are 'deflate', 'error'")
+    if iteration not in ITERATIONS:
+        raise ValueError(f"iteration = {iteration!r}: allowed values are "
+                         + ", ".join(repr(i) for i in ITERATIONS))
     n = model.n_states
     op: Any = StandardOperator(model, solves)
     sub = None
+    snaps = _wake_snapshots(op, solves, iteration, tol, max_steps, progress)
     try:
-        snaps = impulse_snapshots(op, tol, max_steps, memory_gb, progress, store)
+        if snaps is None:
+            snaps = impulse_snapshots(op, tol, max_steps, memory_gb, progress, store)
     except UnstableResponseError as exc:
         if unstable == "error":
             raise ReductionError(f"{exc}. Reduce a stable model (e.g. the aerodynamics before "
@@ -525,11 +604,16 @@ def _factors(model: DiscreteLTI, solves: DescriptorSolves | None, tol: float,
                                  "(marginally stable?); use algorithm='dense'") from exc
         op = DeflatedOperator(op, sub)
         snaps = impulse_snapshots(op, tol, max_steps, memory_gb, progress, store)
+    snaps.info.setdefault("iteration", "operator")
     t1 = time.perf_counter()
-    h = snaps.hankel()
     top = top - (0 if sub is None else sub.size)
-    k = min(max(top + 10, 50) if hsv_count is None else max(hsv_count, top), *h.shape)
-    u, hsv, z = leading_svd(h, k)
+    _, p, m = snaps.markov.shape
+    k = min(max(top + 10, 50) if hsv_count is None else max(hsv_count, top),
+            p * snaps.steps, m * snaps.steps)
+    if snaps.info["iteration"] == "wake":  # products by FFT, no Hankel matrix
+        u, hsv, z = hankel_leading_svd(snaps.markov, k)
+    else:  # the operator path as it was: the Hankel matrix formed
+        u, hsv, z = leading_svd(snaps.hankel(), k)
     return _Factors(op, sub, snaps, u, hsv, z, t1, time.perf_counter())
 
 
@@ -537,7 +621,8 @@ def lowrank_reduce(model: DiscreteLTI, order: int, method: str = "residualise",
                    solves: DescriptorSolves | None = None, tol: float = 1e-10,
                    hsv_count: int | None = None, max_steps: int | None = None,
                    memory_gb: float = 2.0, progress: bool = False, unstable: str = "deflate",
-                   margin: float = 1e-8, store: bool | str = "auto") -> ReductionResult:
+                   margin: float = 1e-8, store: bool | str = "auto",
+                   iteration: str = "auto") -> ReductionResult:
     """Balanced residualisation or truncation of a large stable model, never forming
     ``n x n`` matrices (see the module notes for the method and its accuracy).
 
@@ -572,6 +657,13 @@ def lowrank_reduce(model: DiscreteLTI, order: int, method: str = "residualise",
         form the bases by a second pass (``False``: ``O(n (m + p))`` memory, twice the
         iterations), or keep them while they fit in ``memory_gb`` (``"auto"``); see
         :func:`impulse_snapshots`.
+    iteration
+        How the impulse responses are computed: ``"wake"`` (the linear UVLM's trailing-edge
+        recurrence, :mod:`aeroctrl.rom.wake_snapshots`: no ``n``-sized products, about 30
+        times faster at 9600 states; ``store`` does not apply), ``"operator"`` (the
+        standard-form operator with the descriptor solves) or ``"auto"`` (``"wake"`` when
+        ``solves`` is the linear UVLM the model was built from, else ``"operator"``); see
+        :data:`ITERATIONS`.
 
     Returns
     -------
@@ -579,7 +671,7 @@ def lowrank_reduce(model: DiscreteLTI, order: int, method: str = "residualise",
         ``(rom, projection, hsv)`` with the leading ``hsv_count`` HSVs (of the stable part).
     """
     return lowrank_reduce_orders(model, [order], method, solves, tol, hsv_count, max_steps,
-                                 memory_gb, progress, unstable, margin, store)[0]
+                                 memory_gb, progress, unstable, margin, store, iteration)[0]
 
 
 def lowrank_reduce_orders(model: DiscreteLTI, orders: Sequence[int],
@@ -587,13 +679,15 @@ def lowrank_reduce_orders(model: DiscreteLTI, orders: Sequence[int],
                           tol: float = 1e-10, hsv_count: int | None = None,
                           max_steps: int | None = None, memory_gb: float = 2.0,
                           progress: bool = False, unstable: str = "deflate",
-                          margin: float = 1e-8, store: bool | str = "auto"
-                          ) -> list[ReductionResult]:
+                          margin: float = 1e-8, store: bool | str = "auto",
+                          iteration: str = "auto") -> list[ReductionResult]:
     """:func:`lowrank_reduce` for several orders from one set of snapshots and one SVD.
 
     Parameters
     ----------
     model, method, solves, tol, max_steps, memory_gb, progress, unstable, margin, store
+        As :func:`lowrank_reduce`.
+    iteration
         As :func:`lowrank_reduce`.
     orders
         ROM orders, each as the ``order`` of :func:`lowrank_reduce`.
@@ -610,7 +704,7 @@ def lowrank_reduce_orders(model: DiscreteLTI, orders: Sequence[int],
     orders = [check_order(r, n) for r in orders]
     t0 = time.perf_counter()
     f = _factors(model, solves, tol, max_steps, memory_gb, progress, unstable, margin,
-                 max(orders, default=0), hsv_count, store)
+                 max(orders, default=0), hsv_count, store, iteration)
     op, sub, snaps, u, hsv, z = f.op, f.sub, f.snaps, f.u, f.hsv, f.z
     nu = 0 if sub is None else sub.size
     low = [r for r in orders if r < nu]
@@ -671,7 +765,8 @@ def lowrank_reduce_orders(model: DiscreteLTI, orders: Sequence[int],
 def lowrank_hankel_singular_values(model: DiscreteLTI, count: int = 50,
                                    solves: DescriptorSolves | None = None, tol: float = 1e-10,
                                    memory_gb: float = 2.0, progress: bool = False,
-                                   margin: float = 1e-8) -> tuple[np.ndarray, dict[str, Any]]:
+                                   margin: float = 1e-8, iteration: str = "auto"
+                                   ) -> tuple[np.ndarray, dict[str, Any]]:
     """The leading ``count`` HSVs of a large model (of its stable part, unstable poles being
     deflated as in :func:`lowrank_reduce`) and the iteration's diagnostics (the snapshots are
     not stored: only the Markov parameters are needed).
@@ -682,7 +777,7 @@ def lowrank_hankel_singular_values(model: DiscreteLTI, count: int = 50,
         The full model, as :func:`lowrank_reduce`.
     count
         Number of leading HSVs.
-    solves, tol, memory_gb, progress, margin
+    solves, tol, memory_gb, progress, margin, iteration
         As :func:`lowrank_reduce`.
 
     Returns
@@ -691,14 +786,13 @@ def lowrank_hankel_singular_values(model: DiscreteLTI, count: int = 50,
         ``(count,)`` decreasing HSVs and the diagnostics of :class:`Snapshots`.
     """
     f = _factors(model, solves, tol, None, memory_gb, progress, "deflate", margin, 0, count,
-                 store=False)
+                 store=False, iteration=iteration)
     if f.sub is not None:
         warnings.warn(f"model has {f.sub.size} unstable pole(s): these are the HSVs of its "
                       "stable part", RomWarning, stacklevel=2)
     return f.hsv[:count], dict(f.snaps.info)
 
 
-__all__ = ["DescriptorSolves", "MatrixSolves", "ShiftedSolve", "Snapshots", "StandardOperator",
-           "UnstableResponseError", "impulse_snapshots", "lowrank_hankel_singular_values",
-           "lowrank_reduce",
-           "lowrank_reduce_orders"]
+__all__ = ["ITERATIONS", "DescriptorSolves", "MatrixSolves", "ShiftedSolve", "Snapshots",
+           "StandardOperator", "UnstableResponseError", "impulse_snapshots",
+           "lowrank_hankel_singular_values", "lowrank_reduce", "lowrank_reduce_orders"]
