@@ -14,7 +14,10 @@ outputs; tests/rom/conftest.py). Tolerances and why:
   would notice) -- measured 3e-15;
 * ROM frequency responses: 1e-6 relative to the largest response (the bases agree to the HSV
   accuracy over the gaps between HSVs, as in test_rom_lowrank.py); measured 1e-15;
-* residualised steady gain: exact by construction, 1e-10 relative.
+* residualised steady gain: exact by construction, 1e-10 relative;
+* the Hankel SVD with FFT products against the formed matrix's (same test matrix): round-off,
+  1e-12 relative to the largest singular value for the values, 1e-10 for the singular
+  subspaces of well-separated values (their sensitivity is round-off over the gap).
 """
 
 import numpy as np
@@ -22,6 +25,7 @@ import pytest
 
 from aeroctrl.lti import DiscreteLTI
 from aeroctrl.rom import MatrixSolves, ReductionError, lowrank_reduce
+from aeroctrl.rom.core import hankel_leading_svd, leading_svd
 from aeroctrl.rom.lowrank import StandardOperator, impulse_snapshots
 from aeroctrl.rom.wake_snapshots import WakeRecurrence, WakeStructureError, wake_snapshots
 
@@ -97,3 +101,28 @@ def test_the_structure_is_checked(goland_small):
     with pytest.raises(ValueError, match="iteration = 'fast': allowed values are 'auto', "
                                          "'wake', 'operator'"):
         lowrank_reduce(model, 4, solves=lm, iteration="fast")
+
+
+def test_hankel_svd_by_fft_is_that_of_the_formed_matrix():
+    """Markov parameters of a random stable 30-state model with 3 inputs and 2 outputs, 700
+    blocks: the randomised branch (the matrix is 1400 x 2100)."""
+    rng = np.random.default_rng(4)
+    a = rng.normal(size=(30, 30))
+    a *= 0.97 / np.abs(np.linalg.eigvals(a)).max()
+    b, c = rng.normal(size=(30, 3)), rng.normal(size=(2, 30))
+    markov, x = [], b
+    for _ in range(1400):
+        markov.append(c @ x)
+        x = a @ x
+    markov = np.array(markov)
+    n_b = 700
+    idx = np.arange(n_b)[:, None] + np.arange(n_b)[None, :]
+    h = markov[idx].transpose(0, 2, 1, 3).reshape(2 * n_b, 3 * n_b)
+    u_ref, s_ref, z_ref = leading_svd(h, 8)
+    u, s, z = hankel_leading_svd(markov, 8)
+    assert np.abs(s - s_ref).max() < 1e-12 * s_ref[0]
+    gaps = np.abs(np.diff(s_ref[:5])) / s_ref[0]
+    assert gaps.min() > 1e-3  # the leading 4 are well separated: compare their vectors
+    for j in range(4):
+        assert abs(abs(u[:, j] @ u_ref[:, j]) - 1.0) < 1e-10
+        assert abs(abs(z[:, j] @ z_ref[:, j]) - 1.0) < 1e-10
