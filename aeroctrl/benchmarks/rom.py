@@ -337,7 +337,7 @@ def format_table(result: dict[str, Any]) -> str:
     for sp in result.get("speedup", []):
         rows.append(f"{sp['size']} ({sp['states']} states): operator path / wake recurrence "
                     f"{sp['wall_median_ratio']:.1f}x wall, {sp['cpu_median_ratio']:.1f}x CPU "
-                    f"(medians; steps {sp['steps'][0]} vs {sp['steps'][1]})")
+                    f"(medians; steps: wake {sp['steps'][0]}, operator {sp['steps'][1]})")
     new = [c for c in result["cases"] if c.get("iteration") == "wake"]
     for c in new:
         if c["states"] == 9600:
