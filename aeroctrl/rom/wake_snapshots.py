@@ -12,8 +12,10 @@ recurrences on the ``Ns`` trailing-edge strips:
 * forward, ``k >= 1``: ``Gamma_k = -Q Gamma_w,k`` with ``Q = A0^-1 Aw0``, the wake row ``i``
   of step ``k`` is the trailing-edge circulation ``h_(k-1-i)`` and
   ``h_k = -sum_i Q_i h_(k-1-i)``, with ``Q_i`` the ``(Ns, Ns)`` block of ``Q`` on the
-  trailing-edge rings and wake row ``i``: one ``(Ns, Kw) x (Kw, m)`` product per step
-  (``Ns x Kw`` is 40 x 8000 at 9600 states, 2.6 MB);
+  trailing-edge rings and wake row ``i``: a ``(Ns, Kw) x (Kw, m)`` product per step
+  (``Ns x Kw`` is 40 x 8000 at 9600 states, 2.6 MB), computed in blocks of ``BLOCK`` steps
+  (one product with ``BLOCK m`` columns for the entries older than the block, then the
+  block's own entries step by step);
 * adjoint, ``k >= 2``: ``y_k = [S u_k; v_k; 0]`` (``S`` puts ``u`` on the trailing-edge
   rings), ``v_(k+1)`` is ``v_k - Q_te^T u_k`` shifted up one row, ``u_(k+1)`` its row 0: one
   ``(Kw, Ns) x (Ns, p)`` product per step.
@@ -48,6 +50,10 @@ import scipy.linalg as sla
 
 from .core import ReductionError
 from .lowrank import MAX_STEPS, Snapshots, StandardOperator, decayed, tail_estimates
+
+BLOCK = 64
+"""Forward steps per block: the contribution of the entries older than the block is one
+``(Ns, Kw) x (Kw, BLOCK m)`` product, the block's own entries are added step by step."""
 
 
 class WakeStructureError(ReductionError):
@@ -295,11 +301,29 @@ def wake_snapshots(rec: WakeRecurrence, tol: float = 1e-10, max_steps: int | Non
     u = ys[2][rec.te].copy()
     wsq = np.einsum("tsa,tsa->t", hist[:mw], hist[:mw]).tolist()  # squares of the entries
 
-    def forward(j: int) -> None:  # h_j into entry Mw - 1 + j
-        nonlocal hist
-        hist = _grow(hist, mw + j + 1)
-        hist[mw - 1 + j] = -(qf @ hist[j - 1:j - 1 + mw].reshape(kw, m))
-        wsq.append(float(np.square(hist[mw - 1 + j]).sum()))
+    done = 0  # h_1 .. h_done are in the history
+
+    def forward(j: int) -> None:  # h_1 .. h_j into entries Mw .. Mw - 1 + j
+        nonlocal hist, done
+        while done < j:  # a block of BLOCK steps: the part of the older entries in one GEMM
+            j0, b = done + 1, BLOCK
+            hist = _grow(hist, mw + j0 + b)
+            flat = hist.reshape(-1)
+            step = ns * m
+            wins = np.lib.stride_tricks.as_strided(
+                flat[(j0 - 1) * step:], shape=(kw, b, m),
+                strides=(m * flat.itemsize, step * flat.itemsize, flat.itemsize))
+            far = -(qf @ wins.reshape(kw, b * m)).reshape(ns, b, m)  # new entries still 0
+            base = mw - 1 + j0
+            for t in range(b):
+                h = far[:, t]
+                nt = min(t, mw)  # the block's own entries: the last nt window positions
+                if nt:
+                    h = h - qf[:, kw - nt * ns:] @ hist[base + t - nt:base + t].reshape(
+                        nt * ns, m)
+                hist[base + t] = h
+                wsq.append(float(np.vdot(h, h)))
+            done += b
 
     forward(1)
     forward(2)
