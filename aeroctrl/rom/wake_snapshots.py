@@ -34,9 +34,11 @@ with ``Q``; ``L_o U`` likewise from the adjoint's trailing-edge history
 Stopping. The adjoint snapshot norms are exact (``||u_k||`` and ``||v_k||``); the forward
 stop test measures each snapshot on its trailing-edge and wake entries ``[h_k; Gamma_w,k]``,
 which determine every later snapshot (an exact norm would need the ``K x Kw`` product this
-module avoids). The step count can therefore differ by a few from the operator path
-(``iteration="operator"``); the Gramians are truncated where the responses have decayed by
-``tol`` either way, and the HSVs agree to the truncation error (tests/rom/test_rom_wake.py).
+module avoids). The step count therefore differs from the operator path's
+(``iteration="operator"``; 912 against 773 at 9600 states); the Gramians are truncated where
+the responses have decayed by ``tol`` either way, and the HSVs agree to the truncation error
+(tests/rom/test_rom_wake.py; 2e-13 relative at 9600 states,
+studies/benchmarks/results/rom.json).
 ``hsv_error_estimate`` is formed from these norms by the same formula.
 """
 
@@ -49,7 +51,7 @@ import numpy as np
 import scipy.linalg as sla
 
 from .core import ReductionError
-from .lowrank import MAX_STEPS, Snapshots, StandardOperator, decayed, tail_estimates
+from .snapshots import MAX_STEPS, Snapshots, decayed, tail_estimates
 
 BLOCK = 64
 """Forward steps per block: the contribution of the entries older than the block is one
@@ -97,7 +99,7 @@ class WakeRecurrence:
         The model's states or matrices are not those of the blocks (e.g. gust states).
     """
 
-    def __init__(self, op: StandardOperator, solves: Any, check_tol: float = 1e-12) -> None:
+    def __init__(self, op: Any, solves: Any, check_tol: float = 1e-12) -> None:
         a0, aw0, dt, table, te = _blocks(solves)
         k, kw = a0.shape[0], aw0.shape[1]
         mw, ns = table.shape
@@ -137,19 +139,38 @@ class WakeRecurrence:
 
     # --- layout -------------------------------------------------------------------------------
     def wake_rows(self, x: np.ndarray) -> np.ndarray:
-        """``(Mw, Ns, c)`` wake part of full states ``x`` ``(n, c)``, row 0 at the trailing
-        edge."""
+        """``(Mw, Ns, c)`` wake part of full states, row 0 at the trailing edge.
+
+        Parameters
+        ----------
+        x
+            ``(n, c)`` states ``[Gamma; Gamma_w; Gamma']``.
+        """
         return x[self.k + self.table]
 
     def full_adjoint(self, u: np.ndarray, rows: np.ndarray) -> np.ndarray:
-        """``[S u; v; 0]`` ``(n, c)`` from ``u`` ``(Ns, c)`` and ``v`` as ``(Mw, Ns, c)``."""
+        """``[S u; v; 0]`` ``(n, c)``.
+
+        Parameters
+        ----------
+        u
+            ``(Ns, c)`` values on the trailing-edge rings.
+        rows
+            ``(Mw, Ns, c)`` wake part ``v``, row 0 at the trailing edge.
+        """
         out = np.zeros((self.op.n, u.shape[1]))
         out[self.te] = u
         out[self.k + self.table] = rows
         return out
 
     def solve_q(self, w: np.ndarray) -> np.ndarray:
-        """``Q w = A0^-1 Aw0 w`` ``(K, c)`` for wake states ``w`` ``(Kw, c)``."""
+        """``Q w = A0^-1 Aw0 w`` ``(K, c)``.
+
+        Parameters
+        ----------
+        w
+            ``(Kw, c)`` wake circulations.
+        """
         return sla.lu_solve(self.lu, self.aw0 @ w, check_finite=False)
 
 
