@@ -408,9 +408,8 @@ def _wake_snapshots(op: StandardOperator, solves: Any, iteration: str, tol: floa
         rec = WakeRecurrence(op, solves)
     except WakeStructureError as exc:
         if iteration == "wake":
-            raise ReductionError(f"iteration = 'wake': {exc}; pass the LinearUVLM or "
-                                 "ModalAerodynamics the model was built from, or "
-                                 "iteration='operator'") from exc
+            raise ReductionError(f"iteration = 'wake': {exc}; pass the LinearUVLM the model "
+                                 "was built from, or iteration='operator'") from exc
         return None
     try:
         return wake_snapshots(rec, tol, max_steps, progress)

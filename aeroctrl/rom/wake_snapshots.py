@@ -63,17 +63,14 @@ class WakeStructureError(ReductionError):
 
 
 def _blocks(solves: Any) -> tuple[np.ndarray, np.ndarray, float, np.ndarray, np.ndarray]:
-    """``(A0, Aw0, dt, table, strip_te)`` of a :class:`~aeroctrl.aero.linear.LinearUVLM` or a
-    :class:`~aeroctrl.coupling.linear.modal_aero.ModalAerodynamics`, else ``WakeStructureError``."""
+    """``(A0, Aw0, dt, table, strip_te)`` of a :class:`~aeroctrl.aero.linear.LinearUVLM`, else
+    ``WakeStructureError``."""
     try:
         a0, aw0, dt = solves.A0, solves.Aw0, float(solves.dt)
-        if hasattr(solves, "wake"):
-            table, te = solves.wake.table, solves.wake.strip_te
-        else:
-            table, te = solves.wake_table, solves.strip_te
+        table, te = solves.wake.table, solves.wake.strip_te
     except AttributeError as exc:
         raise WakeStructureError(f"solves ({type(solves).__name__}) has no UVLM wake blocks "
-                            "(A0, Aw0, dt, wake table)") from exc
+                                 "(A0, Aw0, dt, wake table)") from exc
     return (np.asarray(a0, float), np.asarray(aw0, float), dt, np.asarray(table, np.int64),
             np.asarray(te, np.int64))
 
@@ -86,8 +83,8 @@ class WakeRecurrence:
     op
         The standard form of the model (:class:`~aeroctrl.rom.lowrank.StandardOperator`).
     solves
-        The UVLM whose blocks the model is made of (``LinearUVLM`` or
-        ``ModalAerodynamics``).
+        The :class:`~aeroctrl.aero.linear.LinearUVLM` whose blocks the model is made of (the
+        same object the model's solves come from).
     check_tol
         Relative tolerance of the check of ``E`` and ``F`` against the blocks (on one random
         vector; the matrices are equal when the model was assembled from them, so the
