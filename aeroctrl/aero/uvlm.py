@@ -30,6 +30,7 @@ import scipy.linalg as sla
 from ..case.load import Case
 from ..lattice import Lattice, SurfaceGrid, build_lattice
 from . import forces as F
+from .farfield import check_tolerance, far_field_velocity
 from .gusts import Atmosphere, VelocityField, atmosphere_from_case
 from .kernels import apply_operator, columns, induced_velocity, influence_matrix_soa, soa
 
@@ -57,6 +58,11 @@ class UVLMSettings:
         ``"joukowski"`` or ``"katz_plotkin"``.
     moment_reference
         ``(3,)`` point for resultant moments (m).
+    wake_far_field_tolerance
+        ``None`` (default): the wake's induced velocities are exact. A number in ``(0, 0.1]``:
+        they are evaluated with the treecode of :mod:`aeroctrl.aero.farfield` at that
+        tolerance (its error bound is in the module docstring), on the lattice and, for a
+        free wake, on the wake.
     """
 
     time_step: float
@@ -67,8 +73,10 @@ class UVLMSettings:
     wake_core: float = 0.0
     force_method: str = "joukowski"
     moment_reference: tuple[float, float, float] = (0.0, 0.0, 0.0)
+    wake_far_field_tolerance: float | None = None
 
     def __post_init__(self) -> None:
+        check_tolerance(self.wake_far_field_tolerance, "UVLMSettings.wake_far_field_tolerance")
         if not self.time_step > 0:
             raise ValueError(f"UVLMSettings.time_step = {self.time_step}: must be positive")
         if self.wake_rows < 1:
@@ -248,6 +256,15 @@ class UVLM:
         return wake[ends[:, 0]], wake[ends[:, 1]], self._net(wake_gamma,
                                                              self.wake_seg_rings[active])
 
+    def _wake_velocity(self, targets: np.ndarray, p1: np.ndarray, p2: np.ndarray,
+                       gamma: np.ndarray, cutoff: float) -> np.ndarray:
+        """Velocity ``(T, 3)`` (m/s) of wake segments at ``targets``: exact, or with the far
+        field of :mod:`aeroctrl.aero.farfield` when the settings give a tolerance."""
+        tol = self.settings.wake_far_field_tolerance
+        if tol is None:
+            return induced_velocity(targets, p1, p2, gamma, cutoff)
+        return far_field_velocity(targets, p1, p2, gamma, cutoff, tol)
+
     def aic(self, zeta: np.ndarray) -> np.ndarray:
         """Surface AIC ``A`` ``(K, K)``: normalwash at ring centres per unit ring circulation.
 
@@ -401,6 +418,9 @@ class UVLM:
         g = self._net(state.gamma, self.seg_rings)
         w1, w2, wg = self._wake_segments(state.wake, state.wake_gamma, state.wake_rows)
         cut = max(self.settings.cutoff, core)
+        if self.settings.wake_far_field_tolerance is not None:
+            return (induced_velocity(pts, p1, p2, g, cut)
+                    + self._wake_velocity(pts, w1, w2, wg, cut))
         return induced_velocity(pts, np.concatenate([p1, w1]), np.concatenate([p2, w2]),
                                 np.concatenate([g, wg]), cut)
 
@@ -497,14 +517,14 @@ class UVLM:
         targets = np.concatenate([colloc, mid])
         if near_rows is None or rows <= near_rows:
             w1, w2, wg = self._wake_segments(wake, wake_gamma, rows)
-            u_wake = induced_velocity(targets, w1, w2, wg, s.cutoff)
+            u_wake = self._wake_velocity(targets, w1, w2, wg, s.cutoff)
         else:
             w1, w2, wg = self._wake_segments(wake, wake_gamma, near_rows)
-            u_wake = induced_velocity(targets, w1, w2, wg, s.cutoff)
+            u_wake = self._wake_velocity(targets, w1, w2, wg, s.cutoff)
             if far is None:
                 f1, f2, fg = self._wake_segments(wake, wake_gamma, rows, near_rows + 1)
                 far = FarWake(state.step + 1, near_rows,
-                              induced_velocity(targets, f1, f2, fg, s.cutoff),
+                              self._wake_velocity(targets, f1, f2, fg, s.cutoff),
                               convected=convected)
             u_wake = u_wake + far.velocity
         k = lat.n_rings
@@ -583,7 +603,7 @@ class UVLM:
                                          wake_rows)
         u = (induced_velocity(colloc, p1, p2, self._net(np.asarray(gamma, float),
                                                         self.seg_rings), self.settings.cutoff)
-             + induced_velocity(colloc, w1, w2, wg, self.settings.cutoff)
+             + self._wake_velocity(colloc, w1, w2, wg, self.settings.cutoff)
              + lat.operators.centre @ (np.asarray(nu, float) - zeta_dot))
         return np.einsum("ij,ij->i", u, normals)
 
@@ -595,8 +615,8 @@ class UVLM:
         colloc = ops.centre @ zeta
         mid = ops.midpoint @ zeta
         w1, w2, wg = self._wake_segments(state.wake, state.wake_gamma, state.wake_rows)
-        u_wake = induced_velocity(np.concatenate([colloc, mid]), w1, w2, wg,
-                                  self.settings.cutoff)
+        u_wake = self._wake_velocity(np.concatenate([colloc, mid]), w1, w2, wg,
+                                     self.settings.cutoff)
         rel = nu - state.zeta_dot
         rel_c = ops.centre @ rel
         return self._loads(state, lat, normals, areas, colloc, mid, rel, rel_c, u_wake)

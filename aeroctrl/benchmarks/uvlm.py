@@ -19,6 +19,8 @@ from __future__ import annotations
 
 import time
 from collections.abc import Sequence
+from dataclasses import replace
+from pathlib import Path
 from typing import Any
 
 import numpy as np
@@ -30,16 +32,26 @@ PEERS = {PTERA: "pterasoftware"}
 """The peers: ``{name in results["peers"]: the package it imports}``."""
 SIZES = {"full": (16, 50, 200), "quick": (16, 50, 20), "smoke": (4, 4, 6)}
 """``(M chordwise, N spanwise, steps)`` of each size."""
+PARTS = ("all", "ten_chord", "long_wake")
+"""The parts of a run (:func:`run`)."""
+FAR_FIELD_TOLERANCE = 3e-3
+"""``UVLMSettings.wake_far_field_tolerance`` of the long-wake far-field case."""
+LONG_WAKE_LENGTHS = {"full": (25, 50, 100, 200), "quick": (5, 10, 20), "smoke": (2, 4, 6)}
+"""Wake lengths (rows) at which the long-wake step times are compared, per size."""
+WINDOW = 9
+"""Steps (ending at each wake length) whose median is the step time at that length."""
+FIGURE = "uvlm_wake_scaling.png"
 
 
-def _case(free_wake: bool, m: int, n: int, ar: float, chord: float, velocity: float):
+def _case(free_wake: bool, m: int, n: int, ar: float, chord: float, velocity: float,
+          wake_chords: float = 10.0):
     from aeroctrl import load_case
 
     span = ar * chord
     return load_case({
         "name": "ar4_pitching",
         "flight": {"velocity": velocity, "density": 1.225},
-        "aero": {"chordwise_panels": m, "spanwise_panels": n, "wake_chords": 10.0,
+        "aero": {"chordwise_panels": m, "spanwise_panels": n, "wake_chords": wake_chords,
                  "wake": "free" if free_wake else "prescribed"},
         "surfaces": [{"name": "wing", "span": span, "chord": chord,
                       "origin": [0.0, -0.5 * span, 0.0], "elastic_axis": 0.25}],
@@ -53,12 +65,13 @@ class _KernelMeter:
         import aeroctrl.aero.uvlm as U
 
         self.module = U
-        self.originals = (U.induced_velocity, U.influence_matrix_soa)
+        self.originals = (U.induced_velocity, U.influence_matrix_soa, U.UVLM._wake_velocity)
         self.interactions = 0
         self.seconds = 0.0
+        self.wake_seconds = 0.0
 
     def __enter__(self) -> _KernelMeter:
-        iv, im = self.originals
+        iv, im, wv = self.originals
 
         def induced(targets, p1, p2, gamma, cutoff):
             t0 = time.perf_counter()
@@ -74,17 +87,30 @@ class _KernelMeter:
             self.interactions += len(targets) * len(args[1])
             return out
 
+        def wake(uvlm, targets, p1, p2, gamma, cutoff):
+            t0 = time.perf_counter()
+            if uvlm.settings.wake_far_field_tolerance is None:
+                out = wv(uvlm, targets, p1, p2, gamma, cutoff)  # counted by ``induced``
+            else:
+                out = wv(uvlm, targets, p1, p2, gamma, cutoff)
+                self.seconds += time.perf_counter() - t0
+            self.wake_seconds += time.perf_counter() - t0
+            return out
+
         self.module.induced_velocity = induced
         self.module.influence_matrix_soa = influence
+        self.module.UVLM._wake_velocity = wake
         return self
 
     def __exit__(self, *exc: object) -> None:
-        self.module.induced_velocity, self.module.influence_matrix_soa = self.originals
+        (self.module.induced_velocity, self.module.influence_matrix_soa,
+         self.module.UVLM._wake_velocity) = self.originals
 
 
 def run_aeroctrl(free_wake: bool, steps: int = 200, m: int = 16, n: int = 50, ar: float = 4.0,
                  chord: float = 1.0, velocity: float = 10.0, pitch_deg: float = 5.0,
-                 k: float = 1.0, progress: bool = False) -> dict[str, Any]:
+                 k: float = 1.0, progress: bool = False, wake_chords: float = 10.0,
+                 far_field_tolerance: float | None = None) -> dict[str, Any]:
     """One timed run of aeroctrl's UVLM on the benchmark case.
 
     Parameters
@@ -107,40 +133,51 @@ def run_aeroctrl(free_wake: bool, steps: int = 200, m: int = 16, n: int = 50, ar
         Reduced frequency ``omega c / (2 V)``.
     progress
         Show a progress bar.
+    wake_chords
+        Wake length before truncation (chords); ``steps / m`` or more: never truncated.
+    far_field_tolerance
+        ``UVLMSettings.wake_far_field_tolerance``: ``None`` exact, else the treecode's.
 
     Returns
     -------
     dict
         ``step_times_s`` (s, per step), ``cl`` (per step), ``setup_s``, ``run_s`` (s),
-        ``interactions`` (Biot-Savart segment interactions), ``kernel_s`` (s in the Numba
-        kernels), ``wake_rows``, ``panels``.
+        ``interactions`` (exact Biot-Savart segment interactions), ``kernel_s`` (s in the
+        Numba kernels, the treecode included), ``wake_s`` and ``wake_times_s`` (s in the
+        wake's induced velocity: in all, per step), ``wake_rows``, ``panels``.
     """
     from aeroctrl.aero import kinematics as K
-    from aeroctrl.aero.uvlm import uvlm_from_case
+    from aeroctrl.aero.uvlm import UVLM, uvlm_from_case
 
-    case = _case(free_wake, m, n, ar, chord, velocity)
+    case = _case(free_wake, m, n, ar, chord, velocity, wake_chords)
     t0 = time.perf_counter()
     uv, _ = uvlm_from_case(case)
+    if far_field_tolerance is not None:
+        uv = UVLM(uv.lattice, replace(uv.settings, wake_far_field_tolerance=far_field_tolerance),
+                  uv.atmosphere)
     omega = 2.0 * k * velocity / chord
     kin = K.PitchPlungeFlap(uv.lattice, np.array([0.25 * chord, 0.0, 0.0]),
                             pitch=K.harmonic(np.radians(pitch_deg), omega))
     setup = time.perf_counter() - t0
     qs = case.flight.dynamic_pressure * case.aero.reference_area
-    step_times, cl = [], []
+    step_times, cl, wake_times = [], [], []
     with _KernelMeter() as meter:
         gen = uv.run(kin, steps, progress=progress)
         t_run = time.perf_counter()
         while True:
             t0 = time.perf_counter()
+            w0 = meter.wake_seconds
             try:
                 st = next(gen)
             except StopIteration:
                 break
             step_times.append(time.perf_counter() - t0)
+            wake_times.append(meter.wake_seconds - w0)
             cl.append(st.loads.force[2] / qs)
         run_s = time.perf_counter() - t_run
     return {"step_times_s": step_times, "cl": cl, "setup_s": setup, "run_s": run_s,
             "interactions": meter.interactions, "kernel_s": meter.seconds,
+            "wake_s": meter.wake_seconds, "wake_times_s": wake_times,
             "wake_rows": st.wake_rows, "panels": uv.lattice.n_rings}
 
 
@@ -168,7 +205,8 @@ def _lift_difference(a: list[float], b: list[float], last: int) -> float:
 
 
 def run(quick: bool = False, peers: bool = True, progress: bool = False,
-        smoke: bool = False) -> dict[str, Any]:
+        smoke: bool = False, part: str = "all", merge_into: str | None = None
+        ) -> dict[str, Any]:
     """Run the benchmark.
 
     Parameters
@@ -181,16 +219,33 @@ def run(quick: bool = False, peers: bool = True, progress: bool = False,
         Show progress bars.
     smoke
         6 steps of a 4 x 4 wing (the tests' size; overrides ``quick``).
+    part
+        ``"all"``, ``"ten_chord"`` (the 10-chord wake cases) or ``"long_wake"`` (the
+        untruncated wake: exact and far field against PteraSoftware, :func:`run_long_wake`).
+    merge_into
+        With ``part="long_wake"``: an earlier result file whose other cases are kept, its
+        ``long_wake`` section replaced.
 
     Returns
     -------
     dict
         The JSON-ready result of DESIGN.md's ``bench`` contract (:mod:`.common`), plus
-        ``jit_warmup_s`` (s) and ``cl_history`` (lift coefficient per step of each run).
+        ``jit_warmup_s`` (s), ``cl_history`` (lift coefficient per step of each run) and
+        ``long_wake`` (:func:`run_long_wake`).
     """
     import numba
 
+    if part not in PARTS:
+        raise ValueError(f"part = {part!r}: allowed values are {', '.join(PARTS)}")
     size = common.size_name(quick, smoke)
+    if part == "long_wake":
+        from aeroctrl.io import read_json
+
+        base = read_json(merge_into) if merge_into is not None and Path(merge_into).exists() \
+            else {**common.result_header("uvlm", size, common.peer_table(PEERS, peers),
+                                         packages=PEERS.values()), "cases": []}
+        base["long_wake"] = run_long_wake(size, peers, progress)
+        return base
     m, n, steps = SIZES[size]
     params = {"panels": m * n, "chordwise": m, "spanwise": n, "steps": steps,
               "wake_rows_max": 10 * m, "aspect_ratio": 4.0, "reduced_frequency": 1.0}
@@ -219,6 +274,8 @@ def run(quick: bool = False, peers: bool = True, progress: bool = False,
     result = {**common.result_header("uvlm", size, status, packages=PEERS.values()),
               "cases": cases, "jit_warmup_s": warm}
     result["cl_history"] = {f"{code} {wake}": r["cl"] for (code, wake), r in raw.items()}
+    if part == "all":
+        result["long_wake"] = run_long_wake(size, peers, progress)
     return result
 
 
@@ -261,6 +318,142 @@ def _run_peers(cases: list, raw: dict, steps: int, m: int, n: int, params: dict,
     return common.RAN
 
 
+def _at_lengths(times: Sequence[float], rows_of_step: Sequence[int],
+                lengths: Sequence[int]) -> list[float]:
+    """Median step time (s) over the :data:`WINDOW` steps ending at each wake length."""
+    t, r = np.asarray(times), np.asarray(rows_of_step)
+    out = []
+    for length in lengths:
+        sel = (r <= length) & (r > length - WINDOW)
+        out.append(float(np.median(t[sel])))
+    return out
+
+
+def _exponent(lengths: Sequence[int], times: Sequence[float]) -> float:
+    """Least-squares slope of ``log t`` against ``log L``."""
+    return float(np.polyfit(np.log(lengths), np.log(times), 1)[0])
+
+
+def run_long_wake(size: str = "full", peers: bool = True, progress: bool = False,
+                  tolerance: float = FAR_FIELD_TOLERANCE) -> dict[str, Any]:
+    """The untruncated prescribed wake: aeroctrl exact, aeroctrl far field, PteraSoftware.
+
+    The wake grows by one row a step to ``steps`` rows (200 at full size). Each code runs
+    once; its step time at wake length ``L`` is the median of the :data:`WINDOW` steps ending
+    at ``L`` rows (ours: step ``i = 1, 2, ..`` sees ``i`` rows; Ptera's step ``i = 0, 1, ..``
+    is solved with ``i``), for the :data:`LONG_WAKE_LENGTHS`, with the fitted exponent of
+    ``t ~ L^a``. Writes the log-log figure :data:`FIGURE` next to the committed results (full size).
+
+    Parameters
+    ----------
+    size
+        ``"full"``, ``"quick"`` or ``"smoke"``.
+    peers
+        Run PteraSoftware too.
+    progress
+        Show progress bars.
+    tolerance
+        The far-field case's ``wake_far_field_tolerance``.
+
+    Returns
+    -------
+    dict
+        ``cases`` (per-step statistics, ms), ``scaling`` (step time per wake length, ms,
+        and exponents), ``cl_max_difference`` (far field against exact, absolute),
+        ``wake_fraction_at_end`` (share of the exact step spent in the wake's induced
+        velocity over the last window), ``speedup`` (at the longest wake and over the run).
+    """
+    m, n, steps = SIZES[size]
+    lengths = LONG_WAKE_LENGTHS[size]
+    warm_up()
+    runs = {}
+    for label, tol in (("exact", None), ("far field", tolerance)):
+        runs[label] = run_aeroctrl(False, steps=steps, m=m, n=n, progress=progress,
+                                   wake_chords=steps / m, far_field_tolerance=tol)
+    rows = {label: list(range(1, steps + 1)) for label in runs}
+    times = {label: r["step_times_s"] for label, r in runs.items()}
+    status = common.RAN if peers else "skipped (--no-peers)"
+    if peers:
+        try:
+            from . import ptera_peer
+
+            ptera_peer.warm_up()
+            p = ptera_peer.run_pterasoftware(chordwise_panels=m, spanwise_panels=n,
+                                             steps=steps, wake_chords=steps / m)
+            times[PTERA] = p["step_times_s"]
+            rows[PTERA] = list(range(steps))
+            version = p["ptera_version"]
+        except ImportError as exc:
+            status = common.not_installed(exc)
+        except Exception as exc:  # recorded; ours are still reported
+            status = common.failed(exc)
+    params = {"panels": m * n, "chordwise": m, "spanwise": n, "steps": steps,
+              "wake_rows_max": steps, "wake": "prescribed"}
+    cases = []
+    for label, t in times.items():
+        name = (f"PteraSoftware {version} step (untruncated wake)" if label == PTERA
+                else f"aeroctrl uvlm step (untruncated wake, {label})")
+        cases.append({"name": name, **common.stats(t, "ms"), "peer": label == PTERA, **params,
+                      **({"far_field_tolerance": tolerance} if label == "far field" else {})})
+    scaling = {"wake_rows": list(lengths), "window_steps": WINDOW}
+    for label, t in times.items():
+        at = _at_lengths(t, rows[label], lengths)
+        scaling[label] = {"median_ms": [1e3 * x for x in at], "exponent": _exponent(lengths, at)}
+    ex, ff = runs["exact"], runs["far field"]
+    last = slice(-WINDOW, None)
+    out = {"cases": cases, "scaling": scaling, "peer_status": status,
+           "far_field_tolerance": tolerance, "machine_load": common.load_average(),
+           "cl_max_difference": float(np.max(np.abs(np.subtract(ff["cl"], ex["cl"])))),
+           "wake_fraction_at_end": {
+               label: float(np.sum(r["wake_times_s"][last]) / np.sum(r["step_times_s"][last]))
+               for label, r in runs.items()},
+           "cl_history": {label: r["cl"] for label, r in runs.items()}}
+    longest = {label: v["median_ms"][-1] for label, v in scaling.items()
+               if isinstance(v, dict)}
+    out["speedup"] = {f"far field vs exact at {lengths[-1]} rows":
+                      longest["exact"] / longest["far field"]}
+    if PTERA in longest:
+        for label in ("exact", "far field"):
+            out["speedup"][f"{label} vs {PTERA} at {lengths[-1]} rows"] = (
+                longest[PTERA] / longest[label])
+            out["speedup"][f"{label} vs {PTERA}, median step"] = (
+                cases[-1]["median"] / next(c for c in cases if c["name"].endswith(
+                    f"{label})"))["median"])
+    if size == "full":
+        out["figure"] = FIGURE
+        _figure(scaling, common.results_path("uvlm").parent / FIGURE, times, rows)
+    return out
+
+
+def _figure(scaling: dict, path: Path, times: dict, rows: dict) -> None:
+    """Log-log step time against wake rows: every step, the window medians and the fits."""
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    from aeroctrl.io import atomic_write
+
+    lengths = np.asarray(scaling["wake_rows"], float)
+    fig, ax = plt.subplots(figsize=(6.0, 4.2))
+    for (label, t), colour in zip(times.items(), ("C0", "C1", "C3"), strict=False):
+        r = np.maximum(np.asarray(rows[label], float), 0.8)
+        ax.loglog(r, 1e3 * np.asarray(t), ".", ms=2, alpha=0.35, color=colour)
+        med = np.asarray(scaling[label]["median_ms"])
+        a = scaling[label]["exponent"]
+        fit = np.exp(np.polyval(np.polyfit(np.log(lengths), np.log(med), 1), np.log(lengths)))
+        ax.loglog(lengths, med, "o", color=colour, label=f"{label}: L^{a:.2f}")
+        ax.loglog(lengths, fit, "-", color=colour, lw=1)
+    ax.set_xlabel("wake rows L")
+    ax.set_ylabel("step time (ms)")
+    ax.set_title("UVLM step, AR 4 wing 16 x 50, prescribed wake")
+    ax.legend(fontsize=8)
+    ax.grid(True, which="both", lw=0.3)
+    fig.tight_layout()
+    atomic_write(path, lambda f: fig.savefig(f, format="png", dpi=130))
+    plt.close(fig)
+
+
 def format_table(result: dict[str, Any]) -> str:
     """The text of a result: the cases, speed-ups against PteraSoftware and lift agreement,
     kernel throughput, JIT warm-up and the peers' status.
@@ -288,20 +481,47 @@ def format_table(result: dict[str, Any]) -> str:
             rows.append(f"{c['name']}: {c['interactions_per_s'] / 1e9:.2f} G segment "
                         f"interactions/s, {100 * c['kernel_fraction']:.0f} % of the time in "
                         f"the Numba kernels")
-    rows.append(f"JIT warm-up (compile or cache load): {result['jit_warmup_s']:.2f} s")
+    if "jit_warmup_s" in result:
+        rows.append(f"JIT warm-up (compile or cache load): {result['jit_warmup_s']:.2f} s")
     rows.append(common.format_peers(result))
+    lw = result.get("long_wake")
+    if lw is not None:
+        rows.append("untruncated wake (long_wake):")
+        rows.append(common.format_cases(lw["cases"], ("panels", "steps")))
+        sc = lw["scaling"]
+        for label, v in sc.items():
+            if isinstance(v, dict):
+                pts = ", ".join(f"L={length}: {t:.1f} ms" for length, t in
+                                zip(sc["wake_rows"], v["median_ms"], strict=True))
+                rows.append(f"  {label}: {pts}; t ~ L^{v['exponent']:.2f}")
+        rows.extend(f"  speed-up {k}: {v:.1f}x" for k, v in lw["speedup"].items())
+        rows.append(f"  far field (tolerance {lw['far_field_tolerance']:g}): max |CL - CL_exact| "
+                    f"= {lw['cl_max_difference']:.2e}; wake share of the step at the end: "
+                    + ", ".join(f"{k} {100 * v:.0f} %" for k, v in
+                                lw["wake_fraction_at_end"].items()))
+        rows.append(f"  PteraSoftware: {lw['peer_status']}")
     return "\n".join(rows)
 
 
 def main(argv: Sequence[str] | None = None) -> None:
-    """``python -m aeroctrl.benchmarks.uvlm [--quick | --smoke] [--no-peers] [--output PATH]``.
+    """``python -m aeroctrl.benchmarks.uvlm [--quick | --smoke] [--no-peers] [--output PATH]
+    [--part {all,ten_chord,long_wake}]``.
 
     Parameters
     ----------
     argv
         Arguments (default ``sys.argv[1:]``).
     """
-    common.bench_main("uvlm", run, format_table, argv)
+    def add_arguments(p) -> None:
+        p.add_argument("--part", choices=PARTS, default="all",
+                       help="all, the 10-chord wake cases, or the untruncated wake (long_wake, "
+                            "merged into an existing result file)")
+
+    def run_options(args, path: Path | None) -> dict[str, Any]:
+        merge = str(path) if args.part == "long_wake" and path is not None else None
+        return {"part": args.part, "merge_into": merge}
+
+    common.bench_main("uvlm", run, format_table, argv, add_arguments, run_options)
 
 
 if __name__ == "__main__":

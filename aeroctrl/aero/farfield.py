@@ -1,0 +1,436 @@
+"""Far field of many vortex segments: a Barnes-Hut treecode with quadrupole expansions (Numba).
+
+The velocity a cluster of straight segments induces at a far target is the Biot-Savart
+integral ``u(x) = 1/(4 pi) sum_s Gamma_s int dl x G(x - y)``, ``G(r) = r / |r|^3``. With the
+cluster's centre ``c``, ``r = x - c`` and ``d = y - c``, ``G(r - d)`` is expanded in ``d`` to
+second order (a Cartesian quadrupole expansion)::
+
+    u_a = 1/(4 pi) eps_abc [A_b G_c - M_bj d_j G_c + 1/2 Q_bjk d_j d_k G_c]      (d_j = d/dr_j)
+
+with the moments, exact for straight segments (``l = p2 - p1``, ``m`` = midpoint ``- c``)::
+
+    A_b   = sum Gamma l_b
+    M_bj  = sum Gamma l_b m_j
+    Q_bjk = sum Gamma l_b (m_j m_k + l_j l_k / 12)
+
+Tree: the segments are sorted into a binary tree by median splits of their midpoints along the
+longest side of each node's box, down to leaves of at most :data:`LEAF_SIZE` segments. Each
+node has a centre (middle of the box of its segments' ends), a radius ``R`` enclosing all of
+its segments, and moments (leaves from their segments, parents by shifting their children's,
+exactly). A target at ``r = |x - c|`` uses a node's expansion when ``R <= theta r`` and
+``r - R > cutoff`` (every segment is then outside the cut-off, where the cut-off kernel is the
+plain Biot-Savart law); otherwise it opens the node, and evaluates a leaf's segments with the
+exact kernel of :mod:`aeroctrl.aero.kernels`.
+
+Tolerance and error bound. The user gives a tolerance ``tol`` in ``(0, 1)``; the opening
+angle is ``theta = tol ** (1/3)`` (the truncation error of a quadrupole expansion scales with
+``(R/r)^3``). The remainder of the expansion of ``G`` for a source within ``R`` of the centre
+is bounded by the Legendre series of ``1/|r - d|`` (Salmon & Warren 1994)::
+
+    |dG| <= ((p + 2) - (p + 1) rho) rho^(p+1) / (1 - rho)^2 / r^2,   rho = R / r,   p = 2
+
+so every accepted node adds at most ``C tol * S / (4 pi r^2)`` to the error, with
+``S = sum |Gamma| |l|`` its absolute strength and ``C = 4 / (1 - theta)^2``. Summed over the
+nodes, and since every point of a node is within ``(1 + theta) r`` of the target, the error of
+the velocity at ``x`` is bounded by
+
+    |u_tree(x) - u_exact(x)| <= tol * 4 (1 + theta)^2 / (1 - theta)^2 * U_abs(x),
+    U_abs(x) = sum_s |Gamma_s| |l_s| / (4 pi |x - y_s|^2)   (y_s: the nearest end or midpoint)
+
+(:func:`error_bound`; the ``y_s`` are the midpoints here, and ``|x - m_s| <= (1 + theta) r``
+holds for them too). ``U_abs`` is the speed the segments would induce were they all aligned;
+the actual error is far smaller, the segments of a vortex lattice cancelling.
+
+Arrays are structure-of-arrays like the exact kernels (``x1, y1, z1, x2, y2, z2`` ``(S,)`` m),
+targets ``(T, 3)`` m, circulations ``(S,)`` m^2/s, velocities ``(T, 3)`` m/s.
+"""
+
+from __future__ import annotations
+
+import numba as nb
+import numpy as np
+
+from .kernels import FASTMATH, FOUR_PI_INV, TINY, induced_velocity, segment_velocity, soa
+
+LEAF_SIZE = 32
+"""Most segments in a leaf of the tree (evaluated directly when the leaf is near)."""
+MIN_SEGMENTS = 2048
+"""Below this many segments the exact kernel is used (the tree would save little); the result
+is then exact whatever the tolerance."""
+ORDER = 2
+"""Expansion order ``p`` (quadrupole)."""
+
+
+def opening_angle(tolerance: float) -> float:
+    """Opening angle ``theta = tol^(1/3)`` of a tolerance (see the module docstring).
+
+    Parameters
+    ----------
+    tolerance
+        Relative tolerance in ``(0, 1)``.
+
+    Returns
+    -------
+    float
+        ``theta`` (-).
+    """
+    return float(tolerance) ** (1.0 / (ORDER + 1))
+
+
+def check_tolerance(tolerance: float | None, key: str = "tolerance") -> float | None:
+    """``tolerance`` as a float in ``(0, 0.1]``, or ``None`` (exact).
+
+    Parameters
+    ----------
+    tolerance
+        The value to check.
+    key
+        Its name in the error message.
+
+    Raises
+    ------
+    ValueError
+        One line naming ``key`` and the allowed values.
+    """
+    if tolerance is None:
+        return None
+    try:
+        t = float(tolerance)
+    except (TypeError, ValueError):
+        t = float("nan")
+    if not 0.0 < t <= 0.1 or isinstance(tolerance, bool):
+        raise ValueError(f"{key} = {tolerance!r}: allowed values are None (exact) or a number "
+                         "in (0, 0.1]")
+    return t
+
+
+@nb.njit(cache=True)
+def _select(perm, key, s, e, h):
+    """Reorder ``perm[s:e]`` so that ``key[perm[h]]`` is its median-rank element, smaller keys
+    before it and larger after (quickselect, Hoare partition; ties broken by position)."""
+    lo, hi = s, e - 1
+    while lo < hi:
+        pivot = key[perm[(lo + hi) // 2]]
+        i, j = lo, hi
+        while i <= j:
+            while key[perm[i]] < pivot:
+                i += 1
+            while key[perm[j]] > pivot:
+                j -= 1
+            if i <= j:
+                perm[i], perm[j] = perm[j], perm[i]
+                i += 1
+                j -= 1
+        if h <= j:
+            hi = j
+        elif h >= i:
+            lo = i
+        else:
+            return
+
+
+@nb.njit(cache=True)
+def build_tree(x1, y1, z1, x2, y2, z2, gamma, leaf_size):
+    """Binary tree of segments with their quadrupole moments.
+
+    Parameters
+    ----------
+    x1, y1, z1, x2, y2, z2 : (S,) float64, m
+        Segment ends.
+    gamma : (S,) float64, m^2/s
+        Segment circulations.
+    leaf_size : int
+        Most segments per leaf.
+
+    Returns
+    -------
+    perm : (S,) int64
+        Segment order of the tree: node ``i`` holds ``perm[start[i]:end[i]]``.
+    start, end, left, right : (N,) int64
+        Each node's range in ``perm`` and its children (``-1`` for a leaf); node 0 is the root
+        and children follow their parent.
+    centre : (N, 3) float64, m
+    radius : (N,) float64, m
+        Sphere holding every segment of the node.
+    mom : (N, 39) float64
+        Moments about ``centre``: ``A`` (3, m^3/s), ``M`` (9, row-major ``M_bj``, m^4/s),
+        ``Q`` (27, ``Q_bjk`` at ``9 b + 3 j + k``, m^5/s).
+    """
+    ns = x1.shape[0]
+    perm = np.arange(ns)
+    cap = 2 * (ns // max(leaf_size // 2, 1) + 1) + 1
+    start = np.empty(cap, np.int64)
+    end = np.empty(cap, np.int64)
+    left = np.full(cap, -1, np.int64)
+    right = np.full(cap, -1, np.int64)
+    centre = np.zeros((cap, 3))
+    radius = np.zeros(cap)
+    mx = 0.5 * (x1 + x2)
+    my = 0.5 * (y1 + y2)
+    mz = 0.5 * (z1 + z2)
+    start[0] = 0
+    end[0] = ns
+    n_nodes = 1
+    stack = np.empty(cap, np.int64)
+    top = 0
+    stack[0] = 0
+    top = 1
+    while top > 0:
+        top -= 1
+        i = stack[top]
+        s, e = start[i], end[i]
+        lx = ly = lz = np.inf
+        hx = hy = hz = -np.inf
+        for q in range(s, e):
+            k = perm[q]
+            lx = min(lx, x1[k], x2[k])
+            ly = min(ly, y1[k], y2[k])
+            lz = min(lz, z1[k], z2[k])
+            hx = max(hx, x1[k], x2[k])
+            hy = max(hy, y1[k], y2[k])
+            hz = max(hz, z1[k], z2[k])
+        cx, cy, cz = 0.5 * (lx + hx), 0.5 * (ly + hy), 0.5 * (lz + hz)
+        centre[i, 0], centre[i, 1], centre[i, 2] = cx, cy, cz
+        r2 = 0.0
+        for q in range(s, e):
+            k = perm[q]
+            d1 = (x1[k] - cx) ** 2 + (y1[k] - cy) ** 2 + (z1[k] - cz) ** 2
+            d2 = (x2[k] - cx) ** 2 + (y2[k] - cy) ** 2 + (z2[k] - cz) ** 2
+            r2 = max(r2, d1, d2)
+        radius[i] = np.sqrt(r2)
+        if e - s <= leaf_size:
+            continue
+        ex, ey, ez = hx - lx, hy - ly, hz - lz
+        axis = 0 if ex >= ey and ex >= ez else (1 if ey >= ez else 2)
+        h = s + (e - s) // 2
+        _select(perm, mx if axis == 0 else (my if axis == 1 else mz), s, e, h)
+        a, b = n_nodes, n_nodes + 1
+        n_nodes += 2
+        start[a], end[a], start[b], end[b] = s, h, h, e
+        left[i], right[i] = a, b
+        stack[top] = b
+        stack[top + 1] = a
+        top += 2
+    mom = np.zeros((n_nodes, 39))
+    for i in range(n_nodes - 1, -1, -1):  # children have larger indices than their parent
+        c = centre[i]
+        if left[i] < 0:
+            for q in range(start[i], end[i]):
+                k = perm[q]
+                g = gamma[k]
+                lv = (x2[k] - x1[k], y2[k] - y1[k], z2[k] - z1[k])
+                mv = (mx[k] - c[0], my[k] - c[1], mz[k] - c[2])
+                for b_ in range(3):
+                    gl = g * lv[b_]
+                    mom[i, b_] += gl
+                    for j in range(3):
+                        mom[i, 3 + 3 * b_ + j] += gl * mv[j]
+                        for kk in range(3):
+                            mom[i, 12 + 9 * b_ + 3 * j + kk] += gl * (
+                                mv[j] * mv[kk] + lv[j] * lv[kk] / 12.0)
+        else:
+            for ch in (left[i], right[i]):
+                sv = centre[ch] - c
+                for b_ in range(3):
+                    a_ = mom[ch, b_]
+                    mom[i, b_] += a_
+                    for j in range(3):
+                        mbj = mom[ch, 3 + 3 * b_ + j]
+                        mom[i, 3 + 3 * b_ + j] += mbj + a_ * sv[j]
+                        for kk in range(3):
+                            mom[i, 12 + 9 * b_ + 3 * j + kk] += (
+                                mom[ch, 12 + 9 * b_ + 3 * j + kk] + mbj * sv[kk]
+                                + mom[ch, 3 + 3 * b_ + kk] * sv[j] + a_ * sv[j] * sv[kk])
+    return (perm, start[:n_nodes].copy(), end[:n_nodes].copy(), left[:n_nodes].copy(),
+            right[:n_nodes].copy(), centre[:n_nodes].copy(), radius[:n_nodes].copy(), mom)
+
+
+@nb.njit(cache=True, inline="always", fastmath=FASTMATH, error_model="numpy")
+def _expansion(rx, ry, rz, m):
+    """Velocity per ``4 pi`` at ``r = x - c`` of one node's moments ``m`` ``(39,)``."""
+    r2 = rx * rx + ry * ry + rz * rz
+    ir = 1.0 / np.sqrt(r2)
+    ir2 = ir * ir
+    ir3 = ir * ir2
+    ir5 = ir3 * ir2
+    ir7 = ir5 * ir2
+    ax, ay, az = m[0], m[1], m[2]
+    # M_bj at 3 + 3 b + j
+    wx = m[3 + 5] - m[3 + 7]  # M_yz - M_zy
+    wy = m[3 + 6] - m[3 + 2]  # M_zx - M_xz
+    wz = m[3 + 1] - m[3 + 3]  # M_xy - M_yx
+    mrx = m[3] * rx + m[4] * ry + m[5] * rz
+    mry = m[6] * rx + m[7] * ry + m[8] * rz
+    mrz = m[9] * rx + m[10] * ry + m[11] * rz
+    # Qr_bc = sum_j Q_bcj r_j at 12 + 9 b + 3 c + j
+    qr = np.empty(9)
+    for bc in range(9):
+        o = 12 + 3 * bc
+        qr[bc] = m[o] * rx + m[o + 1] * ry + m[o + 2] * rz
+    vx = qr[5] - qr[7]
+    vy = qr[6] - qr[2]
+    vz = qr[1] - qr[3]
+    tx = m[12] + m[16] + m[20]
+    ty = m[21] + m[25] + m[29]
+    tz = m[30] + m[34] + m[38]
+    qx = qr[0] * rx + qr[1] * ry + qr[2] * rz
+    qy = qr[3] * rx + qr[4] * ry + qr[5] * rz
+    qz = qr[6] * rx + qr[7] * ry + qr[8] * rz
+    # A x r / r^3 - w / r^3 + 3 (Mr x r) / r^5 - 3 v / r^5 - 1.5 (T x r) / r^5
+    # + 7.5 (Qrr x r) / r^7
+    bx = ax * ir3 + 3.0 * mrx * ir5 - 1.5 * tx * ir5 + 7.5 * qx * ir7
+    by = ay * ir3 + 3.0 * mry * ir5 - 1.5 * ty * ir5 + 7.5 * qy * ir7
+    bz = az * ir3 + 3.0 * mrz * ir5 - 1.5 * tz * ir5 + 7.5 * qz * ir7
+    ux = by * rz - bz * ry - wx * ir3 - 3.0 * vx * ir5
+    uy = bz * rx - bx * rz - wy * ir3 - 3.0 * vy * ir5
+    uz = bx * ry - by * rx - wz * ir3 - 3.0 * vz * ir5
+    return ux, uy, uz
+
+
+@nb.njit(cache=True, parallel=True, fastmath=FASTMATH, error_model="numpy")
+def tree_velocity(targets, x1, y1, z1, x2, y2, z2, gamma, perm, start, end, left, right,
+                  centre, radius, mom, theta, cutoff):
+    """Velocity at ``targets`` of the segments of a tree (:func:`build_tree`); parallel over
+    targets.
+
+    Parameters
+    ----------
+    targets : (T, 3) float64, m
+        Points where the velocity is wanted.
+    x1, y1, z1, x2, y2, z2 : (S,) float64, m
+        Segment ends in the tree's order (``a[perm]``).
+    gamma : (S,) float64, m^2/s
+        Circulations in the tree's order.
+    perm, start, end, left, right, centre, radius, mom
+        The tree of :func:`build_tree` (``perm`` unused: the arrays are already permuted).
+    theta : float64
+        Opening angle: a node is expanded when ``radius <= theta * distance``.
+    cutoff : float64, m
+        Cut-off distance of the exact kernel; a node is expanded only when all of it is
+        farther than that.
+
+    Returns
+    -------
+    (T, 3) float64, m/s
+    """
+    nt = targets.shape[0]
+    out = np.zeros((nt, 3))
+    c2 = cutoff * cutoff
+    depth = 128
+    for t in nb.prange(nt):
+        px, py, pz = targets[t, 0], targets[t, 1], targets[t, 2]
+        stack = np.empty(depth, np.int64)
+        stack[0] = 0
+        top = 1
+        ex = 0.0
+        ey = 0.0
+        ez = 0.0
+        fx = 0.0
+        fy = 0.0
+        fz = 0.0
+        while top > 0:
+            top -= 1
+            i = stack[top]
+            rx = px - centre[i, 0]
+            ry = py - centre[i, 1]
+            rz = pz - centre[i, 2]
+            d = np.sqrt(rx * rx + ry * ry + rz * rz)
+            rad = radius[i]
+            if rad <= theta * d and d - rad > cutoff:
+                vx, vy, vz = _expansion(rx, ry, rz, mom[i])
+                fx += vx
+                fy += vy
+                fz += vz
+            elif left[i] < 0:
+                for s in range(start[i], end[i]):
+                    vx, vy, vz = segment_velocity(px, py, pz, x1[s], y1[s], z1[s], x2[s], y2[s],
+                                                  z2[s], c2)
+                    g = gamma[s]
+                    ex += g * vx
+                    ey += g * vy
+                    ez += g * vz
+            else:
+                stack[top] = right[i]
+                stack[top + 1] = left[i]
+                top += 2
+        out[t, 0] = ex + FOUR_PI_INV * fx
+        out[t, 1] = ey + FOUR_PI_INV * fy
+        out[t, 2] = ez + FOUR_PI_INV * fz
+    return out
+
+
+def far_field_velocity(targets: np.ndarray, p1: np.ndarray, p2: np.ndarray, gamma: np.ndarray,
+                       cutoff: float, tolerance: float | None) -> np.ndarray:
+    """Velocity induced by straight vortex segments, with the treecode far field.
+
+    Parameters
+    ----------
+    targets
+        ``(T, 3)`` points (m).
+    p1, p2
+        ``(S, 3)`` segment start and end points (m).
+    gamma
+        ``(S,)`` circulations (m^2/s), positive by the right-hand rule about ``p2 - p1``.
+    cutoff
+        Cut-off distance from each segment's line (m).
+    tolerance
+        Relative tolerance in ``(0, 0.1]`` (module docstring: the error bound), or ``None``
+        for the exact kernel (:func:`aeroctrl.aero.kernels.induced_velocity`).
+
+    Returns
+    -------
+    numpy.ndarray
+        ``(T, 3)`` velocities (m/s).
+    """
+    tol = check_tolerance(tolerance)
+    g = np.ascontiguousarray(gamma, dtype=np.float64)
+    if tol is None or g.size < MIN_SEGMENTS:
+        return induced_velocity(targets, p1, p2, g, cutoff)
+    t = np.ascontiguousarray(targets, dtype=np.float64).reshape(-1, 3)
+    seg = soa(np.asarray(p1, float), np.asarray(p2, float))
+    tree = build_tree(*seg, g, LEAF_SIZE)
+    perm = tree[0]
+    return tree_velocity(t, *(np.ascontiguousarray(a[perm]) for a in seg),
+                         np.ascontiguousarray(g[perm]), *tree, opening_angle(tol), float(cutoff))
+
+
+def error_bound(targets: np.ndarray, p1: np.ndarray, p2: np.ndarray, gamma: np.ndarray,
+                tolerance: float) -> np.ndarray:
+    """Bound of ``|far_field_velocity - exact|`` at each target (module docstring).
+
+    Parameters
+    ----------
+    targets
+        ``(T, 3)`` points (m).
+    p1, p2
+        ``(S, 3)`` segment ends (m).
+    gamma
+        ``(S,)`` circulations (m^2/s).
+    tolerance
+        The tolerance of the far-field evaluation.
+
+    Returns
+    -------
+    numpy.ndarray
+        ``(T,)`` bound (m/s): ``tol 4 (1 + theta)^2 / (1 - theta)^2 U_abs``.
+    """
+    theta = opening_angle(tolerance)
+    p1, p2 = np.asarray(p1, float), np.asarray(p2, float)
+    strength = np.abs(np.asarray(gamma, float)) * np.linalg.norm(p2 - p1, axis=1)
+    mid = 0.5 * (p1 + p2)
+    t = np.asarray(targets, float).reshape(-1, 3)
+    out = np.empty(t.shape[0])
+    for i0 in range(0, t.shape[0], 256):
+        d2 = ((t[i0:i0 + 256, None, :] - mid[None]) ** 2).sum(axis=2) + TINY
+        out[i0:i0 + 256] = (strength[None] / d2).sum(axis=1) * FOUR_PI_INV
+    return tolerance * (ORDER + 2) * (1 + theta) ** 2 / (1 - theta) ** 2 * out
+
+
+def warm_up() -> None:
+    """Compile (or load from the on-disk cache) the treecode kernels once in this process."""
+    rng = np.random.default_rng(0)
+    p1 = rng.random((4, 3))
+    seg = soa(p1, p1 + 0.1)
+    g = np.ones(4)
+    tree = build_tree(*seg, g, 2)
+    tree_velocity(np.array([[5.0, 5.0, 5.0], [0.5, 0.5, 0.5]]), *seg, g, *tree, 0.5, 1e-6)
