@@ -13,8 +13,9 @@ with the moments, exact for straight segments (``l = p2 - p1``, ``m`` = midpoint
     M_bj  = sum Gamma l_b m_j
     Q_bjk = sum Gamma l_b (m_j m_k + l_j l_k / 12)
 
-Tree: the segments are sorted into a binary tree by median splits of their midpoints along the
-longest side of each node's box, down to leaves of at most :data:`LEAF_SIZE` segments. Each
+Tree: the segments are sorted into a binary tree by splitting each node's box across its longest
+side at its middle (by the segments' midpoints; at the median position instead when that leaves
+fewer than an eighth on one side), down to leaves of at most :data:`LEAF_SIZE` segments. Each
 node has a centre (middle of the box of its segments' ends), a radius ``R`` enclosing all of
 its segments, and moments (leaves from their segments, parents by shifting their children's,
 exactly). A target at ``r = |x - c|`` uses a node's expansion when ``R <= theta r`` and
@@ -57,7 +58,10 @@ LEAF_SIZE = 32
 MIN_SEGMENTS = 2048
 """Below this many segments the exact kernel is used (the tree would save little); the result
 is then exact whatever the tolerance."""
+GROUP_SIZE = 32
+"""Most targets in a group that walks the source tree together (:func:`grouped_velocity`)."""
 ORDER = 2
+GOLDEN = 0.5 * (np.sqrt(5.0) - 1.0)
 """Expansion order ``p`` (quadrupole)."""
 
 
@@ -105,9 +109,23 @@ def check_tolerance(tolerance: float | None, key: str = "tolerance") -> float | 
 
 
 @nb.njit(cache=True)
+def _partition(perm, key, s, e, split):
+    """Reorder ``perm[s:e]`` so that the keys below ``split`` come first; returns the index of
+    the first of the others (two-pointer partition)."""
+    i, j = s, e - 1
+    while i <= j:
+        if key[perm[i]] < split:
+            i += 1
+        else:
+            perm[i], perm[j] = perm[j], perm[i]
+            j -= 1
+    return i
+
+
+@nb.njit(cache=True)
 def _select(perm, key, s, e, h):
-    """Reorder ``perm[s:e]`` so that ``key[perm[h]]`` is its median-rank element, smaller keys
-    before it and larger after (quickselect, Hoare partition; ties broken by position)."""
+    """Reorder ``perm[s:e]`` so that ``key[perm[h]]`` has its median rank: smaller keys before,
+    larger after (quickselect with Hoare partitions)."""
     lo, hi = s, e - 1
     while lo < hi:
         pivot = key[perm[(lo + hi) // 2]]
@@ -202,8 +220,11 @@ def build_tree(x1, y1, z1, x2, y2, z2, gamma, leaf_size):
             continue
         ex, ey, ez = hx - lx, hy - ly, hz - lz
         axis = 0 if ex >= ey and ex >= ez else (1 if ey >= ez else 2)
-        h = s + (e - s) // 2
-        _select(perm, mx if axis == 0 else (my if axis == 1 else mz), s, e, h)
+        key = mx if axis == 0 else (my if axis == 1 else mz)
+        h = _partition(perm, key, s, e, 0.5 * ((lx, ly, lz)[axis] + (hx, hy, hz)[axis]))
+        if h - s < (e - s) // 8 or e - h < (e - s) // 8:  # lopsided: split at the median
+            h = s + (e - s) // 2
+            _select(perm, key, s, e, h)
         a, b = n_nodes, n_nodes + 1
         n_nodes += 2
         start[a], end[a], start[b], end[b] = s, h, h, e
@@ -212,35 +233,42 @@ def build_tree(x1, y1, z1, x2, y2, z2, gamma, leaf_size):
         stack[top + 1] = a
         top += 2
     mom = np.zeros((n_nodes, 39))
+    lv = np.empty(3)
+    mv = np.empty(3)
+    sv = np.empty(3)
     for i in range(n_nodes - 1, -1, -1):  # children have larger indices than their parent
-        c = centre[i]
+        mi = mom[i]
         if left[i] < 0:
             for q in range(start[i], end[i]):
                 k = perm[q]
                 g = gamma[k]
-                lv = (x2[k] - x1[k], y2[k] - y1[k], z2[k] - z1[k])
-                mv = (mx[k] - c[0], my[k] - c[1], mz[k] - c[2])
+                lv[0], lv[1], lv[2] = x2[k] - x1[k], y2[k] - y1[k], z2[k] - z1[k]
+                mv[0] = mx[k] - centre[i, 0]
+                mv[1] = my[k] - centre[i, 1]
+                mv[2] = mz[k] - centre[i, 2]
                 for b_ in range(3):
                     gl = g * lv[b_]
-                    mom[i, b_] += gl
+                    mi[b_] += gl
                     for j in range(3):
-                        mom[i, 3 + 3 * b_ + j] += gl * mv[j]
+                        mi[3 + 3 * b_ + j] += gl * mv[j]
                         for kk in range(3):
-                            mom[i, 12 + 9 * b_ + 3 * j + kk] += gl * (
-                                mv[j] * mv[kk] + lv[j] * lv[kk] / 12.0)
+                            mi[12 + 9 * b_ + 3 * j + kk] += gl * (mv[j] * mv[kk]
+                                                                  + lv[j] * lv[kk] / 12.0)
         else:
             for ch in (left[i], right[i]):
-                sv = centre[ch] - c
+                mc = mom[ch]
+                for j in range(3):
+                    sv[j] = centre[ch, j] - centre[i, j]
                 for b_ in range(3):
-                    a_ = mom[ch, b_]
-                    mom[i, b_] += a_
+                    a_ = mc[b_]
+                    mi[b_] += a_
                     for j in range(3):
-                        mbj = mom[ch, 3 + 3 * b_ + j]
-                        mom[i, 3 + 3 * b_ + j] += mbj + a_ * sv[j]
+                        mbj = mc[3 + 3 * b_ + j]
+                        mi[3 + 3 * b_ + j] += mbj + a_ * sv[j]
                         for kk in range(3):
-                            mom[i, 12 + 9 * b_ + 3 * j + kk] += (
-                                mom[ch, 12 + 9 * b_ + 3 * j + kk] + mbj * sv[kk]
-                                + mom[ch, 3 + 3 * b_ + kk] * sv[j] + a_ * sv[j] * sv[kk])
+                            mi[12 + 9 * b_ + 3 * j + kk] += (
+                                mc[12 + 9 * b_ + 3 * j + kk] + mbj * sv[kk]
+                                + mc[3 + 3 * b_ + kk] * sv[j] + a_ * sv[j] * sv[kk])
     return (perm, start[:n_nodes].copy(), end[:n_nodes].copy(), left[:n_nodes].copy(),
             right[:n_nodes].copy(), centre[:n_nodes].copy(), radius[:n_nodes].copy(), mom)
 
@@ -262,20 +290,25 @@ def _expansion(rx, ry, rz, m):
     mrx = m[3] * rx + m[4] * ry + m[5] * rz
     mry = m[6] * rx + m[7] * ry + m[8] * rz
     mrz = m[9] * rx + m[10] * ry + m[11] * rz
-    # Qr_bc = sum_j Q_bcj r_j at 12 + 9 b + 3 c + j
-    qr = np.empty(9)
-    for bc in range(9):
-        o = 12 + 3 * bc
-        qr[bc] = m[o] * rx + m[o + 1] * ry + m[o + 2] * rz
-    vx = qr[5] - qr[7]
-    vy = qr[6] - qr[2]
-    vz = qr[1] - qr[3]
+    # q_(3b+c) = Qr_bc = sum_j Q_bcj r_j, Q_bcj at 12 + 9 b + 3 c + j
+    q0 = m[12] * rx + m[13] * ry + m[14] * rz
+    q1 = m[15] * rx + m[16] * ry + m[17] * rz
+    q2 = m[18] * rx + m[19] * ry + m[20] * rz
+    q3 = m[21] * rx + m[22] * ry + m[23] * rz
+    q4 = m[24] * rx + m[25] * ry + m[26] * rz
+    q5 = m[27] * rx + m[28] * ry + m[29] * rz
+    q6 = m[30] * rx + m[31] * ry + m[32] * rz
+    q7 = m[33] * rx + m[34] * ry + m[35] * rz
+    q8 = m[36] * rx + m[37] * ry + m[38] * rz
+    vx = q5 - q7
+    vy = q6 - q2
+    vz = q1 - q3
     tx = m[12] + m[16] + m[20]
     ty = m[21] + m[25] + m[29]
     tz = m[30] + m[34] + m[38]
-    qx = qr[0] * rx + qr[1] * ry + qr[2] * rz
-    qy = qr[3] * rx + qr[4] * ry + qr[5] * rz
-    qz = qr[6] * rx + qr[7] * ry + qr[8] * rz
+    qx = q0 * rx + q1 * ry + q2 * rz
+    qy = q3 * rx + q4 * ry + q5 * rz
+    qz = q6 * rx + q7 * ry + q8 * rz
     # A x r / r^3 - w / r^3 + 3 (Mr x r) / r^5 - 3 v / r^5 - 1.5 (T x r) / r^5
     # + 7.5 (Qrr x r) / r^7
     bx = ax * ir3 + 3.0 * mrx * ir5 - 1.5 * tx * ir5 + 7.5 * qx * ir7
@@ -359,6 +392,89 @@ def tree_velocity(targets, x1, y1, z1, x2, y2, z2, gamma, perm, start, end, left
     return out
 
 
+@nb.njit(cache=True, parallel=True, fastmath=FASTMATH, error_model="numpy")
+def grouped_velocity(tx, ty, tz, group_start, group_end, group_centre, group_radius, x1, y1,
+                     z1, x2, y2, z2, gamma, start, end, left, right, centre, radius, mom, theta,
+                     cutoff):
+    """Velocity at groups of nearby targets of the segments of a tree; parallel over groups.
+
+    Each group (a leaf of a tree of the targets) walks the source tree once: a node is
+    expanded for all of the group's targets when ``radius <= theta (d - R_t)`` and
+    ``d - R_t - radius > cutoff`` (``d``: distance of the centres, ``R_t``: the group's
+    radius), so that every target of the group meets the opening test of :func:`tree_velocity`;
+    the inner loops run over the group's targets.
+
+    Parameters
+    ----------
+    tx, ty, tz : (T,) float64, m
+        Targets in the order of their groups.
+    group_start, group_end : (G,) int64
+        Each group's range of targets.
+    group_centre : (G, 3) float64, m
+    group_radius : (G,) float64, m
+        Sphere holding every target of a group.
+    x1, y1, z1, x2, y2, z2, gamma, start, end, left, right, centre, radius, mom, theta, cutoff
+        The sources in the tree's order and their tree, as :func:`tree_velocity`.
+
+    Returns
+    -------
+    (T, 3) float64, m/s
+        In the targets' (group) order.
+    """
+    nt = tx.shape[0]
+    ux = np.zeros(nt)
+    uy = np.zeros(nt)
+    uz = np.zeros(nt)
+    c2 = cutoff * cutoff
+    depth = 128
+    for gi in nb.prange(group_start.shape[0]):
+        t0, t1 = group_start[gi], group_end[gi]
+        gx, gy, gz = group_centre[gi, 0], group_centre[gi, 1], group_centre[gi, 2]
+        rt = group_radius[gi]
+        stack = np.empty(depth, np.int64)
+        stack[0] = 0
+        top = 1
+        while top > 0:
+            top -= 1
+            i = stack[top]
+            cx, cy, cz = centre[i, 0], centre[i, 1], centre[i, 2]
+            d = np.sqrt((gx - cx) ** 2 + (gy - cy) ** 2 + (gz - cz) ** 2) - rt
+            rad = radius[i]
+            if rad <= theta * d and d - rad > cutoff:
+                m = mom[i]
+                for t in range(t0, t1):
+                    vx, vy, vz = _expansion(tx[t] - cx, ty[t] - cy, tz[t] - cz, m)
+                    ux[t] += FOUR_PI_INV * vx
+                    uy[t] += FOUR_PI_INV * vy
+                    uz[t] += FOUR_PI_INV * vz
+            elif left[i] < 0:
+                s0, s1 = start[i], end[i]
+                for t in range(t0, t1):
+                    px, py, pz = tx[t], ty[t], tz[t]
+                    ex = 0.0
+                    ey = 0.0
+                    ez = 0.0
+                    for q in range(s0, s1):
+                        vx, vy, vz = segment_velocity(px, py, pz, x1[q], y1[q], z1[q], x2[q],
+                                                      y2[q], z2[q], c2)
+                        g = gamma[q]
+                        ex += g * vx
+                        ey += g * vy
+                        ez += g * vz
+                    ux[t] += ex
+                    uy[t] += ey
+                    uz[t] += ez
+            else:
+                stack[top] = right[i]
+                stack[top + 1] = left[i]
+                top += 2
+    out = np.empty((nt, 3))
+    out[:, 0] = ux
+    out[:, 1] = uy
+    out[:, 2] = uz
+    return out
+
+
 def far_field_velocity(targets: np.ndarray, p1: np.ndarray, p2: np.ndarray, gamma: np.ndarray,
                        cutoff: float, tolerance: float | None) -> np.ndarray:
     """Velocity induced by straight vortex segments, with the treecode far field.
@@ -390,8 +506,21 @@ def far_field_velocity(targets: np.ndarray, p1: np.ndarray, p2: np.ndarray, gamm
     seg = soa(np.asarray(p1, float), np.asarray(p2, float))
     tree = build_tree(*seg, g, LEAF_SIZE)
     perm = tree[0]
-    return tree_velocity(t, *(np.ascontiguousarray(a[perm]) for a in seg),
-                         np.ascontiguousarray(g[perm]), *tree, opening_angle(tol), float(cutoff))
+    src = tuple(np.ascontiguousarray(a[perm]) for a in seg)
+    tcols = soa(t, t)[:3]
+    groups = build_tree(*tcols, *tcols, np.zeros(t.shape[0]), GROUP_SIZE)
+    order, gs, ge, gl = groups[:4]
+    leaf = np.nonzero(gl < 0)[0]
+    # groups in a scattered order, so that the threads' contiguous shares of the groups mix
+    # near and far ones (the tree's order puts the costly groups next to each other)
+    leaf = leaf[np.argsort((np.arange(leaf.size) * GOLDEN) % 1.0, kind="stable")]
+    tp = tuple(np.ascontiguousarray(a[order]) for a in tcols)
+    u = grouped_velocity(*tp, gs[leaf], ge[leaf], np.ascontiguousarray(groups[5][leaf]),
+                         groups[6][leaf], *src, np.ascontiguousarray(g[perm]), *tree[1:],
+                         opening_angle(tol), float(cutoff))
+    out = np.empty_like(u)
+    out[order] = u
+    return out
 
 
 def error_bound(targets: np.ndarray, p1: np.ndarray, p2: np.ndarray, gamma: np.ndarray,
@@ -433,4 +562,12 @@ def warm_up() -> None:
     seg = soa(p1, p1 + 0.1)
     g = np.ones(4)
     tree = build_tree(*seg, g, 2)
-    tree_velocity(np.array([[5.0, 5.0, 5.0], [0.5, 0.5, 0.5]]), *seg, g, *tree, 0.5, 1e-6)
+    t = np.array([[5.0, 5.0, 5.0], [0.5, 0.5, 0.5]])
+    tree_velocity(t, *seg, g, *tree, 0.5, 1e-6)
+    far_field_velocity(t, p1, p1 + 0.1, g, 1e-6, 1e-2)
+    saved = MIN_SEGMENTS
+    try:  # the tree path of far_field_velocity (grouped_velocity) on a tiny problem
+        globals()["MIN_SEGMENTS"] = 1
+        far_field_velocity(t, p1, p1 + 0.1, g, 1e-6, 1e-2)
+    finally:
+        globals()["MIN_SEGMENTS"] = saved

@@ -34,7 +34,7 @@ SIZES = {"full": (16, 50, 200), "quick": (16, 50, 20), "smoke": (4, 4, 6)}
 """``(M chordwise, N spanwise, steps)`` of each size."""
 PARTS = ("all", "ten_chord", "long_wake")
 """The parts of a run (:func:`run`)."""
-FAR_FIELD_TOLERANCE = 3e-3
+FAR_FIELD_TOLERANCE = 2e-3
 """``UVLMSettings.wake_far_field_tolerance`` of the long-wake far-field case."""
 LONG_WAKE_LENGTHS = {"full": (25, 50, 100, 200), "quick": (5, 10, 20), "smoke": (2, 4, 6)}
 """Wake lengths (rows) at which the long-wake step times are compared, per size."""
