@@ -23,24 +23,27 @@ exactly). A target at ``r = |x - c|`` uses a node's expansion when ``R <= theta 
 plain Biot-Savart law); otherwise it opens the node, and evaluates a leaf's segments with the
 exact kernel of :mod:`aeroctrl.aero.kernels`.
 
-Tolerance and error bound. The user gives a tolerance ``tol`` in ``(0, 1)``; the opening
+Tolerance and error bound. The user gives a tolerance ``tol`` in ``(0, 0.1]``; the opening
 angle is ``theta = tol ** (1/3)`` (the truncation error of a quadrupole expansion scales with
 ``(R/r)^3``). The remainder of the expansion of ``G`` for a source within ``R`` of the centre
 is bounded by the Legendre series of ``1/|r - d|`` (Salmon & Warren 1994)::
 
     |dG| <= ((p + 2) - (p + 1) rho) rho^(p+1) / (1 - rho)^2 / r^2,   rho = R / r,   p = 2
 
-so every accepted node adds at most ``C tol * S / (4 pi r^2)`` to the error, with
+so every accepted node adds at most ``C tol S / (4 pi r^2)`` to the error, with
 ``S = sum |Gamma| |l|`` its absolute strength and ``C = 4 / (1 - theta)^2``. Summed over the
-nodes, and since every point of a node is within ``(1 + theta) r`` of the target, the error of
-the velocity at ``x`` is bounded by
+nodes, and since every segment midpoint ``m_s`` of a node is within ``(1 + theta) r`` of the
+target, the error of the velocity at ``x`` is bounded by (:func:`error_bound`)::
 
-    |u_tree(x) - u_exact(x)| <= tol * 4 (1 + theta)^2 / (1 - theta)^2 * U_abs(x),
-    U_abs(x) = sum_s |Gamma_s| |l_s| / (4 pi |x - y_s|^2)   (y_s: the nearest end or midpoint)
+    |u_tree(x) - u_exact(x)| <= tol 4 (1 + theta)^2 / (1 - theta)^2 U_abs(x),
+    U_abs(x) = sum_s |Gamma_s| |l_s| / (4 pi |x - m_s|^2)
 
-(:func:`error_bound`; the ``y_s`` are the midpoints here, and ``|x - m_s| <= (1 + theta) r``
-holds for them too). ``U_abs`` is the speed the segments would induce were they all aligned;
-the actual error is far smaller, the segments of a vortex lattice cancelling.
+``U_abs`` is the speed the segments would induce were they all aligned; the actual error is
+far smaller, the segments of a vortex lattice cancelling (measured: 1 % of the bound or less).
+
+Targets walk the tree in groups (:func:`grouped_velocity`, the leaves of a tree of the
+targets): a node is expanded for the whole group when the test holds for every point of the
+group's sphere, so each target meets it.
 
 Arrays are structure-of-arrays like the exact kernels (``x1, y1, z1, x2, y2, z2`` ``(S,)`` m),
 targets ``(T, 3)`` m, circulations ``(S,)`` m^2/s, velocities ``(T, 3)`` m/s.
@@ -61,8 +64,9 @@ is then exact whatever the tolerance."""
 GROUP_SIZE = 32
 """Most targets in a group that walks the source tree together (:func:`grouped_velocity`)."""
 ORDER = 2
-GOLDEN = 0.5 * (np.sqrt(5.0) - 1.0)
 """Expansion order ``p`` (quadrupole)."""
+GOLDEN = 0.5 * (np.sqrt(5.0) - 1.0)
+"""Stride of the order in which the threads take the groups (scatters neighbours)."""
 
 
 def opening_angle(tolerance: float) -> float:
@@ -82,7 +86,8 @@ def opening_angle(tolerance: float) -> float:
 
 
 def check_tolerance(tolerance: float | None, key: str = "tolerance") -> float | None:
-    """``tolerance`` as a float in ``(0, 0.1]``, or ``None`` (exact).
+    """``tolerance`` as a float in ``(0, 0.1]``, or ``None`` (exact). Above 0.1 the opening
+    angle would pass 0.46 and the error bound 3 times the absolute-strength scale ``U_abs``.
 
     Parameters
     ----------
@@ -321,78 +326,6 @@ def _expansion(rx, ry, rz, m):
 
 
 @nb.njit(cache=True, parallel=True, fastmath=FASTMATH, error_model="numpy")
-def tree_velocity(targets, x1, y1, z1, x2, y2, z2, gamma, perm, start, end, left, right,
-                  centre, radius, mom, theta, cutoff):
-    """Velocity at ``targets`` of the segments of a tree (:func:`build_tree`); parallel over
-    targets.
-
-    Parameters
-    ----------
-    targets : (T, 3) float64, m
-        Points where the velocity is wanted.
-    x1, y1, z1, x2, y2, z2 : (S,) float64, m
-        Segment ends in the tree's order (``a[perm]``).
-    gamma : (S,) float64, m^2/s
-        Circulations in the tree's order.
-    perm, start, end, left, right, centre, radius, mom
-        The tree of :func:`build_tree` (``perm`` unused: the arrays are already permuted).
-    theta : float64
-        Opening angle: a node is expanded when ``radius <= theta * distance``.
-    cutoff : float64, m
-        Cut-off distance of the exact kernel; a node is expanded only when all of it is
-        farther than that.
-
-    Returns
-    -------
-    (T, 3) float64, m/s
-    """
-    nt = targets.shape[0]
-    out = np.zeros((nt, 3))
-    c2 = cutoff * cutoff
-    depth = 128
-    for t in nb.prange(nt):
-        px, py, pz = targets[t, 0], targets[t, 1], targets[t, 2]
-        stack = np.empty(depth, np.int64)
-        stack[0] = 0
-        top = 1
-        ex = 0.0
-        ey = 0.0
-        ez = 0.0
-        fx = 0.0
-        fy = 0.0
-        fz = 0.0
-        while top > 0:
-            top -= 1
-            i = stack[top]
-            rx = px - centre[i, 0]
-            ry = py - centre[i, 1]
-            rz = pz - centre[i, 2]
-            d = np.sqrt(rx * rx + ry * ry + rz * rz)
-            rad = radius[i]
-            if rad <= theta * d and d - rad > cutoff:
-                vx, vy, vz = _expansion(rx, ry, rz, mom[i])
-                fx += vx
-                fy += vy
-                fz += vz
-            elif left[i] < 0:
-                for s in range(start[i], end[i]):
-                    vx, vy, vz = segment_velocity(px, py, pz, x1[s], y1[s], z1[s], x2[s], y2[s],
-                                                  z2[s], c2)
-                    g = gamma[s]
-                    ex += g * vx
-                    ey += g * vy
-                    ez += g * vz
-            else:
-                stack[top] = right[i]
-                stack[top + 1] = left[i]
-                top += 2
-        out[t, 0] = ex + FOUR_PI_INV * fx
-        out[t, 1] = ey + FOUR_PI_INV * fy
-        out[t, 2] = ez + FOUR_PI_INV * fz
-    return out
-
-
-@nb.njit(cache=True, parallel=True, fastmath=FASTMATH, error_model="numpy")
 def grouped_velocity(tx, ty, tz, group_start, group_end, group_centre, group_radius, x1, y1,
                      z1, x2, y2, z2, gamma, start, end, left, right, centre, radius, mom, theta,
                      cutoff):
@@ -401,8 +334,9 @@ def grouped_velocity(tx, ty, tz, group_start, group_end, group_centre, group_rad
     Each group (a leaf of a tree of the targets) walks the source tree once: a node is
     expanded for all of the group's targets when ``radius <= theta (d - R_t)`` and
     ``d - R_t - radius > cutoff`` (``d``: distance of the centres, ``R_t``: the group's
-    radius), so that every target of the group meets the opening test of :func:`tree_velocity`;
-    the inner loops run over the group's targets.
+    radius), so that every target ``x`` of the group has ``radius <= theta |x - c|`` and is
+    farther than ``cutoff`` from all of the node; other nodes are opened, a leaf's segments
+    evaluated with the exact kernel. The inner loops run over the group's targets.
 
     Parameters
     ----------
@@ -413,8 +347,16 @@ def grouped_velocity(tx, ty, tz, group_start, group_end, group_centre, group_rad
     group_centre : (G, 3) float64, m
     group_radius : (G,) float64, m
         Sphere holding every target of a group.
-    x1, y1, z1, x2, y2, z2, gamma, start, end, left, right, centre, radius, mom, theta, cutoff
-        The sources in the tree's order and their tree, as :func:`tree_velocity`.
+    x1, y1, z1, x2, y2, z2 : (S,) float64, m
+        Segment ends in the tree's order (``a[perm]`` of :func:`build_tree`).
+    gamma : (S,) float64, m^2/s
+        Circulations in the tree's order.
+    start, end, left, right, centre, radius, mom
+        The tree of :func:`build_tree` (without ``perm``).
+    theta : float64
+        Opening angle (-).
+    cutoff : float64, m
+        Cut-off distance of the exact kernel.
 
     Returns
     -------
@@ -502,6 +444,11 @@ def far_field_velocity(targets: np.ndarray, p1: np.ndarray, p2: np.ndarray, gamm
     g = np.ascontiguousarray(gamma, dtype=np.float64)
     if tol is None or g.size < MIN_SEGMENTS:
         return induced_velocity(targets, p1, p2, g, cutoff)
+    return _tree_path(targets, p1, p2, g, cutoff, tol)
+
+
+def _tree_path(targets, p1, p2, g, cutoff, tol) -> np.ndarray:
+    """:func:`far_field_velocity` through the trees, whatever the number of segments."""
     t = np.ascontiguousarray(targets, dtype=np.float64).reshape(-1, 3)
     seg = soa(np.asarray(p1, float), np.asarray(p2, float))
     tree = build_tree(*seg, g, LEAF_SIZE)
@@ -559,15 +506,6 @@ def warm_up() -> None:
     """Compile (or load from the on-disk cache) the treecode kernels once in this process."""
     rng = np.random.default_rng(0)
     p1 = rng.random((4, 3))
-    seg = soa(p1, p1 + 0.1)
     g = np.ones(4)
-    tree = build_tree(*seg, g, 2)
     t = np.array([[5.0, 5.0, 5.0], [0.5, 0.5, 0.5]])
-    tree_velocity(t, *seg, g, *tree, 0.5, 1e-6)
-    far_field_velocity(t, p1, p1 + 0.1, g, 1e-6, 1e-2)
-    saved = MIN_SEGMENTS
-    try:  # the tree path of far_field_velocity (grouped_velocity) on a tiny problem
-        globals()["MIN_SEGMENTS"] = 1
-        far_field_velocity(t, p1, p1 + 0.1, g, 1e-6, 1e-2)
-    finally:
-        globals()["MIN_SEGMENTS"] = saved
+    _tree_path(t, p1, p1 + 0.1, g, 1e-6, 1e-2)

@@ -40,7 +40,8 @@ from typing import Any
 import numpy as np
 
 KERNEL_MODULES = (
-    "aeroctrl.aero.kernels", "aeroctrl.aero.linear_kernels", "aeroctrl.beam.rotations",
+    "aeroctrl.aero.kernels", "aeroctrl.aero.farfield", "aeroctrl.aero.linear_kernels",
+    "aeroctrl.beam.rotations",
     "aeroctrl.beam.points", "aeroctrl.beam.elements", "aeroctrl.beam.scatter",
     "aeroctrl.coupling.kernels", "aeroctrl.control.backends.ldl",
     "aeroctrl.control.backends.fast", "aeroctrl.control.lqr",
@@ -91,12 +92,13 @@ def _read_only(values: Any) -> np.ndarray:
 def _aero() -> None:
     """UVLM kernels: direct calls, steady solutions, prescribed- and free-wake steps, the
     linearisation."""
-    from ..aero import kernels, linear_kernels
+    from ..aero import farfield, kernels, linear_kernels
     from ..aero.linear import LinearUVLM
     from ..aero.uvlm import uvlm_from_case
     from ..case import load_case
 
     kernels.warm_up()
+    farfield.warm_up()
     linear_kernels.warm_up()
     for wake in ("prescribed", "free"):
         case = load_case(_wing_case(wake=wake))
