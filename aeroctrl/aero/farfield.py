@@ -181,7 +181,7 @@ def build_tree(x1, y1, z1, x2, y2, z2, gamma, leaf_size):
     """
     ns = x1.shape[0]
     perm = np.arange(ns)
-    cap = 2 * (ns // max(leaf_size // 2, 1) + 1) + 1
+    cap = 2 * ns + 1  # every leaf holds a segment at least: at most 2 S - 1 nodes
     start = np.empty(cap, np.int64)
     end = np.empty(cap, np.int64)
     left = np.full(cap, -1, np.int64)
@@ -227,7 +227,8 @@ def build_tree(x1, y1, z1, x2, y2, z2, gamma, leaf_size):
         axis = 0 if ex >= ey and ex >= ez else (1 if ey >= ez else 2)
         key = mx if axis == 0 else (my if axis == 1 else mz)
         h = _partition(perm, key, s, e, 0.5 * ((lx, ly, lz)[axis] + (hx, hy, hz)[axis]))
-        if h - s < (e - s) // 8 or e - h < (e - s) // 8:  # lopsided: split at the median
+        least = max(1, (e - s) // 8)
+        if h - s < least or e - h < least:  # lopsided (or empty): split at the median
             h = s + (e - s) // 2
             _select(perm, key, s, e, h)
         a, b = n_nodes, n_nodes + 1
@@ -368,7 +369,7 @@ def grouped_velocity(tx, ty, tz, group_start, group_end, group_centre, group_rad
     uy = np.zeros(nt)
     uz = np.zeros(nt)
     c2 = cutoff * cutoff
-    depth = 128
+    depth = left.shape[0] + 1  # the walk's stack never holds more than the tree's nodes
     for gi in nb.prange(group_start.shape[0]):
         t0, t1 = group_start[gi], group_end[gi]
         gx, gy, gz = group_centre[gi, 0], group_centre[gi, 1], group_centre[gi, 2]

@@ -367,9 +367,17 @@ def run_long_wake(size: str = "full", peers: bool = True, progress: bool = False
     lengths = LONG_WAKE_LENGTHS[size]
     warm_up()
     runs = {}
-    for label, tol in (("exact", None), ("far field", tolerance)):
-        runs[label] = run_aeroctrl(False, steps=steps, m=m, n=n, progress=progress,
-                                   wake_chords=steps / m, far_field_tolerance=tol)
+    import numba
+
+    threads = numba.get_num_threads()
+    for label, tol, n_threads in (("exact", None, threads), ("far field", tolerance, threads),
+                                  ("far field, 1 thread", tolerance, 1)):
+        numba.set_num_threads(n_threads)
+        try:
+            runs[label] = run_aeroctrl(False, steps=steps, m=m, n=n, progress=progress,
+                                       wake_chords=steps / m, far_field_tolerance=tol)
+        finally:
+            numba.set_num_threads(threads)
     rows = {label: list(range(1, steps + 1)) for label in runs}
     times = {label: r["step_times_s"] for label, r in runs.items()}
     status = common.RAN if peers else "skipped (--no-peers)"
@@ -394,11 +402,17 @@ def run_long_wake(size: str = "full", peers: bool = True, progress: bool = False
         name = (f"PteraSoftware {version} step (untruncated wake)" if label == PTERA
                 else f"aeroctrl uvlm step (untruncated wake, {label})")
         cases.append({"name": name, **common.stats(t, "ms"), "peer": label == PTERA, **params,
-                      **({"far_field_tolerance": tolerance} if label == "far field" else {})})
+                      **({"far_field_tolerance": tolerance} if "far" in label else {}),
+                      **({"threads": 1 if "1 thread" in label else threads}
+                         if label != PTERA else {})})
     scaling = {"wake_rows": list(lengths), "window_steps": WINDOW}
     for label, t in times.items():
         at = _at_lengths(t, rows[label], lengths)
         scaling[label] = {"median_ms": [1e3 * x for x in at], "exponent": _exponent(lengths, at)}
+        if label in runs:  # the wake's induced velocity alone
+            wk = _at_lengths(runs[label]["wake_times_s"], rows[label], lengths)
+            scaling[label].update(wake_median_ms=[1e3 * x for x in wk],
+                                  wake_exponent=_exponent(lengths, wk))
     ex, ff = runs["exact"], runs["far field"]
     last = slice(-WINDOW, None)
     out = {"cases": cases, "scaling": scaling, "peer_status": status,
@@ -413,7 +427,7 @@ def run_long_wake(size: str = "full", peers: bool = True, progress: bool = False
     out["speedup"] = {f"far field vs exact at {lengths[-1]} rows":
                       longest["exact"] / longest["far field"]}
     if PTERA in longest:
-        for label in ("exact", "far field"):
+        for label in runs:
             out["speedup"][f"{label} vs {PTERA} at {lengths[-1]} rows"] = (
                 longest[PTERA] / longest[label])
             out["speedup"][f"{label} vs {PTERA}, median step"] = (
@@ -436,7 +450,7 @@ def _figure(scaling: dict, path: Path, times: dict, rows: dict) -> None:
 
     lengths = np.asarray(scaling["wake_rows"], float)
     fig, ax = plt.subplots(figsize=(6.0, 4.2))
-    for (label, t), colour in zip(times.items(), ("C0", "C1", "C3"), strict=False):
+    for (label, t), colour in zip(times.items(), ("C0", "C1", "C2", "C3"), strict=False):
         r = np.maximum(np.asarray(rows[label], float), 0.8)
         ax.loglog(r, 1e3 * np.asarray(t), ".", ms=2, alpha=0.35, color=colour)
         med = np.asarray(scaling[label]["median_ms"])
@@ -494,6 +508,10 @@ def format_table(result: dict[str, Any]) -> str:
                 pts = ", ".join(f"L={length}: {t:.1f} ms" for length, t in
                                 zip(sc["wake_rows"], v["median_ms"], strict=True))
                 rows.append(f"  {label}: {pts}; t ~ L^{v['exponent']:.2f}")
+                if "wake_median_ms" in v:
+                    pts = ", ".join(f"{t:.1f}" for t in v["wake_median_ms"])
+                    rows.append(f"    its wake velocity alone: {pts} ms; "
+                                f"t ~ L^{v['wake_exponent']:.2f}")
         rows.extend(f"  speed-up {k}: {v:.1f}x" for k, v in lw["speedup"].items())
         rows.append(f"  far field (tolerance {lw['far_field_tolerance']:g}): max |CL - CL_exact| "
                     f"= {lw['cl_max_difference']:.2e}; wake share of the step at the end: "
