@@ -424,14 +424,9 @@ def far_field_velocity(targets: np.ndarray, p1: np.ndarray, p2: np.ndarray, gamm
 
     Parameters
     ----------
-    targets
-        ``(T, 3)`` points (m).
-    p1, p2
-        ``(S, 3)`` segment start and end points (m).
-    gamma
-        ``(S,)`` circulations (m^2/s), positive by the right-hand rule about ``p2 - p1``.
-    cutoff
-        Cut-off distance from each segment's line (m).
+    targets, p1, p2, gamma, cutoff
+        As :func:`aeroctrl.aero.kernels.induced_velocity`: ``(T, 3)`` points, ``(S, 3)``
+        segment ends (m), ``(S,)`` circulations (m^2/s), cut-off distance (m).
     tolerance
         Relative tolerance in ``(0, 0.1]`` (module docstring: the error bound), or ``None``
         for the exact kernel (:func:`aeroctrl.aero.kernels.induced_velocity`).
