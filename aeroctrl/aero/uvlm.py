@@ -99,7 +99,8 @@ class UVLMSettings:
         return cls(time_step=a.time_step, wake_rows=a.wake_panels, density=case.flight.density,
                    cutoff=a.vortex_cutoff * a.reference_chord, free_wake=a.wake == "free",
                    wake_core=a.free_wake_core * a.reference_chord,
-                   force_method=a.force_method, moment_reference=a.moment_reference)
+                   force_method=a.force_method, moment_reference=a.moment_reference,
+                   wake_far_field_tolerance=a.wake_far_field_tolerance)
 
 
 @dataclass(frozen=True)

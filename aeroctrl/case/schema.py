@@ -118,7 +118,10 @@ def _number(value: Any, f: Field, key: str, source: str, integer: bool) -> float
     if (f.low is not None and value < f.low) or (f.high is not None and value > f.high):
         lo = "-inf" if f.low is None else _fmt(f.low)
         hi = "inf" if f.high is None else _fmt(f.high)
-        raise CaseError(f"{source}: {key} = {_fmt(value)}: must lie in [{lo}, {hi}]")
+        opening = "["
+        if f.low is None and (f.positive or f.nonnegative):
+            opening, lo = ("(" if f.positive else "["), "0"
+        raise CaseError(f"{source}: {key} = {_fmt(value)}: must lie in {opening}{lo}, {hi}]")
     return int(value) if integer else float(value)
 
 

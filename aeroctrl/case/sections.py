@@ -58,6 +58,9 @@ AERO_FIELDS: dict[str, Field] = {
                            positive=True, high=0.5),
     "free_wake_core": Field("float", 0.02, "vortex core radius of the velocities that convect "
                             "a free wake, as a fraction of c_ref", nonnegative=True, high=1.0),
+    "wake_far_field_tolerance": Field("float", None, "treecode tolerance of the wake's induced "
+                                      "velocities (relative; absent: exact Biot-Savart sums)",
+                                      positive=True, high=0.1),
 }
 
 
@@ -164,6 +167,7 @@ class AeroSettings:
     moment_reference: tuple[float, float, float]
     vortex_cutoff: float
     free_wake_core: float
+    wake_far_field_tolerance: float | None = None
 
 
 @dataclass(frozen=True)
@@ -370,4 +374,5 @@ def _derive_aero(a: dict[str, Any], surfaces: Sequence[SurfaceSpec], flight: Fli
         moment_reference=a["moment_reference"],
         vortex_cutoff=a["vortex_cutoff"],
         free_wake_core=a["free_wake_core"],
+        wake_far_field_tolerance=a["wake_far_field_tolerance"],
     )

@@ -118,6 +118,16 @@ def test_exact_by_default():
                                   K.induced_velocity(t, p1, p2, g, 1e-6))
 
 
+def test_case_key_sets_the_tolerance():
+    # aero.wake_far_field_tolerance in a case file reaches the UVLM's settings; absent: exact.
+    text = {"name": "w", "flight": {"velocity": 10.0, "density": 1.225},
+            "aero": {"chordwise_panels": 2, "spanwise_panels": 4},
+            "surfaces": [{"name": "wing", "span": 4.0, "chord": 1.0}]}
+    assert UVLMSettings.from_case(load_case(text)).wake_far_field_tolerance is None
+    text["aero"]["wake_far_field_tolerance"] = 2e-3
+    assert UVLMSettings.from_case(load_case(text)).wake_far_field_tolerance == 2e-3
+
+
 @pytest.mark.parametrize("bad", [0.0, -1e-3, 0.5, float("nan"), "small", True])
 def test_bad_tolerance_is_one_clear_error(bad):
     with pytest.raises(ValueError, match=r"UVLMSettings.wake_far_field_tolerance = .*allowed "

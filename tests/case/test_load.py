@@ -65,6 +65,8 @@ def test_goland_sample_time_matches_thesis_table_6_3():
     (("aero", "chordwise_panels"), 0, "aero.chordwise_panels = 0: must be a positive integer"),
     (("aero", "chordwise_panels"), 2.5, "aero.chordwise_panels = 2.5: must be a positive"),
     (("aero", "wake"), "frozen", "aero.wake = 'frozen': allowed values are prescribed, free"),
+    (("aero", "wake_far_field_tolerance"), 0.5,
+     "aero.wake_far_field_tolerance = 0.5: must lie in (0, 0.1]"),
     (("flight", "gravity"), "on", "flight.gravity = 'on': must be true or false"),
     (("surfaces", 0, "span"), 0.0, "surfaces.0.span = 0.0: must be a positive number"),
     (("surfaces", 0, "control_surfaces", 0, "span_end"), 0.5,
