@@ -533,3 +533,89 @@ def bench_main(name: str, run: Callable[..., dict[str, Any]],
         write_results(result, path)
         print(f"wrote {path}")
     return result, path
+
+
+# --- scaling laws ------------------------------------------------------------------------------
+def fit_power_law(sizes: Sequence[float] | np.ndarray, times: Sequence[float] | np.ndarray,
+                  confidence: float = 0.95) -> dict[str, Any]:
+    """Least-squares power law ``t = c n**p`` through ``(n, t)`` points, fitted as the straight
+    line ``log t = log c + p log n``.
+
+    Parameters
+    ----------
+    sizes
+        The sizes ``n`` (states, panels, horizon, ...), positive, shape ``(k,)``, ``k >= 2``,
+        at least two distinct.
+    times
+        The costs ``t`` at those sizes (any time unit; the prefactor has the same unit),
+        positive, shape ``(k,)``.
+    confidence
+        Two-sided confidence level of the exponent's interval (Student t with ``k - 2``
+        degrees of freedom).
+
+    Returns
+    -------
+    dict
+        ``exponent`` ``p``; ``prefactor`` ``c`` (unit of ``times`` at ``n = 1``);
+        ``exponent_stderr`` and ``exponent_ci`` (``[low, high]`` at ``confidence``; ``nan``
+        with two points, where the line is exact and there is no residual to judge it by);
+        ``residual_rms_log`` (RMS of the residuals of ``log t``: 0.1 is a typical factor of
+        ``exp(0.1) = 1.105`` between a point and the law); ``points``; ``confidence``.
+
+    Raises
+    ------
+    ValueError
+        Fewer than two points, sizes and times of different lengths, a non-positive or
+        non-finite value, or all sizes equal.
+    """
+    from scipy import stats as sps
+
+    n = np.asarray(sizes, dtype=float).ravel()
+    t = np.asarray(times, dtype=float).ravel()
+    if n.shape != t.shape:
+        raise ValueError(f"fit_power_law: {n.size} sizes but {t.size} times")
+    if n.size < 2:
+        raise ValueError("fit_power_law: at least two (size, time) points are needed")
+    if not (np.all(np.isfinite(n)) and np.all(np.isfinite(t)) and np.all(n > 0)
+            and np.all(t > 0)):
+        raise ValueError("fit_power_law: sizes and times must be finite and positive")
+    if np.ptp(n) == 0:
+        raise ValueError("fit_power_law: the sizes must not all be equal")
+    if not 0.0 < confidence < 1.0:
+        raise ValueError(f"fit_power_law: confidence = {confidence}, must be in (0, 1)")
+    x, y = np.log(n), np.log(t)
+    design = np.column_stack([np.ones_like(x), x])
+    (log_c, p), *_ = np.linalg.lstsq(design, y, rcond=None)
+    resid = y - (log_c + p * x)
+    dof = n.size - 2
+    if dof > 0:
+        sigma2 = float(resid @ resid) / dof
+        stderr = float(np.sqrt(sigma2 / np.sum((x - x.mean()) ** 2)))
+        half = float(sps.t.ppf(0.5 + 0.5 * confidence, dof)) * stderr
+        ci = [float(p - half), float(p + half)]
+    else:
+        stderr, ci = float("nan"), [float("nan"), float("nan")]
+    return {"exponent": float(p), "prefactor": float(np.exp(log_c)),
+            "exponent_stderr": stderr, "exponent_ci": ci,
+            "residual_rms_log": float(np.sqrt(np.mean(resid ** 2))),
+            "points": int(n.size), "confidence": float(confidence)}
+
+
+def predict_power_law(fit: Mapping[str, Any], size: float) -> float:
+    """The cost the power law of :func:`fit_power_law` predicts at ``size``.
+
+    Parameters
+    ----------
+    fit
+        The result of :func:`fit_power_law` (``prefactor``, ``exponent``).
+    size
+        The size ``n`` (same variable as the fit's), positive.
+
+    Returns
+    -------
+    float
+        ``prefactor * size**exponent``, in the unit of the fitted times.
+    """
+    if not size > 0:
+        raise ValueError(f"predict_power_law: size = {size}, must be positive")
+    return float(fit["prefactor"] * float(size) ** fit["exponent"])
