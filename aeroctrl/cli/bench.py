@@ -11,7 +11,9 @@ from typing import Any
 from ..errors import CaseError
 from .common import emit, json_flag, overwrite_flag, show_progress
 
-BENCHMARKS = ("uvlm", "linear", "beam", "plant", "rom", "flutter", "mpc")
+BENCHMARKS = ("uvlm", "linear", "beam", "plant", "rom", "flutter", "mpc", "scaling")
+"""The benchmarks; ``scaling`` is the scaling laws of the others (cost vs size, fitted
+exponents: :mod:`aeroctrl.benchmarks.scaling`)."""
 
 
 def add_parser(sub: Any) -> None:
@@ -25,7 +27,8 @@ def add_parser(sub: Any) -> None:
     p = sub.add_parser("bench", help="timing benchmarks (min/median/p99/max), ours and peers'",
                        description="Run a timing benchmark (aeroctrl.benchmarks); the results "
                                    "are printed, and written only to --output.")
-    p.add_argument("name", choices=BENCHMARKS, help="which benchmark")
+    p.add_argument("name", choices=BENCHMARKS, help="which benchmark ('scaling': every "
+                   "benchmark's cost at several sizes and its fitted power law)")
     size = p.add_mutually_exclusive_group()
     size.add_argument("--quick", action="store_true", help="fewer steps and repeats (smoke run)")
     size.add_argument("--smoke", action="store_true",

@@ -51,6 +51,7 @@ def run(args: argparse.Namespace) -> int:
         AEROFOIL_DEMO_FILES,
         GLA_DEMO_FILES,
         check_demo_output,
+        compile_text,
         run_aerofoil_demo,
         run_gla_demo,
     )
@@ -64,5 +65,5 @@ def run(args: argparse.Namespace) -> int:
         emit(result, args.json, text.aerofoil_demo_text)
     else:
         result = run_gla_demo(Path(args.out), quick=args.quick, progress=show_progress(args))
-        emit(result, args.json, text.gla_demo_text)
+        emit(result, args.json, lambda r: f"{text.gla_demo_text(r)}\n{compile_text(r)}")
     return 0

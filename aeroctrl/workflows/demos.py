@@ -66,10 +66,98 @@ def check_demo_output(out: str | Path, files: tuple[str, ...], overwrite: bool =
 
 QUICK = {"aero.chordwise_panels": 6, "aero.spanwise_panels": 8, "aero.wake_chords": 5.0}
 """The case overrides of ``aeroctrl demo --quick``."""
+GLA_WARM_UP_PARTS = ("beam_dense", "beam_band", "aero", "control", "rotations", "coupling")
+"""The parts of :func:`aeroctrl.workflows.warmup.warm_up` whose kernels the GLA demo uses (a
+clamped, gravity-free wing of 10 elements with a prescribed wake: not the ``prange`` element
+driver of large models nor banded statics with gravity)."""
+
+
+def precompile(parts: tuple[str, ...] = GLA_WARM_UP_PARTS, processes: int | None = None
+               ) -> dict[str, Any]:
+    """Compile the kernels of ``parts`` in parallel child processes, unless the warm-up stamp
+    says they are already in the cache.
+
+    Parameters
+    ----------
+    parts
+        Names of :data:`aeroctrl.workflows.warmup.PARTS`.
+    processes
+        Child processes (default the number of CPUs, at most 2 per part pair; 1 compiles in
+        this process).
+
+    Returns
+    -------
+    dict
+        ``ran`` (bool: whether it compiled), ``wall_s``, ``cpu_s`` (this process and its
+        children) and ``parts`` (wall seconds per part); zeros when the cache was warm.
+    """
+    import os
+
+    from .warmup import is_warm, warm_up
+
+    if is_warm(parts):
+        return {"ran": False, "wall_s": 0.0, "cpu_s": 0.0, "parts": {}}
+    n = processes if processes is not None else max(1, os.cpu_count() or 1)
+    times = warm_up(parts, processes=n)
+    return {"ran": True, "wall_s": times.pop("total"), "cpu_s": times.pop("cpu"),
+            "processes": n, "parts": times}
+
+
+def compile_share(elapsed_s: float, cpu_s: float, pre: dict[str, Any],
+                  meter: dict[str, Any]) -> dict[str, Any]:
+    """The JIT compilation's share of a demo run.
+
+    Parameters
+    ----------
+    elapsed_s, cpu_s
+        Wall and CPU time of the whole run (s; CPU of this process and its children).
+    pre
+        The result of :func:`precompile` (compilation in child processes).
+    meter
+        :meth:`aeroctrl.workflows.warmup.CompileMeter.summary` of the run in this process.
+
+    Returns
+    -------
+    dict
+        ``wall_s``, ``cpu_s`` (compiling: the child processes' warm-up plus this process's
+        own compilations), ``compute_wall_s``, ``compute_cpu_s`` (the rest),
+        ``share_wall``, ``share_cpu`` (fractions of the run), ``precompile`` (``pre``) and
+        ``in_process`` (``meter`` without its per-kernel table: ``kernels``,
+        ``specialisations``, ``wall_s``, ``cpu_s``).
+    """
+    wall = pre["wall_s"] + meter["wall_s"]
+    cpu = pre["cpu_s"] + meter["cpu_s"]
+    return {"wall_s": wall, "cpu_s": cpu, "compute_wall_s": elapsed_s - wall,
+            "compute_cpu_s": cpu_s - cpu, "share_wall": wall / elapsed_s if elapsed_s else 0.0,
+            "share_cpu": cpu / cpu_s if cpu_s else 0.0, "precompile": pre,
+            "in_process": {k: v for k, v in meter.items() if k != "by_kernel"}}
+
+
+def compile_text(result: dict[str, Any]) -> str:
+    """The demo's line on compilation: ``JIT compile: ... s of ... s wall (..%), ...``.
+
+    Parameters
+    ----------
+    result
+        A demo result with ``compile`` (:func:`compile_share`), ``elapsed_s`` and ``cpu_s``.
+
+    Returns
+    -------
+    str
+        One line.
+    """
+    c = result["compile"]
+    where = ("parallel warm-up of the kernels, then cache loads" if c["precompile"]["ran"]
+             else "kernels loaded from the cache" if c["wall_s"] == 0 else "compiled on use")
+    return (f"JIT compile: {c['wall_s']:.1f} s of {result['elapsed_s']:.1f} s wall "
+            f"({100 * c['share_wall']:.0f} %), {c['cpu_s']:.1f} s of {result['cpu_s']:.1f} s "
+            f"CPU ({100 * c['share_cpu']:.0f} %); {where}; computing {c['compute_wall_s']:.1f} s "
+            "wall")
 
 
 def run_gla_demo(out: Path, quick: bool = False, progress: bool = False,
-                 root: str | Path | None = None) -> dict[str, Any]:
+                 root: str | Path | None = None, processes: int | None = None
+                 ) -> dict[str, Any]:
     """The gust-load alleviation demo (``aeroctrl demo``).
 
     Parameters
@@ -82,19 +170,44 @@ def run_gla_demo(out: Path, quick: bool = False, progress: bool = False,
         Print stage timings as they happen.
     root
         Root of the model cache (default the current directory, ``models/generated``).
+    processes
+        Child processes that compile the demo's kernels first when the cache lacks them
+        (:func:`precompile`; default the number of CPUs).
 
     Returns
     -------
     dict
         ``runs`` (open loop, LQR, MPC: peaks, changes from the open loop, flap use, controller
-        time), the grid, model sizes, stage times, ``figures``, ``results``, ``elapsed_s``.
+        time), the grid, model sizes, stage times, ``figures``, ``results``, ``elapsed_s``,
+        ``cpu_s`` and ``compile`` (:func:`compile_share`: JIT compilation against computing).
     """
+    from .warmup import CompileMeter, cpu_seconds
+
+    out = Path(out)
+    t0, c0 = time.perf_counter(), cpu_seconds()
+    with CompileMeter() as meter:
+        t = time.perf_counter()
+        pre = precompile(processes=processes)
+        stages = {"JIT warm-up (parallel)": time.perf_counter() - t} if pre["ran"] else {}
+        if progress and pre["ran"]:
+            print(f"  JIT warm-up (parallel): {stages['JIT warm-up (parallel)']:.1f} s",
+                  flush=True)
+        results = _gla_demo(out, quick, progress, root, stages)
+    results["elapsed_s"] = time.perf_counter() - t0
+    results["cpu_s"] = cpu_seconds() - c0
+    results["compile"] = compile_share(results["elapsed_s"], results["cpu_s"], pre,
+                                       meter.summary())
+    results["compile"]["in_process"]["by_kernel"] = meter.by_kernel
+    write_json_atomic(out / "demo.json", results, indent=2)
+    return results
+
+
+def _gla_demo(out: Path, quick: bool, progress: bool, root: str | Path | None,
+              stages: dict[str, float]) -> dict[str, Any]:
+    """The computation of :func:`run_gla_demo` (its results without the times of the whole)."""
     from ..control.spec import load_controller_spec
     from ..plotting import time_histories
     from . import gla
-
-    t0 = time.perf_counter()
-    stages: dict[str, float] = {}
 
     def stage(name: str, since: float) -> float:
         now = time.perf_counter()
@@ -139,9 +252,7 @@ def run_gla_demo(out: Path, quick: bool = False, progress: bool = False,
         "runs": table, "figures": [str(fig)], "stages_s": stages,
         "thesis": "unit state weights: peak torsion -25 %, peak bending +13 %, LQR saturates, "
                   "MPC does not (figs 6.10-6.11)"}
-    results["elapsed_s"] = time.perf_counter() - t0
     results["results"] = str(out / "demo.json")
-    write_json_atomic(out / "demo.json", results, indent=2)
     return results
 
 

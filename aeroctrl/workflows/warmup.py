@@ -259,8 +259,8 @@ def warm_up(parts: Iterable[str] | None = None, processes: int = 1,
     dict
         Wall-clock seconds per part (compilation on a cold cache, loading on a warm one),
         ``"total"``: the wall-clock time of the whole warm-up (s), and ``"cpu"``: the CPU time
-        it used, this process and its children (s). When every part ran, the stamp of
-        :func:`is_warm` is written.
+        it used, this process and its children (s). The parts that ran are added to the
+        stamp of :func:`is_warm`.
     """
     names = list(PARTS) if parts is None else [p for p in PARTS if p in set(parts)]
     unknown = sorted(set(parts or ()) - set(PARTS))
@@ -268,17 +268,16 @@ def warm_up(parts: Iterable[str] | None = None, processes: int = 1,
         raise ValueError(f"warm_up: unknown part(s) {unknown}; allowed: {', '.join(PARTS)}")
     if int(processes) < 1:
         raise ValueError(f"warm_up: processes = {processes}, must be at least 1")
-    t0, c0 = time.perf_counter(), _cpu_seconds()
+    t0, c0 = time.perf_counter(), cpu_seconds()
     out = (_run_here(names, report) if int(processes) == 1 or len(names) == 1
            else _run_children(names, int(processes), report))
     out["total"] = time.perf_counter() - t0
-    out["cpu"] = _cpu_seconds() - c0
-    if set(names) == set(PARTS):
-        _write_stamp()
+    out["cpu"] = cpu_seconds() - c0
+    _write_stamp(names)
     return out
 
 
-def _cpu_seconds() -> float:
+def cpu_seconds() -> float:
     """User + system CPU time of this process and its finished children (s)."""
     import resource
 
@@ -361,22 +360,49 @@ def stamp_path() -> Path:
     return base / "aeroctrl-warm-up.json"
 
 
-def _write_stamp() -> None:
+def _write_stamp(parts: Iterable[str] | None = None) -> None:
+    """Record that ``parts`` (default all) are in the cache: added to the parts of a stamp of
+    the same sources and versions, else replacing it."""
+    fingerprint = _fingerprint()
+    done = set(PARTS if parts is None else parts)
     try:
         path = stamp_path()
+        try:
+            old = json.loads(path.read_text())
+        except (OSError, ValueError):
+            old = {}
+        if isinstance(old, dict) and old.get("fingerprint") == fingerprint:
+            done |= set(old.get("parts", PARTS))
         path.parent.mkdir(parents=True, exist_ok=True)
-        path.write_text(json.dumps({"fingerprint": _fingerprint()}))
+        tmp = path.with_name(f"{path.name}.{os.getpid()}.tmp")
+        tmp.write_text(json.dumps({"fingerprint": fingerprint,
+                                   "parts": [p for p in PARTS if p in done]}))
+        os.replace(tmp, path)
     except OSError:  # a read-only installation: the warm-up simply runs again next time
         pass
 
 
-def is_warm() -> bool:
-    """Whether a complete warm-up ran with the current sources and versions (so that every
-    kernel loads from the cache)."""
+def is_warm(parts: Iterable[str] | None = None) -> bool:
+    """Whether a warm-up of ``parts`` (default all) ran with the current sources and versions
+    (so that their kernels load from the cache).
+
+    Parameters
+    ----------
+    parts
+        Names of :data:`PARTS`.
+
+    Returns
+    -------
+    bool
+        ``True`` if the stamp has the current fingerprint and lists every part asked for.
+    """
     try:
-        return json.loads(stamp_path().read_text()).get("fingerprint") == _fingerprint()
-    except (OSError, ValueError):
+        stamp = json.loads(stamp_path().read_text())
+        if stamp.get("fingerprint") != _fingerprint():
+            return False
+    except (OSError, ValueError, AttributeError):
         return False
+    return set(PARTS if parts is None else parts) <= set(stamp.get("parts", PARTS))
 
 
 def kernel_signatures() -> dict[str, list[str]]:
@@ -398,6 +424,85 @@ def kernel_signatures() -> dict[str, list[str]]:
                     and obj.signatures:
                 out[f"{mod_name}.{attr}"] = [str(s) for s in obj.signatures]
     return out
+
+
+class CompileMeter:
+    """Wall and CPU seconds Numba spends compiling kernels inside a ``with`` block.
+
+    Counts the outermost ``"numba:compile"`` events (a kernel's compilation includes that of
+    the kernels it calls, which are nested events and counted once), which Numba broadcasts
+    only on a cache miss: loading a kernel from the on-disk cache is not compilation. CPU time
+    is that of the compiling thread (:func:`time.thread_time`), so that other threads' work
+    does not count. Compilation in child processes (:func:`warm_up` with ``processes > 1``)
+    is not seen here; its CPU time is in the children's ``rusage``.
+
+    Attributes
+    ----------
+    wall_s, cpu_s
+        Seconds compiling (wall clock, CPU of the compiling thread).
+    kernels
+        Outermost compilations (one per kernel specialisation the block triggered).
+    specialisations
+        Every compilation, nested ones included.
+    by_kernel
+        ``"module.function"`` -> number of specialisations compiled (nested included).
+    """
+
+    def __init__(self) -> None:
+        import threading
+
+        self.wall_s = 0.0
+        self.cpu_s = 0.0
+        self.kernels = 0
+        self.specialisations = 0
+        self.by_kernel: dict[str, int] = {}
+        self._local = threading.local()
+        self._lock = threading.Lock()
+        self._context: Any = None
+
+    def __enter__(self) -> CompileMeter:
+        from numba.core import event
+
+        meter = self
+
+        class _Listener(event.Listener):
+            def on_start(self, ev: Any) -> None:
+                loc = meter._local
+                if getattr(loc, "depth", 0) == 0:
+                    loc.t0, loc.c0 = time.perf_counter(), time.thread_time()
+                loc.depth = getattr(loc, "depth", 0) + 1
+
+            def on_end(self, ev: Any) -> None:
+                loc = meter._local
+                loc.depth -= 1
+                func = ev.data["dispatcher"].py_func
+                name = f"{func.__module__}.{func.__qualname__}"
+                with meter._lock:
+                    meter.specialisations += 1
+                    meter.by_kernel[name] = meter.by_kernel.get(name, 0) + 1
+                    if loc.depth == 0:
+                        meter.kernels += 1
+                        meter.wall_s += time.perf_counter() - loc.t0
+                        meter.cpu_s += time.thread_time() - loc.c0
+
+        self._context = event.install_listener("numba:compile", _Listener())
+        self._context.__enter__()
+        return self
+
+    def __exit__(self, *exc: object) -> None:
+        self._context.__exit__(*exc)
+        self._context = None
+
+    def summary(self) -> dict[str, Any]:
+        """The measurements as a JSON-ready dict.
+
+        Returns
+        -------
+        dict
+            ``wall_s``, ``cpu_s`` (s), ``kernels``, ``specialisations``, ``by_kernel``.
+        """
+        return {"wall_s": self.wall_s, "cpu_s": self.cpu_s, "kernels": self.kernels,
+                "specialisations": self.specialisations, "by_kernel": dict(self.by_kernel)}
 
 
 def main(argv: Sequence[str] | None = None) -> int:
@@ -435,5 +540,5 @@ if __name__ == "__main__":  # pragma: no cover - command line
     sys.exit(main())
 
 
-__all__ = ["AFTER", "KERNEL_MODULES", "PARTS", "is_warm", "kernel_signatures", "stamp_path",
-           "warm_up"]
+__all__ = ["AFTER", "KERNEL_MODULES", "CompileMeter", "PARTS", "cpu_seconds", "is_warm",
+           "kernel_signatures", "stamp_path", "warm_up"]

@@ -60,3 +60,58 @@ def test_two_points_give_the_line_without_an_interval():
 def test_bad_points_are_refused_in_one_line(sizes, times, match):
     with pytest.raises(ValueError, match=match):
         common.fit_power_law(sizes, times)
+
+
+def test_smoke_laws_keep_the_contract_and_fit_their_points(tmp_path, capsys):
+    """``aeroctrl bench scaling --smoke``: the beam's laws measured at 8, 16 and 24 elements
+    and the MPC horizons read from the committed mpc.json. Every law's fit is the fit of its
+    points' medians; the committed fast-backend medians come back unchanged (same unit); the
+    figures are written; a second run with other benchmarks keeps these laws (merge)."""
+    import json
+
+    from aeroctrl.benchmarks import scaling
+    from aeroctrl.cli import main
+
+    assert main(["bench", "scaling", "--smoke", "--json"]) == 0
+    result = json.loads(capsys.readouterr().out.strip().splitlines()[-1])
+    assert result["benchmark"] == "scaling" and result["size"] == "smoke"
+    laws = {(lw["benchmark"], lw["name"]): lw for lw in result["laws"]}
+    beam = laws[("beam", "HALE static solve vs elements")]
+    assert [p["size"] for p in beam["points"]] == [8.0, 16.0, 24.0]
+    assert all(p["source"] == "measured" and p["metric"] == "cpu" for p in beam["points"])
+    for lw in result["laws"]:
+        fit = common.fit_power_law([p["size"] for p in lw["points"]],
+                                   [p["median"] for p in lw["points"]])
+        assert lw["fit"]["exponent"] == pytest.approx(fit["exponent"], rel=1e-12)
+        big = lw["predicted_2x"]
+        assert big["size"] == 2 * lw["points"][-1]["size"]
+        assert big["median"] == pytest.approx(common.predict_power_law(fit, big["size"]),
+                                              rel=1e-12)
+    committed = json.loads(common.results_path("mpc").read_text())["cases"]
+    fast = {c["horizon"]: c["median"] for c in committed if c["name"].startswith(
+        "aeroctrl fast (H = ")}
+    law = laws[("mpc", "aeroctrl fast vs horizon")]
+    assert {p["size"]: p["median"] for p in law["points"]} == {float(h): m
+                                                               for h, m in fast.items()}
+    for c in result["cases"]:
+        assert {"name", "min", "median", "p99", "max", "unit", "peer"} <= set(c)
+        assert 0.0 <= c["min"] <= c["median"] <= c["p99"] <= c["max"], c["name"]
+    figures = scaling.plot(result, tmp_path)
+    assert sorted(f.name for f in figures) == ["scaling_beam.png", "scaling_mpc.png"]
+    assert all(f.stat().st_size > 0 for f in figures)
+    path = tmp_path / "scaling.json"
+    common.write_results(result, path)
+    other = {**result, "laws": [{**beam, "benchmark": "uvlm"}], "cases": [],
+             "elapsed_s": {"uvlm": 1.0}}
+    merged = scaling.merge_committed(other, path)
+    assert {lw["benchmark"] for lw in merged["laws"]} == {"uvlm", "beam", "mpc"}
+    assert merged["elapsed_s"]["uvlm"] == 1.0 and "beam" in merged["elapsed_s"]
+    assert "| beam | HALE static solve vs elements | 8, 16, 24 | " in scaling.markdown_table(
+        result)
+
+
+def test_unknown_benchmark_is_refused_in_one_line():
+    from aeroctrl.benchmarks import scaling
+
+    with pytest.raises(ValueError, match="unknown benchmark.*allowed: uvlm, plant"):
+        scaling.run(only=["uvlmm"])
