@@ -26,8 +26,9 @@ Laws (``size variable``: the sizes; what is timed):
 * ``mpc`` -- controller time per closed-loop step vs horizon (H = 10 ... 100), every backend
   and peer, from the committed ``mpc.json`` (551 steps x 3 repeats per horizon; not rerun:
   the full run takes minutes);
-* ``beam`` -- HALE wing static solve and one dynamic step vs elements (10, 20, 40, 80), the
-  beam benchmark's load and time step.
+* ``beam`` -- HALE wing static solve and one dynamic step vs elements (10, 20, 30, 40), the
+  beam benchmark's load and time step (at 60 elements the dynamic step's Newton iteration
+  stalls at a residual of 4e-5 against its tolerance of 2.2e-5, so 40 is the largest size).
 
 Every point records where it comes from (``source``: ``measured`` or ``committed <file>:
 <case>``). Measured and committed points are from different runs on the same shared machine;
@@ -403,7 +404,7 @@ def _beam(size: str, progress: bool) -> list[dict[str, Any]]:
 
     from . import beam as bench_beam
 
-    elements = {"full": (10, 20, 40, 60), "quick": (10, 20, 40), "smoke": (8, 16, 24)}[size]
+    elements = {"full": (10, 20, 30, 40), "quick": (10, 20, 30), "smoke": (8, 16, 24)}[size]
     repeats = {"full": (5, 20), "quick": (3, 10), "smoke": (1, 3)}[size]
     static, dynamic = [], []
     with _threads(1):
@@ -584,7 +585,9 @@ def plot(result: dict[str, Any], directory: str | Path = common.RESULTS_DIR) -> 
             ax.set_xscale("log")
             ax.set_yscale("log")
             ax.set_xlabel(var)
-            ax.set_ylabel(f"median time ({laws[0]['unit']})")
+            metric = {"cpu": "CPU time", "wall": "wall time"}.get(laws[0]["metric"],
+                                                                 "CPU or wall time")
+            ax.set_ylabel(f"median {metric} ({laws[0]['unit']})")
             ax.grid(True, which="both", alpha=0.3)
             ax.legend(fontsize=7)
         fig.suptitle(f"bench {name}: cost vs size, fit t = c n^p (filled: measured, hollow: "
@@ -608,28 +611,29 @@ def main(argv: Sequence[str] | None = None) -> None:
     def options(args: argparse.Namespace, path: Path | None) -> dict[str, Any]:
         return {"only": args.only}
 
+    committed = common.results_path("scaling")
+    old = json.loads(committed.read_text()) if committed.exists() else None
     result, path = common.bench_main("scaling", run, format_table, argv, add, options)
     if path is not None:
-        merged = merge_committed(result, path)
+        merged = merge_committed(result, old) if path == committed else result
         if merged is not result:
             common.write_results(merged, path)
-            print(f"merged the other benchmarks' laws of {path}")
+            print(f"kept the other benchmarks' laws of the earlier {path.name}")
         for fig in plot(result, path.parent):
             print(f"wrote {fig}")
         print(markdown_table(merged))
 
 
-def merge_committed(result: dict[str, Any], path: str | Path) -> dict[str, Any]:
-    """``result`` with the laws of the benchmarks it did not run taken from the results
-    already in ``path`` (a run with ``--only`` updates its benchmarks' laws and keeps the
-    others').
+def merge_committed(result: dict[str, Any], old: dict[str, Any] | None) -> dict[str, Any]:
+    """``result`` with the laws of the benchmarks it did not run taken from an earlier result
+    (a run with ``--only`` updates its benchmarks' laws and keeps the others').
 
     Parameters
     ----------
     result
         The result of :func:`run`.
-    path
-        The results file (JSON of an earlier run; missing: nothing to keep).
+    old
+        The earlier result (the committed ``scaling.json`` before this run; ``None``: none).
 
     Returns
     -------
@@ -639,10 +643,8 @@ def merge_committed(result: dict[str, Any], path: str | Path) -> dict[str, Any]:
         (their laws fitted again from their points, which keep their own load averages;
         ``machine`` is this run's).
     """
-    path = Path(path)
-    if not path.exists():
+    if not old:
         return result
-    old = json.loads(path.read_text())
     ran = {lw["benchmark"] for lw in result["laws"]}
     keep = [law(lw["benchmark"], lw["name"], lw["variable"], lw["what"], lw["points"])
             for lw in old.get("laws", []) if lw["benchmark"] not in ran]  # refitted

@@ -82,14 +82,14 @@ def precompile(parts: tuple[str, ...] = GLA_WARM_UP_PARTS, processes: int | None
     parts
         Names of :data:`aeroctrl.workflows.warmup.PARTS`.
     processes
-        Child processes (default the number of CPUs, at most 2 per part pair; 1 compiles in
-        this process).
+        Child processes (default the number of CPUs; 1 compiles in this process).
 
     Returns
     -------
     dict
         ``ran`` (bool: whether it compiled), ``wall_s``, ``cpu_s`` (this process and its
-        children) and ``parts`` (wall seconds per part); zeros when the cache was warm.
+        children), ``parts`` and ``parts_cpu_s`` (wall and CPU seconds per part); zeros when
+        the cache was warm.
     """
     import os
 
@@ -98,9 +98,10 @@ def precompile(parts: tuple[str, ...] = GLA_WARM_UP_PARTS, processes: int | None
     if is_warm(parts):
         return {"ran": False, "wall_s": 0.0, "cpu_s": 0.0, "parts": {}}
     n = processes if processes is not None else max(1, os.cpu_count() or 1)
-    times = warm_up(parts, processes=n)
+    cpu: dict[str, float] = {}
+    times = warm_up(parts, processes=n, cpu=cpu)
     return {"ran": True, "wall_s": times.pop("total"), "cpu_s": times.pop("cpu"),
-            "processes": n, "parts": times}
+            "processes": n, "parts": times, "parts_cpu_s": cpu}
 
 
 def compile_share(elapsed_s: float, cpu_s: float, pre: dict[str, Any],

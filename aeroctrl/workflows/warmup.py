@@ -239,7 +239,8 @@ process the order of :data:`PARTS` respects this)."""
 
 # --- running them ---------------------------------------------------------------------------
 def warm_up(parts: Iterable[str] | None = None, processes: int = 1,
-            report: Callable[[str, float], None] | None = None) -> dict[str, float]:
+            report: Callable[[str, float], None] | None = None,
+            cpu: dict[str, float] | None = None) -> dict[str, float]:
     """Compile (or load from Numba's on-disk cache) the kernels of the package.
 
     Parameters
@@ -253,6 +254,9 @@ def warm_up(parts: Iterable[str] | None = None, processes: int = 1,
         process.
     report
         Called as ``report(part, seconds)`` when a part finishes.
+    cpu
+        If given, filled with the CPU seconds of each part (its child process's, or this
+        process's while it ran here).
 
     Returns
     -------
@@ -269,8 +273,9 @@ def warm_up(parts: Iterable[str] | None = None, processes: int = 1,
     if int(processes) < 1:
         raise ValueError(f"warm_up: processes = {processes}, must be at least 1")
     t0, c0 = time.perf_counter(), cpu_seconds()
-    out = (_run_here(names, report) if int(processes) == 1 or len(names) == 1
-           else _run_children(names, int(processes), report))
+    cpu = {} if cpu is None else cpu
+    out = (_run_here(names, report, cpu) if int(processes) == 1 or len(names) == 1
+           else _run_children(names, int(processes), report, cpu))
     out["total"] = time.perf_counter() - t0
     out["cpu"] = cpu_seconds() - c0
     _write_stamp(names)
@@ -286,20 +291,28 @@ def cpu_seconds() -> float:
     return own.ru_utime + own.ru_stime + kids.ru_utime + kids.ru_stime
 
 
-def _run_here(names: Sequence[str], report: Callable[[str, float], None] | None
-              ) -> dict[str, float]:
+def _run_here(names: Sequence[str], report: Callable[[str, float], None] | None,
+              cpu: dict[str, float]) -> dict[str, float]:
     out: dict[str, float] = {}
     for name in names:
-        t0 = time.perf_counter()
+        t0, c0 = time.perf_counter(), cpu_seconds()
         PARTS[name]()
         out[name] = time.perf_counter() - t0
+        cpu[name] = cpu_seconds() - c0
         if report is not None:
             report(name, out[name])
     return out
 
 
 def _run_children(names: Sequence[str], processes: int,
-                  report: Callable[[str, float], None] | None) -> dict[str, float]:
+                  report: Callable[[str, float], None] | None,
+                  cpu: dict[str, float]) -> dict[str, float]:
+    import resource
+
+    def children_cpu() -> float:  # grows by a child's usage when it is reaped (poll)
+        r = resource.getrusage(resource.RUSAGE_CHILDREN)
+        return r.ru_utime + r.ru_stime
+
     pending = list(names)
     running: dict[str, tuple[subprocess.Popen, float]] = {}
     out: dict[str, float] = {}
@@ -316,8 +329,10 @@ def _run_children(names: Sequence[str], processes: int,
                                  time.perf_counter())
         time.sleep(0.05)
         for name, (proc, start) in list(running.items()):
+            before = children_cpu()
             if proc.poll() is None:
                 continue
+            cpu[name] = children_cpu() - before
             del running[name]
             err = proc.stderr.read() if proc.stderr is not None else ""
             if proc.returncode != 0:

@@ -99,11 +99,9 @@ def test_smoke_laws_keep_the_contract_and_fit_their_points(tmp_path, capsys):
     figures = scaling.plot(result, tmp_path)
     assert sorted(f.name for f in figures) == ["scaling_beam.png", "scaling_mpc.png"]
     assert all(f.stat().st_size > 0 for f in figures)
-    path = tmp_path / "scaling.json"
-    common.write_results(result, path)
     other = {**result, "laws": [{**beam, "benchmark": "uvlm"}], "cases": [],
              "elapsed_s": {"uvlm": 1.0}}
-    merged = scaling.merge_committed(other, path)
+    merged = scaling.merge_committed(other, result)
     assert {lw["benchmark"] for lw in merged["laws"]} == {"uvlm", "beam", "mpc"}
     assert merged["elapsed_s"]["uvlm"] == 1.0 and "beam" in merged["elapsed_s"]
     assert "| beam | HALE static solve vs elements | 8, 16, 24 | " in scaling.markdown_table(

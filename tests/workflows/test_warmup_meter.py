@@ -95,3 +95,19 @@ def test_compile_share_adds_the_children_and_this_process():
     line = compile_text({"compile": c, "elapsed_s": 70.0, "cpu_s": 100.0})
     assert line.startswith("JIT compile: 35.0 s of 70.0 s wall (50 %), 54.0 s of 100.0 s CPU "
                            "(54 %); parallel warm-up")
+
+
+def test_warm_up_reports_cpu_per_part_here_and_in_children():
+    """The control part (already in the cache when the suite's warm-up ran; else compiled)
+    in this process and then with the rotations part in two child processes: every part
+    that ran has a CPU time, the children's positive (each is a Python interpreter that
+    imports numpy and numba, far above the clock's resolution)."""
+    from aeroctrl.workflows import warmup
+
+    here: dict[str, float] = {}
+    warmup.warm_up(["control"], cpu=here)
+    assert set(here) == {"control"} and here["control"] >= 0.0
+    kids: dict[str, float] = {}
+    times = warmup.warm_up(["control", "rotations"], processes=2, cpu=kids)
+    assert set(kids) == {"control", "rotations"} and min(kids.values()) > 0.0
+    assert times["cpu"] >= sum(kids.values()) - 1e-6
