@@ -8,32 +8,36 @@ Laws (``size variable``: the sizes; what is timed):
   12 steps from rest: the wake grows to 12 rows) and prescribed- and free-wake step vs wake
   rows (8 x 20 wing, one 80-step run each, the wake capped at 10 chords = 80 rows; the cost
   at ``w`` rows is the median of the steps whose wake had ``w (1 +- 0.1)`` rows, at least
-  three), :func:`.uvlm.run_aeroctrl`, one Numba thread;
+  three); the case and motion of :func:`.uvlm.run_aeroctrl`, one Numba thread;
 * ``plant`` -- the nonlinear Goland GLA plant's strongly coupled step (the plant benchmark's
   case and settings) vs panels (``M x N`` = 4 x 8, 6 x 12, 8 x 20, 12 x 30 with the case's
   10-chord wake) and vs wake length (8 x 20 with 2.5, 5 and 10 chords: 20, 40, 80 rows),
   20 steps each after the plant's warm-up, one thread;
-* ``linear`` -- assembly of the linearised UVLM vs states: 4 x 8, 6 x 12, 8 x 16 measured
-  here (the linear benchmark's worker, a fresh process each), 10 x 20, 15 x 30 and 20 x 40
-  from the committed ``linear.json`` (loaded, 5 deg);
-* ``rom`` -- low-rank balanced residualisation to r = 12 vs states: 4 x 8, 6 x 12 and 8 x 16
-  measured here (the rom benchmark's worker, one BLAS thread), 10 x 20, 15 x 30, 20 x 40 from
-  the committed ``rom.json`` (its one-thread cases);
+* ``linear`` -- assembly of the linearised UVLM (``LinearUVLM(uvlm, reference, scaling)``
+  about the loaded 5-deg steady solution of models/goland.toml, the linear benchmark's case)
+  vs states: 4 x 8, 6 x 12, 10 x 20, 15 x 30, 20 x 40, in this process, 3 repeats;
+* ``rom`` -- low-rank balanced residualisation to r = 12 vs states: 4 x 8, 6 x 12, 8 x 16 and
+  10 x 20 measured here (the rom benchmark's worker, one BLAS thread), 15 x 30 and 20 x 40
+  from the committed ``rom.json`` (its one-thread CPU times);
 * ``flutter`` -- the full 21-speed sparse flutter sweep vs states, one eigenvalue per solve
-  (the default of ``modal_flutter``): 4 x 8, 6 x 12 and 8 x 16 measured here, 20 x 40 from
-  the committed ``flutter.json``; two per solve (the flutter benchmark's headline case): 4 x 8,
-  6 x 12 here, 10 x 20 and 20 x 40 committed;
+  (the default of ``modal_flutter``): 4 x 8, 6 x 12, 8 x 16 and 10 x 20 measured here, 20 x 40
+  from the committed ``flutter.json``; two per solve (the flutter benchmark's headline case):
+  4 x 8, 6 x 12 and 8 x 16 here, 10 x 20 and 20 x 40 committed (wall clock);
 * ``mpc`` -- controller time per closed-loop step vs horizon (H = 10 ... 100), every backend
   and peer, from the committed ``mpc.json`` (551 steps x 3 repeats per horizon; not rerun:
   the full run takes minutes);
 * ``beam`` -- HALE wing static solve and one dynamic step vs elements (10, 20, 30, 40), the
   beam benchmark's load and time step (at 60 elements the dynamic step's Newton iteration
-  stalls at a residual of 4e-5 against its tolerance of 2.2e-5, so 40 is the largest size).
+  stops at 30 iterations with a residual of 3.9e-5 against its tolerance of 2.2e-5, so 40 is
+  the largest size).
 
-Every point records where it comes from (``source``: ``measured`` or ``committed <file>:
-<case>``). Measured and committed points are from different runs on the same shared machine;
-each point's load average is kept where known. The fit is of the medians; ``predicted_2x`` is
-the law's cost at twice the largest size.
+Measured points are CPU times (:func:`time.process_time`) with one Numba and one BLAS
+thread -- on a shared machine the fair measure, what an idle core would take -- with the
+wall-clock statistics beside them (``wall``); committed points are CPU times where their run
+recorded them per sample, else wall clock (``metric``). Every point records where it comes
+from (``source``: ``measured`` or ``committed <file>: <case>``) and, when measured, the load
+average. The fit is of the medians; ``predicted_2x`` is the law's cost at twice the largest
+size (by the fit, and by the slope of the two largest sizes).
 
 Run::
 
@@ -41,8 +45,8 @@ Run::
     aeroctrl bench scaling [--quick | --smoke] [--json]
 
 The full run writes ``studies/benchmarks/results/scaling.json`` and ``scaling_<name>.png``;
-``--quick`` drops the largest measured size of each law, ``--smoke`` runs only the smallest
-sizes of ``beam`` and reads ``mpc`` (seconds; the tests' size).
+``--quick`` measures fewer sizes (not the largest), ``--smoke`` runs ``beam`` at 8, 16 and
+24 elements and reads ``mpc`` (seconds; the tests' size).
 """
 
 from __future__ import annotations
@@ -441,14 +445,14 @@ def run(quick: bool = False, peers: bool = True, progress: bool = False, smoke: 
     Parameters
     ----------
     quick
-        Drop the largest measured size of each law.
+        Fewer measured sizes (not the largest).
     peers
         Accepted for the interface of ``aeroctrl bench`` (the MPC law has the committed
         peers' horizons; nothing else has a peer).
     progress
         Progress bars where the benchmarks have them.
     smoke
-        Only ``beam`` (4, 8, 16 elements) and ``mpc`` (committed; overrides ``quick``).
+        Only ``beam`` (8, 16, 24 elements) and ``mpc`` (committed; overrides ``quick``).
     only
         Names of :data:`NAMES` to run (default all, or :data:`SMOKE` for ``smoke``).
 
