@@ -569,7 +569,9 @@ def plot(result: dict[str, Any], directory: str | Path = common.RESULTS_DIR) -> 
     for name in dict.fromkeys(lw["benchmark"] for lw in result["laws"]):
         laws = [lw for lw in result["laws"] if lw["benchmark"] == name]
         variables = list(dict.fromkeys(lw["variable"] for lw in laws))
-        fig = Figure(figsize=(6.0 * len(variables), 4.6), layout="constrained")
+        wide = any(sum(lw["variable"] == v for lw in laws) > 4 for v in variables)
+        fig = Figure(figsize=(6.0 * len(variables) + (4.0 if wide else 0.0), 4.6),
+                     layout="constrained")
         axes = np.atleast_1d(fig.subplots(1, len(variables)))
         for ax, var in zip(axes, variables, strict=True):
             for i, lw in enumerate(lw for lw in laws if lw["variable"] == var):
@@ -584,8 +586,8 @@ def plot(result: dict[str, Any], directory: str | Path = common.RESULTS_DIR) -> 
                 ax.plot(n[measured], med[measured], "o", color=color)
                 ax.plot(n[~measured], med[~measured], "o", mfc="none", color=color)
                 x = np.geomspace(n.min(), 2.0 * n.max(), 50)
-                ax.plot(x, f["prefactor"] * x ** f["exponent"], "-", color=color, lw=1,
-                        label=f"{lw['name']}: p = {f['exponent']:.2f}")
+                ax.plot(x, f["prefactor"] * x ** f["exponent"], "-" if i < 10 else "--",
+                        color=color, lw=1, label=f"{lw['name']}: p = {f['exponent']:.2f}")
             ax.set_xscale("log")
             ax.set_yscale("log")
             ax.set_xlabel(var)
@@ -593,7 +595,9 @@ def plot(result: dict[str, Any], directory: str | Path = common.RESULTS_DIR) -> 
                                                                  "CPU or wall time")
             ax.set_ylabel(f"median {metric} ({laws[0]['unit']})")
             ax.grid(True, which="both", alpha=0.3)
-            ax.legend(fontsize=7)
+            many = sum(lw["variable"] == var for lw in laws) > 4
+            ax.legend(fontsize=6 if many else 7, loc="upper left",
+                      bbox_to_anchor=(1.02, 1.0) if many else None)
         fig.suptitle(f"bench {name}: cost vs size, fit t = c n^p (filled: measured, hollow: "
                      "committed run)", fontsize=9)
         out.append(save_figure(fig, Path(directory) / f"scaling_{name}.png"))
