@@ -66,10 +66,14 @@ def check_demo_output(out: str | Path, files: tuple[str, ...], overwrite: bool =
 
 QUICK = {"aero.chordwise_panels": 6, "aero.spanwise_panels": 8, "aero.wake_chords": 5.0}
 """The case overrides of ``aeroctrl demo --quick``."""
-GLA_WARM_UP_PARTS = ("beam_dense", "beam_band", "aero", "control", "rotations", "coupling")
-"""The parts of :func:`aeroctrl.workflows.warmup.warm_up` whose kernels the GLA demo uses (a
-clamped, gravity-free wing of 10 elements with a prescribed wake: not the ``prange`` element
-driver of large models nor banded statics with gravity)."""
+GLA_WARM_UP_PARTS = ("beam_dense", "aero", "control", "rotations", "coupling")
+"""The parts of :func:`aeroctrl.workflows.warmup.warm_up` whose kernels the GLA demo uses: a
+clamped, gravity-free wing of 10 elements (dense beam storage, the serial element driver) with
+a prescribed wake. :func:`aeroctrl.workflows.warmup.kernel_signatures` after a demo that
+built its models lists no kernel of banded storage or of the ``prange`` driver, so
+``beam_band`` (22 s of CPU time of a cold demo's 213 s of compilation), ``beam_band_gravity``
+and ``beam_parallel`` are left out; whatever the parts miss is compiled on use and counted in
+the demo's ``compile.in_process``."""
 
 
 def precompile(parts: tuple[str, ...] = GLA_WARM_UP_PARTS, processes: int | None = None
