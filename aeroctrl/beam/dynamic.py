@@ -23,11 +23,13 @@ the origin ``r_G`` by the trapezoidal rule on ``C_GA v``; gravity in A follows t
 from __future__ import annotations
 
 from collections.abc import Callable
+from dataclasses import dataclass
 
 import numpy as np
 
 from ..errors import ConvergenceError
 from .assembly import (
+    Terms,
     add_increment,
     assemble,
     back_substitute,
@@ -40,7 +42,7 @@ from .assembly import (
 )
 from .linear import newmark_parameters
 from .model import BeamModel, BeamState, Loads
-from .rotations import quat2rot, quat_step, skew
+from .rotations import crv2tan, quat2rot, quat_step, skew
 from .scatter import newmark_correct
 
 
@@ -80,53 +82,150 @@ def initial_accelerations(model: BeamModel, state: BeamState, loads: Loads | Non
     return state.replace(accelerations=acc, crv_accelerations=crva, beta_dot=bd)
 
 
-def step(model: BeamModel, state: BeamState, dt: float, loads: Loads | None = None, *,
-         alpha: float = 0.0, tolerance: float = 1e-5, abs_tolerance: float = 1e-9,
-         max_iterations: int = 30, gravity: bool = True, newton: str = "modified") -> BeamState:
-    """Advance one time step.
+LINE_SEARCH_CUTS = 6
+"""Halvings of the full-Newton correction allowed by the backtracking line search (down to
+1/64 of the Newton step) before the step is declared stalled."""
+
+MAX_HALVINGS = 3
+"""Default depth of the sub-stepping fallback of :func:`step` (down to ``dt / 8``)."""
+
+
+@dataclass(frozen=True)
+class StepReport:
+    """Diagnostics of one :func:`step`.
+
+    Attributes
+    ----------
+    substeps
+        Newmark steps taken (1: the step converged at ``dt``; more: the fallback split it into
+        steps of ``dt / 2^k``).
+    dt_min
+        Smallest sub-step (s).
+    iterations
+        Newton iterations of each accepted (sub-)step, in time order.
+    line_search_cuts
+        Halvings of Newton corrections by the line search, summed over the accepted steps.
+    failures
+        One line per attempt that raised :class:`~aeroctrl.errors.ConvergenceError` (its
+        message), in the order they happened; empty when the step converged at ``dt``.
+    held_loads
+        Whether sub-steps used the end-of-step loads throughout (no ``start_loads`` given)
+        instead of loads interpolated linearly in time.
+    """
+
+    substeps: int
+    dt_min: float
+    iterations: tuple[int, ...]
+    line_search_cuts: int
+    failures: tuple[str, ...]
+    held_loads: bool
+
+
+def _attitude_columns(model: BeamModel, t: Terms, g: np.ndarray, omega0: np.ndarray,
+                      omega1: np.ndarray, dt: float, t1: float) -> np.ndarray:
+    """Derivative (n_total, 3) of the residual with respect to the angular-rate correction
+    through gravity in A, which follows the attitude.
+
+    ``chi+ = chi exp(phi)`` with ``phi = dt (omega + omega+) / 2``, so ``g_A = C(phi)^T g_0``
+    and ``delta g_A = skew(g_A) T(phi) delta phi`` (``T`` of eq 3.6, body-frame
+    perturbation); the residual depends on ``g_A`` as ``-(d r / d v_dot) g_A`` and
+    ``omega+`` moves by ``theta1 dt`` per unit correction.  ``T(phi) ~ I`` for small
+    ``phi``; the exact operator keeps the tangent consistent at large rates.
+    """
+    nd = model.n_dof
+    phi = np.ascontiguousarray(0.5 * dt * (np.asarray(omega0) + np.asarray(omega1)))
+    m_v = assemble(model, t, 0.0, 0.0, 1.0, False)[1][:, nd:nd + 3]
+    return -(m_v @ skew(np.ascontiguousarray(g)) @ crv2tan(phi)) * 0.5 * dt * t1 * dt
+
+
+def _residual(model: BeamModel, pos: np.ndarray, crv: np.ndarray, vel: np.ndarray,
+              crvr: np.ndarray, acc: np.ndarray, crva: np.ndarray, beta: np.ndarray,
+              beta_dot: np.ndarray, beta0: np.ndarray, q0: np.ndarray, dt: float,
+              g_g: np.ndarray, loads: Loads, mode: int, coef: tuple[float, float, float],
+              fast: bool, attitude_term: bool) -> np.ndarray:
+    """The residual (n_total,) of the step's equations at an iterate (as in the Newton loop)."""
+    band = use_band(model)
+    g = g_g
+    if model.free_flying:
+        quat = quat_step(q0, np.ascontiguousarray(0.5 * (beta0[3:] + beta[3:])), dt)
+        g = quat2rot(quat).T @ g_g
+    else:
+        g = quat2rot(q0).T @ g_g
+    if fast:
+        return band_system(model, pos, crv, vel, crvr, acc, crva, g, loads, mode, *coef,
+                           want_jac=False)[0]
+    t = evaluate(model, pos, crv, vel, crvr, acc, crva, beta, beta_dot, g, loads, mode, False,
+                 None if attitude_term else coef)
+    return assemble(model, t, *(coef if attitude_term else (1.0, 0.0, 0.0)), band)[0]
+
+
+def step_residual(model: BeamModel, state: BeamState, dt: float, correction: np.ndarray,
+                  loads: Loads | None = None, *, alpha: float = 0.0, gravity: bool = True,
+                  jacobian: bool = False) -> tuple[np.ndarray, np.ndarray | None]:
+    """The residual of the Newmark step from ``state`` and its Newton matrix, as functions of
+    the acceleration correction from the predictor.
+
+    The unknowns of :func:`step` are the accelerations at ``t + dt``; the predictor keeps those
+    of ``state``, and ``correction`` (n_total,) is added to them (and, through the Newmark
+    rules, ``theta1 dt correction`` to the rates and ``theta2 dt^2 correction`` to the
+    positions/CRVs and their A-frame counterparts; the attitude follows the mean rate).  The
+    Newton matrix of :func:`step` must be the derivative of this residual with respect to
+    ``correction`` (checked by central differences in ``tests/beam/test_free_newton.py``).
 
     Parameters
     ----------
-    model
-        The beam.
-    state
-        State at time t (its accelerations must satisfy the equations, e.g. from
-        :func:`initial_accelerations` or a previous step).
-    dt
-        Time step (s).
-    loads
-        Loads at ``t + dt`` (default ``model.loads``).
-    alpha
-        Algorithmic damping of eq 3.27 (>= 0).
-    tolerance, abs_tolerance
-        eps2 (relative to the first residual of the step) and an absolute floor (N, N m).
-    max_iterations
-        Newton iterations allowed.
-    gravity
-        Include ``model.gravity``.
-    newton
-        ``"full"``: the consistent iteration matrix ``M + theta1 dt C + theta2 dt^2 K`` is
-        rebuilt and factorised every iteration (Newton-Raphson); ``"modified"``: it is built at
-        the predictor and reused while each iteration reduces the residual at least 4-fold,
-        rebuilt otherwise (the converged state is the same to the tolerance; fewer, cheaper
-        kernel evaluations per step).  Free-flying models always use ``"full"``: with the
-        rigid-body freedoms the iteration matrix of a flexible, spinning structure can be
-        ill-conditioned (condition ~1e8 measured for a 2 m beam with dt = 0.01 s), and a
-        matrix one iteration old then sends the iterate off after a first good correction.
+    model, state, dt, loads, alpha, gravity
+        As :func:`step`.
+    correction
+        (n_total,) acceleration correction (m/s^2, rad/s^2; rigid-body rows: ``beta_dot``).
+    jacobian
+        Also return the Newton matrix ``M + theta1 dt C + theta2 dt^2 K`` (with the attitude
+        term of gravity) at this iterate, dense (n_total, n_total).
 
     Returns
     -------
-    BeamState
-        The state at ``t + dt``.
-
-    Raises
-    ------
-    ConvergenceError
-        Naming the time and the residual history.
+    residual, matrix
+        (n_total,) (N, N m) and the matrix or None.
     """
-    if newton not in ("full", "modified"):
-        raise ValueError(f"newton = {newton!r}: full or modified")
     loads = model.loads if loads is None else loads
+    t1, t2 = newmark_parameters(alpha)
+    nd = model.n_dof
+    da = np.asarray(correction, float)
+    acc = np.array(state.accelerations)
+    crva = np.array(state.crv_accelerations)
+    vel = np.array(state.velocities) + dt * acc
+    crvr = np.array(state.crv_rates) + dt * crva
+    pos = np.array(state.positions) + dt * np.asarray(state.velocities) + 0.5 * dt**2 * acc
+    crv = np.array(state.crv) + dt * np.asarray(state.crv_rates) + 0.5 * dt**2 * crva
+    newmark_correct(acc, crva, vel, crvr, pos, crv, model.node_dof,
+                    np.ascontiguousarray(da[:nd]), t1 * dt, t2 * dt**2)
+    beta_dot = np.array(state.beta_dot)
+    beta = np.array(state.beta) + dt * beta_dot
+    if model.free_flying:
+        beta_dot += da[nd:]
+        beta += t1 * dt * da[nd:]
+    g_g = model.gravity if gravity else np.zeros(3)
+    q0 = np.ascontiguousarray(state.quaternion)
+    quat = quat_step(q0, np.ascontiguousarray(0.5 * (state.beta[3:] + beta[3:])), dt) \
+        if model.free_flying else q0
+    g = quat2rot(quat).T @ g_g
+    mode = inertia_mode_of(model, True, np.ones(3))
+    coef = (t2 * dt**2, t1 * dt, 1.0)
+    t = evaluate(model, pos, crv, vel, crvr, acc, crva, beta, beta_dot, g, loads, mode,
+                 jacobian, None)
+    r, a = assemble(model, t, *coef, False)
+    if not jacobian:
+        return r, None
+    if model.free_flying and np.any(g_g != 0):
+        a[:, nd + 3:] += _attitude_columns(model, t, g, state.beta[3:], beta[3:], dt, t1)
+    return r, a
+
+
+def _newton_step(model: BeamModel, state: BeamState, dt: float, loads: Loads, alpha: float,
+                 tolerance: float, abs_tolerance: float, max_iterations: int, gravity: bool,
+                 newton: str) -> tuple[BeamState, list[float], int]:
+    """One Newmark step of ``dt`` by Newton iterations (see :func:`step`); returns the state,
+    the residual history and the number of line-search cuts.  Raises ConvergenceError."""
     t1, t2 = newmark_parameters(alpha)
     nd = model.n_dof
     ff = model.free_flying
@@ -155,12 +254,16 @@ def step(model: BeamModel, state: BeamState, dt: float, loads: Loads | None = No
     g = quat2rot(quat).T @ g_g
     # band kernel: fixed A frame (the rates of a prescribed frame motion stay as given)
     fast = band and not (np.any(beta) or np.any(beta_dot))
+    cuts = 0
+    trial = None  # residual of the accepted line-search trial: the next iterate's residual
     for it in range(max_iterations + 1):
         if ff:
             quat = quat_step(q0, np.ascontiguousarray(0.5 * (state.beta[3:] + beta[3:])), dt)
             g = quat2rot(quat).T @ g_g
         need_matrix = factors is None
-        if fast:
+        if trial is not None and not need_matrix:
+            r = trial
+        elif fast:
             r, a = band_system(model, pos, crv, vel, crvr, acc, crva, g, loads, mode, *coef,
                                want_jac=need_matrix)
         else:
@@ -198,9 +301,7 @@ def step(model: BeamModel, state: BeamState, dt: float, loads: Loads | None = No
                                 band)
         if factors is None:
             if attitude_term:
-                # gravity follows the attitude: d r / d omega+ = -(d r/d v_dot) skew(g_A) dt/2
-                m_v = assemble(model, t, 0.0, 0.0, 1.0, False)[1][:, nd:nd + 3]
-                a[:, nd + 3:] += -(m_v @ skew(np.ascontiguousarray(g))) * 0.5 * dt * t1 * dt
+                a[:, nd + 3:] += _attitude_columns(model, t, g, state.beta[3:], beta[3:], dt, t1)
             if not band:
                 a = np.ascontiguousarray(a)
             factors = factorize(model, a, band)
@@ -209,19 +310,175 @@ def step(model: BeamModel, state: BeamState, dt: float, loads: Loads | None = No
                                        f"singular iteration matrix (LAPACK info {factors[2]})",
                                        history)
         da = back_substitute(model, factors[0], factors[1], -r, band)
-        newmark_correct(acc, crva, vel, crvr, pos, crv, model.node_dof, da, t1 * dt, t2 * dt**2)
-        if ff:
-            beta_dot += da[nd:]
-            beta += t1 * dt * da[nd:]
+        trial = None
+        lam, done = 0.0, 1.0  # fraction of the Newton step applied, fraction to apply
+        for cut in range(LINE_SEARCH_CUTS + 1):
+            inc = (done - lam) * da
+            lam = done
+            newmark_correct(acc, crva, vel, crvr, pos, crv, model.node_dof, inc, t1 * dt,
+                            t2 * dt**2)
+            if ff:
+                beta_dot += inc[nd:]
+                beta += t1 * dt * inc[nd:]
+            if not full:
+                break
+            # backtracking on the residual norm (the matrix is the tangent at this iterate)
+            trial = _residual(model, pos, crv, vel, crvr, acc, crva, beta, beta_dot, state.beta,
+                              q0, dt, g_g, loads, mode, coef, fast, attitude_term)
+            rt = float(np.abs(trial).max()) if trial.size else 0.0
+            if rt <= (1.0 - 1e-4 * lam) * res or rt <= max(tolerance * r0, abs_tolerance, floor):
+                break
+            if cut == LINE_SEARCH_CUTS or not np.isfinite(res):
+                hist = ", ".join(f"{h:.3e}" for h in history)
+                raise ConvergenceError(
+                    f"dynamic beam step at t = {state.time + dt:.6g} s (dt = {dt:.3g} s): the "
+                    f"Newton direction of iteration {it} does not reduce the residual "
+                    f"{res:.3e} down to a step of {lam:.3g} of it (history: {hist})", history)
+            cuts += 1
+            done = 0.5 * lam
     origin = np.array(state.origin)
     if ff:
         c0 = quat2rot(q0)
         c1 = quat2rot(quat)
         origin = origin + 0.5 * dt * (c0 @ state.beta[:3] + c1 @ beta[:3])
-    return state.replace(positions=pos, crv=crv, velocities=vel, crv_rates=crvr,
-                         accelerations=acc, crv_accelerations=crva, beta=beta,
-                         beta_dot=beta_dot, quaternion=quat, origin=origin,
-                         time=state.time + dt)
+    new = state.replace(positions=pos, crv=crv, velocities=vel, crv_rates=crvr,
+                        accelerations=acc, crv_accelerations=crva, beta=beta,
+                        beta_dot=beta_dot, quaternion=quat, origin=origin,
+                        time=state.time + dt)
+    return new, history, cuts
+
+
+def step(model: BeamModel, state: BeamState, dt: float, loads: Loads | None = None, *,
+         alpha: float = 0.0, tolerance: float = 1e-5, abs_tolerance: float = 1e-9,
+         max_iterations: int = 30, gravity: bool = True, newton: str = "modified",
+         max_halvings: int = MAX_HALVINGS, start_loads: Loads | None = None) -> BeamState:
+    """Advance one time step.
+
+    Parameters
+    ----------
+    model
+        The beam.
+    state
+        State at time t (its accelerations must satisfy the equations, e.g. from
+        :func:`initial_accelerations` or a previous step).
+    dt
+        Time step (s).
+    loads
+        Loads at ``t + dt`` (default ``model.loads``).
+    alpha
+        Algorithmic damping of eq 3.27 (>= 0).
+    tolerance, abs_tolerance
+        eps2 (relative to the first residual of the step) and an absolute floor (N, N m).
+    max_iterations
+        Newton iterations allowed.
+    gravity
+        Include ``model.gravity``.
+    newton
+        ``"full"``: the consistent iteration matrix ``M + theta1 dt C + theta2 dt^2 K`` is
+        rebuilt and factorised every iteration (Newton-Raphson), each correction shortened by
+        a backtracking line search (halvings, at most :data:`LINE_SEARCH_CUTS`) until the
+        residual norm falls (Armijo, ``|r(s)| <= (1 - 1e-4 s) |r|``); ``"modified"``: it is
+        built at the predictor and reused while each iteration reduces the residual at least
+        4-fold, rebuilt otherwise (the converged state is the same to the tolerance; fewer,
+        cheaper kernel evaluations per step).  Free-flying models always use ``"full"``: with
+        the rigid-body freedoms the iteration matrix of a flexible, spinning structure can be
+        ill-conditioned (condition ~1e8 measured for a 2 m beam with dt = 0.01 s), and a
+        matrix one iteration old then sends the iterate off after a first good correction.
+    max_halvings
+        Sub-stepping fallback: when the Newton iterations at ``dt`` fail, the step is redone as
+        two steps of ``dt / 2`` (each of which may split again), at most ``max_halvings``
+        times deep (0: no fallback).  The sub-steps are the same Newmark scheme with the same
+        ``alpha`` and tolerances -- a smaller step of the same second-order rule, not a
+        change of the equations -- and the returned state is at ``t + dt`` with accelerations
+        that satisfy the equations there.  Why it is needed: the iteration matrix is
+        ``M (I + theta2 dt^2 M^-1 K) + ...``; where the tangent stiffness ``K`` has an
+        eigenvalue ``lambda < 0`` relative to ``M`` (geometric stiffness of large internal
+        forces on a freedom with little inertia), it is singular at
+        ``lambda = -1 / (theta2 dt^2)`` and Newton diverges near it (measured on the swept
+        flying wing, ``tests/beam/test_free_newton.py``); ``dt / 2`` moves the singularity 4
+        times further away.  What happened is in :func:`step_with_report`.
+    start_loads
+        Loads at ``t`` (those ``state`` is in equilibrium with); sub-steps then use loads
+        interpolated linearly in time.  Without them sub-steps use ``loads`` throughout (a
+        zero-order hold over the step, recorded as ``StepReport.held_loads``).
+
+    Returns
+    -------
+    BeamState
+        The state at ``t + dt``.
+
+    Raises
+    ------
+    ConvergenceError
+        Naming the time and the residual history of the step at ``dt`` (its ``history``),
+        with the failure of the deepest sub-step when the fallback did not converge either.
+    """
+    return step_with_report(model, state, dt, loads, alpha=alpha, tolerance=tolerance,
+                            abs_tolerance=abs_tolerance, max_iterations=max_iterations,
+                            gravity=gravity, newton=newton, max_halvings=max_halvings,
+                            start_loads=start_loads)[0]
+
+
+def step_with_report(model: BeamModel, state: BeamState, dt: float, loads: Loads | None = None,
+                     *, alpha: float = 0.0, tolerance: float = 1e-5,
+                     abs_tolerance: float = 1e-9, max_iterations: int = 30,
+                     gravity: bool = True, newton: str = "modified",
+                     max_halvings: int = MAX_HALVINGS, start_loads: Loads | None = None
+                     ) -> tuple[BeamState, StepReport]:
+    """:func:`step`, also returning its :class:`StepReport` (sub-steps, iterations, failures).
+
+    Parameters
+    ----------
+    model, state, dt, loads, alpha, tolerance, abs_tolerance, max_iterations, gravity, newton,
+    max_halvings, start_loads
+        As :func:`step`.
+    """
+    if newton not in ("full", "modified"):
+        raise ValueError(f"newton = {newton!r}: allowed values are full, modified")
+    if not (isinstance(max_halvings, int) and max_halvings >= 0):
+        raise ValueError(f"max_halvings = {max_halvings!r}: allowed values are integers >= 0")
+    loads = model.loads if loads is None else loads
+    args = (alpha, tolerance, abs_tolerance, max_iterations, gravity, newton)
+    t0 = state.time
+    iterations: list[int] = []
+    sizes: list[float] = []
+    failures: list[str] = []
+    cuts = [0]
+    first: list[ConvergenceError] = []
+
+    def load_at(time: float) -> Loads:
+        if start_loads is None:
+            return loads
+        w = (time - t0) / dt
+        return start_loads.scaled(1.0 - w) + loads.scaled(w)
+
+    def advance(st: BeamState, h: float, depth: int) -> BeamState:
+        try:
+            new, hist, c = _newton_step(model, st, h, load_at(st.time + h), *args)
+        except ConvergenceError as exc:
+            failures.append(str(exc))
+            if not first:
+                first.append(exc)
+            if depth >= max_halvings:
+                raise
+            mid = advance(st, 0.5 * h, depth + 1)
+            return advance(mid, 0.5 * h, depth + 1)
+        iterations.append(len(hist) - 1)
+        sizes.append(h)
+        cuts[0] += c
+        return new
+
+    try:
+        new = advance(state, dt, 0)
+    except ConvergenceError as exc:
+        if exc is first[0]:
+            raise
+        raise ConvergenceError(
+            f"{str(first[0]).split(' (history')[0]}; halving dt {max_halvings} times did not "
+            f"converge either: {exc}", first[0].history) from exc
+    n = len(iterations)
+    return new, StepReport(n, min(sizes), tuple(iterations), cuts[0], tuple(failures),
+                           start_loads is None and n > 1)
 
 
 def simulate(model: BeamModel, state: BeamState, dt: float, n_steps: int,
