@@ -82,9 +82,9 @@ def initial_accelerations(model: BeamModel, state: BeamState, loads: Loads | Non
     return state.replace(accelerations=acc, crv_accelerations=crva, beta_dot=bd)
 
 
-LINE_SEARCH_CUTS = 6
+LINE_SEARCH_CUTS = 10
 """Halvings of the full-Newton correction allowed by the backtracking line search (down to
-1/64 of the Newton step) before the step is declared stalled."""
+1/1024 of the Newton step) before the step is declared stalled."""
 
 MAX_HALVINGS = 3
 """Default depth of the sub-stepping fallback of :func:`step` (down to ``dt / 8``)."""
@@ -108,9 +108,10 @@ class StepReport:
     failures
         One line per attempt that raised :class:`~aeroctrl.errors.ConvergenceError` (its
         message), in the order they happened; empty when the step converged at ``dt``.
-    held_loads
-        Whether sub-steps used the end-of-step loads throughout (no ``start_loads`` given)
-        instead of loads interpolated linearly in time.
+    load_interpolation
+        How the sub-steps' loads were interpolated in time: ``"none"`` (no sub-steps),
+        ``"loads"`` (linearly between ``start_loads`` and the end loads) or ``"generalised"``
+        (no start loads given: the start state's generalised forces, see :func:`step`).
     """
 
     substeps: int
@@ -118,7 +119,7 @@ class StepReport:
     iterations: tuple[int, ...]
     line_search_cuts: int
     failures: tuple[str, ...]
-    held_loads: bool
+    load_interpolation: str
 
 
 def _attitude_columns(model: BeamModel, t: Terms, g: np.ndarray, omega0: np.ndarray,
@@ -221,11 +222,25 @@ def step_residual(model: BeamModel, state: BeamState, dt: float, correction: np.
     return r, a
 
 
+def _start_residual(model: BeamModel, state: BeamState, loads: Loads,
+                    gravity: bool) -> np.ndarray:
+    """The residual (n_total,) of the equations at ``state`` (its own accelerations and
+    attitude) under ``loads``: the difference between the generalised forces of ``loads`` and
+    of the loads ``state`` is in equilibrium with, at its configuration."""
+    g = state.gravity_a(model) if gravity else np.zeros(3)
+    t = evaluate(model, state.positions, state.crv, state.velocities, state.crv_rates,
+                 state.accelerations, state.crv_accelerations, state.beta, state.beta_dot, g,
+                 loads, inertia_mode_of(model, True, np.ones(3)), False, None)
+    return assemble(model, t, 1.0, 0.0, 0.0, use_band(model))[0]
+
+
 def _newton_step(model: BeamModel, state: BeamState, dt: float, loads: Loads, alpha: float,
                  tolerance: float, abs_tolerance: float, max_iterations: int, gravity: bool,
-                 newton: str) -> tuple[BeamState, list[float], int]:
+                 newton: str, offset: np.ndarray | None = None
+                 ) -> tuple[BeamState, list[float], int]:
     """One Newmark step of ``dt`` by Newton iterations (see :func:`step`); returns the state,
-    the residual history and the number of line-search cuts.  Raises ConvergenceError."""
+    the residual history and the number of line-search cuts.  ``offset`` (n_total,): a constant
+    added to the residual (the load interpolation of sub-steps).  Raises ConvergenceError."""
     t1, t2 = newmark_parameters(alpha)
     nd = model.n_dof
     ff = model.free_flying
@@ -273,6 +288,8 @@ def _newton_step(model: BeamModel, state: BeamState, dt: float, loads: Loads, al
                 r, a = assemble(model, t, coef[0], coef[1], coef[2], band)
             else:
                 r, a = assemble(model, t, 1.0, 0.0, 0.0, band)
+        if offset is not None and r is not trial:
+            r = r + offset
         res = float(np.abs(r).max()) if r.size else 0.0
         history.append(res)
         if it == 0:
@@ -299,6 +316,8 @@ def _newton_step(model: BeamModel, state: BeamState, dt: float, loads: Loads, al
                              mode, True, None if attitude_term else coef)
                 r, a = assemble(model, t, *(coef if attitude_term else (1.0, 0.0, 0.0)),
                                 band)
+            if offset is not None:
+                r = r + offset
         if factors is None:
             if attitude_term:
                 a[:, nd + 3:] += _attitude_columns(model, t, g, state.beta[3:], beta[3:], dt, t1)
@@ -325,8 +344,12 @@ def _newton_step(model: BeamModel, state: BeamState, dt: float, loads: Loads, al
             # backtracking on the residual norm (the matrix is the tangent at this iterate)
             trial = _residual(model, pos, crv, vel, crvr, acc, crva, beta, beta_dot, state.beta,
                               q0, dt, g_g, loads, mode, coef, fast, attitude_term)
+            if offset is not None:
+                trial = trial + offset
             rt = float(np.abs(trial).max()) if trial.size else 0.0
-            if rt <= (1.0 - 1e-4 * lam) * res or rt <= max(tolerance * r0, abs_tolerance, floor):
+            # merit: the 2-norm, for which the Newton direction of the exact tangent descends
+            if (np.linalg.norm(trial) <= (1.0 - 1e-4 * lam) * np.linalg.norm(r)
+                    or rt <= max(tolerance * r0, abs_tolerance, floor)):
                 break
             if cut == LINE_SEARCH_CUTS or not np.isfinite(res):
                 hist = ", ".join(f"{h:.3e}" for h in history)
@@ -377,7 +400,8 @@ def step(model: BeamModel, state: BeamState, dt: float, loads: Loads | None = No
         ``"full"``: the consistent iteration matrix ``M + theta1 dt C + theta2 dt^2 K`` is
         rebuilt and factorised every iteration (Newton-Raphson), each correction shortened by
         a backtracking line search (halvings, at most :data:`LINE_SEARCH_CUTS`) until the
-        residual norm falls (Armijo, ``|r(s)| <= (1 - 1e-4 s) |r|``); ``"modified"``: it is
+        residual's 2-norm falls (Armijo, ``|r(s)| <= (1 - 1e-4 s) |r|``: the Newton direction
+        of the consistent tangent descends in it); ``"modified"``: it is
         built at the predictor and reused while each iteration reduces the residual at least
         4-fold, rebuilt otherwise (the converged state is the same to the tolerance; fewer,
         cheaper kernel evaluations per step).  Free-flying models always use ``"full"``: with
@@ -399,8 +423,13 @@ def step(model: BeamModel, state: BeamState, dt: float, loads: Loads | None = No
         times further away.  What happened is in :func:`step_with_report`.
     start_loads
         Loads at ``t`` (those ``state`` is in equilibrium with); sub-steps then use loads
-        interpolated linearly in time.  Without them sub-steps use ``loads`` throughout (a
-        zero-order hold over the step, recorded as ``StepReport.held_loads``).
+        interpolated linearly in time.  Without them the generalised forces are interpolated:
+        ``state`` satisfies ``I(q_t) = F(q_t; f_t)`` (inertial and elastic against applied
+        forces), so a sub-step ending at ``t + w dt`` solves
+        ``r(q; f_end) - (1 - w) r(q_t; f_end) = 0``, which is the linear interpolation of the
+        loads up to the change of the follower (and dead-moment) generalised forces with the
+        configuration over the step (``StepReport.load_interpolation = "generalised"``); the
+        last sub-step ends on the exact equations at ``t + dt``.
 
     Returns
     -------
@@ -446,15 +475,22 @@ def step_with_report(model: BeamModel, state: BeamState, dt: float, loads: Loads
     cuts = [0]
     first: list[ConvergenceError] = []
 
-    def load_at(time: float) -> Loads:
-        if start_loads is None:
-            return loads
+    start_residual: list[np.ndarray] = []
+
+    def load_at(time: float) -> tuple[Loads, np.ndarray | None]:
         w = (time - t0) / dt
-        return start_loads.scaled(1.0 - w) + loads.scaled(w)
+        if abs(w - 1.0) < 1e-12:
+            return loads, None
+        if start_loads is not None:
+            return start_loads.scaled(1.0 - w) + loads.scaled(w), None
+        if not start_residual:
+            start_residual.append(_start_residual(model, state, loads, gravity))
+        return loads, -(1.0 - w) * start_residual[0]
 
     def advance(st: BeamState, h: float, depth: int) -> BeamState:
         try:
-            new, hist, c = _newton_step(model, st, h, load_at(st.time + h), *args)
+            ld, off = load_at(st.time + h)
+            new, hist, c = _newton_step(model, st, h, ld, *args, offset=off)
         except ConvergenceError as exc:
             failures.append(str(exc))
             if not first:
@@ -477,8 +513,8 @@ def step_with_report(model: BeamModel, state: BeamState, dt: float, loads: Loads
             f"{str(first[0]).split(' (history')[0]}; halving dt {max_halvings} times did not "
             f"converge either: {exc}", first[0].history) from exc
     n = len(iterations)
-    return new, StepReport(n, min(sizes), tuple(iterations), cuts[0], tuple(failures),
-                           start_loads is None and n > 1)
+    how = "none" if n == 1 else ("loads" if start_loads is not None else "generalised")
+    return new, StepReport(n, min(sizes), tuple(iterations), cuts[0], tuple(failures), how)
 
 
 def simulate(model: BeamModel, state: BeamState, dt: float, n_steps: int,

@@ -157,10 +157,10 @@ def test_sub_stepping_fallback_is_two_half_steps(monkeypatch):
     dt = 0.01
     real = dyn._newton_step
 
-    def failing_at_full_dt(model_, state_, h, *args):
+    def failing_at_full_dt(model_, state_, h, *args, **kw):
         if h == dt:
             raise ConvergenceError("forced failure at dt", [1.0, 2.0])
-        return real(model_, state_, h, *args)
+        return real(model_, state_, h, *args, **kw)
 
     start = Loads.zeros(model.n_nodes)
     monkeypatch.setattr(dyn, "_newton_step", failing_at_full_dt)
@@ -173,7 +173,16 @@ def test_sub_stepping_fallback_is_two_half_steps(monkeypatch):
         assert np.abs(a - b).max() <= 1e-13 * max(1.0, np.abs(b).max()), k
     assert new.time == pytest.approx(st.time + dt, abs=1e-15)
     assert rep.substeps == 2 and rep.dt_min == dt / 2 and len(rep.iterations) == 2
-    assert rep.failures == ("forced failure at dt",) and not rep.held_loads
+    assert rep.failures == ("forced failure at dt",) and rep.load_interpolation == "loads"
+    # without start loads the generalised forces are interpolated: the same up to the change
+    # of the follower load's generalised force with the configuration over the first half
+    # step; measured 6.7e-4 of the step's elastic motion, bound 2e-3 (3x)
+    monkeypatch.setattr(dyn, "_newton_step", failing_at_full_dt)
+    gen, rep = step_with_report(model, st, dt, loads, tolerance=1e-10)
+    monkeypatch.setattr(dyn, "_newton_step", real)
+    assert rep.load_interpolation == "generalised" and rep.substeps == 2
+    motion = np.abs(ref.positions - st.positions).max()
+    assert np.abs(gen.positions - ref.positions).max() <= 2e-3 * motion
 
 
 def test_sub_stepping_that_fails_raises_with_the_full_step_history(monkeypatch):
@@ -182,7 +191,7 @@ def test_sub_stepping_that_fails_raises_with_the_full_step_history(monkeypatch):
     model, st, loads, _ = _large_rotation_case()
     calls = []
 
-    def always(model_, state_, h, *args):
+    def always(model_, state_, h, *args, **kw):
         calls.append(h)
         raise ConvergenceError(f"failure at h = {h:g} (history: 1)", [float(len(calls))])
 
