@@ -14,11 +14,16 @@ nonlinear plant (:class:`aeroctrl.coupling.NonlinearPlant`) and the linear model
 difference of root bending strain, elastic tip displacement, heave velocity, pitch rate and
 pitch attitude as a fraction of the linear peak, the plant's forward velocity (zero in the
 linear model: induced drag, second order), its peak local incidence and its FSI evaluations per
-step -- or, where the free-flying beam's Newton iterations diverged
-(:class:`~aeroctrl.errors.ConvergenceError`), the step at which they did.
+step -- or, where the free-flying beam's Newton iterations fail
+(:class:`~aeroctrl.errors.ConvergenceError`), the step at which they did.  Without algorithmic
+damping the 3 and 6 deg doublets once failed there (steps 29 and 68): the constant-acceleration
+predictor of the beam step lands where its Newton matrix is nearly singular and the full
+Newton correction overshoots; the step's line search (:func:`aeroctrl.beam.dynamic.step`) now
+converges them at the plant's dt (``tests/beam/test_free_newton.py``), the sub-stepping
+fallback taking over where it stalls.  The beam's Newton tolerance is :data:`BEAM_TOLERANCE`.
 
 Writes ``studies/results/sfw_free_flight_doublet.json`` and ``sfw_free_flight_doublet.png``
-(pitch rate and root bending strain per unit amplitude at ``alpha = 0.005``, plant against
+(pitch rate and root bending strain per unit amplitude at ``alpha = 0``, plant against
 linear).  Run: ``python studies/sfw_free_flight_doublet.py`` (about a minute).
 """
 
@@ -43,8 +48,13 @@ OUTS = ("root_bending_strain", "tip_displacement_z", "body_velocity_z", "pitch_r
         "attitude_y")
 AMPLITUDES_DEG = (0.1, 1.0, 3.0, 6.0)
 DAMPINGS = (0.0, 0.005, 0.02)
-FIGURE_DAMPING = 0.005
+FIGURE_DAMPING = 0.0
 STEPS, DOUBLET = 100, 10
+BEAM_TOLERANCE = 1e-8
+"""eps2 of the beam's Newton iterations (the plant's default is 1e-5): relative to the step's
+first residual, which at 6 deg reaches 2.7e6 N, 1e-5 leaves ~30 N, enough to stall the
+interface-load iteration (fsi_tolerance 1e-6) at a relative residual of 2e-4 (step 72, Newmark
+damping 0, measured); 1e-8 keeps the beam's error below the interface tolerance."""
 
 
 def elevon_case():
@@ -61,7 +71,7 @@ def _doublet(case, alpha: float, a_deg: float, unit: np.ndarray, y_unit: np.ndar
     linear model's unit response ``y_unit`` (per rad)."""
     a = np.radians(a_deg)
     plant = NonlinearPlant.from_case(case, PlantSettings(
-        outputs=OUTS + ("body_velocity_x",), newmark_damping=alpha))
+        outputs=OUTS + ("body_velocity_x",), newmark_damping=alpha, tolerance=BEAM_TOLERANCE))
     row = {"newmark_damping": alpha, "amplitude_deg": a_deg, "failed_at_step": None}
     t0 = time.perf_counter()
     try:
@@ -114,8 +124,9 @@ def main() -> None:
     write_json_atomic(OUT / "sfw_free_flight_doublet.json", {
         "case": "models/swept_flying_wing.toml + test-only elevon (hinge 0.75, span 0.5-1)",
         "lattice": LATTICE, "dt_s": lin.sample_time, "steps": STEPS,
-        "doublet_samples": DOUBLET, "reference": "undeformed, at rest in the moving air, "
-        "zero incidence, no gravity", "outputs": list(OUTS), "runs": rows})
+        "doublet_samples": DOUBLET, "beam_tolerance": BEAM_TOLERANCE,
+        "reference": "undeformed, at rest in the moving air, zero incidence, no gravity",
+        "outputs": list(OUTS), "runs": rows})
     import matplotlib
 
     matplotlib.use("Agg")
