@@ -29,6 +29,8 @@ _EXPORTS = {
     "initial_accelerations": "dynamic",
     "simulate": "dynamic",
     "step": "dynamic",
+    "step_with_report": "dynamic",
+    "StepReport": "dynamic",
     "LinearBeam": "linear",
     "BeamStateSpace": "linear",
     "ModalStateSpace": "linear",

@@ -18,6 +18,17 @@ decreasing once below ``1e-7 ||r_0||`` (quadratic convergence has hit round-off)
 Free-flying models also advance the A frame: ``beta = [v; omega]`` with the velocity rule, the
 attitude quaternion by the exact rotation for the mean rate ``(omega + omega+)/2`` (eq 3.3) and
 the origin ``r_G`` by the trapezoidal rule on ``C_GA v``; gravity in A follows the attitude.
+
+Robustness (full Newton, hence every free-flying step): each correction is shortened by a
+backtracking line search on the residual's 2-norm, and a step whose iterations still fail is
+redone as two steps of ``dt / 2`` (at most :data:`MAX_HALVINGS` deep) -- the same scheme, a
+documented fallback reported by :func:`step_with_report` (:class:`StepReport`).  Why: on the
+swept flying wing's undamped elevon doublets the constant-acceleration predictor lands where
+the Newton matrix is nearly singular (the tangent stiffness there has an eigenvalue
+``lambda ~ -0.94 / (theta2 dt^2)`` relative to the mass) and full Newton corrections overshoot
+without bound, though the tangent is consistent (central differences, 1.6e-9 relative,
+``tests/beam/test_free_newton.py``).  :func:`step_residual` exposes the step's residual and
+Newton matrix as functions of the acceleration correction for such checks.
 """
 
 from __future__ import annotations
