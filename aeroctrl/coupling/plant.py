@@ -92,7 +92,9 @@ position, the lattice follows A in the inertial frame G where the air moves at t
 (the convention of the free-flying linear model), the wake is shed and convected in G, gusts
 act at the lattice's inertial positions, gravity (``flight.gravity``) follows the attitude.
 The reference is the undeformed aircraft at rest in the moving air unless a
-:class:`~aeroctrl.coupling.plant_flight.FlightReference` (e.g. a trim result) is given;
+:class:`~aeroctrl.coupling.plant_flight.FlightReference` or a level-flight trim
+(:class:`~aeroctrl.coupling.trim.TrimResult`, ``"trim"``: gravity, thrust as a constant body
+load, the trim's flaps as the flap reference, its converged steady wake) is given;
 outputs add :data:`~aeroctrl.coupling.channels.FLIGHT_OUTPUTS` (body velocity and rates,
 attitude, altitude, load factor) and the tip displacement becomes the elastic one (relative
 to A).  Checked against the free-flying linear model in tests/coupling/test_free_flying_plant.py.
@@ -127,6 +129,7 @@ from ..beam.strains import root_loads
 from ..case.load import Case
 from . import coordinates as _coords
 from . import kernels as K
+from . import plant_flight as _flight
 from . import plant_runs as _runs
 from .channels import FLIGHT_OUTPUTS, OUTPUTS
 from .coordinates import StateLayout
@@ -142,6 +145,7 @@ from .plant_settings import (
 from .plant_state import PlantOutput, PlantState
 from .static import StaticSolution, solve_static_aeroelastic
 from .threads import limited_threads as _threads
+from .trim import TrimResult, solve_trim
 
 __all__ = ["ATTACHED_FLOW_DEG", "DEFAULT_FLAP_LIMIT", "FLIGHT_OUTPUTS", "OUTPUTS",
            "FlightReference", "NonlinearPlant", "PlantOutput", "PlantRangeWarning",
@@ -161,7 +165,10 @@ class NonlinearPlant:
     reference
         The reference condition: a :class:`StaticSolution`, a
         :class:`~aeroctrl.coupling.plant_flight.FlightReference` (free flying: initial beam
-        state and attitude, circulation, flaps -- e.g. a trim result), ``"undeformed"``, or
+        state and attitude, circulation, flaps, constant loads), a
+        :class:`~aeroctrl.coupling.trim.TrimResult` or ``"trim"`` (free flying: trimmed level
+        flight with gravity, thrust and the trim's flaps, solved here for ``"trim"``;
+        :meth:`FlightReference.from_trim`), ``"undeformed"``, or
         ``None`` for the default (the static aeroelastic equilibrium; the undeformed wing for a
         rigid structure; the beam's static equilibrium without aerodynamics; free flying, the
         undeformed aircraft at rest in the moving air, :mod:`~aeroctrl.coupling.plant_flight`).
@@ -176,7 +183,7 @@ class NonlinearPlant:
     """
 
     def __init__(self, system: Aeroelastic, settings: PlantSettings | None = None,
-                 reference: StaticSolution | FlightReference | str | None = None,
+                 reference: StaticSolution | FlightReference | TrimResult | str | None = None,
                  progress: bool = False) -> None:
         self.system = system
         self.settings = settings or PlantSettings()
@@ -205,6 +212,11 @@ class NonlinearPlant:
         with _threads(s.threads):
             if ff and (reference is None or reference == "undeformed"):
                 reference = FlightReference.undeformed(system)
+            if reference == "trim" or isinstance(reference, TrimResult):
+                if reference == "trim":
+                    _flight.require_trimmable(system)
+                    reference = solve_trim(system, threads=None)
+                reference = _flight.trim_reference(system, reference, s.aerodynamics)
             if isinstance(reference, FlightReference):
                 if not ff:
                     raise ValueError("reference = FlightReference: allowed for a free-flying "
@@ -221,11 +233,17 @@ class NonlinearPlant:
                 ref = solve_static_aeroelastic(system, progress=progress)
             else:
                 raise ValueError(f"reference = {reference!r}: allowed are a StaticSolution, a "
-                                 "FlightReference (free flying), 'undeformed' or None")
+                                 "FlightReference or a TrimResult or 'trim' (free flying), "
+                                 "'undeformed' or None")
             self.reference = ref
             if aero0 is None:
                 aero0 = ref.reference_aero(system) if s.aerodynamics else system.uvlm.steady(
                     ref.zeta, np.zeros_like(ref.zeta))
+        # the case's own loads plus a reference's constant ones (a trim's thrust)
+        extra = reference.loads if isinstance(reference, FlightReference) else None
+        self.constant_loads = m.loads if extra is None else m.loads + extra
+        """Loads of every step besides the aerodynamic ones: the case's tip loads plus a
+        :class:`FlightReference`'s constant loads (a trim's thrust)."""
         e0 = int(np.nonzero(m.element_member == 0)[0][0])
         self._root = (np.ascontiguousarray(m.connectivity[e0]),
                       np.ascontiguousarray(m.dn_nodes[e0]),
@@ -268,7 +286,7 @@ class NonlinearPlant:
     def from_case(cls, case: Case, settings: PlantSettings | None = None, *,
                   gust: VerticalGust | SampledGust | Sequence[VerticalGust | SampledGust]
                   | np.ndarray | None = None,
-                  reference: StaticSolution | FlightReference | str | None = None,
+                  reference: StaticSolution | FlightReference | TrimResult | str | None = None,
                   progress: bool = False) -> NonlinearPlant:
         """The plant of a case file: its free stream and ``[gust]``, plus ``gust``.
 
@@ -287,7 +305,9 @@ class NonlinearPlant:
             ``t = k dt`` (the case's ``aero.time_step``), convected downstream with the free
             stream (:func:`aeroctrl.aero.gusts.gust_series`).
         reference
-            As for :class:`NonlinearPlant`.
+            As for :class:`NonlinearPlant`; with ``"trim"`` or a
+            :class:`~aeroctrl.coupling.trim.TrimResult` the system is built with gravity
+            whatever ``flight.gravity`` says (the trim balances the weight).
         progress
             Progress bar of the reference's static solution.
         """
@@ -301,7 +321,9 @@ class NonlinearPlant:
         from .._progress import compile_notice
 
         with compile_notice("nonlinear plant"):
-            return cls(build_aeroelastic(case, atmosphere=atm), settings, reference, progress)
+            trimmed = reference == "trim" or isinstance(reference, TrimResult)
+            system = build_aeroelastic(case, atmosphere=atm, gravity=True if trimmed else None)
+            return cls(system, settings, reference, progress)
 
     def _undeformed_reference(self) -> StaticSolution:
         sysm = self.system
@@ -586,7 +608,7 @@ class NonlinearPlant:
         self.timing["evaluations"] += 1
         t0 = time.perf_counter()
         if s.structure == "flexible":
-            beam = beam_step(sysm.model, st.beam, dt, aero_loads + sysm.model.loads,
+            beam = beam_step(sysm.model, st.beam, dt, aero_loads + self.constant_loads,
                              alpha=s.newmark_damping, tolerance=s.tolerance, newton=s.newton)
         else:
             beam = st.beam.replace(time=st.beam.time + dt)
@@ -628,7 +650,7 @@ class NonlinearPlant:
         else:
             aero_loads = Loads.zeros(m.n_nodes)
             force = moment = np.zeros(3)
-        loads = aero_loads + m.loads
+        loads = aero_loads + self.constant_loads
         if step == 0:
             beam = initial_accelerations(m, beam, loads)
         conn, dn, g0, k0, k = self._root

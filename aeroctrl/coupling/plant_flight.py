@@ -18,13 +18,26 @@ vertices ``r_G + C_GA (R + ...)`` and velocities include ``C_GA (v_A + omega_A x
 moving trailing edge and convected in G, and the gusts are evaluated at the lattice's inertial
 positions.  Gravity (``flight.gravity``) acts along ``-z_G`` and follows the attitude in A.
 
-Reference: until a trim solver provides one, a free-flying plant starts from the undeformed,
-unloaded aircraft at rest in G (A = the case frame pitched by ``flight.alpha_deg``) with the
-steady UVLM solution and a planar wake on it -- an equilibrium of the stepping only for a
-symmetric wing at zero incidence without gravity (the reference of the free-flying linear
-model); otherwise it is the start of the untrimmed aircraft's motion.  A
-:class:`FlightReference` passes another start (a trim result: deformed beam state, attitude,
-circulation, flap deflections) to :class:`~aeroctrl.coupling.plant.NonlinearPlant`.
+Reference: by default a free-flying plant starts from the undeformed, unloaded aircraft at
+rest in G (A = the case frame pitched by ``flight.alpha_deg``) with the steady UVLM solution
+and a planar wake on it -- an equilibrium of the stepping only for a symmetric wing at zero
+incidence without gravity (the reference of the free-flying linear model); otherwise it is the
+start of the untrimmed aircraft's motion.  A :class:`FlightReference` passes another start
+(deformed beam state, attitude, circulation, flap deflections, constant body loads) to
+:class:`~aeroctrl.coupling.plant.NonlinearPlant`.
+
+Trimmed level flight (:meth:`FlightReference.from_trim`, or a
+:class:`~aeroctrl.coupling.trim.TrimResult` passed as the plant's ``reference``): the trim's
+deformed beam at its attitude, the flaps at their trim deflections (the plant's flap command
+is the deviation from them), the thrust (:attr:`TrimResult.thrust_loads`, a dead load in A on
+the body node: body-fixed, as in the trimmed linear model) carried as a constant load of every
+step, and the steady UVLM solution on the trimmed lattice with the plant's own planar wake of
+``Mw`` rows (:meth:`TrimResult.reference_aero`).  The trim solved its steady UVLM with one
+stretched wake row of the same length, which gives the same circulation to round-off (the
+steady wake's interior segments carry no net circulation), so the start is the converged
+steady wake of the trim and there is no start transient: the plant's system must have gravity
+(``build_aeroelastic(case, gravity=True)``) and :func:`trim_reference` refuses a trim that is
+not an equilibrium of it (a trim of another case or flight condition), in one line.
 
 Flight outputs (:data:`aeroctrl.coupling.channels.FLIGHT_OUTPUTS`): ``v_A`` and ``omega_A``
 (A components), the attitude rotation ``Theta`` of A from the reference attitude (the
@@ -37,14 +50,26 @@ aerodynamic force along ``z_A`` over the aircraft's weight ``m g``, ``g`` the ca
 from __future__ import annotations
 
 from dataclasses import dataclass, replace
+from typing import TYPE_CHECKING
 
 import numpy as np
 
 from ..aero.uvlm import UVLMState
-from ..beam.model import BeamState
+from ..beam.assembly import state_residual
+from ..beam.model import BeamState, Loads
 from ..beam.rotations import quat2rot, rot2crv
 from .model import Aeroelastic
 from .static import StaticSolution
+
+if TYPE_CHECKING:  # pragma: no cover
+    from .trim import TrimResult
+
+TRIM_CHECK_FACTOR = 100.0
+"""A trim is accepted as the plant's start when the resultant on the body with the plant's
+aerodynamics, gravity and thrust, in the trim's measure (``max(|F| / W, |M| / (W c_ref))``),
+is below this many times the case's ``trim.tolerance`` (or 1e-6 if larger): room for the
+round-off between the trim's one-row steady wake and the plant's ``Mw`` rows, far below the
+resultant of a trim of another flight condition (order 1e-2 and more)."""
 
 
 @dataclass(frozen=True)
@@ -66,11 +91,28 @@ class FlightReference:
         the planar wake of the case's length takes the trailing-edge values of its strips.
         Default: the steady UVLM solution on the reference lattice (the fixed point of the
         stepping when the reference is an equilibrium).
+    loads
+        Constant loads added to the case's own in every step (e.g. a trim's thrust: a dead
+        load in A on the body node, body-fixed); default none.
     """
 
     beam: BeamState
     flaps: np.ndarray | None = None
     circulation: np.ndarray | None = None
+    loads: Loads | None = None
+
+    @staticmethod
+    def from_trim(trim: TrimResult) -> FlightReference:
+        """The start of trimmed level flight: the trim's beam state and attitude, its flap
+        deflections and its thrust as a constant load; the circulation is the steady solution
+        with the plant's own wake (the trim's to round-off, see the module docstring).
+
+        Parameters
+        ----------
+        trim
+            From :func:`aeroctrl.coupling.trim.solve_trim`.
+        """
+        return FlightReference(trim.beam, np.array(trim.flaps, float), None, trim.thrust_loads)
 
     @staticmethod
     def undeformed(system: Aeroelastic) -> FlightReference:
@@ -121,11 +163,100 @@ class FlightReference:
             aero = replace(aero, gamma=gamma, wake_gamma=wake_gamma, loads=None)
             aero = replace(aero, loads=uv.loads(aero))
         forces = aero.loads.vertex_forces if aerodynamics else np.zeros_like(zeta)
-        loads = (iface.nodal_loads(self.beam, forces, flaps) + system.model.loads
-                 if aerodynamics else system.model.loads)
+        own = system.model.loads if self.loads is None else system.model.loads + self.loads
+        loads = iface.nodal_loads(self.beam, forces, flaps) + own if aerodynamics else own
         sol = StaticSolution(self.beam, zeta, forces, np.array(aero.gamma), loads, flaps,
                              bool(np.any(system.model.gravity)), (), ())
         return sol, aero
+
+
+def trim_reference(system: Aeroelastic, trim: TrimResult, aerodynamics: bool = True
+                   ) -> FlightReference:
+    """:meth:`FlightReference.from_trim`, checked against the plant's system: a free-flying
+    structure with gravity, the trim's sizes, and the trim an equilibrium of it (the resultant
+    on the body within :data:`TRIM_CHECK_FACTOR` times ``trim.tolerance`` of the weight).
+
+    Parameters
+    ----------
+    system
+        The plant's coupled system.
+    trim
+        A :class:`~aeroctrl.coupling.trim.TrimResult`.
+    aerodynamics
+        Whether the plant has aerodynamics (without, the resultant is not checked).
+
+    Raises
+    ------
+    ValueError
+        One line naming what does not fit.
+    """
+    m = system.model
+    src = system.case.source
+    if not m.free_flying:
+        raise ValueError(f"{src}: reference = TrimResult: allowed for a free-flying case only "
+                         "(beam.boundary = \"free_flying\"); this beam is clamped")
+    if not np.any(np.asarray(m.gravity) != 0.0):
+        raise ValueError(f"{src}: reference = TrimResult with flight.gravity = false: the trim "
+                         "balances the weight; allowed: a system with gravity "
+                         "(build_aeroelastic(case, gravity=True), or flight.gravity = true)")
+    sizes = {"beam nodes": (np.shape(trim.beam.positions)[0], m.n_nodes),
+             "control surfaces": (np.size(trim.flaps), system.interface.n_flaps),
+             "lattice rings": (np.size(trim.circulation), system.lattice.n_rings)}
+    for what, (got, want) in sizes.items():
+        if got != want:
+            raise ValueError(f"{src}: reference = TrimResult: the trim has {got} {what}, this "
+                             f"case {want}: it is a trim of another case; allowed: "
+                             "solve_trim(system) of this plant's system")
+    ref = FlightReference.from_trim(trim)
+    if aerodynamics:
+        sol, _ = ref.resolve(system, True)
+        measure = trim_measure(system, sol, trim.weight)
+        tol = max(TRIM_CHECK_FACTOR * system.case.trim.tolerance, 1e-6)
+        if not measure < tol:
+            raise ValueError(f"{src}: reference = TrimResult: the resultant on the body with this "
+                             f"plant's aerodynamics, gravity and thrust is {measure:.3g} of the "
+                             f"weight (allowed below {tol:.1g}): it is a trim of another case or "
+                             "flight condition; allowed: solve_trim(system) of this plant's "
+                             "system")
+    return ref
+
+
+def require_trimmable(system: Aeroelastic) -> None:
+    """Refuse ``reference = "trim"`` for a clamped system or one without gravity (one line).
+
+    Parameters
+    ----------
+    system
+        The plant's coupled system.
+    """
+    src = system.case.source
+    if not system.model.free_flying:
+        raise ValueError(f"{src}: reference = 'trim': allowed for a free-flying case only "
+                         "(beam.boundary = \"free_flying\"); this beam is clamped")
+    if not np.any(np.asarray(system.model.gravity) != 0.0):
+        raise ValueError(f"{src}: reference = 'trim' with flight.gravity = false: the trim "
+                         "balances the weight; allowed: a system with gravity "
+                         "(build_aeroelastic(case, gravity=True), or NonlinearPlant.from_case)")
+
+
+def trim_measure(system: Aeroelastic, sol: StaticSolution, weight: float) -> float:
+    """The trim's convergence measure ``max(|F| / W, |M| / (W c_ref))`` of the resultant on the
+    body (aerodynamic, thrust and gravity loads of ``sol``, about the A origin, A components) at
+    rest.
+
+    Parameters
+    ----------
+    system
+        The coupled system (with gravity).
+    sol
+        A reference (its beam state and loads, e.g. from :meth:`FlightReference.resolve`).
+    weight
+        ``m g`` (N).
+    """
+    m = system.model
+    res = state_residual(m, sol.beam, sol.loads, gravity=True)[m.n_dof:]
+    chord = system.case.aero.reference_chord
+    return float(max(np.abs(res[:3]).max() / weight, np.abs(res[3:]).max() / (weight * chord)))
 
 
 def _wake_source_rings(uv) -> np.ndarray:
