@@ -4,10 +4,10 @@ against the trim itself and the linear model about the same trim.
 
 Case: the swept flying wing (models/swept_flying_wing.toml, thesis 5.4.2) at 4 x 8 panels per
 side with a 6-chord wake (dt = c / (M V) = 9.58 ms at 30 m/s), gravity on, trimmed with thrust
-(alpha about 4.3 deg; elevator = the "outer" surfaces).  The plant's flap command is the
-deviation from the trim's deflections; the linear model is route (b) about the same
-:class:`~aeroctrl.coupling.trim.TrimResult` (the plant is built on the linear model's system
-and trim, so both start from the identical reference).
+(alpha 6.68 deg, elevator -9.67 deg on the "outer" surfaces, thrust 27.3 N).  The plant's flap
+command is the deviation from the trim's deflections; the linear model is route (b) about the
+same :class:`~aeroctrl.coupling.trim.TrimResult` (the plant is built on the linear model's
+system and trim, so both start from the identical reference).
 """
 
 from __future__ import annotations
@@ -79,7 +79,7 @@ def test_the_trim_start_is_the_trims_converged_steady_wake(linear):
     assert (np.abs(ref.circulation - trim.circulation).max()
             <= 1e-12 * np.abs(trim.circulation).max())
     assert np.array_equal(plant.reference_state.flaps, trim.flaps)
-    assert trim.thrust > 1.0  # N: the induced drag at 4 deg
+    assert trim.thrust > 1.0  # N: the induced drag at 6.7 deg (27.3 N)
     body = linear.system.model.body_node
     assert plant.constant_loads.dead[body, 0] == pytest.approx(-trim.thrust, rel=1e-15)
     assert trim_measure(linear.system, ref, trim.weight) < 10 * linear.system.case.trim.tolerance
