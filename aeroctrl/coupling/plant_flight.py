@@ -36,8 +36,11 @@ step, and the steady UVLM solution on the trimmed lattice with the plant's own p
 stretched wake row of the same length, which gives the same circulation to round-off (the
 steady wake's interior segments carry no net circulation), so the start is the converged
 steady wake of the trim and there is no start transient: the plant's system must have gravity
-(``build_aeroelastic(case, gravity=True)``) and :func:`trim_reference` refuses a trim that is
-not an equilibrium of it (a trim of another case or flight condition), in one line.
+(``build_aeroelastic(case, gravity=True)``) and :func:`trim_reference` refuses, in one line, a
+trim whose resultant on the body with the plant's aerodynamics is not the trim's own (a trim of
+another case or flight condition).  A trim without thrust (``trim.thrust = false``) leaves the
+drag unbalanced (:attr:`TrimResult.resultant`): the plant then starts at that state and slows
+down; with thrust the start is an equilibrium.
 
 Flight outputs (:data:`aeroctrl.coupling.channels.FLIGHT_OUTPUTS`): ``v_A`` and ``omega_A``
 (A components), the attitude rotation ``Theta`` of A from the reference attitude (the
@@ -210,14 +213,14 @@ def trim_reference(system: Aeroelastic, trim: TrimResult, aerodynamics: bool = T
     ref = FlightReference.from_trim(trim)
     if aerodynamics:
         sol, _ = ref.resolve(system, True)
-        measure = trim_measure(system, sol, trim.weight)
+        measure = trim_measure(system, sol, trim.weight, trim.resultant)
         tol = max(TRIM_CHECK_FACTOR * system.case.trim.tolerance, 1e-6)
         if not measure < tol:
             raise ValueError(f"{src}: reference = TrimResult: the resultant on the body with this "
-                             f"plant's aerodynamics, gravity and thrust is {measure:.3g} of the "
-                             f"weight (allowed below {tol:.1g}): it is a trim of another case or "
-                             "flight condition; allowed: solve_trim(system) of this plant's "
-                             "system")
+                             f"plant's aerodynamics, gravity and thrust differs from the trim's by "
+                             f"{measure:.3g} of the weight (allowed below {tol:.1g}): it is a trim "
+                             "of another case or flight condition; allowed: solve_trim(system) "
+                             "of this plant's system")
     return ref
 
 
@@ -239,10 +242,11 @@ def require_trimmable(system: Aeroelastic) -> None:
                          "(build_aeroelastic(case, gravity=True), or NonlinearPlant.from_case)")
 
 
-def trim_measure(system: Aeroelastic, sol: StaticSolution, weight: float) -> float:
-    """The trim's convergence measure ``max(|F| / W, |M| / (W c_ref))`` of the resultant on the
-    body (aerodynamic, thrust and gravity loads of ``sol``, about the A origin, A components) at
-    rest.
+def trim_measure(system: Aeroelastic, sol: StaticSolution, weight: float,
+                 offset: np.ndarray | None = None) -> float:
+    """The trim's convergence measure ``max(|F| / W, |M| / (W c_ref))`` of the resultant
+    ``[F; M]`` on the body (aerodynamic, thrust and gravity loads of ``sol``, about the A origin,
+    A components) at rest, less ``offset``.
 
     Parameters
     ----------
@@ -252,9 +256,14 @@ def trim_measure(system: Aeroelastic, sol: StaticSolution, weight: float) -> flo
         A reference (its beam state and loads, e.g. from :meth:`FlightReference.resolve`).
     weight
         ``m g`` (N).
+    offset
+        ``(6,)`` resultant subtracted first (N, N m; e.g. :attr:`TrimResult.resultant`, whose
+        horizontal force a trim without thrust leaves unbalanced); default zero.
     """
     m = system.model
-    res = state_residual(m, sol.beam, sol.loads, gravity=True)[m.n_dof:]
+    res = -state_residual(m, sol.beam, sol.loads, gravity=True)[m.n_dof:]
+    if offset is not None:
+        res = res - np.asarray(offset, float)
     chord = system.case.aero.reference_chord
     return float(max(np.abs(res[:3]).max() / weight, np.abs(res[3:]).max() / (weight * chord)))
 

@@ -132,7 +132,13 @@ def test_small_doublet_is_the_linear_model_about_the_trim(doublets):
     """Target: elevator doublets of 1e-3 and 1e-2 rad, pitch rate, load factor, pitch
     attitude, root bending strain, elastic tip displacement and heave velocity within 1 % of
     their peaks.  Measured (q, n_z, theta, bending, tip, w): 1.51, 1.69, 1.83, 1.74, 2.05,
-    1.43 % at 1e-3 rad; 1.82, 1.64, 1.89, 1.56, 1.80, 1.59 % at 1e-2 rad."""
+    1.43 % at 1e-3 rad; 1.82, 1.64, 1.89, 1.56, 1.80, 1.59 % at 1e-2 rad.  Diagnostic runs
+    (1e-3 rad, not tests): a wing 100 times stiffer in bending and torsion keeps the gap
+    (1.86-2.27 %), at 40 m/s (alpha 3.79 deg instead of 6.68) it is 1.01-1.35 %: it grows with
+    the trim's incidence and loading, not with the flexibility -- pointing at the aerodynamic
+    linearisation about the loaded, pitched reference (e.g. the linear UVLM holding the wake
+    where the reference put it while the plant sheds it from the moving trailing edge), not
+    verified here."""
     for amp, (y, y_lin) in doublets.items():
         peak = np.abs(y_lin).max(axis=0)
         err = np.abs(y - y_lin).max(axis=0) / peak
