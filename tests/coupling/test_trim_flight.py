@@ -126,7 +126,7 @@ def test_the_trimmed_aircraft_holds_level_flight(linear):
 
 
 @pytest.mark.xfail(strict=True, reason="the linear model about the trim differs from the "
-                   "nonlinear plant by 1.4-2.0 % of peak at every amplitude (measured, see the "
+                   "nonlinear plant by 1.4-2.1 % of peak at every amplitude (measured, see the "
                    "next test): a small-signal modelling gap, not reached")
 def test_small_doublet_is_the_linear_model_about_the_trim(doublets):
     """Target: elevator doublets of 1e-3 and 1e-2 rad, pitch rate, load factor, pitch
@@ -185,3 +185,19 @@ def test_bad_trim_input_is_one_line(linear):
         assert "\n" not in str(err.value), str(err.value)
     with pytest.raises(ValueError, match="reference = 'trim': allowed for a free-flying"):
         NonlinearPlant(clamped, reference="trim")
+
+
+def test_reference_trim_solves_the_trim_with_gravity(linear):
+    """``NonlinearPlant.from_case(case, reference="trim")`` builds the system with gravity
+    whatever ``flight.gravity`` says and trims it: the same trim as the linear model's (thrust
+    and attitude to 1e-9 relative: the same Newton on the same equations; only BLAS threading
+    can differ, at round-off) and the same start (lattice to 1e-12 m)."""
+    case = load_case(CASE, {**COARSE, "flight.gravity": False})
+    plant = NonlinearPlant.from_case(case, PlantSettings(outputs=("pitch_rate",)),
+                                     reference="trim")
+    trim = linear.trim
+    body = plant.system.model.body_node
+    assert plant.constant_loads.dead[body, 0] == pytest.approx(-trim.thrust, rel=1e-9)
+    np.testing.assert_allclose(plant.reference_state.beam.quaternion, trim.attitude,
+                               rtol=0, atol=1e-9)
+    assert np.abs(plant.reference.zeta - trim.zeta).max() <= 1e-12
