@@ -315,7 +315,7 @@ def export_c(mpc: MPC, outdir: str | Path, *, name: str = "aeroctrl_mpc",
     rs = PRECISIONS[precision]
     ld = nv + 1
     ncs, nws, nps = max(nc, 1), max(nw, 1), max(p, 1)
-    work_reals = nt + 8 * ld + ld * ld + 3 * ncs + 2 * nv + m + nws + 2 * n + (n + m) + nps
+    work_reals = nt + 9 * ld + ld * ld + 3 * ncs + 2 * nv + m + nws + 2 * n + (n + m) + nps
     work_reals += 2 * ncs if refine else 0
     work_ints = 4 * ld + ncs + 6
     if kind == "prediction_enhancement":
