@@ -151,8 +151,8 @@ def qp_constants(mpc: MPC) -> dict[str, np.ndarray]:
     dict
         ``UU0`` ``(nv,)``, ``UTH`` ``(nt, nv)``, ``C0`` ``(nc,)``, ``CTH`` ``(nt, nc)``,
         ``L0``/``U0`` ``(nc,)``, the column-compressed ``L``/``U`` parameter maps
-        (``LPTR, LIDX, LVAL``, ``UPTR, UIDX, UVAL``), ``G`` ``(nc, nc)``, ``KT`` ``(nc, nv)``
-        and ``BWD`` ``(nc,)`` (the warm start's row shift).
+        (``LPTR, LIDX, LVAL``, ``UPTR, UIDX, UVAL``), ``G`` ``(nc, nc)`` and ``KT``
+        ``(nc, nv)``.
     """
     from ..backends.fast import _csc_by_column
 
@@ -169,8 +169,7 @@ def qp_constants(mpc: MPC) -> dict[str, np.ndarray]:
     up, ui, uv = _csc_by_column(np.asarray(qp.U, float))
     return {"UU0": uu0, "UTH": uth.T, "C0": a @ uu0, "CTH": (a @ uth).T, "L0": qp.l0,
             "U0": qp.u0, "LPTR": lp, "LIDX": li, "LVAL": lv, "UPTR": up, "UIDX": ui,
-            "UVAL": uv, "G": gram, "KT": hinv_at.T,
-            "BWD": np.asarray(qp.con_shift, np.int64)}
+            "UVAL": uv, "G": gram, "KT": hinv_at.T}
 
 
 def _estimator(mpc: MPC) -> tuple[str, dict[str, np.ndarray], int, int, bool]:
@@ -306,7 +305,7 @@ def export_c(mpc: MPC, outdir: str | Path, *, name: str = "aeroctrl_mpc",
     refine = 2 if precision == "float" else 0
     if refine:
         consts["AROW"] = np.asarray(qp.A, float)
-    ints = {"LPTR", "LIDX", "UPTR", "UIDX", "BWD"}
+    ints = {"LPTR", "LIDX", "UPTR", "UIDX"}
     blocks, const_bytes = [], 0
     for key, arr in consts.items():
         text, size = _array(key, arr, precision, integer=key in ints)
@@ -317,7 +316,7 @@ def export_c(mpc: MPC, outdir: str | Path, *, name: str = "aeroctrl_mpc",
     ncs, nws, nps = max(nc, 1), max(nw, 1), max(p, 1)
     work_reals = nt + 9 * ld + ld * ld + 3 * ncs + 2 * nv + m + nws + 2 * n + (n + m) + nps
     work_reals += 2 * ncs if refine else 0
-    work_ints = 4 * ld + ncs + 6
+    work_ints = 2 * ld + ncs + 6
     if kind == "prediction_enhancement":
         work_reals += n
         work_ints += 1
