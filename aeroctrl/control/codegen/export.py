@@ -11,6 +11,15 @@ the ``isfinite``/``INFINITY`` macros. Every constant is computed here, in float6
 the ``fast`` backend computes its own (``H^-1`` applied to the parameter maps, the Gram matrix
 ``G = A H^-1 A'``, ``A H^-1``), and printed with 17 significant digits (9 in float32).
 
+The C iteration differs from the backend's in its bookkeeping only, not in its result (the QP
+is strictly convex, its solution unique and certified by the KKT conditions): the warm start
+keeps the previous optimal working set and its LDL' factor as they are, instead of shifting
+the set along the horizon and factoring it anew (``G`` is constant, so only the right-hand
+side is solved again: ``O(n_w^2)`` instead of ``O(n_w^3)``), the rows that its solution
+violates join in one block, the multipliers take one back substitution of a forward-solved
+right-hand side kept up to date with the factor, and the primal residual is computed on the
+rows outside the working set only.
+
 Use::
 
     exp = mpc.to_c("out/", name="gla_mpc")           # out/gla_mpc.h, out/gla_mpc.c
