@@ -9,7 +9,7 @@ solver decides) whatever path either takes. Checked on random states from tiny (
 active) to large (every input row at a bound), each step warm-started from an unrelated
 previous solve or, every fourth step, cold after ``init``. Tolerance 1e-9 rad on every entry of
 the plan: the plan is at most 0.09 rad (5 deg) and both solvers stop on a primal tolerance of
-1e-9 on constraint values of that size; about 3e-11 is measured.
+1e-9 on constraint values of that size; 2.3e-12 (H = 12) and 4.0e-11 (H = 30) are measured.
 """
 
 from __future__ import annotations
