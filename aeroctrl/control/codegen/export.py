@@ -11,6 +11,15 @@ the ``isfinite``/``INFINITY`` macros. Every constant is computed here, in float6
 the ``fast`` backend computes its own (``H^-1`` applied to the parameter maps, the Gram matrix
 ``G = A H^-1 A'``, ``A H^-1``), and printed with 17 significant digits (9 in float32).
 
+The C iteration differs from the backend's in its bookkeeping only, not in its result (the QP
+is strictly convex, its solution unique and certified by the KKT conditions): the warm start
+keeps the previous optimal working set and its LDL' factor as they are, instead of shifting
+the set along the horizon and factoring it anew (``G`` is constant, so only the right-hand
+side is solved again: ``O(n_w^2)`` instead of ``O(n_w^3)``), the rows that its solution
+violates join in one block, the multipliers take one back substitution of a forward-solved
+right-hand side kept up to date with the factor, and the primal residual is computed on the
+rows outside the working set only.
+
 Use::
 
     exp = mpc.to_c("out/", name="gla_mpc")           # out/gla_mpc.h, out/gla_mpc.c
@@ -151,8 +160,8 @@ def qp_constants(mpc: MPC) -> dict[str, np.ndarray]:
     dict
         ``UU0`` ``(nv,)``, ``UTH`` ``(nt, nv)``, ``C0`` ``(nc,)``, ``CTH`` ``(nt, nc)``,
         ``L0``/``U0`` ``(nc,)``, the column-compressed ``L``/``U`` parameter maps
-        (``LPTR, LIDX, LVAL``, ``UPTR, UIDX, UVAL``), ``G`` ``(nc, nc)``, ``KT`` ``(nc, nv)``
-        and ``BWD`` ``(nc,)`` (the warm start's row shift).
+        (``LPTR, LIDX, LVAL``, ``UPTR, UIDX, UVAL``), ``G`` ``(nc, nc)`` and ``KT``
+        ``(nc, nv)``.
     """
     from ..backends.fast import _csc_by_column
 
@@ -169,8 +178,7 @@ def qp_constants(mpc: MPC) -> dict[str, np.ndarray]:
     up, ui, uv = _csc_by_column(np.asarray(qp.U, float))
     return {"UU0": uu0, "UTH": uth.T, "C0": a @ uu0, "CTH": (a @ uth).T, "L0": qp.l0,
             "U0": qp.u0, "LPTR": lp, "LIDX": li, "LVAL": lv, "UPTR": up, "UIDX": ui,
-            "UVAL": uv, "G": gram, "KT": hinv_at.T,
-            "BWD": np.asarray(qp.con_shift, np.int64)}
+            "UVAL": uv, "G": gram, "KT": hinv_at.T}
 
 
 def _estimator(mpc: MPC) -> tuple[str, dict[str, np.ndarray], int, int, bool]:
@@ -306,7 +314,7 @@ def export_c(mpc: MPC, outdir: str | Path, *, name: str = "aeroctrl_mpc",
     refine = 2 if precision == "float" else 0
     if refine:
         consts["AROW"] = np.asarray(qp.A, float)
-    ints = {"LPTR", "LIDX", "UPTR", "UIDX", "BWD"}
+    ints = {"LPTR", "LIDX", "UPTR", "UIDX"}
     blocks, const_bytes = [], 0
     for key, arr in consts.items():
         text, size = _array(key, arr, precision, integer=key in ints)
@@ -315,9 +323,9 @@ def export_c(mpc: MPC, outdir: str | Path, *, name: str = "aeroctrl_mpc",
     rs = PRECISIONS[precision]
     ld = nv + 1
     ncs, nws, nps = max(nc, 1), max(nw, 1), max(p, 1)
-    work_reals = nt + 6 * ld + ld * ld + 3 * ncs + 2 * nv + m + nws + 2 * n + (n + m) + nps
+    work_reals = nt + 9 * ld + ld * ld + 3 * ncs + 2 * nv + m + nws + 2 * n + (n + m) + nps
     work_reals += 2 * ncs if refine else 0
-    work_ints = 4 * ld + ncs + 6
+    work_ints = 2 * ld + ncs + 6
     if kind == "prediction_enhancement":
         work_reals += n
         work_ints += 1
