@@ -256,6 +256,9 @@ class MPC(ControlLaw):
 
             with compile_notice("MPC"):
                 self._kernel, (self._kF, self._kI) = self.backend.step_entry_point()
+                # the general path (estimators, references) calls fast_qp_solve itself: a
+                # cache load of fast_qp_step does not give its callee a signature
+                self.backend.entry_point()
             self._u_out = self.backend.u_out
         self._w_zero = np.zeros(cm.nw)  # the lean path's w_prev without a preview (never
         # written in place)

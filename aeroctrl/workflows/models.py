@@ -27,7 +27,7 @@ from typing import Any
 import numpy as np
 
 from ..case import Case
-from ..coupling.linear.build import LinearSettings, build_linear
+from ..coupling.linear.build import LinearSettings, build_linear, resolved_settings
 from ..coupling.linear.modal_aero import ModalAerodynamics
 from ..errors import CaseError
 from ..io import CacheInfo, cached
@@ -161,7 +161,7 @@ def full_order_model(case: Case, settings: LinearSettings | None = None,
 
     if route not in ROUTES:
         raise CaseError(f"--model {route!r}: allowed values are {', '.join(ROUTES)}")
-    s = LinearSettings() if settings is None else settings
+    s = resolved_settings(case, settings)
 
     def build() -> FullOrder:
         from .._progress import compile_notice, stages

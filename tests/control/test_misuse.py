@@ -136,14 +136,14 @@ def _kernel_signatures() -> dict[str, int]:
 def test_controllers_compile_at_construction(named):
     """Construction compiles (or loads) the kernels with the argument types of ``step``, so the
     steps add no specialisation: the first step is timed like the others."""
-    from aeroctrl.control.backends.fast import fast_qp_solve
+    from aeroctrl.control.backends.fast import fast_qp_solve, fast_qp_step
     from aeroctrl.control.lqr import _saturated_gain
 
     lqr = LQR(named, Q=1.0, u_max=U_MAX, disturbance_inputs=[1])
     assert _saturated_gain.signatures
     kf = KalmanFilter(named, 1e-6, 1e-6, disturbance_inputs=[1])
     mpc = MPC(named, Q=1.0, H=10, u_max=U_MAX, disturbance_inputs=[1], estimator=kf)
-    assert fast_qp_solve.signatures
+    assert fast_qp_step.signatures and fast_qp_solve.signatures  # lean and general paths
     before = _kernel_signatures()
     rng = np.random.default_rng(2)
     for _ in range(5):

@@ -254,6 +254,25 @@ class LinearAeroelastic:
                               weight=None if self.trim is None else self.trim.weight)
 
 
+def resolved_settings(case: Case, settings: LinearSettings | None = None) -> LinearSettings:
+    """The settings with the default reference resolved for ``case``: ``"trim"`` for a
+    free-flying case with ``flight.gravity = true``, else ``"undeformed"`` (so that equal
+    models have equal settings, e.g. as cache keys).
+
+    Parameters
+    ----------
+    case
+        The case the settings are for.
+    settings
+        :class:`LinearSettings`; ``None`` for the defaults.
+    """
+    s = LinearSettings() if settings is None else settings
+    if s.reference is None:
+        free = case.beam is not None and case.beam.boundary == "free_flying"
+        s = replace(s, reference="trim" if free and case.flight.gravity else "undeformed")
+    return s
+
+
 def build_linear(case: Case, settings: LinearSettings | None = None,
                  progress: bool = False) -> LinearAeroelastic:
     """Linearise a case (see the module docstring).
@@ -274,10 +293,7 @@ def build_linear(case: Case, settings: LinearSettings | None = None,
     CaseError
         Bad case or settings (one line).
     """
-    s = LinearSettings() if settings is None else settings
-    free = case.beam is not None and case.beam.boundary == "free_flying"
-    if s.reference is None:
-        s = replace(s, reference="trim" if free and case.flight.gravity else "undeformed")
+    s = resolved_settings(case, settings)
     # a trim balances the weight: its system has gravity whatever flight.gravity says
     system = build_aeroelastic(case, gravity=True if s.reference == "trim" else None)
     model = system.model
