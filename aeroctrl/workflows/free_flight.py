@@ -1,0 +1,462 @@
+"""Active body-freedom-flutter (BFF) suppression of a free-flying wing: full-order free-flying
+linear model -> balanced ROM of its elevator channel -> LQR / MPC with a Kalman filter on the
+measured outputs -> closed loop on the linear full-order model (eigenvalues) and on the
+nonlinear free-flying plant.
+
+The chain is the gust-load-alleviation one (:mod:`aeroctrl.workflows.gla`) with two changes a
+free-flying aircraft needs: the plant's rigid-body states have no counterpart in
+:class:`~aeroctrl.coupling.coordinates.LinearStateMap`, so the controllers see the plant through
+a :class:`~aeroctrl.control.estimation.KalmanFilter` of the ROM from measured outputs (pitch
+rate and root bending strain), not through full-state feedback;
+and the design model keeps one input, the symmetric elevator, with the other surfaces held at
+their reference.
+
+Conventions: command form (the command chosen at sample ``k`` acts at ``k + 1``,
+:meth:`aeroctrl.lti.DiscreteLTI.command_form`), SI outputs as deviations from the reference,
+flap angles in rad.
+"""
+
+from __future__ import annotations
+
+import time
+from collections.abc import Sequence
+from dataclasses import dataclass
+from typing import Any
+
+import numpy as np
+import scipy.linalg as sla
+
+from ..case.load import Case
+from ..coupling.linear.build import LinearSettings
+from ..lti import DiscreteLTI
+from .models import FullOrder, full_order_model
+
+MEASURED = ("pitch_rate", "root_bending_strain")
+"""Measured outputs of the controllers (rad/s, strain).  Neither sees the aircraft's neutral
+rigid-body modes (forward speed, flight-path angle, heading, sideslip, bank: eigenvalues at
+``z = 1`` without gravity and trim), which the heave velocity and the pitch attitude would:
+with these two outputs the neutral modes are unobservable, :func:`drop_hidden` removes them
+exactly, and the controllers leave them marginal (not regulated)."""
+ELEVATOR = "outer"
+"""The control input: the symmetric outer trailing-edge surfaces of the swept flying wing."""
+
+
+def bff_settings() -> LinearSettings:
+    """Linear settings of the design model: 4 modes, no gust input, the flap rate differenced
+    as the nonlinear plant's (so that the model and the plant share the flap's timing)."""
+    return LinearSettings(n_modes=4, gust=False, flap_rate="difference")
+
+
+def full_model(case: Case, *, cache: bool = True) -> FullOrder:
+    """The full-order free-flying physical model of the case at its speed (cached,
+    :func:`aeroctrl.workflows.models.full_order_model`).
+
+    Parameters
+    ----------
+    case
+        A free-flying case (``beam.boundary = "free_flying"``) with a symmetric surface named
+        :data:`ELEVATOR`.
+    cache
+        Load from / save to the model cache.
+    """
+    return full_order_model(case, bff_settings(), cache=cache)
+
+
+def design_model(full: FullOrder, outputs: Sequence[str] = MEASURED,
+                 elevator: str = ELEVATOR) -> DiscreteLTI:
+    """The elevator -> measured outputs channel of the full model, explicit and dense, in
+    command form (the full model's time unit; ``time_step_seconds`` is the sample time).
+
+    Parameters
+    ----------
+    full
+        :func:`full_model`.
+    outputs
+        Output names kept (default :data:`MEASURED`).
+    elevator
+        Name of the input kept.
+
+    Returns
+    -------
+    DiscreteLTI
+        ``(n, n)`` explicit model, one input, ``len(outputs)`` outputs.
+    """
+    m = full.model
+    if elevator not in m.input_names:
+        raise ValueError(f"elevator = {elevator!r}: allowed values are "
+                         + ", ".join(repr(n) for n in m.input_names))
+    bad = [o for o in outputs if o not in m.output_names]
+    if bad:
+        raise ValueError(f"outputs = {bad[0]!r}: allowed values are "
+                         + ", ".join(repr(n) for n in m.output_names))
+    iu = m.input_names.index(elevator)
+    io = [m.output_names.index(o) for o in outputs]
+    b = m.B.toarray() if hasattr(m.B, "toarray") else np.asarray(m.B)
+    c = m.C.toarray() if hasattr(m.C, "toarray") else np.asarray(m.C)
+    d = m.D.toarray() if hasattr(m.D, "toarray") else np.asarray(m.D)
+    sub = DiscreteLTI(A=m.A, B=b[:, [iu]], C=c[io], D=d[io][:, [iu]], dt=m.dt, E=m.E,
+                      inputs_at_next_step=m.inputs_at_next_step, scaling=m.scaling,
+                      input_names=(elevator,), output_names=tuple(outputs))
+    return sub.command_form().explicit()
+
+
+@dataclass
+class Hidden:
+    """The part of a model's unit-circle and unstable spectrum that :func:`drop_hidden`
+    removed, and the kept model.
+
+    Attributes
+    ----------
+    model
+        The kept model: explicit, ``n - k`` states ``x_k = Q_2^T x``.
+    Q2
+        ``(n, n - k)`` orthonormal restriction of the full state to the kept one.
+    removed
+        ``(k,)`` the removed eigenvalues ``z`` (of the ordered Schur form).
+    residue
+        The residue measures of the removed eigenvalues (:func:`drop_hidden`; of the
+        eigendecomposition, which near the unit circle may count a few more or fewer than the
+        Schur form selects by ``|z| >= 1 - margin``).
+    """
+
+    model: DiscreteLTI
+    Q2: np.ndarray
+    removed: np.ndarray
+    residue: np.ndarray
+
+
+def drop_hidden(model: DiscreteLTI, margin: float = 1e-8, tol: float = 1e-8) -> Hidden:
+    """Remove the unit-circle and unstable eigenvalues (``|z| >= 1 - margin``) that the inputs
+    do not reach or the outputs do not see, keeping the transfer function.
+
+    Each eigenvalue's residue measure is ``rho = c o`` with ``c = |w^H B| / ||B||`` (left
+    eigenvector ``w`` scaled so that ``w^H v = 1`` for the unit right eigenvector ``v``) and ``o
+    = max_j |C_j v| / ||C_j||``; those with ``rho < tol`` are removed: an ordered real Schur form
+    puts them first, a Sylvester equation decouples them from the rest, and the kept model is
+    the rest, ``(T_22, Q_2^T B, C (Q_1 X + Q_2), D)``.  Without this the balanced reduction
+    (:func:`aeroctrl.rom.reduce`) keeps every such pole exactly -- for the free-flying wing
+    about 100 undamped beam modes near Nyquist on the unit circle, the neutral rigid-body
+    modes and an antisymmetric flutter root that a symmetric elevator does not reach -- and an
+    LQR cannot be designed on uncontrollable unstable states.
+
+    Parameters
+    ----------
+    model
+        Explicit model (e.g. :func:`design_model`).
+    margin
+        Poles with ``|z| >= 1 - margin`` are candidates (the ROM's definition of unstable).
+    tol
+        Residue below which a candidate is removed.
+
+    Returns
+    -------
+    Hidden
+    """
+    from dataclasses import replace
+
+    a, b, c = (np.asarray(model.A, float), np.asarray(model.B, float),
+               np.asarray(model.C, float))
+    z, wl, vr = sla.eig(a, left=True, right=True)
+    cand = np.nonzero(np.abs(z) >= 1.0 - margin)[0]
+    v = vr[:, cand] / np.linalg.norm(vr[:, cand], axis=0)
+    w = wl[:, cand]
+    w = w / np.einsum("ij,ij->j", w.conj(), v).conj()
+    ctr = np.linalg.norm(w.conj().T @ b, axis=1) / max(float(np.linalg.norm(b)), 1e-300)
+    rows = np.maximum(np.linalg.norm(c, axis=1), 1e-300)
+    obs = np.abs(c @ v / rows[:, None]).max(axis=0)
+    rho = ctr * obs
+    gone = rho < tol
+    keep_z = z[cand[~gone]]
+    if not np.any(gone):
+        return Hidden(model, np.eye(a.shape[0]), z[:0], rho[:0])
+
+    def first(re: float, im: float = 0.0) -> bool:
+        lam = complex(re, im)
+        near = keep_z.size and np.min(np.abs(keep_z - lam)) < 1e-6 * max(1.0, abs(lam))
+        return bool(abs(lam) >= 1.0 - margin and not near)
+
+    t, q, k = sla.schur(a, output="real", sort=first)
+    t11, t12, t22 = t[:k, :k], t[:k, k:], t[k:, k:]
+    x = sla.solve_sylvester(t11, -t22, -t12)
+    q1, q2 = q[:, :k], q[:, k:]
+    kept = replace(model, A=t22, B=q2.T @ b, C=c @ (q1 @ x + q2), D=np.asarray(model.D, float),
+                   E=None)
+    return Hidden(kept, q2, sla.eigvals(t11), rho[gone])
+
+
+def continuous_roots(a: np.ndarray, dt: float) -> np.ndarray:
+    """Continuous-time equivalents ``s = log(z) / dt`` (1/s) of the eigenvalues of ``a``
+    (zero eigenvalues, the model's algebraic states, dropped).
+
+    Parameters
+    ----------
+    a
+        ``(n, n)`` discrete-time state matrix.
+    dt
+        Sample time (s).
+    """
+    z = sla.eigvals(a)
+    z = z[np.abs(z) > 1e-12]
+    return np.log(z.astype(complex)) / dt
+
+
+def bff_root(s: np.ndarray, band_hz: tuple[float, float] = (3.0, 12.0)) -> complex:
+    """The least damped root of the upper half plane in ``band_hz`` (the BFF root of the swept
+    flying wing: first symmetric bending coupled with the short period, 5-7 Hz at 4 x 8
+    panels).
+
+    Parameters
+    ----------
+    s
+        Continuous-time roots (1/s).
+    band_hz
+        Frequency band (Hz).
+    """
+    f = s.imag / (2 * np.pi)
+    sel = np.nonzero((f > band_hz[0]) & (f < band_hz[1]))[0]
+    if sel.size == 0:
+        raise ValueError(f"band_hz = {band_hz}: no root in the band")
+    return complex(s[sel[np.argmax(s[sel].real)]])
+
+
+@dataclass
+class Compensator:
+    """An observer-based controller of the ROM: gain ``K`` (``u = -K x_hat``) and the
+    current-estimate Kalman gain ``L`` (:class:`~aeroctrl.control.estimation.KalmanFilter`).
+
+    Attributes
+    ----------
+    rom
+        The ROM (explicit, command form).
+    K
+        ``(1, r)`` state-feedback gain.
+    L
+        ``(r, p)`` Kalman gain.
+    """
+
+    rom: DiscreteLTI
+    K: np.ndarray
+    L: np.ndarray
+
+
+def closed_loop_matrix(plant: DiscreteLTI, comp: Compensator) -> np.ndarray:
+    """State matrix of the unsaturated loop of ``plant`` (explicit, command form, no
+    feedthrough) with the compensator: states ``[x[k]; x_hat[k-1]]``, ``x_hat[k] = M x_hat[k-1]
+    + L C x[k]`` with ``M = (I - L C_r)(A_r - B_r K)`` and ``u[k] = -K x_hat[k]``.
+
+    Parameters
+    ----------
+    plant
+        Explicit model with the ROM's inputs and outputs (e.g. :func:`design_model`).
+    comp
+        The compensator.
+
+    Returns
+    -------
+    np.ndarray
+        ``(n + r, n + r)``.
+    """
+    a, b, c = (np.asarray(plant.A), np.asarray(plant.B), np.asarray(plant.C))
+    if np.abs(np.asarray(plant.D)).max(initial=0.0) > 0.0:
+        raise ValueError("closed_loop_matrix: the plant model has feedthrough; pass its "
+                         "command form")
+    ar, br, cr = (np.asarray(comp.rom.A), np.asarray(comp.rom.B), np.asarray(comp.rom.C))
+    k, lg = comp.K, comp.L
+    m = (np.eye(ar.shape[0]) - lg @ cr) @ (ar - br @ k)
+    return np.block([[a - b @ k @ lg @ c, -b @ k @ m], [lg @ c, m]])
+
+
+@dataclass
+class FlightRun:
+    """One run of the nonlinear free-flying plant.
+
+    Attributes
+    ----------
+    label
+        Name of the run.
+    t
+        ``(N + 1,)`` sample times (s).
+    y
+        ``(N + 1, p)`` plant outputs (deviations from the reference) in ``names`` order.
+    names
+        Output names.
+    flap
+        ``(N + 1,)`` the elevator deflection at each sample (rad).
+    solve_s
+        ``(N,)`` seconds per controller step (empty for an open loop).
+    """
+
+    label: str
+    t: np.ndarray
+    y: np.ndarray
+    names: tuple[str, ...]
+    flap: np.ndarray
+    solve_s: np.ndarray
+
+    def output(self, name: str) -> np.ndarray:
+        """``(N + 1,)`` history of one output."""
+        return self.y[:, self.names.index(name)]
+
+
+def plant_outputs() -> tuple[str, ...]:
+    """Outputs of the plant runs: :data:`MEASURED`, then the body velocities, the attitude
+    and the tip deflection (for the neutral modes and the figure)."""
+    return MEASURED + ("body_velocity_x", "body_velocity_z", "attitude_y", "attitude_x",
+                       "attitude_z", "tip_displacement_z")
+
+
+def fly(case: Case, steps: int, controller: Any = None, pulse: tuple[float, int] = (0.0, 0),
+        label: str = "open loop", newmark_damping: float = 0.0) -> FlightRun:
+    """Fly the nonlinear free-flying plant from its reference: an elevator pulse of
+    ``pulse = (amplitude rad, samples)`` and then, from the end of the pulse, the controller's
+    commands (zero without one).
+
+    Parameters
+    ----------
+    case
+        The case (the same as the controller's design model).
+    steps
+        Number of samples.
+    controller
+        A :class:`~aeroctrl.control.law.ControlLaw` with a :data:`MEASURED` estimator (its
+        ``step`` takes the measured outputs), or ``None``.
+    pulse
+        Elevator pulse: amplitude (rad) and length (samples).
+    label
+        Name of the run.
+    newmark_damping
+        The beam's Newmark damping (0: the plant's default).
+
+    Returns
+    -------
+    FlightRun
+    """
+    from ..coupling import NonlinearPlant, PlantSettings
+
+    names = plant_outputs()
+    plant = NonlinearPlant.from_case(case, PlantSettings(outputs=names,
+                                                         newmark_damping=newmark_damping))
+    surfaces = [cs.name for s in case.surfaces for cs in s.control_surfaces]
+    ie = surfaces.index(ELEVATOR)
+    nu = len(surfaces)
+    y = np.zeros((steps + 1, len(names)))
+    flap = np.zeros(steps + 1)
+    y[0] = plant.output()
+    iy = [names.index(o) for o in MEASURED]
+    amp, n_pulse = float(pulse[0]), int(pulse[1])
+    solve = []
+    if controller is not None:
+        controller.reset()
+    for k in range(steps):
+        u = np.zeros(nu)
+        if k < n_pulse:
+            u[ie] = amp
+        elif controller is not None:
+            t0 = time.perf_counter()
+            u[ie] = float(controller.step(y[k, iy])[0])
+            solve.append(time.perf_counter() - t0)
+        y[k + 1] = plant.step(u)
+        flap[k + 1] = float(plant.state.flaps[ie] - plant.reference.flaps[ie])
+    return FlightRun(label, np.arange(steps + 1) * plant.dt, y, names, flap, np.array(solve))
+
+
+def growth_rate(t: np.ndarray, x: np.ndarray, t_start: float) -> float:
+    """Exponential growth rate (1/s) of an oscillation: least-squares slope of ``log`` of its
+    local peaks of ``|x|`` after ``t_start`` (at least three peaks).
+
+    Parameters
+    ----------
+    t, x
+        ``(N,)`` times (s) and signal.
+    t_start
+        Ignore peaks before this time (s): the transient of the disturbance.
+    """
+    a = np.abs(x)
+    pk = np.nonzero((a[1:-1] > a[:-2]) & (a[1:-1] >= a[2:]) & (t[1:-1] >= t_start))[0] + 1
+    if pk.size < 3:
+        raise ValueError(f"growth_rate: {pk.size} peaks after t = {t_start} s; need 3")
+    return float(np.polyfit(t[pk], np.log(a[pk]), 1)[0])
+
+
+Q_SCALE = 0.1
+"""Pitch-rate scale of the weights and the balancing (rad/s)."""
+STRAIN_SCALE = 1e-4
+"""Root-bending-strain scale of the weights and the balancing."""
+
+
+@dataclass
+class Design:
+    """The ROM and the two controllers of :meth:`of`.
+
+    Attributes
+    ----------
+    rom
+        Balanced residualised ROM (explicit, command form).
+    hsv
+        Hankel singular values of the output-scaled stable part.
+    rom_unstable
+        Number of unstable poles the ROM keeps exactly.
+    lqr, mpc
+        :class:`~aeroctrl.control.lqr.LQR` and :class:`~aeroctrl.control.mpc.MPC` (``fast``
+        backend), each with its own :class:`~aeroctrl.control.estimation.KalmanFilter`;
+        ``step`` takes the measured outputs.
+    compensator
+        The LQR's gain with the Kalman gain (:func:`closed_loop_matrix`; the unconstrained MPC
+        with the DARE terminal weight has the same gain).
+    weights
+        JSON-ready weights and noise covariances.
+    """
+
+    rom: DiscreteLTI
+    hsv: np.ndarray
+    rom_unstable: int
+    lqr: Any
+    mpc: Any
+    compensator: Compensator
+    weights: dict[str, Any]
+
+    @classmethod
+    def of(cls, model: DiscreteLTI, order: int, flap_max: float, horizon: int = 20,
+           r_weight: float = 1.0) -> Design:
+        """Reduce ``model`` (:func:`drop_hidden`'s) and design on the ROM.
+
+        Weights: ``Qy = diag(1/Q_SCALE^2, 1/STRAIN_SCALE^2)`` on the two outputs, ``Q = 1e-6
+        I`` on the ROM states, ``R = r_weight / flap_max^2``.  Kalman filter: process noise
+        ``flap_max^2 B B^T + 1e-6 I`` (the elevator's authority), measurement noise the output
+        scales squared.
+
+        Parameters
+        ----------
+        model
+            Explicit command-form model with the elevator input and :data:`MEASURED` outputs.
+        order
+            ROM order (unstable poles included).
+        flap_max
+            Elevator limit (rad), both laws.
+        horizon
+            MPC horizon (steps).
+        r_weight
+            Input-weight factor.
+        """
+        from ..control import LQR, MPC
+        from ..control.estimation import KalmanFilter
+        from ..rom import reduce
+
+        rom, _, hsv = reduce(model, order, "residualise", algorithm="dense",
+                             output_scale=[Q_SCALE, STRAIN_SCALE])
+        z = sla.eigvals(np.asarray(rom.A))
+        b = np.asarray(rom.B)
+        qn = flap_max ** 2 * (b @ b.T) + 1e-6 * np.eye(rom.n_states)
+        rn = np.diag([Q_SCALE ** 2, STRAIN_SCALE ** 2])
+        qy = np.diag([1.0 / Q_SCALE ** 2, 1.0 / STRAIN_SCALE ** 2])
+        r = r_weight / flap_max ** 2
+        lqr = LQR(rom, Q=1e-6, Qy=qy, R=r, u_max=flap_max,
+                  estimator=KalmanFilter(rom, qn, rn))
+        mpc = MPC(rom, Q=1e-6, Qy=qy, R=r, H=horizon, u_max=flap_max, backend="fast",
+                  estimator=KalmanFilter(rom, qn, rn))
+        comp = Compensator(rom, lqr.K, lqr.estimator.gain)
+        weights = {"Qy_diag": np.diag(qy).tolist(), "Q": 1e-6, "R": r,
+                   "flap_max_rad": flap_max, "kalman_process": "flap_max^2 B B^T + 1e-6 I",
+                   "kalman_measurement_diag": np.diag(rn).tolist(), "mpc_horizon": horizon}
+        return cls(rom, np.asarray(hsv), int(np.sum(np.abs(z) >= 1.0 - 1e-8)), lqr, mpc, comp,
+                   weights)

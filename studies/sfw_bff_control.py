@@ -1,0 +1,174 @@
+"""Active body-freedom-flutter suppression of the free-flying swept flying wing (thesis 5.4.2)
+above its open-loop BFF speed: LQR and MPC designed on a balanced ROM of the free-flying linear
+model, flown on the nonlinear free-flying plant.
+
+Case: ``models/swept_flying_wing.toml`` at 4 x 8 panels per side, 6-chord wake, 42 m/s
+(open-loop BFF 37.6-37.7 m/s at 4 x 8 with an 8-chord wake, ``studies/sfw_bff_linear.py``; not
+converged in the lattice: 45.7 m/s at 6 x 12), untrimmed, undeformed reference without gravity
+(the default of the free-flying linear model and plant), no Newmark damping.  Chain
+(:mod:`aeroctrl.workflows.free_flight`): the full-order model's elevator (outer symmetric
+surfaces) -> [pitch rate, root bending strain] channel in command form; its unit-circle and
+unstable eigenvalues that the elevator does not reach or the two outputs do not see removed
+exactly (``drop_hidden``); balanced residualisation with the BFF pair kept exactly
+(:func:`aeroctrl.rom.reduce`); an LQR and an MPC (``fast`` backend, |delta| <= 10 deg) on the
+ROM, both through a steady-state Kalman filter of the ROM on the two measured outputs.
+
+Writes ``studies/results/sfw_bff_control.json`` and ``sfw_bff_control.png``.  Run:
+``python studies/sfw_bff_control.py [--velocity 42] [--order 60] [--steps 146]`` (a few minutes
+under load; the full-order model is cached in ``models/generated``).
+"""
+
+from __future__ import annotations
+
+import argparse
+import time
+import tomllib
+import warnings
+from pathlib import Path
+
+import numpy as np
+import scipy.linalg as sla
+
+from aeroctrl import load_case
+from aeroctrl.io import SOURCE_ROOT, write_json_atomic
+from aeroctrl.plotting import save_figure
+from aeroctrl.workflows import free_flight as ff
+
+OUT = Path(__file__).resolve().parent / "results"
+CASE = SOURCE_ROOT / "models" / "swept_flying_wing.toml"
+PANELS = (4, 8)
+WAKE = 6.0  # chords
+FLAP_MAX = np.radians(10.0)  # rad
+PULSE = (np.radians(0.5), 5)  # elevator pulse: rad, samples
+
+
+def case_at(v: float, panels: tuple[int, int] = PANELS, wake: float = WAKE):
+    raw = tomllib.loads(CASE.read_text())
+    raw["aero"].update({"chordwise_panels": panels[0], "spanwise_panels": panels[1],
+                        "wake_chords": wake})
+    raw["flight"]["velocity"] = float(v)
+    return load_case(raw)
+
+
+def stats(x: np.ndarray) -> dict[str, float]:
+    x = np.asarray(x) * 1e3
+    return {"min_ms": float(x.min()), "median_ms": float(np.median(x)),
+            "p99_ms": float(np.percentile(x, 99)), "max_ms": float(x.max()), "n": int(x.size)}
+
+
+def root_summary(z: np.ndarray, dt: float, band=(3.0, 12.0)) -> dict:
+    s = np.log(z[np.abs(z) > 1e-12].astype(complex)) / dt
+    f = s.imag / (2 * np.pi)
+    low = np.abs(f) < 60.0  # below the undamped beam modes near Nyquist (73 Hz)
+    b = ff.bff_root(s, band)
+    return {"spectral_radius": float(np.abs(z).max()),
+            "spectral_radius_below_60hz": float(np.exp(s[low].real.max() * dt)),
+            "max_real_below_60hz": float(s[low].real.max()),
+            "least_damped_3_12hz": [float(b.real), float(b.imag / (2 * np.pi)),
+                                    float(-b.real / abs(b))]}
+
+
+def main() -> None:
+    ap = argparse.ArgumentParser(description=__doc__.split("\n")[0])
+    ap.add_argument("--velocity", type=float, default=42.0)
+    ap.add_argument("--order", type=int, default=60)
+    ap.add_argument("--steps", type=int, default=146)
+    ap.add_argument("--horizon", type=int, default=20)
+    a = ap.parse_args()
+    t0 = time.perf_counter()
+    case = case_at(a.velocity)
+    full = ff.full_model(case)
+    dm = ff.design_model(full)
+    dt = dm.time_step_seconds
+    s_open = ff.continuous_roots(np.asarray(dm.A), dt)
+    bff = ff.bff_root(s_open)
+    hid = ff.drop_hidden(dm)
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore")  # "unstable poles kept exactly": reported below
+        design = ff.Design.of(hid.model, a.order, FLAP_MAX, horizon=a.horizon)
+    z_rem = hid.removed
+    s_rem = np.log(z_rem.astype(complex)) / dt
+    z_cl = sla.eigvals(ff.closed_loop_matrix(dm, design.compensator))
+    z_cl_kept = sla.eigvals(ff.closed_loop_matrix(hid.model, design.compensator))
+    lin = {"full_order": root_summary(z_cl, dt), "without_removed": root_summary(z_cl_kept, dt)}
+    # the unconstrained MPC with the DARE terminal weight is the LQR: the same loop
+    runs = {"open loop": ff.fly(case, a.steps, None, PULSE, "open loop")}
+    runs["LQR"] = ff.fly(case, a.steps, design.lqr, PULSE, "LQR")
+    runs["MPC"] = ff.fly(case, a.steps, design.mpc, PULSE, "MPC")
+    t_fit = 0.4
+    growth = ff.growth_rate(runs["open loop"].t, runs["open loop"].output("pitch_rate"), t_fit)
+    res = {
+        "case": CASE.name, "panels": list(PANELS), "wake_chords": WAKE,
+        "velocity": a.velocity, "dt_s": dt, "reference": "untrimmed, undeformed, no gravity",
+        "newmark_damping": 0.0,
+        "open_loop_bff_speed_4x8_8chord_wake": 37.58,
+        "full_order_states": int(dm.n_states),
+        "open_loop_bff_root": [bff.real, bff.imag / (2 * np.pi), -bff.real / abs(bff)],
+        "removed_hidden": {"count": int(z_rem.size),
+                           "max_real_1_per_s": float(s_rem.real.max()),
+                           "unstable_above_1e-3": [[float(x.real), float(x.imag / (2 * np.pi))]
+                                                   for x in s_rem if x.real > 1e-3
+                                                   and x.imag >= 0]},
+        "kept_states": int(hid.model.n_states), "rom_order": a.order,
+        "rom_unstable_kept": design.rom_unstable,
+        "hsv_leading": design.hsv[:a.order + 5].tolist(),
+        "weights": design.weights,
+        "closed_loop_linear": lin,
+        "nonlinear": {},
+        "open_loop_growth_nonlinear": growth,
+        "open_loop_growth_linear": bff.real,
+        "growth_ratio": growth / bff.real,
+        "growth_fit_from_s": t_fit,
+    }
+    for k, r in runs.items():
+        q = np.abs(r.output("pitch_rate"))
+        e = np.abs(r.output("root_bending_strain"))
+        n = len(q) // 4
+        res["nonlinear"][k] = {
+            "peak_pitch_rate": float(q.max()), "last_quarter_peak_pitch_rate": float(q[-n:].max()),
+            "peak_bending_strain": float(e.max()),
+            "last_quarter_peak_bending_strain": float(e[-n:].max()),
+            "peak_flap_deg": float(np.degrees(np.abs(r.flap).max())),
+            "peak_flap_after_pulse_deg": float(np.degrees(np.abs(r.flap[PULSE[1] + 1:]).max())),
+            "final_forward_velocity": float(r.output("body_velocity_x")[-1]),
+            "final_heave_velocity": float(r.output("body_velocity_z")[-1]),
+            "final_pitch_attitude": float(r.output("attitude_y")[-1]),
+            "controller_step": stats(r.solve_s) if r.solve_s.size else None}
+        if k != "open loop":
+            res["nonlinear"][k]["decay_rate"] = ff.growth_rate(r.t, r.output("pitch_rate"), 0.1)
+    res["time_s"] = time.perf_counter() - t0
+    OUT.mkdir(exist_ok=True)
+    write_json_atomic(OUT / "sfw_bff_control.json", res)
+    plot(runs, s_open, z_cl, dt)
+    print({k: res[k] for k in ("open_loop_bff_root", "growth_ratio", "rom_order")})
+    print(res["closed_loop_linear"])
+    print({k: {j: v[j] for j in ("peak_flap_deg", "last_quarter_peak_pitch_rate")}
+           for k, v in res["nonlinear"].items()})
+
+
+def plot(runs, s_open, z, dt) -> None:
+    import matplotlib.pyplot as plt
+
+    fig, ax = plt.subplots(2, 2, figsize=(11, 7))
+    for r in runs.values():
+        ax[0, 0].plot(r.t, r.output("pitch_rate"), label=r.label)
+        ax[0, 1].plot(r.t, r.output("root_bending_strain") * 1e6, label=r.label)
+        ax[1, 0].plot(r.t, np.degrees(r.flap), label=r.label)
+    ax[0, 0].set(xlabel="t (s)", ylabel="pitch rate (rad/s)")
+    ax[0, 1].set(xlabel="t (s)", ylabel="root bending strain (1e-6)")
+    ax[1, 0].set(xlabel="t (s)", ylabel="elevator (deg)")
+    s = np.log(z[np.abs(z) > 1e-12].astype(complex)) / dt
+    for x, mk, lab in ((s_open, "x", "open loop"), (s, "o", "LQR / MPC (unconstrained)")):
+        sel = (x.imag >= 0) & (x.imag < 2 * np.pi * 60) & (x.real > -60)
+        ax[1, 1].plot(x[sel].real, x[sel].imag / (2 * np.pi), mk, mfc="none", label=lab)
+    ax[1, 1].axvline(0, color="k", lw=0.5)
+    ax[1, 1].set(xlabel="Re s (1/s)", ylabel="frequency (Hz)")
+    for a_ in ax.flat:
+        a_.legend(fontsize=8)
+    fig.suptitle("Swept flying wing, 4 x 8 panels, 42 m/s: BFF suppression (nonlinear plant)")
+    fig.tight_layout()
+    save_figure(fig, OUT / "sfw_bff_control.png")
+
+
+if __name__ == "__main__":
+    main()

@@ -1,0 +1,120 @@
+"""Body-freedom-flutter suppression of the free-flying swept flying wing
+(:mod:`aeroctrl.workflows.free_flight`): LQR on a balanced ROM of the elevator channel, checked
+on the full-order free-flying linear model (closed-loop eigenvalues) and on the nonlinear
+free-flying plant (a perturbation that grows open loop decays closed loop).
+
+Case: ``models/swept_flying_wing.toml`` at 4 x 8 panels per side, 6-chord wake, 42 m/s, above
+the 4 x 8 open-loop BFF speed (37.6 m/s, ``studies/sfw_bff_linear.py``), untrimmed and
+undeformed without gravity, no Newmark damping.  The full-order model is cached in
+``models/generated`` (about 3 minutes to build when the cache is cold, seconds after).
+"""
+
+from __future__ import annotations
+
+import tomllib
+import warnings
+
+import numpy as np
+import pytest
+import scipy.linalg as sla
+
+from aeroctrl import load_case
+from aeroctrl.io import SOURCE_ROOT
+from aeroctrl.workflows import free_flight as ff
+
+V = 42.0  # m/s
+ORDER = 60
+FLAP_MAX = np.radians(10.0)
+
+
+@pytest.fixture(scope="module")
+def case():
+    raw = tomllib.loads((SOURCE_ROOT / "models" / "swept_flying_wing.toml").read_text())
+    raw["aero"].update({"chordwise_panels": 4, "spanwise_panels": 8, "wake_chords": 6.0})
+    raw["flight"]["velocity"] = V
+    return load_case(raw)
+
+
+@pytest.fixture(scope="module")
+def chain(case):
+    dm = ff.design_model(ff.full_model(case))
+    hid = ff.drop_hidden(dm)
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore")  # the ROM's "unstable poles kept exactly" notice
+        design = ff.Design.of(hid.model, ORDER, FLAP_MAX)
+    return dm, hid, design
+
+
+def _s(z, dt):
+    z = z[np.abs(z) > 1e-12]
+    return np.log(z.astype(complex)) / dt
+
+
+def test_open_loop_is_unstable_and_lqr_on_the_rom_stabilises_the_full_model(chain):
+    """At 42 m/s the full-order model's BFF root (5.87 Hz) is unstable (Re s = 2.53 1/s,
+    bound > 1).  The ROM keeps it exactly (2 unstable poles of ``ORDER``).  The LQR + Kalman
+    filter designed on the ROM, closed on the full-order model without the removed hidden
+    modes: every root below 60 Hz has Re s < -0.1 1/s (margin against the unit circle:
+    ``|z| < exp(-0.1 dt) = 0.9993``; measured -0.208 1/s, the least damped root at 3-12 Hz
+    -3.03 1/s at 7.97 Hz, damping ratio 0.060), none is outside the unit circle (the undamped
+    beam modes near Nyquist stay on it to round-off, 1e-9).  On the whole full-order model the only roots
+    with Re s > 1e-3 1/s are the removed ones the elevator cannot reach -- the antisymmetric
+    28.0 Hz flutter root (Re s = 0.68 1/s) -- to 1e-6 relative: feedback through a symmetric
+    input leaves it where it is."""
+    dm, hid, design = chain
+    dt = dm.time_step_seconds
+    bff = ff.bff_root(_s(sla.eigvals(np.asarray(dm.A)), dt))
+    assert bff.real > 1.0 and 5.0 < bff.imag / (2 * np.pi) < 7.0
+    assert design.rom_unstable == 2 and design.rom.n_states == ORDER
+    z = sla.eigvals(ff.closed_loop_matrix(hid.model, design.compensator))
+    s = _s(z, dt)
+    low = np.abs(s.imag) < 2 * np.pi * 60
+    assert s[low].real.max() < -0.1, s[low][np.argmax(s[low].real)]
+    assert np.abs(z).max() < 1.0 + 1e-9
+    s_full = _s(sla.eigvals(ff.closed_loop_matrix(dm, design.compensator)), dt)
+    bad = s_full[s_full.real > 1e-3]
+    removed = _s(hid.removed, dt)
+    removed = removed[removed.real > 1e-3]
+    assert bad.size == removed.size == 2
+    for x in bad:
+        assert np.min(np.abs(removed - x)) < 1e-6 * abs(x)
+    assert 27.5 < abs(bad[0].imag) / (2 * np.pi) < 28.5
+
+
+def test_drop_hidden_keeps_the_transfer_function(chain):
+    """The model without the removed unit-circle modes has the full model's impulse response
+    (300 samples, 2 s, through the growing BFF) to 1e-8 of each output's peak (measured
+    3e-11: the Sylvester decoupling is exact up to round-off)."""
+    dm, hid, _ = chain
+    u = np.zeros((300, 1))
+    u[0] = 1.0
+    y_full, _ = dm.simulate(u)
+    y_kept, _ = hid.model.simulate(u)
+    err = np.abs(y_full - y_kept).max(axis=0) / np.abs(y_full).max(axis=0)
+    assert np.all(err < 1e-8), err
+
+
+STEPS = 146  # 1.0 s at dt = 6.85 ms: six BFF periods
+PULSE = (np.radians(0.5), 5)  # elevator pulse: rad, samples
+
+
+def test_nonlinear_plant_open_loop_grows_closed_loop_decays(case, chain):
+    """On the nonlinear free-flying plant, after a 0.5 deg elevator pulse of 5 samples: open
+    loop the pitch rate grows at the linear model's BFF rate, 2.533 1/s, within 3 % (peaks of
+    |q| after 0.4 s; measured 2.521 1/s, -0.5 %, the rest the decaying roots and the plant's
+    nonlinearity at the run's 1.35 rad/s); with the LQR (through its Kalman filter on pitch
+    rate and root bending strain) it decays (fitted rate < -2 1/s, measured -4.76), its last
+    quarter second stays below 1 % of the open loop's (measured 0.27 %) and below 10 % of its
+    own peak, and the elevator stays within its 10 deg limit (measured peak 3.95 deg)."""
+    dm, _, design = chain
+    bff = ff.bff_root(_s(sla.eigvals(np.asarray(dm.A)), dm.time_step_seconds))
+    open_ = ff.fly(case, STEPS, None, PULSE)
+    closed = ff.fly(case, STEPS, design.lqr, PULSE, "LQR")
+    q_o, q_c = np.abs(open_.output("pitch_rate")), np.abs(closed.output("pitch_rate"))
+    growth = ff.growth_rate(open_.t, q_o, 0.4)
+    assert abs(growth / bff.real - 1.0) < 0.03, (growth, bff)
+    assert ff.growth_rate(closed.t, q_c, 0.1) < -2.0
+    n = STEPS // 4
+    assert q_c[-n:].max() < 0.01 * q_o[-n:].max()
+    assert q_c[-n:].max() < 0.1 * q_c.max()
+    assert np.abs(closed.flap).max() <= FLAP_MAX + 1e-12
