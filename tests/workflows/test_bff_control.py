@@ -57,10 +57,10 @@ def test_open_loop_is_unstable_and_lqr_on_the_rom_stabilises_the_full_model(chai
     modes: every root below 60 Hz has Re s < -0.1 1/s (margin against the unit circle:
     ``|z| < exp(-0.1 dt) = 0.9993``; measured -0.208 1/s, the least damped root at 3-12 Hz
     -3.03 1/s at 7.97 Hz, damping ratio 0.060), none is outside the unit circle (the undamped
-    beam modes near Nyquist stay on it to round-off, 1e-9).  On the whole full-order model the only roots
-    with Re s > 1e-3 1/s are the removed ones the elevator cannot reach -- the antisymmetric
-    28.0 Hz flutter root (Re s = 0.68 1/s) -- to 1e-6 relative: feedback through a symmetric
-    input leaves it where it is."""
+    beam modes near Nyquist stay on it to round-off, 1e-9).  On the whole full-order model the
+    only roots with Re s > 1e-3 1/s are the removed ones the elevator cannot reach -- the
+    antisymmetric 28.0 Hz flutter root (Re s = 0.68 1/s) -- to 1e-6 relative: feedback
+    through a symmetric input leaves it where it is."""
     dm, hid, design = chain
     dt = dm.time_step_seconds
     bff = ff.bff_root(_s(sla.eigvals(np.asarray(dm.A)), dt))
