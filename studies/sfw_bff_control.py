@@ -11,7 +11,10 @@ surfaces) -> [pitch rate, root bending strain] channel in command form; its unit
 unstable eigenvalues that the elevator does not reach or the two outputs do not see removed
 exactly (``drop_hidden``); balanced residualisation with the BFF pair kept exactly
 (:func:`aeroctrl.rom.reduce`); an LQR and an MPC (``fast`` backend, |delta| <= 10 deg) on the
-ROM, both through a steady-state Kalman filter of the ROM on the two measured outputs.
+ROM, both through a steady-state Kalman filter of the ROM on the two measured outputs.  Runs
+on the nonlinear plant after a 0.5 deg, 5-sample elevator pulse: open loop, LQR and MPC with
+the 10 deg limit (not reached: they coincide); and the same design bounded at 2 deg after a
+2 deg pulse, where the saturated LQR loses the BFF and the MPC holds it.
 
 Writes ``studies/results/sfw_bff_control.json`` and ``sfw_bff_control.png``.  Run:
 ``python studies/sfw_bff_control.py [--velocity 42] [--order 60] [--steps 146]`` (a few minutes
@@ -40,6 +43,8 @@ PANELS = (4, 8)
 WAKE = 6.0  # chords
 FLAP_MAX = np.radians(10.0)  # rad
 PULSE = (np.radians(0.5), 5)  # elevator pulse: rad, samples
+TIGHT_LIMIT = np.radians(2.0)  # rad: the limited runs
+BIG_PULSE = (np.radians(2.0), 5)  # their pulse
 
 
 def case_at(v: float, panels: tuple[int, int] = PANELS, wake: float = WAKE):
@@ -95,6 +100,13 @@ def main() -> None:
     runs = {"open loop": ff.fly(case, a.steps, None, PULSE, "open loop")}
     runs["LQR"] = ff.fly(case, a.steps, design.lqr, PULSE, "LQR")
     runs["MPC"] = ff.fly(case, a.steps, design.mpc, PULSE, "MPC")
+    # the limits active: the same design with a 2 deg bound, after a 2 deg pulse
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore")
+        tight = ff.Design.of(hid.model, a.order, FLAP_MAX, horizon=a.horizon,
+                             limit=TIGHT_LIMIT)
+    runs["LQR, 2 deg limit"] = ff.fly(case, a.steps, tight.lqr, BIG_PULSE, "LQR, 2 deg limit")
+    runs["MPC, 2 deg limit"] = ff.fly(case, a.steps, tight.mpc, BIG_PULSE, "MPC, 2 deg limit")
     t_fit = 0.4
     growth = ff.growth_rate(runs["open loop"].t, runs["open loop"].output("pitch_rate"), t_fit)
     res = {
@@ -130,12 +142,20 @@ def main() -> None:
             "last_quarter_peak_bending_strain": float(e[-n:].max()),
             "peak_flap_deg": float(np.degrees(np.abs(r.flap).max())),
             "peak_flap_after_pulse_deg": float(np.degrees(np.abs(r.flap[PULSE[1] + 1:]).max())),
+            "saturated_fraction_after_pulse": float(np.mean(
+                np.abs(r.flap[PULSE[1] + 1:]) >= TIGHT_LIMIT * (1 - 1e-9)))
+            if "limit" in k else 0.0,
             "final_forward_velocity": float(r.output("body_velocity_x")[-1]),
             "final_heave_velocity": float(r.output("body_velocity_z")[-1]),
             "final_pitch_attitude": float(r.output("attitude_y")[-1]),
-            "controller_step": stats(r.solve_s) if r.solve_s.size else None}
+            "controller_step": stats(r.solve_s) if r.solve_s.size else None,
+            "failure": r.failure, "duration_s": float(r.t[-1])}
         if k != "open loop":
-            res["nonlinear"][k]["decay_rate"] = ff.growth_rate(r.t, r.output("pitch_rate"), 0.1)
+            try:
+                res["nonlinear"][k]["decay_rate"] = ff.growth_rate(r.t, r.output("pitch_rate"),
+                                                                   0.1)
+            except ValueError:
+                res["nonlinear"][k]["decay_rate"] = None
     res["time_s"] = time.perf_counter() - t0
     OUT.mkdir(exist_ok=True)
     write_json_atomic(OUT / "sfw_bff_control.json", res)
@@ -151,11 +171,12 @@ def plot(runs, s_open, z, dt) -> None:
 
     fig, ax = plt.subplots(2, 2, figsize=(11, 7))
     for r in runs.values():
-        ax[0, 0].plot(r.t, r.output("pitch_rate"), label=r.label)
-        ax[0, 1].plot(r.t, r.output("root_bending_strain") * 1e6, label=r.label)
-        ax[1, 0].plot(r.t, np.degrees(r.flap), label=r.label)
-    ax[0, 0].set(xlabel="t (s)", ylabel="pitch rate (rad/s)")
-    ax[0, 1].set(xlabel="t (s)", ylabel="root bending strain (1e-6)")
+        ls = "--" if "limit" in r.label else "-"
+        ax[0, 0].plot(r.t, r.output("pitch_rate"), ls, label=r.label)
+        ax[0, 1].plot(r.t, r.output("root_bending_strain") * 1e6, ls, label=r.label)
+        ax[1, 0].plot(r.t, np.degrees(r.flap), ls, label=r.label)
+    ax[0, 0].set(xlabel="t (s)", ylabel="pitch rate (rad/s)", ylim=(-0.6, 0.6))
+    ax[0, 1].set(xlabel="t (s)", ylabel="root bending strain (1e-6)", ylim=(-3000, 3000))
     ax[1, 0].set(xlabel="t (s)", ylabel="elevator (deg)")
     s = np.log(z[np.abs(z) > 1e-12].astype(complex)) / dt
     for x, mk, lab in ((s_open, "x", "open loop"), (s, "o", "LQR / MPC (unconstrained)")):

@@ -284,6 +284,9 @@ class FlightRun:
         ``(N + 1,)`` the elevator deflection at each sample (rad).
     solve_s
         ``(N,)`` seconds per controller step (empty for an open loop).
+    failure
+        ``None``, or the plant's error message if a step failed (the histories then end at the
+        last completed sample).
     """
 
     label: str
@@ -292,6 +295,7 @@ class FlightRun:
     names: tuple[str, ...]
     flap: np.ndarray
     solve_s: np.ndarray
+    failure: str | None = None
 
     def output(self, name: str) -> np.ndarray:
         """``(N + 1,)`` history of one output."""
@@ -330,8 +334,11 @@ def fly(case: Case, steps: int, controller: Any = None, pulse: tuple[float, int]
     Returns
     -------
     FlightRun
+        Cut at the last completed sample if a plant step fails to converge (a diverging
+        run), with the error in ``failure``.
     """
     from ..coupling import NonlinearPlant, PlantSettings
+    from ..errors import ConvergenceError
 
     names = plant_outputs()
     plant = NonlinearPlant.from_case(case, PlantSettings(outputs=names,
@@ -355,7 +362,12 @@ def fly(case: Case, steps: int, controller: Any = None, pulse: tuple[float, int]
             t0 = time.perf_counter()
             u[ie] = float(controller.step(y[k, iy])[0])
             solve.append(time.perf_counter() - t0)
-        y[k + 1] = plant.step(u)
+        try:
+            y[k + 1] = plant.step(u)
+        except ConvergenceError as exc:
+            n = k + 1
+            return FlightRun(label, np.arange(n) * plant.dt, y[:n], names, flap[:n],
+                             np.array(solve), str(exc).split(" (history")[0])
         flap[k + 1] = float(plant.state.flaps[ie] - plant.reference.flaps[ie])
     return FlightRun(label, np.arange(steps + 1) * plant.dt, y, names, flap, np.array(solve))
 
@@ -417,7 +429,7 @@ class Design:
 
     @classmethod
     def of(cls, model: DiscreteLTI, order: int, flap_max: float, horizon: int = 20,
-           r_weight: float = 1.0) -> Design:
+           r_weight: float = 1.0, limit: float | None = None) -> Design:
         """Reduce ``model`` (:func:`drop_hidden`'s) and design on the ROM.
 
         Weights: ``Qy = diag(1/Q_SCALE^2, 1/STRAIN_SCALE^2)`` on the two outputs, ``Q = 1e-6
@@ -437,6 +449,9 @@ class Design:
             MPC horizon (steps).
         r_weight
             Input-weight factor.
+        limit
+            Elevator bound of both laws (rad); default ``flap_max`` (the weights keep
+            ``flap_max``).
         """
         from ..control import LQR, MPC
         from ..control.estimation import KalmanFilter
@@ -450,13 +465,15 @@ class Design:
         rn = np.diag([Q_SCALE ** 2, STRAIN_SCALE ** 2])
         qy = np.diag([1.0 / Q_SCALE ** 2, 1.0 / STRAIN_SCALE ** 2])
         r = r_weight / flap_max ** 2
-        lqr = LQR(rom, Q=1e-6, Qy=qy, R=r, u_max=flap_max,
+        lim = flap_max if limit is None else float(limit)
+        lqr = LQR(rom, Q=1e-6, Qy=qy, R=r, u_max=lim,
                   estimator=KalmanFilter(rom, qn, rn))
-        mpc = MPC(rom, Q=1e-6, Qy=qy, R=r, H=horizon, u_max=flap_max, backend="fast",
+        mpc = MPC(rom, Q=1e-6, Qy=qy, R=r, H=horizon, u_max=lim, backend="fast",
                   estimator=KalmanFilter(rom, qn, rn))
         comp = Compensator(rom, lqr.K, lqr.estimator.gain)
         weights = {"Qy_diag": np.diag(qy).tolist(), "Q": 1e-6, "R": r,
-                   "flap_max_rad": flap_max, "kalman_process": "flap_max^2 B B^T + 1e-6 I",
+                   "flap_max_rad": flap_max, "limit_rad": lim,
+                   "kalman_process": "flap_max^2 B B^T + 1e-6 I",
                    "kalman_measurement_diag": np.diag(rn).tolist(), "mpc_horizon": horizon}
         return cls(rom, np.asarray(hsv), int(np.sum(np.abs(z) >= 1.0 - 1e-8)), lqr, mpc, comp,
                    weights)
