@@ -101,10 +101,7 @@ def main() -> None:
     runs["LQR"] = ff.fly(case, a.steps, design.lqr, PULSE, "LQR")
     runs["MPC"] = ff.fly(case, a.steps, design.mpc, PULSE, "MPC")
     # the limits active: the same design with a 2 deg bound, after a 2 deg pulse
-    with warnings.catch_warnings():
-        warnings.simplefilter("ignore")
-        tight = ff.Design.of(hid.model, a.order, FLAP_MAX, horizon=a.horizon,
-                             limit=TIGHT_LIMIT)
+    tight = design.with_limit(TIGHT_LIMIT)
     runs["LQR, 2 deg limit"] = ff.fly(case, a.steps, tight.lqr, BIG_PULSE, "LQR, 2 deg limit")
     runs["MPC, 2 deg limit"] = ff.fly(case, a.steps, tight.mpc, BIG_PULSE, "MPC, 2 deg limit")
     t_fit = 0.4

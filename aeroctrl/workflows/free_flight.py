@@ -453,12 +453,29 @@ class Design:
             Elevator bound of both laws (rad); default ``flap_max`` (the weights keep
             ``flap_max``).
         """
-        from ..control import LQR, MPC
-        from ..control.estimation import KalmanFilter
         from ..rom import reduce
 
         rom, _, hsv = reduce(model, order, "residualise", algorithm="dense",
                              output_scale=[Q_SCALE, STRAIN_SCALE])
+        return cls.on(rom, np.asarray(hsv), flap_max, horizon, r_weight, limit)
+
+    @classmethod
+    def on(cls, rom: DiscreteLTI, hsv: np.ndarray, flap_max: float, horizon: int = 20,
+           r_weight: float = 1.0, limit: float | None = None) -> Design:
+        """The two laws on a given ROM (the weights and filter of :meth:`of`).
+
+        Parameters
+        ----------
+        rom
+            The ROM (explicit, command form, elevator input, :data:`MEASURED` outputs).
+        hsv
+            Its Hankel singular values (kept for the record).
+        flap_max, horizon, r_weight, limit
+            As :meth:`of`.
+        """
+        from ..control import LQR, MPC
+        from ..control.estimation import KalmanFilter
+
         z = sla.eigvals(np.asarray(rom.A))
         b = np.asarray(rom.B)
         qn = flap_max ** 2 * (b @ b.T) + 1e-6 * np.eye(rom.n_states)
@@ -474,6 +491,21 @@ class Design:
         weights = {"Qy_diag": np.diag(qy).tolist(), "Q": 1e-6, "R": r,
                    "flap_max_rad": flap_max, "limit_rad": lim,
                    "kalman_process": "flap_max^2 B B^T + 1e-6 I",
-                   "kalman_measurement_diag": np.diag(rn).tolist(), "mpc_horizon": horizon}
+                   "kalman_measurement_diag": np.diag(rn).tolist(), "mpc_horizon": horizon,
+                   "r_weight": r_weight}
         return cls(rom, np.asarray(hsv), int(np.sum(np.abs(z) >= 1.0 - 1e-8)), lqr, mpc, comp,
                    weights)
+
+    def with_limit(self, limit: float) -> Design:
+        """The same ROM, weights and filter with the elevator bounded at ``limit`` (rad).
+
+        Parameters
+        ----------
+        limit
+            Elevator bound of both laws (rad, > 0).
+        """
+        if not limit > 0:
+            raise ValueError(f"limit = {limit!r}: must be a positive angle (rad)")
+        w = self.weights
+        return Design.on(self.rom, self.hsv, w["flap_max_rad"], w["mpc_horizon"],
+                         w["r_weight"], limit)

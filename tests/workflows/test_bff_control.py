@@ -118,3 +118,21 @@ def test_nonlinear_plant_open_loop_grows_closed_loop_decays(case, chain):
     assert q_c[-n:].max() < 0.01 * q_o[-n:].max()
     assert q_c[-n:].max() < 0.1 * q_c.max()
     assert np.abs(closed.flap).max() <= FLAP_MAX + 1e-12
+
+
+def test_mpc_holds_the_bff_where_the_saturated_lqr_loses_it(case, chain):
+    """The same design bounded at 2 deg, after a 2 deg elevator pulse: the MPC (``fast``, H =
+    20) keeps the elevator within 2 deg (to 1e-12 rad, round-off of the bound), saturates on
+    part of the run and the pitch rate decays (fitted rate < -2 1/s, measured -4.69; last
+    quarter second below 10 % of its peak, measured 4 %).  (The saturated LQR diverges here:
+    ``studies/sfw_bff_control.py``.)"""
+    _, _, design = chain
+    limit = np.radians(2.0)
+    run = ff.fly(case, STEPS, design.with_limit(limit).mpc, (limit, 5), "MPC, 2 deg")
+    assert run.failure is None
+    q = np.abs(run.output("pitch_rate"))
+    after = np.abs(run.flap[6:])
+    assert after.max() <= limit + 1e-12
+    assert np.mean(after >= limit * (1 - 1e-9)) > 0.05  # the bound is active
+    assert ff.growth_rate(run.t, q, 0.1) < -2.0
+    assert q[-(STEPS // 4):].max() < 0.1 * q.max()
