@@ -55,7 +55,8 @@ def test_open_loop_is_unstable_and_lqr_on_the_rom_stabilises_the_full_model(chai
     bound > 1).  The ROM keeps it exactly (2 unstable poles of ``ORDER``).  The LQR + Kalman
     filter designed on the ROM, closed on the full-order model without the removed hidden
     modes: every root below 60 Hz has Re s < -0.1 1/s (margin against the unit circle:
-    ``|z| < exp(-0.1 dt) = 0.9993``; measured -0.208 1/s, the least damped root at 3-12 Hz
+    ``|z| < exp(-0.1 dt) = 0.9993``; measured -0.208 1/s, a 58 Hz beam mode as damped open
+    loop; the least damped root at 3-12 Hz
     -3.03 1/s at 7.97 Hz, damping ratio 0.060), none is outside the unit circle (the undamped
     beam modes near Nyquist stay on it to round-off, 1e-9).  On the whole full-order model the
     only roots with Re s > 1e-3 1/s are the removed ones the elevator cannot reach -- the
