@@ -298,7 +298,13 @@ class FlightRun:
     failure: str | None = None
 
     def output(self, name: str) -> np.ndarray:
-        """``(N + 1,)`` history of one output."""
+        """``(N + 1,)`` history of one output.
+
+        Parameters
+        ----------
+        name
+            One of :attr:`names` (:func:`plant_outputs`).
+        """
         return self.y[:, self.names.index(name)]
 
 
