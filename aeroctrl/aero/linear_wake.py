@@ -22,8 +22,8 @@ Both derivatives are proportional to ``Gamma_w0``: they are exactly zero about a
 with zero circulation (the kernel skips segments of zero circulation), so a model about such a
 reference is unchanged by them.
 
-Not in here: the coupling of these states into the aeroelastic descriptor model (the feed
-from the structural trailing-edge displacement and the A origin's translation).
+The coupling into the aeroelastic descriptor model (the trailing-edge displacement of the beam
+and the A origin's translation against the wake) is :mod:`aeroctrl.coupling.linear.wake`.
 """
 
 from __future__ import annotations

@@ -125,42 +125,42 @@ def test_the_trimmed_aircraft_holds_level_flight(linear):
     assert np.abs(r[m.n_dof:]).max() < 1e-7 * linear.trim.weight
 
 
-@pytest.mark.xfail(strict=True, reason="the linear model about the trim differs from the "
-                   "nonlinear plant by 1.4-2.1 % of peak at every amplitude (measured, see the "
-                   "next test): a small-signal modelling gap, not reached")
+@pytest.mark.xfail(strict=True, reason="at 1e-2 rad the elastic tip displacement differs by "
+                   "1.06 % of peak (the other channels 0.30-0.76 %; all within 0.66 % at 1e-3 "
+                   "rad): the plant's nonlinearity, which grows with the input (next test)")
 def test_small_doublet_is_the_linear_model_about_the_trim(doublets):
     """Target: elevator doublets of 1e-3 and 1e-2 rad, pitch rate, load factor, pitch
     attitude, root bending strain, elastic tip displacement and heave velocity within 1 % of
-    their peaks.  Measured (q, n_z, theta, bending, tip, w): 1.51, 1.69, 1.83, 1.74, 2.05,
-    1.43 % at 1e-3 rad; 1.82, 1.64, 1.89, 1.56, 1.80, 1.59 % at 1e-2 rad.  Diagnostic runs
-    (1e-3 rad, not tests): a wing 100 times stiffer in bending and torsion keeps the gap
-    (1.86-2.27 %), at 40 m/s (alpha 3.79 deg instead of 6.68) it is 1.01-1.35 %: it grows with
-    the trim's incidence and loading, not with the flexibility -- pointing at the aerodynamic
-    linearisation about the loaded, pitched reference (e.g. the linear UVLM holding the wake
-    where the reference put it while the plant sheds it from the moving trailing edge), not
-    verified here."""
+    their peaks.  With the wake-vertex motion states of the linear model about the trim
+    (:mod:`aeroctrl.coupling.linear.wake`), measured (q, n_z, theta, bending, tip, w): 0.12,
+    0.10, 0.12, 0.16, 0.65, 0.12 % at 1e-3 rad; 0.54, 0.30, 0.40, 0.51, 1.06, 0.76 % at 1e-2
+    rad (frozen wake: 1.51, 1.69, 1.83, 1.74, 2.05, 1.43 % and 1.82, 1.64, 1.89, 1.56, 1.80,
+    1.59 %).  The 1e-2 rad run misses the bound on the tip displacement only.  Diagnostic (not
+    a test): with the unforced plant's start drift subtracted, at 1e-4 rad the rigid-body
+    channels and the bending agree to 0.09-0.12 % but the tip displacement keeps 0.69 %, a
+    small-signal remainder not localised here."""
     for amp, (y, y_lin) in doublets.items():
         peak = np.abs(y_lin).max(axis=0)
         err = np.abs(y - y_lin).max(axis=0) / peak
         assert np.all(err < 0.01), (amp, err)
 
 
-def test_the_doublet_difference_is_linear_in_the_amplitude(doublets):
-    """The plant-minus-linear difference, relative to the peaks, is the same at 1e-3 and 1e-2
-    rad (ratio 1e-2 over 1e-3 within 0.7-1.3; measured 1.21, 0.97, 1.04, 0.90, 0.88, 1.11 for
-    q, n_z, theta, bending, tip, w) and at most 2.5 % (measured 2.05 %): it is proportional to
-    the input, so it is a difference of the two small-signal models (the plant's linearisation
-    about the trim and the linear model), not the plant's nonlinearity, which would shrink
-    with the amplitude (on the untrimmed reference the two agree to 1e-4 of peak,
-    tests/coupling/test_free_flying_plant.py).  The peaks themselves scale with the input to
-    2 % (a small-signal response)."""
+def test_the_doublet_difference_grows_with_the_amplitude(doublets):
+    """With the wake-vertex states the small-signal gap is closed: at 1e-3 rad the
+    plant-minus-linear difference is below 1 % of peak on every channel (measured 0.10-0.65 %;
+    the frozen-wake model's was 1.4-2.1 % at both amplitudes, proportional to the input), and
+    what remains grows with the input: the 1e-2 rad difference is larger on every channel
+    (ratio 1e-2 over 1e-3 above 1.3; measured 4.35, 2.91, 3.38, 3.21, 1.63, 6.48 for q, n_z,
+    theta, bending, tip, w), i.e. it is the plant's nonlinearity, not a difference of
+    small-signal models.  The peaks themselves scale with the input to 2 % (a small-signal
+    response)."""
     errs, peaks = {}, {}
     for amp, (y, y_lin) in doublets.items():
         peaks[amp] = np.abs(y).max(axis=0) / amp
         errs[amp] = np.abs(y - y_lin).max(axis=0) / np.abs(y_lin).max(axis=0)
-        assert np.all(errs[amp] < 0.025), (amp, errs[amp])
+    assert np.all(errs[1e-3] < 0.01), errs[1e-3]
     ratio = errs[1e-2] / errs[1e-3]
-    assert np.all((ratio > 0.7) & (ratio < 1.3)), ratio
+    assert np.all(ratio > 1.3), ratio
     assert np.all(np.abs(peaks[1e-2] / peaks[1e-3] - 1.0) < 0.02), peaks
 
 

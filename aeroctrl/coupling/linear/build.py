@@ -55,6 +55,7 @@ import scipy.sparse as sp
 
 from ...aero.linear import LinearUVLM
 from ...aero.linear_maps import GustLag, InputMap, gust_lag
+from ...aero.linear_wake import WakeMotion
 from ...beam.linear import natural_modes
 from ...beam.model import BeamState
 from ...case.load import Case
@@ -251,7 +252,14 @@ class LinearAeroelastic:
                               self.basis, velocity, density, self.state, self.flaps, self.gust,
                               self.settings.flap_rate, newmark_damping, sparse,
                               gravity=_has_gravity(self.system.model),
-                              weight=None if self.trim is None else self.trim.weight)
+                              weight=None if self.trim is None else self.trim.weight,
+                              wake_motion=None if self.trim is None else self.wake_motion())
+
+    def wake_motion(self) -> WakeMotion:
+        """The wake-vertex motion blocks about the reference
+        (:class:`~aeroctrl.aero.linear_wake.WakeMotion`), used by :meth:`physical` about a
+        trim; zero about a reference without circulation."""
+        return WakeMotion.of(self.lm)
 
 
 def resolved_settings(case: Case, settings: LinearSettings | None = None) -> LinearSettings:

@@ -53,6 +53,7 @@ import scipy.sparse as sp
 
 from ...aero.linear import LinearUVLM
 from ...aero.linear_maps import GustLag, InputMap
+from ...aero.linear_wake import WakeMotion
 from ...beam.linear import input_matrix, linearise, modal_state_space, state_space
 from ...beam.model import BeamModel, BeamState
 from ...beam.strains import root_strain_matrix
@@ -61,6 +62,7 @@ from ...scaling import Scaling
 from ..channels import STRUCTURAL_OUTPUTS
 from .modal_aero import ModalAerodynamics, ModalBasis
 from .planar import StructuralMap, nodal_load_map
+from .wake import append_wake_states
 
 FLAP_RATES = ("difference", "input")
 RIGID_BODY_OUTPUTS = ("body_velocity_x", "body_velocity_y", "body_velocity_z", "roll_rate",
@@ -475,7 +477,8 @@ def _kinematic_inputs(lm: LinearUVLM, interface: PhysicalInterface, nd: int, ns:
     (free-flying); nondimensional outputs ``zeta / c`` and ``zeta' = zeta_dot (c / 2V) / c``.
     The air velocity ``nu`` is not a beam quantity (zero rows).  The A origin's translation is
     no state (as in eq 3.38): a uniform flow is translation invariant, and the frozen-wake term
-    it would add vanishes at a planar reference.
+    it would add vanishes at a planar reference; about a loaded reference it is carried by the
+    wake-vertex states of :mod:`aeroctrl.coupling.linear.wake` (``wake_motion``).
     """
     n3 = 3 * lm.n_vertices
     t = sp.csr_matrix(interface.displacement)[:, :nd]
@@ -509,7 +512,8 @@ def physical_model(lm: LinearUVLM, model: BeamModel, interface: PhysicalInterfac
                    flaps: Sequence[InputMap] = (), gust: GustLag | None = None,
                    flap_rate: str = "difference", newmark_damping: float = 0.0,
                    sparse: bool = True, gravity: bool = False,
-                   weight: float | None = None) -> DiscreteLTI:
+                   weight: float | None = None,
+                   wake_motion: WakeMotion | None = None) -> DiscreteLTI:
     """Route (b): the monolithic model of eqs 4.18-4.19 in physical beam coordinates.
 
     ``E_sys X[n+1] = A_sys X[n] + B_sys w[n+1]`` with ``X = [x_a; g; eta; eta_dot; history]``::
@@ -555,7 +559,13 @@ def physical_model(lm: LinearUVLM, model: BeamModel, interface: PhysicalInterfac
         ``m g`` (N) of a free-flying model: adds the output ``load_factor_z``, the change of
         the aerodynamic resultant along ``z_A`` over the weight (the perturbation of ``n_z``;
         positive up); default none.
+    wake_motion
+        Wake-vertex displacement states (:mod:`aeroctrl.coupling.linear.wake`), appended after
+        all other states; default none (frozen wake beyond the attached row).  Skipped when its
+        blocks are zero (a reference without circulation).
     """
+    if wake_motion is not None and wake_motion.is_zero:
+        wake_motion = None
     if model.free_flying and interface.rigid_rate is None:
         raise ValueError("physical_model: a free-flying beam needs the rigid-body and attitude "
                          "maps of the interface (PhysicalInterface.rigid_rate, attitude)")
@@ -626,6 +636,10 @@ def physical_model(lm: LinearUVLM, model: BeamModel, interface: PhysicalInterfac
     a = sp.block_array([[r[c] for c in keep] for r in a_rows], format="csr")
     bcols = [0] + ([1] if g is not None else [])
     b = sp.block_array([[r[c] for c in bcols] for r in b_rows], format="csr")
+    n_core = e.shape[0]
+    if wake_motion is not None:
+        e, a, b, ld_w = append_wake_states(e, a, b, wake_motion, lm, lmat, s_mat, fb, bb,
+                                           q_inf, state, model, dt_s, sc.chord, na + ng, ns)
     # outputs
     ref = BeamState.reference(model) if state is None else state
     rows = [root_strain_matrix(model, ref)[:, :nd]]
@@ -661,7 +675,9 @@ def physical_model(lm: LinearUVLM, model: BeamModel, interface: PhysicalInterfac
             row[x0:x0 + nd] += fs[:nd]
             row[x0 + ns - 3:x0 + ns] += fs[nd:]
         if nh:
-            row[x0 + ns:] = q_inf * gz @ ld_v @ v_now
+            row[x0 + ns:n_core] = q_inf * gz @ ld_v @ v_now
+        if wake_motion is not None:
+            row[n_core:] = q_inf * gz @ ld_w
         c = sp.vstack([c.tocsr(), sp.csr_matrix(row[None] / weight)], format="lil")
         names.append("load_factor_z")
     mats_out = [e, a, b, c.tocsr(), sp.csr_matrix((c.shape[0], b.shape[1]))]

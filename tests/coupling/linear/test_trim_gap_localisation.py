@@ -21,15 +21,18 @@ test_trim_flight.py).  Findings, each a test below:
   output gap: added to the linear model as a load disturbance it brings heave velocity, pitch
   rate and attitude within 0.4-0.6 % of the plant.
 
-Not done here: the linear model with these terms (wake-vertex perturbation states convected
-from the trailing edge, with the boundary-condition and force derivatives with respect to wake
-vertex positions at the reference wake circulation, and the A-origin position in the state).
+The linear model about a trim now has these terms (:mod:`aeroctrl.coupling.linear.wake`:
+wake-vertex displacement states relative to the A origin, convected from the trailing edge, with
+the boundary-condition and force derivatives at the reference wake circulation); the last test
+compares the frozen-wake model (``physical_model`` without ``wake_motion``), the frozen-wake
+model with the missing loads injected, and the model with the wake states.
 """
 
 from __future__ import annotations
 
 import numpy as np
 import pytest
+import scipy.linalg as sla
 import scipy.sparse as sp
 import scipy.sparse.linalg as spla
 
@@ -255,26 +258,30 @@ def test_the_load_gap_is_the_wake_motion_and_the_origin_translation(doublet):
 
 
 def test_the_two_terms_are_the_closed_loop_gap(linear, doublet):
-    """The full linear model about the trim (route (b), no Newmark damping) under the same
-    doublet, with the plant's missing loads added as a generalised-force disturbance (through
-    the beam's load input): without it, its heave velocity, pitch rate and attitude differ
-    from the plant by more than the 1 % target (measured 1.44, 1.53, 1.80 % of peak, the gap
-    of test_trim_flight.py); with the wake-motion force term plus, per row, the least-squares
-    fit of the remainder on the A origin's axial and heave displacement (a diagnostic fit, 2
-    coefficients per row over the run: residual 10.5 % of the remainder) they agree within
-    1 % (measured 0.38, 0.47, 0.59 %; injecting the whole miss instead gives 0.42, 0.47,
-    0.58 %, so the fit loses nothing).  The rest is presumably the same two geometric terms'
-    effect on the circulation (the boundary condition), which a force disturbance cannot
-    carry."""
+    """The frozen-wake linear model about the trim (route (b), no Newmark damping, no wake-vertex
+    states) under the same doublet, with the plant's missing loads added as a generalised-force
+    disturbance (through the beam's load input): without it, its heave velocity, pitch rate and
+    attitude differ from the plant by more than the 1 % target (measured 1.44, 1.53, 1.80 % of
+    peak, the gap of test_trim_flight.py); with the wake-motion force term plus, per row, the
+    least-squares fit of the remainder on the A origin's axial and heave displacement (a
+    diagnostic fit, 2 coefficients per row over the run: residual 10.5 % of the remainder) they
+    agree within 1 % (measured 0.38, 0.47, 0.59 %; injecting the whole miss instead gives 0.42,
+    0.47, 0.58 %, so the fit loses nothing). The rest is presumably the same two geometric
+    terms' effect on the circulation (the boundary condition), which a force disturbance cannot
+    carry. The linear model with the wake-vertex states (``lin.physical``, no disturbance)
+    agrees within 1 % too (measured 0.13, 0.12, 0.13 % over this 60-step run: the terms of the
+    injection plus their effect on the circulation)."""
     lin = linear
     m = lin.system.model
     nd = m.n_dof
-    sysd = lin.physical(newmark_damping=0.0, sparse=False)
+    frozen = coupled.physical_model(lin.lm, m, lin.physical_interface(), lin.basis,
+                                    state=lin.state, flaps=lin.flaps, gravity=True,
+                                    flap_rate=lin.settings.flap_rate, sparse=False,
+                                    weight=lin.trim.weight)
     x0 = coupled.physical_state_slices(lin.lm, m, None)["eta"].start
     bss = state_space(m, doublet["dt"], lin.state, alpha=0.0, gravity=True)
     ns = bss.n_states
     g = input_matrix(m, lin.state)
-    e_mat, a_mat, b_mat = (np.asarray(x) for x in (sysd.E, sysd.A, sysd.B))
     u = np.zeros((STEPS, 2))
     u[:10, ELEVATOR] = AMP
     u[10:20, ELEVATOR] = -AMP
@@ -286,16 +293,23 @@ def test_the_two_terms_are_the_closed_loop_gap(linear, doublet):
     assert np.linalg.norm(rem - disp @ coef) / np.linalg.norm(rem) < 0.2
     cols = [2 * nd + 2, 2 * nd + 4, 2 * nd + 7]  # w, q, theta
     errs = {}
-    for name, dist in (("none", np.zeros_like(miss)), ("terms", doublet["wake"] + disp @ coef)):
+    wake_model = lin.physical(newmark_damping=0.0, sparse=False)
+    assert wake_model.E.shape[0] > frozen.E.shape[0]  # the wake states are appended
+    for name, dist, sysd in (("none", np.zeros_like(miss), frozen),
+                             ("terms", doublet["wake"] + disp @ coef, frozen),
+                             ("model", np.zeros_like(miss), wake_model)):
+        a_mat, b_mat = np.asarray(sysd.A), np.asarray(sysd.B)
+        lu = sla.lu_factor(np.asarray(sysd.E))
         un = np.linalg.lstsq(g, dist.T, rcond=None)[0].T
-        x, prev, xs = np.zeros(e_mat.shape[0]), np.zeros(g.shape[1]), []
+        x, prev, xs = np.zeros(a_mat.shape[0]), np.zeros(g.shape[1]), []
         for k in range(STEPS):
             rhs = a_mat @ x + b_mat @ u[k]  # the command at sample k is the input w[k+1]
             rhs[x0:x0 + ns] += bss.B @ prev - bss.F @ un[k]
             prev = un[k]
-            x = np.linalg.solve(e_mat, rhs)
+            x = sla.lu_solve(lu, rhs)
             xs.append(x[x0:x0 + ns])
         xs = np.array(xs)
         errs[name] = np.abs(xs - xb)[:, cols].max(axis=0) / np.abs(xb)[:, cols].max(axis=0)
     assert np.all(errs["none"] > 0.01), errs
     assert np.all(errs["terms"] < 0.01), errs
+    assert np.all(errs["model"] < 0.01), errs
