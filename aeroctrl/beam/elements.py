@@ -221,13 +221,17 @@ def _element(e, slot, res, kel, cel, mel, ck, cc, cm, conn, pos, crv, vel, crv_r
                             mel[slot, 6 * a + i, 6 * b + j] += c3 * jf[i, 6 + j]
                             mel[slot, 6 * a + i, 6 * b + 3 + j] += c3 * jf[i, 9 + j]
             continue
+        # one call site with writable C-contiguous copies: the same specialisation of
+        # inertial_point as _lumped's (a read-only view would compile a second one)
+        # (and a single call site, not one per inertia mode: half the inlined code)
         if inertia_mode == 2:
-            pg, jp = inertial_point(r, ps, rd, psd, rdd, psdd, v, om, vd, omd, g,
-                                    mass[e, q], cg[e, q], inertia[e, q], want_jac)
+            a_rd, a_psd, a_rdd, a_psdd, a_v, a_om, a_vd, a_omd = (rd, psd, rdd, psdd, v, om,
+                                                                  vd, omd)
         else:
-            pg, jp = inertial_point(r, ps, zero3, zero3, zero3, zero3, zero3, zero3,
-                                    zero3, zero3, g, mass[e, q], cg[e, q], inertia[e, q],
-                                    want_jac)
+            a_rd, a_psd, a_rdd, a_psdd, a_v, a_om, a_vd, a_omd = (zero3, zero3, zero3, zero3,
+                                                                  zero3, zero3, zero3, zero3)
+        pg, jp = inertial_point(r, ps, a_rd, a_psd, a_rdd, a_psdd, a_v, a_om, a_vd, a_omd, g,
+                                mass[e, q], cg[e, q].copy(), inertia[e, q].copy(), want_jac)
         for a in range(npe):
             na = nm[q, a]
             for i in range(6):
@@ -356,15 +360,17 @@ def _lumped(k, slot, res, kn, cn, mn, ck, cc, cm, pos, crv, vel, crv_rate, acc, 
     """Lumped mass ``k``: residual and tangents added into row ``slot`` (12 rows/columns)."""
     n = lumped_node[k]
     zero3 = np.zeros(3)
+    # a single call site (one inlined copy of the kernel, not one per inertia mode)
     if inertia_mode == 2:
-        p, jp = inertial_point(pos[n].copy(), crv[n].copy(), vel[n].copy(), crv_rate[n].copy(),
-                               acc[n].copy(), crv_acc[n].copy(), v, om, vd, omd, g,
-                               lumped_mass[k], lumped_cg[k].copy(), lumped_inertia[k].copy(),
-                               want_jac)
+        a_rd, a_psd, a_rdd, a_psdd = (vel[n].copy(), crv_rate[n].copy(), acc[n].copy(),
+                                      crv_acc[n].copy())
+        a_v, a_om, a_vd, a_omd = v, om, vd, omd
     else:
-        p, jp = inertial_point(pos[n].copy(), crv[n].copy(), zero3, zero3, zero3, zero3, zero3,
-                               zero3, zero3, zero3, g, lumped_mass[k], lumped_cg[k].copy(),
-                               lumped_inertia[k].copy(), want_jac)
+        a_rd, a_psd, a_rdd, a_psdd = zero3, zero3, zero3, zero3
+        a_v, a_om, a_vd, a_omd = zero3, zero3, zero3, zero3
+    p, jp = inertial_point(pos[n].copy(), crv[n].copy(), a_rd, a_psd, a_rdd, a_psdd, a_v, a_om,
+                           a_vd, a_omd, g, lumped_mass[k], lumped_cg[k].copy(),
+                           lumped_inertia[k].copy(), want_jac)
     for i in range(12):
         res[slot, i] += p[i]
     if want_jac:
