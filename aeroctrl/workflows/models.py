@@ -177,7 +177,13 @@ def full_order_model(case: Case, settings: LinearSettings | None = None,
         if route == "physical":
             sl = physical_state_slices(lin.lm, lin.system.model, lin.gust)
             blocks = {k: (int(v.start), int(v.stop)) for k, v in sl.items()}
-            blocks["history"] = (blocks["eta_dot"][1], model.n_states)
+            n_wake = 0  # the wake-vertex states of a model about a trim come last
+            if lin.trim is not None:
+                wm = lin.wake_motion()
+                n_wake = 0 if wm.is_zero else wm.n_states
+            blocks["history"] = (blocks["eta_dot"][1], model.n_states - n_wake)
+            if n_wake:
+                blocks["wake_vertices"] = (model.n_states - n_wake, model.n_states)
         x_ref = float(lin.gust.x_ref) if lin.gust is not None else None
         return FullOrder(model, route, blocks, x_ref,
                          tuple(float(f) for f in lin.basis.frequencies_hz), _NO_INFO)
