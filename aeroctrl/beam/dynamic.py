@@ -362,7 +362,7 @@ def _newton_step(model: BeamModel, state: BeamState, dt: float, loads: Loads, al
             if (np.linalg.norm(trial) <= (1.0 - 1e-4 * lam) * np.linalg.norm(r)
                     or rt <= max(tolerance * r0, abs_tolerance, floor)):
                 break
-            if cut == LINE_SEARCH_CUTS or not np.isfinite(res):
+            if cut == LINE_SEARCH_CUTS:
                 hist = ", ".join(f"{h:.3e}" for h in history)
                 raise ConvergenceError(
                     f"dynamic beam step at t = {state.time + dt:.6g} s (dt = {dt:.3g} s): the "

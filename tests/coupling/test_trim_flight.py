@@ -127,7 +127,8 @@ def test_the_trimmed_aircraft_holds_level_flight(linear):
 
 @pytest.mark.xfail(strict=True, reason="at 1e-2 rad the elastic tip displacement differs by "
                    "1.06 % of peak (the other channels 0.30-0.76 %; all within 0.66 % at 1e-3 "
-                   "rad): the plant's nonlinearity, which grows with the input (next test)")
+                   "rad): the plant's nonlinearity, which grows with the input (next test), on "
+                   "top of a 0.69 % small-signal tip remainder not yet localised")
 def test_small_doublet_is_the_linear_model_about_the_trim(doublets):
     """Target: elevator doublets of 1e-3 and 1e-2 rad, pitch rate, load factor, pitch
     attitude, root bending strain, elastic tip displacement and heave velocity within 1 % of
@@ -146,14 +147,15 @@ def test_small_doublet_is_the_linear_model_about_the_trim(doublets):
 
 
 def test_the_doublet_difference_grows_with_the_amplitude(doublets):
-    """With the wake-vertex states the small-signal gap is closed: at 1e-3 rad the
+    """With the wake-vertex states the small-signal gap is within the bound (the tip keeps a
+    0.69 % remainder, see the previous test): at 1e-3 rad the
     plant-minus-linear difference is below 1 % of peak on every channel (measured 0.10-0.65 %;
     the frozen-wake model's was 1.4-2.1 % at both amplitudes, proportional to the input), and
     what remains grows with the input: the 1e-2 rad difference is larger on every channel
     (ratio 1e-2 over 1e-3 above 1.3; measured 4.35, 2.91, 3.38, 3.21, 1.63, 6.48 for q, n_z,
-    theta, bending, tip, w), i.e. it is the plant's nonlinearity, not a difference of
-    small-signal models.  The peaks themselves scale with the input to 2 % (a small-signal
-    response)."""
+    theta, bending, tip, w), i.e. beyond the tip's remainder it is the plant's nonlinearity,
+    not a difference of small-signal models.  The peaks themselves scale with the input to 2 %
+    (a small-signal response)."""
     errs, peaks = {}, {}
     for amp, (y, y_lin) in doublets.items():
         peaks[amp] = np.abs(y).max(axis=0) / amp
