@@ -13,7 +13,12 @@ the residual falls at least 4-fold per iteration); iterations stop when
 ``||r_k||_inf <= eps2 ||r_0||_inf`` (thesis section 4.2.2, eps2 = 1e-5 by default) or
 ``||r_k||_inf`` is below an absolute floor, or below the round-off level ``1e2 eps max |S|``
 of the elastic forces (the strains in ``S eps`` carry round-off ``eps``), or when it stops
-decreasing once below ``1e-7 ||r_0||`` (quadratic convergence has hit round-off).
+decreasing once below ``1e-7 ||r_0||`` (quadratic convergence has hit round-off).  That floor
+is not applied to the six rigid-body rows of a free-flying model, which carry no elastic
+forces: they must meet ``eps2 ||r_0||_inf`` or the absolute floor themselves, or stop falling
+(at least 2-fold per iteration); accepted at the elastic floor they left a rigid-body
+acceleration error ``~ floor / mass`` that integrated into a drift of ``beta`` (3e-9 relative
+in 1 s on a beam of stiffness 1e8-1e9, ``tests/beam/test_rigid_limit.py``).
 
 Free-flying models also advance the A frame: ``beta = [v; omega]`` with the velocity rule, the
 attitude quaternion by the exact rotation for the mean rate ``(omega + omega+)/2`` (eq 3.3) and
@@ -293,6 +298,7 @@ def _newton_step(model: BeamModel, state: BeamState, dt: float, loads: Loads, al
     # round-off of elastic forces: eps |S| |R'| per quadrature point, summed over a few points
     floor = 1e2 * np.finfo(float).eps * float(np.abs(model.stiffness).max(initial=0.0))
     history: list[float] = []
+    rigid_history: list[float] = []
     factors = None
     r0 = 0.0
     g = quat2rot(quat).T @ g_g
@@ -325,7 +331,15 @@ def _newton_step(model: BeamModel, state: BeamState, dt: float, loads: Loads, al
         history.append(res)
         if it == 0:
             r0 = res
-        if res <= max(tolerance * r0, abs_tolerance, floor):
+        # the rigid-body rows carry no elastic forces, so the elastic round-off floor does not
+        # apply to them: accepted at it, they leave an acceleration error ~ floor / mass that
+        # the step integrates into a drift of beta.  They meet the tolerances themselves, or
+        # stop falling (their own round-off).
+        rigid = float(np.abs(r[nd:]).max()) if ff else 0.0
+        rigid_history.append(rigid)
+        rigid_done = (rigid <= max(tolerance * r0, abs_tolerance)
+                      or (it >= 1 and rigid > 0.5 * rigid_history[-2]))
+        if res <= max(tolerance * r0, abs_tolerance, floor) and rigid_done:
             break
         # stagnation far below the first residual: Newton has reached round-off
         if it >= 2 and res > 0.5 * history[-2] and res < 1e-7 * r0:
