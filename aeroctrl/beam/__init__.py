@@ -13,7 +13,9 @@ Modules: :mod:`~aeroctrl.beam.rotations` (CRV, T, A1 and their derivatives),
 :mod:`~aeroctrl.beam.inertial_loads` (dead loads fixed in the inertial frame, load histories),
 :mod:`~aeroctrl.beam.linear` (M, C, K, modes, state-space and modal forms),
 :mod:`~aeroctrl.beam.strains` (strain and load outputs), :mod:`~aeroctrl.beam.rigid` (momenta,
-mass properties, rigid-body equations and modes of the unconstrained beam).  The ``[beam]`` case
+mass properties, rigid-body equations and modes of the unconstrained beam),
+:mod:`~aeroctrl.beam.quasi_static` (the free-flying beam started on the quasi-static
+deformation of its rigid-body motion).  The ``[beam]`` case
 table is :mod:`aeroctrl.case.beam`.
 
 The names below are imported lazily (Numba kernels and SciPy load on first use).
@@ -54,6 +56,7 @@ _EXPORTS = {
     "momenta": "rigid",
     "rigid_body_modes": "rigid",
     "simulate_rigid": "rigid",
+    "relative_equilibrium": "quasi_static",
     "nodal_strains": "strains",
     "root_loads": "strains",
     "root_strain_matrix": "strains",

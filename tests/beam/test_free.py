@@ -168,36 +168,8 @@ def test_rigid_body_rows_are_the_newton_euler_equations():
         assert np.abs(r - expected).max() < 1e-12 * np.abs(expected).max()
 
 
-def _rigid_limit_errors(stiffness: float) -> tuple[float, float, float]:
-    from aeroctrl.beam import BeamState, Loads, simulate
-    from aeroctrl.beam.rigid import mass_properties, simulate_rigid
-
-    model = _flying(stiffness)
-    dt, n = 0.01, 100
-    states = simulate(model, BeamState.reference(model).replace(beta=SPIN), dt, n,
-                      Loads.zeros(model.n_nodes), tolerance=1e-12, abs_tolerance=1e-14)
-    rigid = simulate_rigid(mass_properties(model), SPIN, dt, n)
-    beta = np.array([s.beta for s in states])
-    quat = np.array([s.quaternion for s in states])
-    origin = np.array([s.origin for s in states])
-    return (float(np.abs(beta - rigid.beta).max() / np.abs(rigid.beta).max()),
-            float(np.abs(quat - rigid.quaternion).max()),
-            float(np.abs(origin - rigid.origin).max()))
-
-
-def test_very_stiff_beam_flies_as_the_rigid_body():
-    # a tumbling beam with all section stiffnesses 1e10 against the rigid body with its mass
-    # properties, both integrated by the same Newmark and attitude rules for 100 steps (so the
-    # time-integration error cancels): what remains is the compliance.  Attitude and origin
-    # errors fall as 1/stiffness (measured 6e-12 and 2e-11 m at 1e10, 83x larger at 1e8);
-    # the velocities carry the undamped high-frequency ringing of a beam started undeformed
-    # under its centrifugal load (trapezoidal rule), amplitude ~ stiffness^-1/2 (measured 2e-7
-    # relative).  Above ~1e10 the Newton floor of the elastic round-off (1e2 eps max S) would
-    # dominate.  Bounds: 3x the measured errors; 1/stiffness convergence within a factor 2.
-    dbeta, dquat, dorigin = _rigid_limit_errors(1e10)
-    assert dquat < 2e-11 and dorigin < 6e-11 and dbeta < 7e-7, (dbeta, dquat, dorigin)
-    dquat8 = _rigid_limit_errors(1e8)[1]
-    assert dquat8 / dquat > 50.0
+# the very stiff beam against these equations in flight (the rigid-body limit) and its
+# quasi-static start: tests/beam/test_rigid_limit.py
 
 
 # ---------------------------------------------------------------------------------------------
