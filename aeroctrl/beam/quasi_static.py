@@ -19,10 +19,11 @@ without that initial-condition transient:
    :func:`aeroctrl.beam.assembly.state_tangents`.
 2. **Rates.**  Along the motion the quasi-static solution moves with ``beta``: differentiating
    ``r(x(t), beta(t)) = 0`` in time with the elastic accelerations' own rate neglected gives
-   ``[K_eta | M_beta] [eta_dot; beta_ddot] = -(C_beta beta_dot + K_att omega)``
-   (``C_beta = d r / d beta``, ``K_att`` the attitude dependence of gravity,
-   :func:`aeroctrl.beam.linear.linearise`).  Step 1 is repeated with these ``eta_dot`` (they
-   enter the gyroscopic and momentum terms) until they settle.
+   ``[K_eta | M_beta] [eta_dot; beta_ddot] = -C_beta beta_dot`` (``C_beta = d r / d beta``).
+   Step 1 is repeated with these ``eta_dot`` (they enter the gyroscopic and momentum terms)
+   until they settle.  Uniform gravity enters every row only as ``v_dot - g_A``: it changes
+   ``beta_dot`` (by ``g_A``) and ``beta_ddot``, never the deformation or its rates, so the
+   turning of ``g_A`` with the attitude needs no term here.
 
 The neglected terms are the inertia of the quasi-static accelerations, ``M eta_ddot`` with
 ``eta_ddot = O(1/stiffness)``, a load that changes the deformation by ``O(1/stiffness^2)``: a
@@ -37,7 +38,7 @@ import numpy as np
 
 from ..errors import ConvergenceError
 from .assembly import add_increment, state_residual, state_tangents
-from .linear import check_mass, linearise
+from .linear import check_mass
 from .model import BeamModel, BeamState, Loads
 
 
@@ -173,8 +174,7 @@ def _elastic_rates(model: BeamModel, state: BeamState, loads: Loads, gravity: bo
                    ) -> np.ndarray:
     """``eta_dot`` (n_dof,) of the quasi-static solution along the motion (step 2)."""
     nd = model.n_dof
-    lin = linearise(model, state, loads, gravity=gravity)
-    jac = lin.K.copy()
-    jac[:, nd:] = lin.M[:, nd:]
-    rhs = lin.C[:, nd:] @ np.asarray(state.beta_dot) + lin.K_attitude @ np.asarray(state.beta[3:])
-    return np.linalg.solve(jac, -rhs)[:nd]
+    k, c, m = state_tangents(model, state, loads, gravity)
+    jac = k.copy()
+    jac[:, nd:] = m[:, nd:]
+    return np.linalg.solve(jac, -c[:, nd:] @ np.asarray(state.beta_dot))[:nd]

@@ -192,3 +192,31 @@ def test_bad_input_is_refused_in_one_line():
                                     "c"))
     with pytest.raises(ValueError, match="not free-flying"):
         relative_equilibrium(clamped, SPIN)
+
+
+def test_gravity_changes_only_the_rigid_acceleration():
+    # uniform gravity enters every row of the residual only as v_dot - g_A (g_A = C_AG g, the
+    # attitude's): a free body falls without deforming.  At a tilted attitude the deformation
+    # and the elastic rates with gravity are those without (measured 3.6e-19 m against a
+    # deflection of 1.8e-5 m, rates within 1.0e-11 relative: the Newton iterates differ), and
+    # beta_dot gains exactly g_A in its v part (round-off, 1e-15 of g).  Bounds: 1e-12 of the
+    # deflection, 1e-9 relative, 1e-13 of g.
+    from aeroctrl.beam.rotations import quat2rot
+
+    table = dict(start=[0, 0, 0], end=[0, 2.0, 0], elements=2, EA=1e5, GA=1e5, GJ=60.0,
+                 EI2=100.0, EI3=150.0, mass_per_length=1.0, I1=0.01, I2=0.005, I3=0.005,
+                 mass_offset=[0, 0.02, 0.01], boundary="free_flying")
+    weightless = build_beam(parse_beam(table, "f"))
+    heavy = build_beam(parse_beam(table, "f"), gravity=9.81)
+    quat = np.array([0.9, 0.3, -0.2, 0.1]) / np.linalg.norm([0.9, 0.3, -0.2, 0.1])
+    free = relative_equilibrium(weightless, SPIN, quaternion=quat)
+    falling = relative_equilibrium(heavy, SPIN, quaternion=quat)
+    deflection = np.abs(free.positions - weightless.positions).max()
+    assert np.abs(falling.positions - free.positions).max() < 1e-12 * deflection
+    assert np.abs(falling.crv - free.crv).max() < 1e-12 * np.abs(free.crv).max()
+    for a, b in ((falling.velocities, free.velocities), (falling.crv_rates, free.crv_rates)):
+        assert np.abs(a - b).max() < 1e-9 * np.abs(b).max()
+    g_a = quat2rot(quat).T @ heavy.gravity
+    shift = np.asarray(falling.beta_dot) - np.asarray(free.beta_dot)
+    assert np.abs(shift - np.concatenate([g_a, np.zeros(3)])).max() < 1e-13 * 9.81, shift
+    assert np.abs(np.asarray(falling.quaternion) - quat).max() == 0.0
