@@ -82,6 +82,25 @@ def test_undeformed_start_rings_about_the_rigid_motion():
     assert rigid8 > 1e4 * _rigid_limit_errors(1e8, "quasi-static")[0], rigid8
 
 
+def test_newmark_step_converges_the_rigid_body_rows():
+    # the step's round-off floor of the elastic forces (1e2 eps max S = 2.2e-6 N at S = 1e8)
+    # does not accept the six rigid-body rows, which carry no elastic forces: they meet
+    # eps2 |r_0| (here 1e-12 of the predictor's 6.6 N) or the absolute floor.  Measured
+    # rigid-body residuals after each of 5 steps <= 3.2e-16 N (accepted at the elastic floor,
+    # as before, they were 1.1e-8 N: the drift of beta that the rigid-limit test measures);
+    # the elastic rows stay at their floor (7e-8 N).  Bound: eps2 |r_0| = 1e-11 N.
+    from aeroctrl.beam import initial_accelerations, step
+
+    model = _flying(1e8)
+    state = initial_accelerations(model, relative_equilibrium(model, SPIN))
+    for _ in range(5):
+        state = step(model, state, 0.01, Loads.zeros(model.n_nodes), tolerance=1e-12,
+                     abs_tolerance=1e-14)
+        r = state_residual(model, state)
+        assert np.abs(r[model.n_dof:]).max() < 1e-11, np.abs(r[model.n_dof:]).max()
+        assert np.abs(r[:model.n_dof]).max() < 1e2 * np.finfo(float).eps * 1e8
+
+
 # ---------------------------------------------------------------------------------------------
 # the quasi-static start itself
 
