@@ -44,9 +44,11 @@ from .model import BeamModel, BeamState, Loads
 
 def _vector(value: object, name: str, size: int) -> np.ndarray:
     a = np.asarray(value, float)
-    if a.shape != (size,) or not np.all(np.isfinite(a)):
+    if a.shape != (size,):
         raise ValueError(f"relative_equilibrium: {name} has shape {a.shape}; allowed: "
-                         f"({size},) finite values")
+                         f"({size},)")
+    if not np.all(np.isfinite(a)):
+        raise ValueError(f"relative_equilibrium: {name} = {a.tolist()}; allowed: finite values")
     return a
 
 

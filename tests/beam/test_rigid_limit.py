@@ -191,6 +191,11 @@ def test_elastic_rates_are_the_time_derivative_of_the_deformation():
                      ((plus.crv - minus.crv) / (2 * h), state.crv_rates)):
         err = np.abs(fd - rate).max() / np.abs(rate).max()
         assert err < 5e-5, err
+    # without the rates: zero elastic rates, every row of the residual still at round-off
+    # (measured 8.7e-12 N; bound 1e-9 N as for the flexible beam above)
+    still = relative_equilibrium(model, SPIN, rates=False)
+    assert np.abs(still.velocities).max() == 0.0 and np.abs(still.crv_rates).max() == 0.0
+    assert np.abs(state_residual(model, still)).max() < 1e-9
 
 
 def test_bad_input_is_refused_in_one_line():
@@ -201,8 +206,10 @@ def test_bad_input_is_refused_in_one_line():
         relative_equilibrium(model, SPIN, quaternion=np.ones(3))
     with pytest.raises(ValueError, match="unit quaternions"):
         relative_equilibrium(model, SPIN, quaternion=np.array([2.0, 0.0, 0.0, 0.0]))
-    with pytest.raises(ValueError, match="origin has shape"):
+    with pytest.raises(ValueError, match="origin = .*allowed: finite values"):
         relative_equilibrium(model, SPIN, origin=np.array([0.0, np.nan, 0.0]))
+    with pytest.raises(ValueError, match="max_iterations"):
+        relative_equilibrium(model, SPIN, max_iterations=0)
     with pytest.raises(ValueError, match="tolerance"):
         relative_equilibrium(model, SPIN, tolerance=0.0)
     clamped = build_beam(parse_beam(dict(start=[0, 0, 0], end=[0, 2.0, 0], elements=2,
