@@ -204,6 +204,34 @@ def induced_velocity(targets: np.ndarray, p1: np.ndarray, p2: np.ndarray, gamma:
     return kernel(t, *soa(np.asarray(p1, float), np.asarray(p2, float)), g, float(cutoff))
 
 
+def induced_velocity_segments(targets: np.ndarray, seg: np.ndarray, gamma: np.ndarray,
+                              cutoff: float) -> np.ndarray:
+    """:func:`induced_velocity` of segments given in structure-of-arrays form.
+
+    Parameters
+    ----------
+    targets
+        ``(T, 3)`` float64 C-contiguous points (m).
+    seg
+        ``(6, S)`` float64 C-contiguous segment ends ``x1, y1, z1, x2, y2, z2`` (m).
+    gamma
+        ``(S,)`` float64 circulations (m^2/s).
+    cutoff
+        Cut-off distance from each segment's line (m).
+
+    Returns
+    -------
+    numpy.ndarray
+        ``(T, 3)`` velocities (m/s), the same as :func:`induced_velocity`'s.
+    """
+    if gamma.size == 0 or targets.shape[0] == 0:
+        return np.zeros((targets.shape[0], 3))
+    kernel = induced_velocity_soa if targets.shape[0] * gamma.size > PARALLEL_THRESHOLD else (
+        induced_velocity_serial)
+    return kernel(targets, seg[0], seg[1], seg[2], seg[3], seg[4], seg[5], gamma,
+                  float(cutoff))
+
+
 SINGLE_BLOCK = 512
 """Segments summed in float32 before their partial sum is added in float64
 (:func:`induced_velocity_single`): the rounding of a sum grows with its number of terms."""
@@ -448,6 +476,35 @@ def velocity_matrix_soa(targets, x1, y1, z1, x2, y2, z2, ring_plus, ring_minus, 
 
 
 @nb.njit(cache=True)
+def csr_row(indptr, indices, data, x, i):
+    """Row ``i`` of ``A x`` for a CSR matrix and ``(C, 3)`` values, summed in the order of the
+    stored entries.
+
+    Parameters
+    ----------
+    indptr, indices, data, x
+        As :func:`csr_apply`.
+    i : int
+        The row.
+
+    Returns
+    -------
+    tuple of three float64
+        The row's three components, in the unit of ``x``.
+    """
+    a = 0.0
+    b = 0.0
+    c = 0.0
+    for q in range(indptr[i], indptr[i + 1]):
+        j = indices[q]
+        w = data[q]
+        a += w * x[j, 0]
+        b += w * x[j, 1]
+        c += w * x[j, 2]
+    return a, b, c
+
+
+@nb.njit(cache=True)
 def csr_apply(indptr, indices, data, x):
     """``A x`` for a sparse ``(R, C)`` matrix in CSR form and ``(C, 3)`` vertex values, row by
     row in the order of the stored entries (the arithmetic of scipy's CSR product, without
@@ -472,18 +529,7 @@ def csr_apply(indptr, indices, data, x):
     r = indptr.shape[0] - 1
     out = np.zeros((r, 3))
     for i in range(r):
-        a = 0.0
-        b = 0.0
-        c = 0.0
-        for q in range(indptr[i], indptr[i + 1]):
-            j = indices[q]
-            w = data[q]
-            a += w * x[j, 0]
-            b += w * x[j, 1]
-            c += w * x[j, 2]
-        out[i, 0] = a
-        out[i, 1] = b
-        out[i, 2] = c
+        out[i, 0], out[i, 1], out[i, 2] = csr_row(indptr, indices, data, x, i)
     return out
 
 

@@ -19,13 +19,14 @@ lattice kinematics and an atmospheric velocity field. One step ``n -> n+1``:
 
 The wake starts empty (an impulsive start) or fully developed from :meth:`UVLM.steady`.
 Induced velocities are evaluated matrix-free with the Numba kernels of
-:mod:`aeroctrl.aero.kernels`; only the surface AIC ``(K, K)`` is ever formed.
+:mod:`aeroctrl.aero.kernels`; only the surface AIC ``(K, K)`` is ever formed. A step's
+geometry, right-hand side and Joukowski forces are compiled too (:mod:`.step_kernels`).
 """
 
 from __future__ import annotations
 
 from collections.abc import Callable, Iterator
-from dataclasses import dataclass, field, replace
+from dataclasses import dataclass, replace
 
 import numpy as np
 import scipy.linalg as sla
@@ -39,11 +40,20 @@ from .kernels import (
     apply_operator,
     columns,
     induced_velocity,
+    induced_velocity_segments,
     induced_velocity_single,
     influence_matrix_soa,
     soa,
 )
 from .rigid import SURFACE_MATRIX_BYTES, RigidReuse
+from .step_kernels import (  # noqa: F401  (REFINE_*: re-exported)
+    REFINE_ITERATIONS,
+    REFINE_TOLERANCE,
+    FarWake,
+    StepGlue,
+    gather_segments,
+)
+from .step_kernels import refined_solve as _refined_solve
 from .wake_tree import WakeForest
 
 
@@ -150,43 +160,6 @@ class UVLMState:
     loads: F.Loads | None = None
 
 
-@dataclass(frozen=True)
-class FarWake:
-    """The velocity the far wake induces on the lattice during one step
-    (:meth:`UVLM.step_frozen_far_wake`).
-
-    Attributes
-    ----------
-    step
-        The step it belongs to (the new state's ``step``).
-    near_rows
-        Wake vertex rows excluded (re-evaluated on every lattice).
-    velocity
-        ``(K + S, 3)`` velocity (m/s) at the collocation points then the segment midpoints of
-        the lattice of the step's first evaluation.
-    factor
-        LU factorisation of the first evaluation's AIC: the later evaluations solve their own
-        AIC's system with it by iterative refinement (:data:`REFINE_TOLERANCE`), the same
-        circulation to round-off without a new factorisation.
-    """
-
-    step: int
-    near_rows: int
-    velocity: np.ndarray
-    factor: tuple | None = field(default=None, repr=False, compare=False)
-    convected: tuple | None = field(default=None, repr=False, compare=False)
-    """The step's convected wake ``(wake, wake_gamma, rows)`` of :meth:`UVLM.convect_wake`
-    (before the first row is attached to the trailing edge): the same in every evaluation."""
-
-
-REFINE_TOLERANCE = 1e-13
-"""Iterative refinement with a nearby lattice's LU factorisation
-(:meth:`UVLM.step_frozen_far_wake`) stops when the correction is below this fraction of the
-circulation (``||dGamma||_inf <= tol ||Gamma||_inf``, round-off level); it falls back to a new
-factorisation when :data:`REFINE_ITERATIONS` corrections do not get there."""
-REFINE_ITERATIONS = 6
-
-
 class UVLM:
     """Nonlinear UVLM on a fixed lattice topology.
 
@@ -258,6 +231,8 @@ class UVLM:
         self._forest = WakeForest()  # the far field's trees of the marched wake's blocks
         self._surface_matrix_fits = (3 * len(self.seg_ends) * lattice.n_rings * 8
                                      <= SURFACE_MATRIX_BYTES)
+        self._glue = StepGlue(lattice, self.te_segments)  # the step's compiled glue
+        self._ring_columns = columns(self.seg_rings)
 
     # --- building blocks ----------------------------------------------------------------------
     def _net(self, gamma: np.ndarray, rings: np.ndarray) -> np.ndarray:
@@ -298,6 +273,49 @@ class UVLM:
             return self._forest.velocity(targets, p1, p2, gamma, birth, cutoff, tol)
         return far_field_velocity(targets, p1, p2, gamma, cutoff, tol)
 
+    def _active_set(self, first: int, rows: int) -> np.ndarray:
+        """The indices of the wake segments whose row is in ``first..rows``
+        (:meth:`_wake_segments`' index set, cached)."""
+        if (first, rows) not in self._active:
+            self._wake_segments(self.wake_lattice.vertices, np.zeros(self.wake_lattice.n_rings),
+                                rows, first)
+        return self._active[(first, rows)]
+
+    def _near_velocity(self, targets: np.ndarray, wake: np.ndarray, wake_gamma: np.ndarray,
+                       rows: int, step: int | None = None) -> np.ndarray:
+        """:meth:`_wake_velocity` at ``targets`` ``(T, 3)`` (m) of the wake segments of rows
+        ``0..rows`` of ``wake`` ``(Kzw, 3)`` (m) with circulation ``wake_gamma`` ``(Kw,)``,
+        gathered by one kernel for the exact evaluation (no far-field tolerance); ``step``:
+        the new state's step, for the treecode's marched wake (all its formed rows)."""
+        if self.settings.wake_far_field_tolerance is not None:
+            w1, w2, wg = self._wake_segments(wake, wake_gamma, rows)
+            birth = None if step is None else step - self.wake_seg_row[self._active[(0, rows)]]
+            return self._wake_velocity(targets, w1, w2, wg, self.settings.cutoff, birth)
+        self._active_set(0, rows)
+        e1, e2, rings = self._gathered[(0, rows)]
+        seg, g = gather_segments(wake, e1, e2, wake_gamma, rings)
+        return induced_velocity_segments(targets, seg, g, self.settings.cutoff)
+
+    def _joukowski(self, state: UVLMState, normals: np.ndarray, areas: np.ndarray,
+                   mid: np.ndarray, seg: np.ndarray, rel: np.ndarray, u_wake: np.ndarray,
+                   u_surf: np.ndarray | None) -> F.Loads:
+        """The Joukowski loads of a stepped state by the compiled glue
+        (:meth:`StepGlue.loads`): its normals ``(K, 3)``, areas ``(K,)`` (m^2), segment
+        midpoints ``(S, 3)`` and ends ``(6, S)`` (m), ``rel = nu - zeta_dot`` ``(Kz, 3)``, the
+        wake's velocity ``(K + S, 3)`` and, if known, the surface's at the midpoints ``(S, 3)``
+        (m/s)."""
+        s = self.settings
+        seg_gamma = self._glue.net(state.gamma)
+        if u_surf is None:
+            u_surf = induced_velocity_segments(mid, seg, seg_gamma, s.cutoff)
+        te_gamma = (state.wake_gamma[self.wake_first_rings] if state.wake_rows > 0
+                    else np.zeros(len(self.te_segments)))
+        ref = np.asarray(s.moment_reference, dtype=float)
+        fa, force, moment = self._glue.loads(state.zeta, seg_gamma, te_gamma, u_surf, u_wake,
+                                             rel, areas, normals, state.gamma_dot, s.density,
+                                             ref)
+        return F.Loads(fa, force, moment, ref)
+
     def aic(self, zeta: np.ndarray) -> np.ndarray:
         """Surface AIC ``A`` ``(K, K)``: normalwash at ring centres per unit ring circulation.
 
@@ -315,11 +333,14 @@ class UVLM:
         return self._aic(zeta, lat.normals_and_areas()[0],
                          apply_operator(lat.operators.centre, zeta))
 
-    def _aic(self, zeta: np.ndarray, normals: np.ndarray, colloc: np.ndarray) -> np.ndarray:
+    def _aic(self, zeta: np.ndarray, normals: np.ndarray, colloc: np.ndarray,
+             seg: np.ndarray | None = None) -> np.ndarray:
         """:meth:`aic` of the lattice ``zeta`` ``(Kz, 3)`` (m) with its unit normals ``(K, 3)``
-        (``Lattice.normals_and_areas``) and ring centres ``(K, 3)`` (m) already computed."""
-        p1, p2 = zeta[self.seg_ends[:, 0]], zeta[self.seg_ends[:, 1]]
-        return influence_matrix_soa(colloc, normals, *soa(p1, p2), *columns(self.seg_rings),
+        (``Lattice.normals_and_areas``), ring centres ``(K, 3)`` (m) and, optionally, segment
+        ends ``(6, S)`` (m, :meth:`StepGlue.geometry`) already computed."""
+        if seg is None:
+            seg = soa(zeta[self.seg_ends[:, 0]], zeta[self.seg_ends[:, 1]])
+        return influence_matrix_soa(colloc, normals, *seg, *self._ring_columns,
                                     self.lattice.n_rings, self.settings.cutoff)
 
     def _factorise(self, zeta: np.ndarray) -> tuple:
@@ -567,19 +588,14 @@ class UVLM:
             wake, wake_gamma, rows = self.convect_wake(state)
         convected = (wake.copy(), wake_gamma, rows) if near_rows is not None else None
         wake[self.wake_first_vertices] = zeta[self.te_vertices]
-        lat = self.lattice.with_vertices(zeta)
-        normals, areas = lat.normals_and_areas()
-        ops = lat.operators
-        colloc = apply_operator(ops.centre, zeta)
-        mid = apply_operator(ops.midpoint, zeta)
-        targets = np.concatenate([colloc, mid])
+        glue = self._glue
+        normals, areas, targets, seg = glue.geometry(zeta)  # one kernel: the lattice's geometry
+        k = self.lattice.n_rings
+        colloc, mid = targets[:k], targets[k:]
         if near_rows is None or rows <= near_rows:
-            w1, w2, wg = self._wake_segments(wake, wake_gamma, rows)
-            birth = state.step + 1 - self.wake_seg_row[self._active[(0, rows)]]
-            u_wake = self._wake_velocity(targets, w1, w2, wg, s.cutoff, birth)
+            u_wake = self._near_velocity(targets, wake, wake_gamma, rows, state.step + 1)
         else:
-            w1, w2, wg = self._wake_segments(wake, wake_gamma, near_rows)
-            u_wake = self._wake_velocity(targets, w1, w2, wg, s.cutoff)
+            u_wake = self._near_velocity(targets, wake, wake_gamma, near_rows)
             if far is None:
                 f1, f2, fg = self._wake_segments(wake, wake_gamma, rows, near_rows + 1)
                 u_far = (induced_velocity_single(targets, f1, f2, fg, s.cutoff)
@@ -587,30 +603,32 @@ class UVLM:
                          else self._wake_velocity(targets, f1, f2, fg, s.cutoff))
                 far = FarWake(state.step + 1, near_rows, u_far, convected=convected)
             u_wake = u_wake + far.velocity
-        k = lat.n_rings
-        rel = self.atmosphere(zeta, t_new) - zeta_dot
-        rel_c = apply_operator(ops.centre, rel)
-        rhs = -np.einsum("ij,ij->i", rel_c + u_wake[:k], normals)
+        rel, rel_c, rhs = glue.rhs(self.atmosphere(zeta, t_new), zeta_dot, u_wake, normals)
         match = self._rigid.match(zeta)  # a rigid image of the last factorised lattice?
         if factor is None and match.rigid:
             factor = match.factor(self._factorise)
         gamma = None
         if factor is None and far is not None and far.factor is not None:
-            gamma = _refined_solve(far.factor, self._aic(zeta, normals, colloc), rhs)
+            gamma = _refined_solve(far.factor, self._aic(zeta, normals, colloc, seg), rhs)
             factor = far.factor if gamma is not None else None
         if gamma is None:
             if factor is None:  # not rigid: the lattice itself (its normals) is the reference
-                factor = match.factor(
-                    lambda z: sla.lu_factor(self._aic(z, normals, colloc), check_finite=False))
+                factor = match.factor(lambda z: sla.lu_factor(self._aic(z, normals, colloc, seg),
+                                                              check_finite=False))
             gamma = sla.lu_solve(factor, rhs, check_finite=False)
         if far is not None and far.factor is None:
             far = replace(far, factor=factor)
         gamma_dot = (gamma - state.gamma) / s.time_step
         new = UVLMState(state.step + 1, t_new, zeta, zeta_dot, gamma, gamma_dot, wake,
                         wake_gamma, rows)
+        joukowski = s.force_method == "joukowski"
         u_surf = (match.surface_velocity(gamma, self._surface_matrix)
-                  if self._surface_matrix_fits and s.force_method == "joukowski" else None)
-        loads = self._loads(new, lat, normals, areas, colloc, mid, rel, rel_c, u_wake, u_surf)
+                  if self._surface_matrix_fits and joukowski else None)
+        if joukowski:
+            loads = self._joukowski(new, normals, areas, mid, seg, rel, u_wake, u_surf)
+        else:
+            loads = self._loads(new, self.lattice.with_vertices(zeta), normals, areas, colloc,
+                                mid, rel, rel_c, u_wake, u_surf)
         return replace(new, loads=loads), factor, far
 
     def loads(self, state: UVLMState) -> F.Loads:
@@ -751,28 +769,6 @@ class UVLM:
             state, f = self.step(state, z, zd, factor if rigid else None)
             factor = f if rigid else None
             yield state
-
-
-def _refined_solve(factor: tuple, a: np.ndarray, rhs: np.ndarray) -> np.ndarray | None:
-    """``a^-1 rhs`` by iterative refinement with the LU ``factor`` of a nearby matrix, or
-    ``None`` when it does not reach :data:`REFINE_TOLERANCE` in :data:`REFINE_ITERATIONS`.
-
-    Parameters
-    ----------
-    factor
-        ``scipy.linalg.lu_factor`` of a ``(K, K)`` matrix close to ``a``.
-    a
-        ``(K, K)`` the AIC (1/m).
-    rhs
-        ``(K,)`` right-hand side (m/s).
-    """
-    x = sla.lu_solve(factor, rhs, check_finite=False)
-    for _ in range(REFINE_ITERATIONS):
-        dx = sla.lu_solve(factor, rhs - a @ x, check_finite=False)
-        x = x + dx
-        if np.abs(dx).max(initial=0.0) <= REFINE_TOLERANCE * np.abs(x).max(initial=0.0):
-            return x
-    return None
 
 
 def uvlm_from_case(case: Case, atmosphere: Atmosphere | None = None) -> tuple[UVLM, dict]:

@@ -77,26 +77,35 @@ CASES = {
 
 class _Meter:
     """Times the UVLM's Biot-Savart kernels and its LU calls by wrapping the names the UVLM
-    module uses (restored on exit)."""
+    module and its step glue (the refined solve) use (restored on exit)."""
 
     def __init__(self) -> None:
+        import aeroctrl.aero.step_kernels as G
         import aeroctrl.aero.uvlm as U
 
         self.module = U
+        self.glue = G
         self.saved = (U.induced_velocity, U.influence_matrix_soa, U.sla,
-                      U.induced_velocity_single)
+                      U.induced_velocity_single, U.induced_velocity_segments, G.sla)
         self.kernel_s = 0.0
         self.lu_s = 0.0
         self.single_s = 0.0
         self.interactions = 0
 
     def __enter__(self) -> _Meter:
-        iv, im, sla, single = self.saved
+        iv, im, sla, single, segs, _ = self.saved
         meter = self
 
         def induced(targets, p1, p2, gamma, cutoff):
             t0 = time.perf_counter()
             out = iv(targets, p1, p2, gamma, cutoff)
+            meter.kernel_s += time.perf_counter() - t0
+            meter.interactions += len(targets) * len(gamma)
+            return out
+
+        def induced_segments(targets, seg, gamma, cutoff):
+            t0 = time.perf_counter()
+            out = segs(targets, seg, gamma, cutoff)
             meter.kernel_s += time.perf_counter() - t0
             meter.interactions += len(targets) * len(gamma)
             return out
@@ -133,11 +142,14 @@ class _Meter:
         self.module.influence_matrix_soa = influence
         self.module.sla = _LU()
         self.module.induced_velocity_single = induced_single
+        self.module.induced_velocity_segments = induced_segments
+        self.glue.sla = _LU()
         return self
 
     def __exit__(self, *exc: object) -> None:
         (self.module.induced_velocity, self.module.influence_matrix_soa,
-         self.module.sla, self.module.induced_velocity_single) = self.saved
+         self.module.sla, self.module.induced_velocity_single,
+         self.module.induced_velocity_segments, self.glue.sla) = self.saved
 
 
 def _plant(name: str, threads: int):

@@ -41,7 +41,7 @@ import numpy as np
 
 KERNEL_MODULES = (
     "aeroctrl.aero.kernels", "aeroctrl.aero.farfield", "aeroctrl.aero.linear_kernels",
-    "aeroctrl.aero.rigid",
+    "aeroctrl.aero.rigid", "aeroctrl.aero.step_kernels",
     "aeroctrl.beam.rotations", "aeroctrl.beam.linalg3", "aeroctrl.beam.quaternions",
     "aeroctrl.beam.points", "aeroctrl.beam.elements", "aeroctrl.beam.scatter",
     "aeroctrl.coupling.kernels", "aeroctrl.control.backends.ldl",
@@ -94,7 +94,7 @@ def _read_only(values: Any) -> np.ndarray:
 def _aero() -> None:
     """UVLM kernels: direct calls, steady solutions, prescribed- and free-wake steps, the
     linearisation."""
-    from ..aero import farfield, kernels, linear_kernels, rigid
+    from ..aero import farfield, kernels, linear_kernels, rigid, step_kernels
     from ..aero.linear import LinearUVLM
     from ..aero.uvlm import uvlm_from_case
     from ..case import load_case
@@ -102,6 +102,7 @@ def _aero() -> None:
     kernels.warm_up()
     farfield.warm_up()
     linear_kernels.warm_up()
+    step_kernels.warm_up()
     rigid.matvec(np.eye(2), np.ones(2))
     for wake in ("prescribed", "free"):
         case = load_case(_wing_case(wake=wake))

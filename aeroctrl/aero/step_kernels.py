@@ -1,0 +1,512 @@
+"""Compiled glue of one UVLM step (Numba): the lattice geometry, the right-hand side of the
+non-penetration condition and the Joukowski forces with their resultants, each one call.
+
+The nonlinear UVLM step (:meth:`aeroctrl.aero.uvlm.UVLM.step`) is Biot-Savart kernels and an
+LU solve joined by a few dozen small array operations (normals, ring centres, segment
+midpoints and ends, relative velocities, net segment circulations, Joukowski segment forces
+and their distribution to the vertices, resultants) of 10-50 us each in numpy.  The kernels
+here do each group in one compiled loop, with the arithmetic of the numpy code they replace
+(the same formulas in the same order of operations; the CSR maps applied in the order of
+their stored entries, :func:`~aeroctrl.aero.kernels.csr_row`), so that the results
+agree with it to round-off:
+
+* :func:`surface_geometry` -- unit normals, areas, ring centres and segment midpoints (the
+  targets of the wake's induced velocity) and the surface segments' ends in
+  structure-of-arrays form (the sources of the AIC and the surface's own velocity);
+* :func:`boundary_rhs` -- the relative velocity ``nu - zeta_dot`` at the vertices and at the
+  ring centres and the right-hand side ``-(W (nu - zeta_dot) + u_wake) . n`` of eq 2.3;
+* :func:`net_circulation` -- the net circulation of each unique segment;
+* :func:`joukowski_loads` -- the Joukowski vertex forces (eqs 2.8-2.11, as
+  :func:`aeroctrl.aero.forces.joukowski` with the trailing edge's net circulation), their
+  resultant and resultant moment (:func:`aeroctrl.aero.forces.loads_from_vertex_forces`);
+* :func:`gather_segments` -- a wake index set's segment ends in structure-of-arrays form and
+  their net circulation.
+
+Also here, for the FSI sub-iterations of one step (:meth:`aeroctrl.aero.uvlm.UVLM.
+step_frozen_far_wake`): :class:`FarWake`, what they share, and :func:`refined_solve`, the AIC
+solve by iterative refinement with a nearby lattice's LU factorisation.
+
+:class:`StepGlue` holds a lattice topology's index arrays and CSR operators in the types the
+kernels are compiled for (contiguous, writable, int64 indices, int32 CSR) and calls them.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+
+import numba as nb
+import numpy as np
+import scipy.linalg as sla
+
+from ..lattice import Lattice
+from .kernels import csr_row
+
+REFINE_TOLERANCE = 1e-13
+"""Iterative refinement with a nearby lattice's LU factorisation
+(:meth:`aeroctrl.aero.uvlm.UVLM.step_frozen_far_wake`) stops when the correction is below this
+fraction of the circulation (``||dGamma||_inf <= tol ||Gamma||_inf``, round-off level); it
+falls back to a new factorisation when :data:`REFINE_ITERATIONS` corrections do not get
+there."""
+REFINE_ITERATIONS = 6
+
+
+@dataclass(frozen=True)
+class FarWake:
+    """The velocity the far wake induces on the lattice during one step
+    (:meth:`aeroctrl.aero.uvlm.UVLM.step_frozen_far_wake`).
+
+    Attributes
+    ----------
+    step
+        The step it belongs to (the new state's ``step``).
+    near_rows
+        Wake vertex rows excluded (re-evaluated on every lattice).
+    velocity
+        ``(K + S, 3)`` velocity (m/s) at the collocation points then the segment midpoints of
+        the lattice of the step's first evaluation.
+    factor
+        LU factorisation of the first evaluation's AIC: the later evaluations solve their own
+        AIC's system with it by iterative refinement (:data:`REFINE_TOLERANCE`), the same
+        circulation to round-off without a new factorisation.
+    """
+
+    step: int
+    near_rows: int
+    velocity: np.ndarray
+    factor: tuple | None = field(default=None, repr=False, compare=False)
+    convected: tuple | None = field(default=None, repr=False, compare=False)
+    """The step's convected wake ``(wake, wake_gamma, rows)`` of
+    :meth:`aeroctrl.aero.uvlm.UVLM.convect_wake` (before the first row is attached to the
+    trailing edge): the same in every evaluation."""
+
+
+@nb.njit(cache=True)
+def surface_geometry(zeta, corners, c_ptr, c_idx, c_w, m_ptr, m_idx, m_w, seg_ends):
+    """Ring normals and areas, ring centres and segment midpoints, segment ends.
+
+    Parameters
+    ----------
+    zeta : (Kz, 3) float64, m
+        Lattice vertices.
+    corners : (K, 4) int64
+        Ring corner vertices 1-4 (:meth:`aeroctrl.lattice.Lattice.corners`).
+    c_ptr, c_idx, c_w : int32, int32, float64
+        CSR arrays of the ``(K, Kz)`` vertex-to-centre operator (weights 1/4).
+    m_ptr, m_idx, m_w : int32, int32, float64
+        CSR arrays of the ``(S, Kz)`` vertex-to-midpoint operator (weights 1/2).
+    seg_ends : (S, 2) int64
+        Start and end vertex of each unique segment.
+
+    Returns
+    -------
+    normals : (K, 3) float64
+        Unit normals ``d1 x d2 / |d1 x d2|`` (``d1 = zeta_3 - zeta_1``, ``d2 = zeta_2 -
+        zeta_4``).
+    areas : (K,) float64, m^2
+        ``|d1 x d2| / 2``.
+    targets : (K + S, 3) float64, m
+        Ring centres, then segment midpoints.
+    seg : (6, S) float64, m
+        Segment ends ``x1, y1, z1, x2, y2, z2`` (rows contiguous).
+    """
+    k = corners.shape[0]
+    ns = seg_ends.shape[0]
+    normals = np.empty((k, 3))
+    areas = np.empty(k)
+    targets = np.empty((k + ns, 3))
+    seg = np.empty((6, ns))
+    for r in range(k):
+        c0, c1, c2, c3 = corners[r, 0], corners[r, 1], corners[r, 2], corners[r, 3]
+        ax = zeta[c2, 0] - zeta[c0, 0]
+        ay = zeta[c2, 1] - zeta[c0, 1]
+        az = zeta[c2, 2] - zeta[c0, 2]
+        bx = zeta[c1, 0] - zeta[c3, 0]
+        by = zeta[c1, 1] - zeta[c3, 1]
+        bz = zeta[c1, 2] - zeta[c3, 2]
+        nx = ay * bz - az * by
+        ny = az * bx - ax * bz
+        nz = ax * by - ay * bx
+        norm = np.sqrt(nx * nx + ny * ny + nz * nz)
+        normals[r, 0] = nx / norm
+        normals[r, 1] = ny / norm
+        normals[r, 2] = nz / norm
+        areas[r] = 0.5 * norm
+        targets[r, 0], targets[r, 1], targets[r, 2] = csr_row(c_ptr, c_idx, c_w, zeta, r)
+    for s in range(ns):
+        targets[k + s, 0], targets[k + s, 1], targets[k + s, 2] = csr_row(m_ptr, m_idx, m_w,
+                                                                           zeta, s)
+        e0, e1 = seg_ends[s, 0], seg_ends[s, 1]
+        for d in range(3):
+            seg[d, s] = zeta[e0, d]
+            seg[3 + d, s] = zeta[e1, d]
+    return normals, areas, targets, seg
+
+
+@nb.njit(cache=True)
+def boundary_rhs(nu, zeta_dot, c_ptr, c_idx, c_w, u_wake, normals):
+    """Relative velocities and the right-hand side of the non-penetration condition (eq 2.3).
+
+    Parameters
+    ----------
+    nu, zeta_dot : (Kz, 3) float64, m/s
+        Atmospheric velocity at the vertices and the vertices' velocities.
+    c_ptr, c_idx, c_w
+        CSR arrays of the vertex-to-centre operator (:func:`surface_geometry`).
+    u_wake : (K + S, 3) float64, m/s
+        Wake-induced velocity at the ring centres (first ``K`` rows used).
+    normals : (K, 3) float64
+        Unit normals.
+
+    Returns
+    -------
+    rel : (Kz, 3) float64, m/s
+        ``nu - zeta_dot``.
+    rel_c : (K, 3) float64, m/s
+        ``rel`` interpolated to the ring centres.
+    rhs : (K,) float64, m/s
+        ``-(rel_c + u_wake) . n``.
+    """
+    nz = nu.shape[0]
+    k = normals.shape[0]
+    rel = np.empty((nz, 3))
+    for v in range(nz):
+        for d in range(3):
+            rel[v, d] = nu[v, d] - zeta_dot[v, d]
+    rel_c = np.empty((k, 3))
+    rhs = np.empty(k)
+    for r in range(k):
+        a, b, c = csr_row(c_ptr, c_idx, c_w, rel, r)
+        rel_c[r, 0] = a
+        rel_c[r, 1] = b
+        rel_c[r, 2] = c
+        rhs[r] = -((a + u_wake[r, 0]) * normals[r, 0] + (b + u_wake[r, 1]) * normals[r, 1]
+                   + (c + u_wake[r, 2]) * normals[r, 2])
+    return rel, rel_c, rhs
+
+
+@nb.njit(cache=True)
+def net_circulation(gamma, rings):
+    """Net circulation ``Gamma[rings[s, 0]] - Gamma[rings[s, 1]]`` of each segment (a ring
+    index ``-1`` counts as zero).
+
+    Parameters
+    ----------
+    gamma : (K,) float64, m^2/s
+        Ring circulation.
+    rings : (S, 2) int64
+        Rings with circulation +1 and -1 along each segment.
+
+    Returns
+    -------
+    (S,) float64, m^2/s
+    """
+    ns = rings.shape[0]
+    out = np.empty(ns)
+    for s in range(ns):
+        a = gamma[rings[s, 0]] if rings[s, 0] >= 0 else 0.0
+        b = gamma[rings[s, 1]] if rings[s, 1] >= 0 else 0.0
+        out[s] = a - b
+    return out
+
+
+@nb.njit(cache=True)
+def joukowski_loads(zeta, seg_ends, seg_gamma, te_segments, wake_te_gamma, u_surf, u_wake,
+                    rel, m_ptr, m_idx, m_w, mt_ptr, mt_idx, mt_w, ct_ptr, ct_idx, ct_w,
+                    areas, normals, gamma_dot, density, reference):
+    """Joukowski vertex forces (eqs 2.8-2.11) and their resultants.
+
+    Parameters
+    ----------
+    zeta : (Kz, 3) float64, m
+        Lattice vertices.
+    seg_ends : (S, 2) int64
+        Segment end vertices.
+    seg_gamma : (S,) float64, m^2/s
+        Net circulation of each segment (:func:`net_circulation`).
+    te_segments : (N,) int64
+        The trailing-edge segments, which also carry the first wake row's circulation.
+    wake_te_gamma : (N,) float64, m^2/s
+        That circulation (the first wake row's rings), zero without a wake.
+    u_surf : (S, 3) float64, m/s
+        The surface's velocity at the segment midpoints.
+    u_wake : (K + S, 3) float64, m/s
+        The wake's velocity at ring centres and midpoints (the last ``S`` rows used).
+    rel : (Kz, 3) float64, m/s
+        Atmospheric minus lattice velocity at the vertices.
+    m_ptr, m_idx, m_w
+        CSR arrays of the ``(S, Kz)`` vertex-to-midpoint operator.
+    mt_ptr, mt_idx, mt_w
+        CSR arrays of its transpose ``(Kz, S)``.
+    ct_ptr, ct_idx, ct_w
+        CSR arrays of the transposed vertex-to-centre operator ``(Kz, K)``.
+    areas, normals : (K,), (K, 3) float64
+        Ring areas (m^2) and unit normals.
+    gamma_dot : (K,) float64, m^2/s^2
+        Circulation rate.
+    density : float
+        Air density (kg/m^3).
+    reference : (3,) float64, m
+        Moment reference point.
+
+    Returns
+    -------
+    fa : (Kz, 3) float64, N
+        Vertex forces.
+    force : (3,) float64, N
+        Their sum.
+    moment : (3,) float64, N m
+        Their moment about ``reference``.
+    """
+    ns = seg_ends.shape[0]
+    k = areas.shape[0]
+    nz = zeta.shape[0]
+    bound = seg_gamma.copy()
+    for i in range(te_segments.shape[0]):
+        bound[te_segments[i]] += wake_te_gamma[i]
+    f_seg = np.empty((ns, 3))
+    off = u_wake.shape[0] - ns
+    for s in range(ns):
+        a, b, c = csr_row(m_ptr, m_idx, m_w, rel, s)
+        vx = u_surf[s, 0] + u_wake[off + s, 0] + a
+        vy = u_surf[s, 1] + u_wake[off + s, 1] + b
+        vz = u_surf[s, 2] + u_wake[off + s, 2] + c
+        e0, e1 = seg_ends[s, 0], seg_ends[s, 1]
+        lx = zeta[e1, 0] - zeta[e0, 0]
+        ly = zeta[e1, 1] - zeta[e0, 1]
+        lz = zeta[e1, 2] - zeta[e0, 2]
+        g = density * bound[s]
+        f_seg[s, 0] = g * (vy * lz - vz * ly)
+        f_seg[s, 1] = g * (vz * lx - vx * lz)
+        f_seg[s, 2] = g * (vx * ly - vy * lx)
+    f_u = np.empty((k, 3))
+    for r in range(k):
+        g = density * (areas[r] * gamma_dot[r])
+        f_u[r, 0] = g * normals[r, 0]
+        f_u[r, 1] = g * normals[r, 1]
+        f_u[r, 2] = g * normals[r, 2]
+    fa = np.empty((nz, 3))
+    force = np.zeros(3)
+    moment = np.zeros(3)
+    for v in range(nz):
+        a, b, c = csr_row(mt_ptr, mt_idx, mt_w, f_seg, v)
+        p, q, r_ = csr_row(ct_ptr, ct_idx, ct_w, f_u, v)
+        fx = a + p
+        fy = b + q
+        fz = c + r_
+        fa[v, 0] = fx
+        fa[v, 1] = fy
+        fa[v, 2] = fz
+        force[0] += fx
+        force[1] += fy
+        force[2] += fz
+        x = zeta[v, 0] - reference[0]
+        y = zeta[v, 1] - reference[1]
+        z = zeta[v, 2] - reference[2]
+        moment[0] += y * fz - z * fy
+        moment[1] += z * fx - x * fz
+        moment[2] += x * fy - y * fx
+    return fa, force, moment
+
+
+@nb.njit(cache=True)
+def gather_segments(vertices, first, second, gamma, rings):
+    """Segment ends and net circulations of an index set of wake segments.
+
+    Parameters
+    ----------
+    vertices : (Kzw, 3) float64, m
+        Wake vertices.
+    first, second : (S,) int64
+        Start and end vertex of each segment of the set.
+    gamma : (Kw,) float64, m^2/s
+        Wake ring circulation.
+    rings : (S, 2) int64
+        Rings with circulation +1 and -1 along each segment (``-1``: none).
+
+    Returns
+    -------
+    seg : (6, S) float64, m
+        ``x1, y1, z1, x2, y2, z2`` (rows contiguous).
+    seg_gamma : (S,) float64, m^2/s
+    """
+    ns = first.shape[0]
+    seg = np.empty((6, ns))
+    for s in range(ns):
+        for d in range(3):
+            seg[d, s] = vertices[first[s], d]
+            seg[3 + d, s] = vertices[second[s], d]
+    return seg, net_circulation(gamma, rings)
+
+
+def refined_solve(factor: tuple, a: np.ndarray, rhs: np.ndarray) -> np.ndarray | None:
+    """``a^-1 rhs`` by iterative refinement with the LU ``factor`` of a nearby matrix, or
+    ``None`` when it does not reach :data:`REFINE_TOLERANCE` in :data:`REFINE_ITERATIONS`.
+
+    Parameters
+    ----------
+    factor
+        ``scipy.linalg.lu_factor`` of a ``(K, K)`` matrix close to ``a``.
+    a
+        ``(K, K)`` the AIC (1/m).
+    rhs
+        ``(K,)`` right-hand side (m/s).
+    """
+    x = sla.lu_solve(factor, rhs, check_finite=False)
+    for _ in range(REFINE_ITERATIONS):
+        dx = sla.lu_solve(factor, rhs - a @ x, check_finite=False)
+        x = x + dx
+        if np.abs(dx).max(initial=0.0) <= REFINE_TOLERANCE * np.abs(x).max(initial=0.0):
+            return x
+    return None
+
+
+def _csr(op) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """The CSR arrays of a scipy matrix as contiguous, writable int32/int32/float64 copies."""
+    return (np.array(op.indptr, dtype=np.int32), np.array(op.indices, dtype=np.int32),
+            np.array(op.data, dtype=np.float64))
+
+
+class StepGlue:
+    """A lattice topology's index arrays and operators for the kernels of this module.
+
+    Parameters
+    ----------
+    lattice
+        The surface lattice (its topology; the vertices are passed to each call).
+    te_segments
+        ``(N,)`` the trailing-edge segments (those that coincide with the first wake row's
+        leading segments).
+    """
+
+    def __init__(self, lattice: Lattice, te_segments: np.ndarray) -> None:
+        ops = lattice.operators
+        ends, rings = lattice.segments()
+        self.corners = np.array(lattice.corners(), dtype=np.int64)
+        self.seg_ends = np.array(ends, dtype=np.int64)
+        self.seg_rings = np.array(rings, dtype=np.int64)
+        self.te_segments = np.array(te_segments, dtype=np.int64)
+        self.centre = _csr(ops.centre)
+        self.midpoint = _csr(ops.midpoint)
+        self.midpoint_t = _csr(ops.midpoint_t)
+        self.centre_t = _csr(ops.centre_t)
+        self.n_rings = lattice.n_rings
+
+    def geometry(self, zeta: np.ndarray) -> tuple[np.ndarray, ...]:
+        """:func:`surface_geometry` of a lattice.
+
+        Parameters
+        ----------
+        zeta
+            ``(Kz, 3)`` vertices (m).
+
+        Returns
+        -------
+        normals, areas, targets, seg
+            ``(K, 3)``, ``(K,)`` (m^2), ``(K + S, 3)`` (m) ring centres then segment
+            midpoints, ``(6, S)`` (m) segment ends.
+        """
+        return surface_geometry(np.ascontiguousarray(zeta, dtype=np.float64), self.corners,
+                                *self.centre, *self.midpoint, self.seg_ends)
+
+    def rhs(self, nu: np.ndarray, zeta_dot: np.ndarray, u_wake: np.ndarray,
+            normals: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """:func:`boundary_rhs`.
+
+        Parameters
+        ----------
+        nu, zeta_dot
+            ``(Kz, 3)`` atmospheric velocity at the vertices and their velocities (m/s).
+        u_wake
+            ``(K + S, 3)`` the wake's velocity at ring centres and midpoints (m/s).
+        normals
+            ``(K, 3)`` unit normals.
+
+        Returns
+        -------
+        rel, rel_c, rhs
+            ``(Kz, 3)``, ``(K, 3)`` and ``(K,)`` (m/s).
+        """
+        f8 = np.float64
+        return boundary_rhs(np.ascontiguousarray(nu, dtype=f8),
+                            np.ascontiguousarray(zeta_dot, dtype=f8), *self.centre,
+                            np.ascontiguousarray(u_wake, dtype=f8), normals)
+
+    def net(self, gamma: np.ndarray) -> np.ndarray:
+        """:func:`net_circulation`.
+
+        Parameters
+        ----------
+        gamma
+            ``(K,)`` ring circulation (m^2/s).
+
+        Returns
+        -------
+        numpy.ndarray
+            ``(S,)`` (m^2/s).
+        """
+        return net_circulation(np.ascontiguousarray(gamma, dtype=np.float64), self.seg_rings)
+
+    def loads(self, zeta: np.ndarray, seg_gamma: np.ndarray, wake_te_gamma: np.ndarray,
+              u_surf: np.ndarray, u_wake: np.ndarray, rel: np.ndarray, areas: np.ndarray,
+              normals: np.ndarray, gamma_dot: np.ndarray, density: float,
+              reference: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """:func:`joukowski_loads` with this topology's indices and operators.
+
+        Parameters
+        ----------
+        zeta
+            ``(Kz, 3)`` vertices (m).
+        seg_gamma
+            ``(S,)`` net segment circulation (m^2/s), :meth:`net`.
+        wake_te_gamma
+            ``(N,)`` circulation of the first wake row's rings (m^2/s), zero without a wake.
+        u_surf
+            ``(S, 3)`` the surface's velocity at the segment midpoints (m/s).
+        u_wake
+            ``(K + S, 3)`` the wake's velocity at ring centres and midpoints (m/s).
+        rel
+            ``(Kz, 3)`` atmospheric minus vertex velocity (m/s).
+        areas, normals
+            ``(K,)`` ring areas (m^2) and ``(K, 3)`` unit normals.
+        gamma_dot
+            ``(K,)`` circulation rate (m^2/s^2).
+        density
+            Air density (kg/m^3).
+        reference
+            ``(3,)`` moment reference point (m).
+
+        Returns
+        -------
+        fa, force, moment
+            ``(Kz, 3)`` vertex forces (N), their resultant ``(3,)`` (N) and moment ``(3,)``
+            (N m).
+        """
+        f8 = np.float64
+        return joukowski_loads(
+            np.ascontiguousarray(zeta, dtype=f8), self.seg_ends, seg_gamma, self.te_segments,
+            np.ascontiguousarray(wake_te_gamma, dtype=f8),
+            np.ascontiguousarray(u_surf, dtype=f8), np.ascontiguousarray(u_wake, dtype=f8),
+            rel, *self.midpoint, *self.midpoint_t, *self.centre_t, areas, normals,
+            np.ascontiguousarray(gamma_dot, dtype=f8), float(density),
+            np.ascontiguousarray(reference, dtype=f8))
+
+
+def warm_up() -> None:
+    """Compile (or load from the on-disk cache) the kernels with plain arrays of the types
+    :class:`StepGlue` passes (one ring, its four segments)."""
+    zeta = np.array([[0.0, 0.0, 0.0], [0.0, 1.0, 0.0], [1.0, 0.0, 0.0], [1.0, 1.0, 0.0]])
+    corners = np.array([[0, 1, 3, 2]], dtype=np.int64)
+    ends = np.array([[0, 1], [2, 3], [0, 2], [1, 3]], dtype=np.int64)
+    rings = np.array([[0, -1], [-1, 0], [-1, 0], [0, -1]], dtype=np.int64)
+    i32 = np.int32
+    c = (np.array([0, 4], dtype=i32), np.array([0, 1, 2, 3], dtype=i32), np.full(4, 0.25))
+    m = (np.arange(0, 9, 2, dtype=i32), ends.ravel().astype(i32), np.full(8, 0.5))
+    mt = (np.array([0, 2, 4, 6, 8], dtype=i32), np.array([0, 2, 0, 3, 1, 2, 1, 3], dtype=i32),
+          np.full(8, 0.5))
+    ct = (np.arange(5, dtype=i32), np.zeros(4, dtype=i32), np.full(4, 0.25))
+    normals, areas, targets, _ = surface_geometry(zeta, corners, *c, *m, ends)
+    rel, _, _ = boundary_rhs(zeta, zeta, *c, targets, normals)
+    g = net_circulation(np.ones(1), rings)
+    gather_segments(zeta, ends[:, 0].copy(), ends[:, 1].copy(), np.ones(1), rings)
+    joukowski_loads(zeta, ends, g, np.zeros(1, dtype=np.int64), np.zeros(1), targets[1:],
+                    targets, rel, *m, *mt, *ct, areas, normals, np.ones(1), 1.0, np.zeros(3))
