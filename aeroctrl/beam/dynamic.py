@@ -107,6 +107,34 @@ MAX_HALVINGS = 3
 """Default depth of the sub-stepping fallback of :func:`step` (down to ``dt / 8``)."""
 
 
+class SharedTangent:
+    """The factorised Newton matrix of a modified-Newton :func:`step`, for the next solves of
+    the same step: repeated from the same state with the same ``dt`` under other loads (the
+    FSI sub-iterations of a strongly coupled plant), they start from the same predictor, where
+    the matrix differs only by the loads' follower terms.  A solve that finds the matrix of its
+    own state and ``dt`` here starts with it instead of building and factorising it; it still
+    iterates to its own tolerance (``||r_k|| <= eps_2 ||r_0||`` with its own first residual)
+    and rebuilds the matrix where an iteration reduces the residual less than 4-fold, as
+    modified Newton does with its own.  Not used by ``newton = "full"`` (nor free-flying
+    models), nor by the sub-steps of the fallback.
+
+    Attributes
+    ----------
+    state, dt
+        The state and time step the matrix was built for (``state`` by identity).
+    factors
+        Its factorisation (:func:`aeroctrl.beam.assembly.factorize`), or ``None``.
+    reused
+        Solves that started from it (a count, for diagnostics).
+    """
+
+    def __init__(self) -> None:
+        self.state: BeamState | None = None
+        self.dt = 0.0
+        self.factors: tuple | None = None
+        self.reused = 0
+
+
 @dataclass(frozen=True)
 class StepReport:
     """Diagnostics of one :func:`step`.
@@ -265,11 +293,14 @@ def _start_residual(model: BeamModel, state: BeamState, loads: Loads,
 def _newton_step(model: BeamModel, state: BeamState, dt: float, loads: Loads, alpha: float,
                  tolerance: float, abs_tolerance: float, max_iterations: int, gravity: bool,
                  newton: str, offset: np.ndarray | None = None,
-                 inertial: np.ndarray | None = None) -> tuple[BeamState, list[float], int]:
+                 inertial: np.ndarray | None = None, shared: SharedTangent | None = None
+                 ) -> tuple[BeamState, list[float], int]:
     """One Newmark step of ``dt`` by Newton iterations (see :func:`step`); returns the state,
     the residual history and the number of line-search cuts.  ``offset`` (n_total,): a constant
     added to the residual (the load interpolation of sub-steps); ``inertial`` (nn, 6): dead
-    loads fixed in G, turned into A by the iterate's attitude.  Raises ConvergenceError."""
+    loads fixed in G, turned into A by the iterate's attitude; ``shared``: the matrix of an
+    earlier solve from ``state`` (:class:`SharedTangent`, modified Newton only).  Raises
+    ConvergenceError."""
     t1, t2 = newmark_parameters(alpha)
     nd = model.n_dof
     ff = model.free_flying
@@ -294,6 +325,11 @@ def _newton_step(model: BeamModel, state: BeamState, dt: float, loads: Loads, al
     floor = 1e2 * np.finfo(float).eps * float(np.abs(model.stiffness).max(initial=0.0))
     history: list[float] = []
     factors = None
+    if shared is not None and (full or offset is not None):
+        shared = None
+    if shared is not None and shared.state is state and shared.dt == dt:
+        factors = shared.factors  # the predictor's matrix of an earlier solve of this step
+        shared.reused += factors is not None
     r0 = 0.0
     g = quat2rot(quat).T @ g_g
     # band kernel: fixed A frame (the rates of a prescribed frame motion stay as given)
@@ -363,6 +399,8 @@ def _newton_step(model: BeamModel, state: BeamState, dt: float, loads: Loads, al
                 raise ConvergenceError(f"dynamic beam step at t = {state.time + dt:.6g} s: "
                                        f"singular iteration matrix (LAPACK info {factors[2]})",
                                        history)
+            if shared is not None and it == 0:  # the matrix at the predictor
+                shared.state, shared.dt, shared.factors = state, dt, factors
         da = back_substitute(model, factors[0], factors[1], -r, band)
         trial = None
         lam, done = 0.0, 1.0  # fraction of the Newton step applied, fraction to apply
@@ -410,8 +448,8 @@ def step(model: BeamModel, state: BeamState, dt: float, loads: Loads | None = No
          alpha: float = 0.0, tolerance: float = 1e-5, abs_tolerance: float = 1e-9,
          max_iterations: int = 30, gravity: bool = True, newton: str = "modified",
          max_halvings: int = MAX_HALVINGS, start_loads: Loads | None = None,
-         inertial: np.ndarray | None = None, start_inertial: np.ndarray | None = None
-         ) -> BeamState:
+         inertial: np.ndarray | None = None, start_inertial: np.ndarray | None = None,
+         tangent: SharedTangent | None = None) -> BeamState:
     """Advance one time step.
 
     Parameters
@@ -478,6 +516,10 @@ def step(model: BeamModel, state: BeamState, dt: float, loads: Loads | None = No
         (nn, 6) the same at ``t``: sub-steps then interpolate them linearly in time (and the
         A-frame loads between ``start_loads`` and ``loads``, constant without
         ``start_loads``); without either the generalised forces are interpolated.
+    tangent
+        A :class:`SharedTangent` shared by repeated solves of this step from ``state`` (FSI
+        sub-iterations): the first one stores its Newton matrix at the predictor there, the
+        later ones start from it (``newton = "modified"``; the same tolerance); default none.
 
     Returns
     -------
@@ -494,7 +536,7 @@ def step(model: BeamModel, state: BeamState, dt: float, loads: Loads | None = No
                             abs_tolerance=abs_tolerance, max_iterations=max_iterations,
                             gravity=gravity, newton=newton, max_halvings=max_halvings,
                             start_loads=start_loads, inertial=inertial,
-                            start_inertial=start_inertial)[0]
+                            start_inertial=start_inertial, tangent=tangent)[0]
 
 
 def step_with_report(model: BeamModel, state: BeamState, dt: float, loads: Loads | None = None,
@@ -503,14 +545,15 @@ def step_with_report(model: BeamModel, state: BeamState, dt: float, loads: Loads
                      gravity: bool = True, newton: str = "modified",
                      max_halvings: int = MAX_HALVINGS, start_loads: Loads | None = None,
                      inertial: np.ndarray | None = None,
-                     start_inertial: np.ndarray | None = None
+                     start_inertial: np.ndarray | None = None,
+                     tangent: SharedTangent | None = None
                      ) -> tuple[BeamState, StepReport]:
     """:func:`step`, also returning its :class:`StepReport` (sub-steps, iterations, failures).
 
     Parameters
     ----------
     model, state, dt, loads, alpha, tolerance, abs_tolerance, max_iterations, gravity, newton,
-    max_halvings, start_loads, inertial, start_inertial
+    max_halvings, start_loads, inertial, start_inertial, tangent
         As :func:`step`.
     """
     if newton not in ("full", "modified"):
@@ -548,7 +591,8 @@ def step_with_report(model: BeamModel, state: BeamState, dt: float, loads: Loads
     def advance(st: BeamState, h: float, depth: int) -> BeamState:
         try:
             ld, off, ig = load_at(st.time + h)
-            new, hist, c = _newton_step(model, st, h, ld, *args, offset=off, inertial=ig)
+            new, hist, c = _newton_step(model, st, h, ld, *args, offset=off, inertial=ig,
+                                        shared=tangent if depth == 0 else None)
         except ConvergenceError as exc:
             failures.append(str(exc))
             if not first:

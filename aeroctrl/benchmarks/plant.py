@@ -261,7 +261,8 @@ def run_coupling(quick: bool, progress: bool, smoke: bool = False
     # the reference of the fast path
     variants = {"strong": ("strong", {}),
                 "strong_exact": ("strong", {"fsi_near_wake_rows": None,
-                                            "fsi_predictor": "previous"}),
+                                            "fsi_predictor": "previous",
+                                            "fsi_beam_tangent": "own"}),
                 "staggered": ("staggered", {"fsi_near_wake_rows": None})}
     for key, (coupling, extra) in variants.items():
         t0 = time.perf_counter()

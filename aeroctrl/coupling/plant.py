@@ -47,9 +47,10 @@ One step ``n -> n+1``:
    per step on the first sub-iteration's lattice; ``None`` re-evaluates every row, the exact
    path), that far wake evaluated in single precision (``fsi_far_wake_precision``) and the
    first sub-iteration's AIC factorisation (later ones solve their own AIC by iterative
-   refinement to round-off); see :meth:`aeroctrl.aero.uvlm.UVLM.step_frozen_far_wake` and
-   docs/plant-speed.md (results and speed of this fast path against the exact one on the Goland
-   GLA case).
+   refinement to round-off) and the beam's Newton matrix at the step's predictor
+   (``fsi_beam_tangent``; each solve still converges to its tolerance); see
+   :meth:`aeroctrl.aero.uvlm.UVLM.step_frozen_far_wake` and docs/plant-speed.md (results and
+   speed of this fast path against the exact one on the Goland GLA case).
 
 The converged plant is the discrete system of the monolithic linear model
 (:func:`aeroctrl.coupling.linear.coupled.physical_model`, thesis eqs 4.18-4.19): the Newmark beam of
@@ -124,7 +125,7 @@ import numpy as np
 
 from ..aero.gusts import SampledGust, VerticalGust, atmosphere_from_case, gust_series
 from ..aero.uvlm import UVLMState
-from ..beam.dynamic import initial_accelerations
+from ..beam.dynamic import SharedTangent, initial_accelerations
 from ..beam.dynamic import step as beam_step
 from ..beam.model import BeamState, Loads
 from ..beam.rigid import mass_properties
@@ -526,10 +527,12 @@ class NonlinearPlant:
         iterate = (s.coupling == "strong" and s.structure == "flexible" and s.aerodynamics)
         # the far wake of this step, shared by its sub-iterations (fsi_near_wake_rows)
         far: list = [None] if iterate and s.fsi_near_wake_rows is not None else []
+        # the beam's Newton matrix at this step's predictor, shared by its sub-iterations
+        tangent = SharedTangent() if iterate and s.fsi_beam_tangent == "shared" else None
 
         def evaluate(x: Loads | np.ndarray) -> tuple[np.ndarray, tuple]:
             loads = x if isinstance(x, Loads) else self._space.loads(x)
-            new = self._evaluate(st, loads, b, b_rate, far)
+            new = self._evaluate(st, loads, b, b_rate, far, tangent)
             return self._space.vector(new[-1]), new
 
         if not iterate:  # one evaluation: the staggered scheme, or loads that do not feed back
@@ -642,7 +645,8 @@ class NonlinearPlant:
         return FSIRecord(1, rho, None, (rho,))
 
     def _evaluate(self, st: PlantState, aero_loads: Loads, b: np.ndarray,
-                  b_rate: np.ndarray, far: list | None = None) -> tuple:
+                  b_rate: np.ndarray, far: list | None = None,
+                  tangent: SharedTangent | None = None) -> tuple:
         """One interface evaluation of the step from ``st``: the beam under ``aero_loads``
         (plus the model's loads), the lattice of the new beam state and flaps ``b`` (rad) with
         rates ``b_rate`` (rad/s), the UVLM step from ``st.aero``; returns the arguments of
@@ -651,7 +655,8 @@ class NonlinearPlant:
         only).  ``far``: a
         one-element list holding the step's :class:`~aeroctrl.aero.uvlm.FarWake` (``None``
         before the first evaluation; updated here), or empty/``None`` for every wake row on
-        every evaluation."""
+        every evaluation.  ``tangent``: the beam's Newton matrix shared by the step's
+        evaluations (:class:`~aeroctrl.beam.dynamic.SharedTangent`), or ``None``."""
         s = self.settings
         sysm = self.system
         dt = self.dt
@@ -659,7 +664,8 @@ class NonlinearPlant:
         t0 = time.perf_counter()
         if s.structure == "flexible":
             beam = beam_step(sysm.model, st.beam, dt, aero_loads + self.constant_loads,
-                             alpha=s.newmark_damping, tolerance=s.tolerance, newton=s.newton)
+                             alpha=s.newmark_damping, tolerance=s.tolerance, newton=s.newton,
+                             tangent=tangent)
         else:
             beam = st.beam.replace(time=st.beam.time + dt)
         t1 = time.perf_counter()

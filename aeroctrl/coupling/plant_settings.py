@@ -112,6 +112,13 @@ class PlantSettings:
         from the loads of step ``n``) or ``"previous"`` (the loads of step ``n``: with
         ``fsi_near_wake_rows = None`` the first evaluation is then exactly the staggered
         step).
+    fsi_beam_tangent
+        The beam's Newton matrix in the sub-iterations of a strongly coupled step:
+        ``"shared"`` (default: the later sub-iterations, which start the beam from the same
+        predictor under other loads, begin with the first one's factorised matrix at that
+        predictor, :class:`aeroctrl.beam.dynamic.SharedTangent`; each still converges to
+        ``tolerance`` and rebuilds the matrix where modified Newton would) or ``"own"`` (each
+        builds its own).  Only with ``newton = "modified"``.
     """
 
     structure: str = "flexible"
@@ -134,12 +141,14 @@ class PlantSettings:
     fsi_near_wake_rows: int | None = 8
     fsi_far_wake_precision: str = "single"
     fsi_predictor: str = "extrapolated"
+    fsi_beam_tangent: str = "shared"
 
     def __post_init__(self) -> None:
         for key, allowed in (("coupling", COUPLINGS), ("fsi_acceleration", ACCELERATIONS),
                              ("fsi_nonconvergence", NONCONVERGENCE),
                              ("fsi_far_wake_precision", ("single", "double")),
-                             ("fsi_predictor", ("extrapolated", "previous"))):
+                             ("fsi_predictor", ("extrapolated", "previous")),
+                             ("fsi_beam_tangent", ("shared", "own"))):
             if getattr(self, key) not in allowed:
                 raise ValueError(f"PlantSettings.{key} = {getattr(self, key)!r}: allowed values "
                                  f"are {', '.join(allowed)}")

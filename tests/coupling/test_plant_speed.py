@@ -4,9 +4,11 @@ The fast path (the defaults): ``PlantSettings.fsi_near_wake_rows = 8`` evaluates
 of the wake beyond its first rows once per step instead of on every FSI sub-iteration's
 lattice, ``fsi_far_wake_precision = "single"`` evaluates that far wake in single precision and
 ``fsi_predictor = "extrapolated"`` starts each step's sub-iterations from the loads of the last
-three steps extrapolated in time.  The exact path (the original algorithm):
-``fsi_near_wake_rows = None`` (every row on every sub-iteration, double precision) and
-``fsi_predictor = "previous"`` (the loads of step n).  The case is the Goland
+three steps extrapolated in time, ``fsi_beam_tangent = "shared"`` starts the beam's Newton of
+the later sub-iterations with the first one's matrix.  The exact path (the original
+algorithm): ``fsi_near_wake_rows = None`` (every row on every sub-iteration, double
+precision), ``fsi_predictor = "previous"`` (the loads of step n) and ``fsi_beam_tangent =
+"own"``.  The case is the Goland
 gust-load-alleviation wing (models/goland_gla.toml, the full 20 m design gust of 17.07 m/s) at
 the coarse size of the strong-coupling tests (M = 6, N = 8, 5-chord wake = 30 wake rows), in
 closed loop with a proportional flap law on the root torsion strain, 0.3 s = 138 samples.
@@ -28,7 +30,8 @@ STEPS = 138  # 0.3 s: the gust passes and the first response peaks
 GAIN = 3.0  # rad per unit torsion strain (flap peak 0.043 rad, below the 30 deg limit)
 
 
-EXACT = {"fsi_near_wake_rows": None, "fsi_predictor": "previous"}
+EXACT = {"fsi_near_wake_rows": None, "fsi_predictor": "previous",
+         "fsi_beam_tangent": "own"}
 """The settings of the exact path (the fast path is the defaults)."""
 
 
@@ -129,9 +132,9 @@ def test_refined_solve_with_a_nearby_factorisation_is_exact():
 
 def test_fast_path_settings_are_the_defaults_and_validated():
     s = PlantSettings()
-    assert (s.fsi_near_wake_rows, s.fsi_far_wake_precision, s.fsi_predictor) == (
-        8, "single", "extrapolated")
-    for key in ("fsi_far_wake_precision", "fsi_predictor"):
+    assert (s.fsi_near_wake_rows, s.fsi_far_wake_precision, s.fsi_predictor,
+            s.fsi_beam_tangent) == (8, "single", "extrapolated", "shared")
+    for key in ("fsi_far_wake_precision", "fsi_predictor", "fsi_beam_tangent"):
         with pytest.raises(ValueError, match=key):
             PlantSettings(**{key: "quadruple"})
 
