@@ -50,7 +50,7 @@ def runs():
 
 def test_fast_path_closed_loop_equals_exact_path(runs):
     """Outputs and flap of the fast path within 1e-5 of their peaks of the exact path (0.1 % is
-    allowed); measured 3.8e-7 (torsion), 7.6e-8 (bending), 2.8e-8 (tip), flap 3.8e-7 (flap
+    allowed); measured 3.8e-7 (torsion), 7.4e-8 (bending), 2.8e-8 (tip), flap 3.8e-7 (flap
     peak 0.043 rad): the level at which two runs converged to fsi_tolerance = 1e-6 from
     different first loads (the extrapolated predictor) may differ."""
     exact, fast = runs[None][0], runs[8][0]
@@ -66,7 +66,7 @@ def test_fast_path_closed_loop_equals_exact_path(runs):
 
 def test_fast_path_loads_within_the_fsi_tolerance(runs):
     """The interface loads of the last sample of the two paths agree to 1e-5 relative to their
-    deviation from the reference (the measure of aeroctrl.coupling.fsi); measured 6.2e-7. Each
+    deviation from the reference (the measure of aeroctrl.coupling.fsi); measured 6.4e-7. Each
     run converged to fsi_tolerance = 1e-6 on its own, so their difference is bounded by the sum
     of two errors that the residual only estimates: the bound is ten tolerances, not one."""
     (_, exact), (_, fast) = runs[None], runs[8]
