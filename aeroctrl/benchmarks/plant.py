@@ -6,9 +6,10 @@ Cases:
 * Goland GLA gust run, strong vs staggered coupling in the same run (the required
   benchmark), and the strong coupling's exact path -- the original algorithm:
   ``PlantSettings.fsi_near_wake_rows = None`` (every wake row on every FSI sub-iteration, in
-  double precision) and ``fsi_predictor = "previous"`` (each step's first loads those of the
-  step before) -- as the reference of its fast default (near/far wake split, far wake in
-  single precision, extrapolated loads; ``exact_vs_fast``: ratios of the median and total step
+  double precision), ``fsi_predictor = "previous"`` (each step's first loads those of the
+  step before) and ``fsi_beam_tangent = "own"`` (each beam solve its own Newton matrix) -- as
+  the reference of its fast default (near/far wake split, far wake in single precision,
+  extrapolated loads, shared beam matrix; ``exact_vs_fast``: ratios of the median and total step
   times, largest output difference relative to peak): models/goland_gla.toml as it is -- M =
   8, N = 20, 10-chord prescribed wake (80 rows), dt = 1.633 ms, its 20 m '1 - cos' design
   gust of 17.07 m/s, 0.9 s = 551 steps, 10 three-noded elements, 0.5 % Newmark damping, 1
@@ -257,8 +258,9 @@ def run_coupling(quick: bool, progress: bool, smoke: bool = False
     plants, setup, warm = {}, {}, {}
     # "strong": the default (fast) path; "strong_exact": the original algorithm -- every wake
     # row on every FSI sub-iteration in double precision (PlantSettings.fsi_near_wake_rows =
-    # None), the loads of step n as the first interface loads (fsi_predictor = "previous") --,
-    # the reference of the fast path
+    # None), the loads of step n as the first interface loads (fsi_predictor = "previous"),
+    # each beam solve with its own Newton matrix (fsi_beam_tangent = "own") --, the reference
+    # of the fast path
     variants = {"strong": ("strong", {}),
                 "strong_exact": ("strong", {"fsi_near_wake_rows": None,
                                             "fsi_predictor": "previous",
