@@ -311,6 +311,8 @@ def run_coupling(quick: bool, progress: bool, smoke: bool = False
                                        and plant.settings.fsi_near_wake_rows is not None
                                        else None),
             "fsi_predictor": plant.settings.fsi_predictor if coupling == "strong" else None,
+            "fsi_beam_tangent": (plant.settings.fsi_beam_tangent if coupling == "strong"
+                                 else None),
             "steps": steps,
             "total_s": total, "setup_s": setup[key], "warm_s": warm[key],
             "panels": case.panels, "wake_rings": case.wake_rings,
