@@ -35,13 +35,30 @@ def _mv(c, x):
     return out
 
 
-@njit(cache=True)
-def _mtv(c, x):
-    """``c^T x`` for a 3x3 matrix."""
-    out = np.empty(3)
-    for i in range(3):
-        out[i] = c[0, i] * x[0] + c[1, i] * x[1] + c[2, i] * x[2]
-    return out
+@njit(cache=True, inline="always")
+def _mv_s(c, a0, a1, a2):
+    """``c a`` for a 3x3 matrix and a 3-vector given as scalars, as a tuple (no array)."""
+    return (c[0, 0] * a0 + c[0, 1] * a1 + c[0, 2] * a2,
+            c[1, 0] * a0 + c[1, 1] * a1 + c[1, 2] * a2,
+            c[2, 0] * a0 + c[2, 1] * a1 + c[2, 2] * a2)
+
+
+@njit(cache=True, inline="always")
+def _cross_s(a0, a1, a2, b0, b1, b2):
+    """``a x b`` of two 3-vectors given as scalars, as a tuple (the arithmetic of
+    :func:`aeroctrl.beam.linalg3.cross`)."""
+    return (a1 * b2 - a2 * b1, a2 * b0 - a0 * b2, a0 * b1 - a1 * b0)
+
+
+@njit(cache=True, inline="always")
+def _add_wrench(row, f0, f1, f2, m0, m1, m2):
+    """``row += [f; m]`` for a ``(6,)`` force-moment row."""
+    row[0] += f0
+    row[1] += f1
+    row[2] += f2
+    row[3] += m0
+    row[4] += m1
+    row[5] += m2
 
 
 @njit(cache=True)
@@ -139,32 +156,34 @@ def lattice_kinematics(vertex_node, x, xd, pos, vel, cab, om, cga, origin, v, w)
     kz = x.shape[0]
     zeta = np.empty((kz, 3))
     zdot = np.empty((kz, 3))
-    big_p = np.empty(3)
-    u = np.empty(3)
+    # scalar temporaries (no per-vertex arrays); the arithmetic of the vector form
     for p in range(kz):
         j = vertex_node[p]
+        x0, x1, x2 = x[p, 0], x[p, 1], x[p, 2]
         if j >= 0:
-            c = cab[j]
-            wn = _cross(om[j], x[p])
-            for i in range(3):
-                wn[i] += xd[p, i]
-            cx = _mv(c, x[p])
-            cw = _mv(c, wn)
-            for i in range(3):
-                big_p[i] = pos[j, i] + cx[i]
-                u[i] = vel[j, i] + cw[i]
+            w0, w1, w2 = _cross_s(om[j, 0], om[j, 1], om[j, 2], x0, x1, x2)
+            w0 += xd[p, 0]
+            w1 += xd[p, 1]
+            w2 += xd[p, 2]
+            c0, c1, c2 = _mv_s(cab[j], x0, x1, x2)
+            d0, d1, d2 = _mv_s(cab[j], w0, w1, w2)
+            p0, p1, p2 = pos[j, 0] + c0, pos[j, 1] + c1, pos[j, 2] + c2
+            u0, u1, u2 = vel[j, 0] + d0, vel[j, 1] + d1, vel[j, 2] + d2
         else:
-            for i in range(3):
-                big_p[i] = x[p, i]
-                u[i] = xd[p, i]
-        wp = _cross(w, big_p)
-        for i in range(3):
-            u[i] += v[i] + wp[i]
-        gp = _mv(cga, big_p)
-        gu = _mv(cga, u)
-        for i in range(3):
-            zeta[p, i] = origin[i] + gp[i]
-            zdot[p, i] = gu[i]
+            p0, p1, p2 = x0, x1, x2
+            u0, u1, u2 = xd[p, 0], xd[p, 1], xd[p, 2]
+        e0, e1, e2 = _cross_s(w[0], w[1], w[2], p0, p1, p2)
+        u0 += v[0] + e0
+        u1 += v[1] + e1
+        u2 += v[2] + e2
+        g0, g1, g2 = _mv_s(cga, p0, p1, p2)
+        h0, h1, h2 = _mv_s(cga, u0, u1, u2)
+        zeta[p, 0] = origin[0] + g0
+        zeta[p, 1] = origin[1] + g1
+        zeta[p, 2] = origin[2] + g2
+        zdot[p, 0] = h0
+        zdot[p, 1] = h1
+        zdot[p, 2] = h2
     return zeta, zdot
 
 
@@ -202,20 +221,20 @@ def nodal_loads(vertex_node, x, cab, cag, forces, n_nodes, body_node, body_posit
     """
     follower = np.zeros((n_nodes, 6))
     dead = np.zeros((n_nodes, 6))
-    for p in range(x.shape[0]):
-        fa = _mv(cag, forces[p])
+    for p in range(x.shape[0]):  # scalar temporaries, the arithmetic of the vector form
+        a0, a1, a2 = _mv_s(cag, forces[p, 0], forces[p, 1], forces[p, 2])
         j = vertex_node[p]
         if j >= 0:
-            fn = _mtv(cab[j], fa)
-            mn = _cross(x[p], fn)
-            for i in range(3):
-                follower[j, i] += fn[i]
-                follower[j, 3 + i] += mn[i]
+            c = cab[j]
+            f0 = c[0, 0] * a0 + c[1, 0] * a1 + c[2, 0] * a2
+            f1 = c[0, 1] * a0 + c[1, 1] * a1 + c[2, 1] * a2
+            f2 = c[0, 2] * a0 + c[1, 2] * a1 + c[2, 2] * a2
+            m0, m1, m2 = _cross_s(x[p, 0], x[p, 1], x[p, 2], f0, f1, f2)
+            _add_wrench(follower[j], f0, f1, f2, m0, m1, m2)
         elif body_node >= 0:
-            mn = _cross(x[p] - body_position, fa)
-            for i in range(3):
-                dead[body_node, i] += fa[i]
-                dead[body_node, 3 + i] += mn[i]
+            m0, m1, m2 = _cross_s(x[p, 0] - body_position[0], x[p, 1] - body_position[1],
+                                  x[p, 2] - body_position[2], a0, a1, a2)
+            _add_wrench(dead[body_node], a0, a1, a2, m0, m1, m2)
     return follower, dead
 
 
