@@ -6,9 +6,10 @@ Cases:
 * Goland GLA gust run, strong vs staggered coupling in the same run (the required
   benchmark), and the strong coupling's exact path -- the original algorithm:
   ``PlantSettings.fsi_near_wake_rows = None`` (every wake row on every FSI sub-iteration, in
-  double precision) and ``fsi_predictor = "previous"`` (each step's first loads those of the
-  step before) -- as the reference of its fast default (near/far wake split, far wake in
-  single precision, extrapolated loads; ``exact_vs_fast``: ratios of the median and total step
+  double precision), ``fsi_predictor = "previous"`` (each step's first loads those of the
+  step before) and ``fsi_beam_tangent = "own"`` (each beam solve its own Newton matrix) -- as
+  the reference of its fast default (near/far wake split, far wake in single precision,
+  extrapolated loads, shared beam matrix; ``exact_vs_fast``: ratios of the median and total step
   times, largest output difference relative to peak): models/goland_gla.toml as it is -- M =
   8, N = 20, 10-chord prescribed wake (80 rows), dt = 1.633 ms, its 20 m '1 - cos' design
   gust of 17.07 m/s, 0.9 s = 551 steps, 10 three-noded elements, 0.5 % Newmark damping, 1
@@ -77,26 +78,35 @@ CASES = {
 
 class _Meter:
     """Times the UVLM's Biot-Savart kernels and its LU calls by wrapping the names the UVLM
-    module uses (restored on exit)."""
+    module and its step glue (the refined solve) use (restored on exit)."""
 
     def __init__(self) -> None:
+        import aeroctrl.aero.step_kernels as G
         import aeroctrl.aero.uvlm as U
 
         self.module = U
+        self.glue = G
         self.saved = (U.induced_velocity, U.influence_matrix_soa, U.sla,
-                      U.induced_velocity_single)
+                      U.induced_velocity_single, U.induced_velocity_segments, G.sla)
         self.kernel_s = 0.0
         self.lu_s = 0.0
         self.single_s = 0.0
         self.interactions = 0
 
     def __enter__(self) -> _Meter:
-        iv, im, sla, single = self.saved
+        iv, im, sla, single, segs, _ = self.saved
         meter = self
 
         def induced(targets, p1, p2, gamma, cutoff):
             t0 = time.perf_counter()
             out = iv(targets, p1, p2, gamma, cutoff)
+            meter.kernel_s += time.perf_counter() - t0
+            meter.interactions += len(targets) * len(gamma)
+            return out
+
+        def induced_segments(targets, seg, gamma, cutoff):
+            t0 = time.perf_counter()
+            out = segs(targets, seg, gamma, cutoff)
             meter.kernel_s += time.perf_counter() - t0
             meter.interactions += len(targets) * len(gamma)
             return out
@@ -133,11 +143,14 @@ class _Meter:
         self.module.influence_matrix_soa = influence
         self.module.sla = _LU()
         self.module.induced_velocity_single = induced_single
+        self.module.induced_velocity_segments = induced_segments
+        self.glue.sla = _LU()
         return self
 
     def __exit__(self, *exc: object) -> None:
         (self.module.induced_velocity, self.module.influence_matrix_soa,
-         self.module.sla, self.module.induced_velocity_single) = self.saved
+         self.module.sla, self.module.induced_velocity_single,
+         self.module.induced_velocity_segments, self.glue.sla) = self.saved
 
 
 def _plant(name: str, threads: int):
@@ -245,11 +258,13 @@ def run_coupling(quick: bool, progress: bool, smoke: bool = False
     plants, setup, warm = {}, {}, {}
     # "strong": the default (fast) path; "strong_exact": the original algorithm -- every wake
     # row on every FSI sub-iteration in double precision (PlantSettings.fsi_near_wake_rows =
-    # None), the loads of step n as the first interface loads (fsi_predictor = "previous") --,
-    # the reference of the fast path
+    # None), the loads of step n as the first interface loads (fsi_predictor = "previous"),
+    # each beam solve with its own Newton matrix (fsi_beam_tangent = "own") --, the reference
+    # of the fast path
     variants = {"strong": ("strong", {}),
                 "strong_exact": ("strong", {"fsi_near_wake_rows": None,
-                                            "fsi_predictor": "previous"}),
+                                            "fsi_predictor": "previous",
+                                            "fsi_beam_tangent": "own"}),
                 "staggered": ("staggered", {"fsi_near_wake_rows": None})}
     for key, (coupling, extra) in variants.items():
         t0 = time.perf_counter()
@@ -296,6 +311,8 @@ def run_coupling(quick: bool, progress: bool, smoke: bool = False
                                        and plant.settings.fsi_near_wake_rows is not None
                                        else None),
             "fsi_predictor": plant.settings.fsi_predictor if coupling == "strong" else None,
+            "fsi_beam_tangent": (plant.settings.fsi_beam_tangent if coupling == "strong"
+                                 else None),
             "steps": steps,
             "total_s": total, "setup_s": setup[key], "warm_s": warm[key],
             "panels": case.panels, "wake_rings": case.wake_rings,
