@@ -19,7 +19,7 @@ For each: the largest plant-minus-linear difference of pitch rate, load factor, 
 attitude, root bending strain, elastic tip displacement and heave velocity as a fraction of
 the linear peak.  Writes ``studies/results/sfw_trim_flight.json`` and ``sfw_trim_flight.png``
 (pitch rate and load factor per unit input, plant against linear).  Run:
-``python studies/sfw_trim_flight.py`` (about a minute).
+``python studies/sfw_trim_flight.py`` (about three minutes on a loaded 2-core machine).
 """
 
 from __future__ import annotations
