@@ -2,10 +2,12 @@
 above its open-loop BFF speed: LQR and MPC designed on a balanced ROM of the free-flying linear
 model, flown on the nonlinear free-flying plant.
 
-Case: ``models/swept_flying_wing.toml`` at 4 x 8 panels per side, 6-chord wake, 42 m/s
-(open-loop BFF 37.6-37.7 m/s at 4 x 8 with an 8-chord wake, ``studies/sfw_bff_linear.py``; not
-converged in the lattice: 45.7 m/s at 6 x 12), untrimmed, undeformed reference without gravity
-(the default of the free-flying linear model and plant), no Newmark damping.  Chain
+Case: ``models/swept_flying_wing.toml`` at 4 x 8 panels per side, 6-chord wake, 45 m/s, untrimmed,
+undeformed reference without gravity (the default of the free-flying linear model and plant), no
+Newmark damping.  The open-loop BFF speed of this model is found first: the BFF root (the least
+damped root between 1 and 12 Hz, :data:`BAND_HZ`) at the two speeds of ``--bracket`` and the
+linear interpolation of its real part between them (the bracket must straddle the crossing;
+on the refitted geometry with the lumped inertias it is near 39 m/s, 2.9 Hz).  Chain
 (:mod:`aeroctrl.workflows.free_flight`): the full-order model's elevator (outer symmetric
 surfaces) -> [pitch rate, root bending strain] channel in command form; its unit-circle and
 unstable eigenvalues that the elevator does not reach or the two outputs do not see removed
@@ -13,12 +15,15 @@ exactly (``drop_hidden``); balanced residualisation with the BFF pair kept exact
 (:func:`aeroctrl.rom.reduce`); an LQR and an MPC (``fast`` backend, |delta| <= 10 deg) on the
 ROM, both through a steady-state Kalman filter of the ROM on the two measured outputs.  Runs
 on the nonlinear plant after a 0.5 deg, 5-sample elevator pulse: open loop, LQR and MPC with
-the 10 deg limit (not reached: they coincide); and the same design bounded at 2 deg after a
-2 deg pulse, where the saturated LQR loses the BFF and the MPC holds it.
+the 10 deg limit (at 45 m/s reached in single samples just after the pulse); and the same
+design bounded at 2 deg after a 2 deg pulse, where the saturated LQR loses the BFF and the MPC
+holds it.  ``saturated_fraction_after_pulse`` counts the samples after the pulse at the run's
+bound (10 or 2 deg).
 
 Writes ``studies/results/sfw_bff_control.json`` and ``sfw_bff_control.png``.  Run:
-``python studies/sfw_bff_control.py [--velocity 42] [--order 60] [--steps 146]`` (a few minutes
-under load; the full-order model is cached in ``models/generated``).
+``python studies/sfw_bff_control.py [--velocity 45] [--order 60] [--steps 146]
+[--bracket 38.5 39.0]`` (a few minutes under load; the full-order models are cached in
+``models/generated``).
 """
 
 from __future__ import annotations
@@ -45,6 +50,9 @@ FLAP_MAX = np.radians(10.0)  # rad
 PULSE = (np.radians(0.5), 5)  # elevator pulse: rad, samples
 TIGHT_LIMIT = np.radians(2.0)  # rad: the limited runs
 BIG_PULSE = (np.radians(2.0), 5)  # their pulse
+BAND_HZ = (1.0, 12.0)
+"""Band of the BFF root (Hz): on the refitted geometry the BFF is near 3 Hz, below the 3-12 Hz
+band of :func:`aeroctrl.workflows.free_flight.bff_root`'s default (no gravity: no phugoid)."""
 
 
 def case_at(v: float, panels: tuple[int, int] = PANELS, wake: float = WAKE):
@@ -61,7 +69,32 @@ def stats(x: np.ndarray) -> dict[str, float]:
             "p99_ms": float(np.percentile(x, 99)), "max_ms": float(x.max()), "n": int(x.size)}
 
 
-def root_summary(z: np.ndarray, dt: float, band=(3.0, 12.0)) -> dict:
+def bff_crossing(speeds: tuple[float, float]) -> dict:
+    """The open-loop BFF root at the two ``speeds`` (m/s) and the speed where its real part
+    crosses zero by linear interpolation between them.
+
+    Raises
+    ------
+    ValueError
+        If the real parts do not change sign between the two speeds.
+    """
+    rows = []
+    for v in speeds:
+        dm = ff.design_model(ff.full_model(case_at(v)))
+        b = ff.bff_root(ff.continuous_roots(np.asarray(dm.A), dm.time_step_seconds), BAND_HZ)
+        rows.append({"velocity": float(v), "real_1_per_s": b.real,
+                     "frequency_hz": b.imag / (2 * np.pi)})
+    (v0, r0), (v1, r1) = ((r["velocity"], r["real_1_per_s"]) for r in rows)
+    if not r0 * r1 < 0:
+        raise ValueError(f"bracket = {list(speeds)}: the BFF root's real part does not change "
+                         f"sign ({r0:+.3f}, {r1:+.3f} 1/s); choose two speeds around it")
+    w = r0 / (r0 - r1)
+    f = rows[0]["frequency_hz"] + w * (rows[1]["frequency_hz"] - rows[0]["frequency_hz"])
+    return {"roots": rows, "speed": v0 + w * (v1 - v0), "frequency_hz": f,
+            "method": "linear interpolation of Re s between the bracket's speeds"}
+
+
+def root_summary(z: np.ndarray, dt: float, band=BAND_HZ) -> dict:
     s = np.log(z[np.abs(z) > 1e-12].astype(complex)) / dt
     f = s.imag / (2 * np.pi)
     low = np.abs(f) < 60.0  # below the undamped beam modes near Nyquist (73 Hz)
@@ -69,24 +102,27 @@ def root_summary(z: np.ndarray, dt: float, band=(3.0, 12.0)) -> dict:
     return {"spectral_radius": float(np.abs(z).max()),
             "spectral_radius_below_60hz": float(np.exp(s[low].real.max() * dt)),
             "max_real_below_60hz": float(s[low].real.max()),
-            "least_damped_3_12hz": [float(b.real), float(b.imag / (2 * np.pi)),
+            "least_damped_1_12hz": [float(b.real), float(b.imag / (2 * np.pi)),
                                     float(-b.real / abs(b))]}
 
 
 def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__.split("\n")[0])
-    ap.add_argument("--velocity", type=float, default=42.0)
+    ap.add_argument("--velocity", type=float, default=45.0)
+    ap.add_argument("--bracket", type=float, nargs=2, default=(38.5, 39.0),
+                    help="two speeds (m/s) around the open-loop BFF speed")
     ap.add_argument("--order", type=int, default=60)
     ap.add_argument("--steps", type=int, default=146)
     ap.add_argument("--horizon", type=int, default=20)
     a = ap.parse_args()
     t0 = time.perf_counter()
+    crossing = bff_crossing(tuple(a.bracket))
     case = case_at(a.velocity)
     full = ff.full_model(case)
     dm = ff.design_model(full)
     dt = dm.time_step_seconds
     s_open = ff.continuous_roots(np.asarray(dm.A), dt)
-    bff = ff.bff_root(s_open)
+    bff = ff.bff_root(s_open, BAND_HZ)
     hid = ff.drop_hidden(dm)
     with warnings.catch_warnings():
         warnings.simplefilter("ignore")  # "unstable poles kept exactly": reported below
@@ -110,7 +146,7 @@ def main() -> None:
         "case": CASE.name, "panels": list(PANELS), "wake_chords": WAKE,
         "velocity": a.velocity, "dt_s": dt, "reference": "untrimmed, undeformed, no gravity",
         "newmark_damping": 0.0,
-        "open_loop_bff_speed_4x8_8chord_wake": 37.58,
+        "open_loop_bff": crossing,
         "full_order_states": int(dm.n_states),
         "open_loop_bff_root": [bff.real, bff.imag / (2 * np.pi), -bff.real / abs(bff)],
         "removed_hidden": {"count": int(z_rem.size),
@@ -140,8 +176,9 @@ def main() -> None:
             "peak_flap_deg": float(np.degrees(np.abs(r.flap).max())),
             "peak_flap_after_pulse_deg": float(np.degrees(np.abs(r.flap[PULSE[1] + 1:]).max())),
             "saturated_fraction_after_pulse": float(np.mean(
-                np.abs(r.flap[PULSE[1] + 1:]) >= TIGHT_LIMIT * (1 - 1e-9)))
-            if "limit" in k else 0.0,
+                np.abs(r.flap[PULSE[1] + 1:])
+                >= (TIGHT_LIMIT if "limit" in k else FLAP_MAX) * (1 - 1e-9)))
+            if k != "open loop" else 0.0,
             "final_forward_velocity": float(r.output("body_velocity_x")[-1]),
             "final_heave_velocity": float(r.output("body_velocity_z")[-1]),
             "final_pitch_attitude": float(r.output("attitude_y")[-1]),
@@ -156,14 +193,14 @@ def main() -> None:
     res["time_s"] = time.perf_counter() - t0
     OUT.mkdir(exist_ok=True)
     write_json_atomic(OUT / "sfw_bff_control.json", res)
-    plot(runs, s_open, z_cl, dt)
+    plot(runs, s_open, z_cl, dt, a.velocity)
     print({k: res[k] for k in ("open_loop_bff_root", "growth_ratio", "rom_order")})
     print(res["closed_loop_linear"])
     print({k: {j: v[j] for j in ("peak_flap_deg", "last_quarter_peak_pitch_rate")}
            for k, v in res["nonlinear"].items()})
 
 
-def plot(runs, s_open, z, dt) -> None:
+def plot(runs, s_open, z, dt, velocity: float) -> None:
     import matplotlib.pyplot as plt
 
     fig, ax = plt.subplots(2, 2, figsize=(11, 7))
@@ -183,7 +220,8 @@ def plot(runs, s_open, z, dt) -> None:
     ax[1, 1].set(xlabel="Re s (1/s)", ylabel="frequency (Hz)")
     for a_ in ax.flat:
         a_.legend(fontsize=8)
-    fig.suptitle("Swept flying wing, 4 x 8 panels, 42 m/s: BFF suppression (nonlinear plant)")
+    fig.suptitle(f"Swept flying wing, 4 x 8 panels, {velocity:g} m/s: BFF suppression "
+                 "(nonlinear plant)")
     fig.tight_layout()
     save_figure(fig, OUT / "sfw_bff_control.png")
 
