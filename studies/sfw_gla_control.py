@@ -4,11 +4,11 @@ flown through a '1 - cos' gust on the nonlinear free-flying plant started at the
 the linear full-order model.
 
 Case: ``models/swept_flying_wing.toml`` at 4 x 8 panels per side, 2-chord wake (879 states; the
-6-chord wake's 1951-state model gives open-loop gust peaks within 1.5 % of these but its eigen-
-and Schur decompositions take some 40 minutes on the loaded 2-core machine: ``--wake 6``),
-gravity, 30 m/s
-(below the trimmed BFF speed, 37.78 m/s at 4 x 8, ``studies/sfw_bff_linear.py``), trimmed with
-thrust (elevator = the outer pair), its inner pair ganged symmetrically here
+6-chord wake's 1951-state model gave open-loop gust peaks within 1.5 % of these on the earlier
+geometry but its eigen- and Schur decompositions take some 40 minutes on the loaded 2-core
+machine: ``--wake 6``), gravity, 30 m/s (below the open-loop BFF speed, 38.96 m/s at 4 x 8
+untrimmed, ``studies/sfw_bff_control.py``), trimmed with thrust (elevator = the outer pair),
+its inner pair ganged symmetrically here
 (:data:`aeroctrl.workflows.free_flight_gla.GLA_OVERRIDES`; the case gangs it as an aileron), no
 Newmark damping.  Chain (:mod:`aeroctrl.workflows.free_flight_gla`): the full-order model about
 the trim (wake-vertex states) -> [inner, outer, gust w/V] -> [pitch rate, root bending strain,
@@ -21,15 +21,15 @@ the 5 deg limit, and the same design bounded at ``--tight`` deg (the limit activ
 nonlinear plant and on the linear full-order model.
 
 Gust: 10 m '1 - cos', ``w/V`` = 1e-2 (0.30 m/s at 30 m/s; linear and nonlinear open loop agree
-within 1.6 % of peak, ``studies/sfw_trim_flight.py``), its front at the gust reference line 0.1
+within 2.1 % of peak, ``studies/sfw_trim_flight.py``), its front at the gust reference line 0.1
 s after the start.
 
-``--velocity 42`` flies the same chain above the trimmed BFF speed (the BFF pair is unstable
-and kept exactly by the ROM): the open loop diverges, the closed loops stay bounded.
+``--velocity 45`` flies the same chain above the BFF speed (the BFF pair is unstable and kept
+exactly by the ROM): the open loop diverges, the closed loops stay bounded.
 
 Writes ``studies/results/sfw_gla_control[_<V>ms].json`` and ``.png``.  Run:
 ``python studies/sfw_gla_control.py [--velocity 30] [--wake 2] [--order 60] [--steps 400]``
-(about 8 minutes under load: the eigen- and Schur decompositions take most).
+(2-3 minutes each on the loaded 2-core machine).
 """
 
 from __future__ import annotations
