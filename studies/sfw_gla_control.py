@@ -27,8 +27,15 @@ s after the start.
 ``--velocity 45`` flies the same chain above the BFF speed (the BFF pair is unstable and kept
 exactly by the ROM): the open loop diverges, the closed loops stay bounded.
 
+``--rate R`` (deg/s) adds the same design with both flaps rate-limited, ``|u_k - u_(k-1)| <= R
+dt`` in the LQR's saturation and the MPC's constraints (:mod:`aeroctrl.control.law`), at the
+5 deg bound and at the ``--tight`` one: runs "LQR, R deg/s", "MPC, R deg/s", "LQR, 0.5 deg, R
+deg/s" and "MPC, 0.5 deg, R deg/s", written to ``..._rate<R>.json``.  Every run records its
+largest flap rate and, rate-limited, the fraction of steps on the rate limit.
+
 Writes ``studies/results/sfw_gla_control[_<V>ms].json`` and ``.png``.  Run:
-``python studies/sfw_gla_control.py [--velocity 30] [--wake 2] [--order 60] [--steps 400]``
+``python studies/sfw_gla_control.py [--velocity 30] [--wake 2] [--order 60] [--steps 400]
+[--rate 60]``
 (2-3 minutes each on the loaded 2-core machine).
 """
 
@@ -66,7 +73,20 @@ def stats(x: np.ndarray) -> dict[str, float] | None:
             "p99_ms": float(np.percentile(x, 99)), "max_ms": float(x.max()), "n": int(x.size)}
 
 
-def summary(run: fg.GustFlight, open_loop: fg.GustFlight) -> dict:
+def flap_rates(run: fg.GustFlight, rate: float | None) -> dict:
+    """Largest flap rate of each control (deg/s) and, for a rate bound ``rate`` (rad/s), the
+    fraction of steps with a flap on it."""
+    if len(run.t) < 2:
+        return {"peak_deg_s": None, "on_rate_limit_fraction": None}
+    du = np.abs(np.diff(run.flaps, axis=0))
+    dt = float(run.t[1] - run.t[0])
+    on = None if rate is None else float(np.mean(np.any(du >= rate * dt * (1 - 1e-6), axis=1)))
+    return {"peak_deg_s": dict(zip(fg.CONTROLS, np.degrees(du.max(axis=0) / dt).tolist(),
+                                   strict=True)),
+            "on_rate_limit_fraction": on}
+
+
+def summary(run: fg.GustFlight, open_loop: fg.GustFlight, rate: float | None = None) -> dict:
     p, p0 = fg.peaks(run, NAMES), fg.peaks(open_loop, NAMES)
     n = min(len(run.t), len(open_loop.t))
     signed = {k: [float(run.output(k).min()), float(run.output(k).max())]
@@ -74,7 +94,7 @@ def summary(run: fg.GustFlight, open_loop: fg.GustFlight) -> dict:
     return {"peaks": p, "min_max": signed,
             "relief_percent": {k: 100.0 * (1.0 - p[k] / p0[k]) for k in NAMES},
             "flap_peak_deg": {c: float(np.degrees(p[f"flap_{c}"])) for c in fg.CONTROLS},
-            "saturated_fraction": run.saturated,
+            "saturated_fraction": run.saturated, "flap_rate": flap_rates(run, rate),
             "controller_step": stats(run.solve_s),
             "failure": run.failure, "samples": int(len(run.t)), "compared_samples": n}
 
@@ -99,7 +119,12 @@ def main() -> None:
     ap.add_argument("--horizon", type=int, default=20)
     ap.add_argument("--tight", type=float, default=0.5, help="flap bound of the limited runs "
                     "(deg)")
+    ap.add_argument("--rate", type=float, default=None, help="flap-rate bound (deg/s) of four "
+                    "extra runs, at the 5 deg and the --tight bounds")
     a = ap.parse_args()
+    if a.rate is not None and not (np.isfinite(a.rate) and a.rate > 0):
+        ap.error(f"--rate = {a.rate!r}: must be a positive flap rate (deg/s)")
+    rate = None if a.rate is None else np.radians(a.rate)
     t0 = time.perf_counter()
     v = a.velocity
     case = fg.gla_case(v, PANELS, a.wake)
@@ -136,6 +161,14 @@ def main() -> None:
             "MPC": (design.mpc, FLAP_MAX),
             f"LQR, {a.tight:g} deg": (tight.lqr, np.radians(a.tight)),
             f"MPC, {a.tight:g} deg": (tight.mpc, np.radians(a.tight))}
+    rates = {}
+    if rate is not None:
+        for lim, name in ((FLAP_MAX, ""), (np.radians(a.tight), f"{a.tight:g} deg, ")):
+            limited = design.with_limit(lim, rate)
+            for law in ("LQR", "MPC"):
+                k = f"{law}, {name}{a.rate:g} deg/s"
+                laws[k] = (getattr(limited, law.lower()), lim)
+                rates[k] = rate
     nl, lin = {}, {}
     for k, (law, lim) in laws.items():
         lin[k] = fg.fly_linear(dm, g, a.steps, law, k, lim)
@@ -182,21 +215,24 @@ def main() -> None:
                 s_op[np.abs(s_op.imag) < 2 * np.pi * 30].real.max()),
             "least_damped_1_12hz_open": [bff_open.real, bff_open.imag / (2 * np.pi)],
             "least_damped_1_12hz_closed": [bff_cl.real, bff_cl.imag / (2 * np.pi)]},
-        "nonlinear": {k: summary(r, nl["open loop"]) for k, r in nl.items()},
-        "linear_full_order": {k: summary(r, lin["open loop"]) for k, r in lin.items()},
+        "flap_rate_limit_deg_s": a.rate,
+        "nonlinear": {k: summary(r, nl["open loop"], rates.get(k)) for k, r in nl.items()},
+        "linear_full_order": {k: summary(r, lin["open loop"], rates.get(k))
+                              for k, r in lin.items()},
         "nonlinear_minus_linear_of_linear_peak": {k: agreement(nl[k], lin[k]) for k in nl},
         "time_s": {"drop_hidden": t_hidden, "design": t_design,
                    "total": time.perf_counter() - t0},
     }
     OUT.mkdir(exist_ok=True)
-    tag = ("" if v == 30.0 else f"_{v:g}ms") + ("" if a.wake == 2.0 else f"_wake{a.wake:g}")
+    tag = (("" if v == 30.0 else f"_{v:g}ms") + ("" if a.wake == 2.0 else f"_wake{a.wake:g}")
+           + ("" if a.rate is None else f"_rate{a.rate:g}"))
     write_json_atomic(OUT / f"sfw_gla_control{tag}.json", res)
     plot(nl, lin, OUT / f"sfw_gla_control{tag}.png", v, a.tight, a.wake)
     for k in nl:
         r = res["nonlinear"][k]
         print(k, {n: f"{x:.3g}" for n, x in r["peaks"].items()},
               {n: f"{x:.1f} %" for n, x in r["relief_percent"].items()},
-              "sat", f"{r['saturated_fraction']:.2f}", r["controller_step"])
+              "sat", f"{r['saturated_fraction']:.2f}", r["flap_rate"], r["controller_step"])
     print(res["nonlinear_minus_linear_of_linear_peak"])
     print(res["closed_loop_linear_full_order"], res["rigid_poles_full"], rigid_err)
 

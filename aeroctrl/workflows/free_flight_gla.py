@@ -251,7 +251,8 @@ class GlaDesign:
 
     @classmethod
     def of(cls, model: DiscreteLTI, order: int, flap_max: float, horizon: int = 20,
-           r_weight: float = 1.0, limit: float | None = None) -> GlaDesign:
+           r_weight: float = 1.0, limit: float | None = None,
+           rate_max: float | None = None) -> GlaDesign:
         """Reduce ``model`` (explicit, command form, :func:`design_model`'s inputs and outputs,
         e.g. :func:`design_reduction_input`'s) and design on the ROM (:meth:`on`).
 
@@ -273,6 +274,9 @@ class GlaDesign:
             Input-weight factor.
         limit
             Flap bound (rad) of both laws; default ``flap_max``.
+        rate_max
+            Flap-rate bound (rad/s) of both laws, ``|u_k - u_(k-1)| <= rate_max dt`` for each
+            surface; ``None`` (default) for none.  The weights do not change with it.
         """
         from ..rom import reduce
 
@@ -287,11 +291,12 @@ class GlaDesign:
         us = [flap_max] * len(CONTROLS) + [GUST_SCALE]
         rom, _, hsv = reduce(model, order, "residualise", algorithm="dense",
                              margin=RIGID_MARGIN, input_scale=us, output_scale=ys)
-        return cls.on(rom, np.asarray(hsv), flap_max, horizon, r_weight, limit)
+        return cls.on(rom, np.asarray(hsv), flap_max, horizon, r_weight, limit, rate_max)
 
     @classmethod
     def on(cls, rom: DiscreteLTI, hsv: np.ndarray, flap_max: float, horizon: int = 20,
-           r_weight: float = 1.0, limit: float | None = None) -> GlaDesign:
+           r_weight: float = 1.0, limit: float | None = None,
+           rate_max: float | None = None) -> GlaDesign:
         """The two laws on a given ROM.
 
         Cost: ``Qy = diag(COST / SCALES^2)``, ``Q = 1e-6 I`` on the ROM states, ``R = r_weight
@@ -306,7 +311,7 @@ class GlaDesign:
             The ROM (explicit, command form, :func:`design_model`'s inputs and outputs).
         hsv
             Its Hankel singular values (kept for the record).
-        flap_max, horizon, r_weight, limit
+        flap_max, horizon, r_weight, limit, rate_max
             As :meth:`of`.
         """
         from ..control import LQR, MPC
@@ -315,6 +320,9 @@ class GlaDesign:
         lim = flap_max if limit is None else float(limit)
         if not lim > 0:
             raise ValueError(f"limit = {limit!r}: must be a positive angle (rad)")
+        if rate_max is not None and not (np.isfinite(rate_max) and rate_max > 0):
+            raise ValueError(f"rate_max = {rate_max!r}: must be a positive flap rate (rad/s) "
+                             "or None")
         ys = np.array([SCALES[o] for o in OUTPUTS])
         z = sla.eigvals(np.asarray(rom.A))
         b = np.asarray(rom.B)
@@ -329,13 +337,14 @@ class GlaDesign:
         def kalman() -> KalmanFilter:
             return KalmanFilter(rom, qn, rn, disturbance_inputs=[GUST])
 
-        lqr = LQR(rom, Q=1e-6, Qy=qy, R=r, u_max=lim, disturbance_inputs=[GUST],
-                  estimator=kalman())
-        mpc = MPC(rom, Q=1e-6, Qy=qy, R=r, H=horizon, u_max=lim, backend="fast",
-                  disturbance_inputs=[GUST], preview=True, estimator=kalman())
+        lqr = LQR(rom, Q=1e-6, Qy=qy, R=r, u_max=lim, rate_max=rate_max,
+                  disturbance_inputs=[GUST], estimator=kalman())
+        mpc = MPC(rom, Q=1e-6, Qy=qy, R=r, H=horizon, u_max=lim, rate_max=rate_max,
+                  backend="fast", disturbance_inputs=[GUST], preview=True, estimator=kalman())
         weights = {"output_scales": dict(SCALES), "cost_factors": dict(COST),
                    "Qy_diag": np.diag(qy).tolist(), "Q": 1e-6, "R": r, "r_weight": r_weight,
                    "flap_max_rad": flap_max, "limit_rad": lim,
+                   "rate_max_rad_s": None if rate_max is None else float(rate_max),
                    "gust_scale_w_over_V": GUST_SCALE,
                    "kalman_process": "flap_max^2 B_u B_u^T + gust_scale^2 B_w B_w^T + 1e-6 I",
                    "kalman_measurement_diag": (ys ** 2).tolist(), "mpc_horizon": horizon,
@@ -343,17 +352,20 @@ class GlaDesign:
         return cls(rom, np.asarray(hsv), int(np.sum(np.abs(z) >= 1.0 - RIGID_MARGIN)), lqr,
                    mpc, weights)
 
-    def with_limit(self, limit: float) -> GlaDesign:
-        """The same ROM, weights and filter with the flaps bounded at ``limit`` (rad).
+    def with_limit(self, limit: float, rate_max: float | None = None) -> GlaDesign:
+        """The same ROM, weights and filter with the flaps bounded at ``limit`` (rad) and, if
+        given, their rate at ``rate_max`` (rad/s).
 
         Parameters
         ----------
         limit
             Flap bound of both laws (rad, > 0).
+        rate_max
+            Flap-rate bound of both laws (rad/s, > 0), or ``None`` for none.
         """
         w = self.weights
         return GlaDesign.on(self.rom, self.hsv, w["flap_max_rad"], w["mpc_horizon"],
-                            w["r_weight"], limit)
+                            w["r_weight"], limit, rate_max)
 
     def compensator(self) -> Any:
         """The LQR's gain with its Kalman gain on the ROM's control inputs
