@@ -18,17 +18,22 @@ on the nonlinear plant after a 0.5 deg, 5-sample elevator pulse: open loop, LQR 
 the 10 deg limit (at 45 m/s reached in single samples just after the pulse); and the same
 design bounded at 2 deg after a 2 deg pulse, where the saturated LQR loses the BFF and the MPC
 holds it.  ``saturated_fraction_after_pulse`` counts the samples after the pulse at the run's
-bound (10 or 2 deg).
+bound (10 or 2 deg).  ``--rate R`` (deg/s) adds the same laws with the elevator rate-limited,
+``|u_k - u_(k-1)| <= R dt`` (:func:`rate_limited`), at the 10 deg bound after the 0.5 deg pulse,
+written to ``sfw_bff_control_rate<R>.json``; every run records its largest elevator rate after
+the pulse (the laws start after it, from a zero previous command, so the first move after the
+pulse is not bounded by them).
 
 Writes ``studies/results/sfw_bff_control.json`` and ``sfw_bff_control.png``.  Run:
 ``python studies/sfw_bff_control.py [--velocity 45] [--order 60] [--steps 146]
-[--bracket 38.5 39.0]`` (a few minutes under load; the full-order models are cached in
+[--bracket 38.5 39.0] [--rate 60]`` (a few minutes under load; the full-order models are cached in
 ``models/generated``).
 """
 
 from __future__ import annotations
 
 import argparse
+import copy
 import time
 import tomllib
 import warnings
@@ -94,6 +99,21 @@ def bff_crossing(speeds: tuple[float, float]) -> dict:
             "method": "linear interpolation of Re s between the bracket's speeds"}
 
 
+def rate_limited(design: ff.Design, rate: float) -> dict:
+    """The design's LQR and MPC (same ROM, weights, bound and Kalman filter, the filters
+    copied) with the elevator rate bounded at ``rate`` (rad/s)."""
+    from aeroctrl.control import LQR, MPC
+
+    w = design.weights
+    qy = np.diag(w["Qy_diag"])
+    return {
+        "LQR": LQR(design.rom, Q=w["Q"], Qy=qy, R=w["R"], u_max=w["limit_rad"], rate_max=rate,
+                   estimator=copy.deepcopy(design.lqr.estimator)),
+        "MPC": MPC(design.rom, Q=w["Q"], Qy=qy, R=w["R"], H=w["mpc_horizon"],
+                   u_max=w["limit_rad"], rate_max=rate, backend="fast",
+                   estimator=copy.deepcopy(design.mpc.estimator))}
+
+
 def root_summary(z: np.ndarray, dt: float, band=BAND_HZ) -> dict:
     s = np.log(z[np.abs(z) > 1e-12].astype(complex)) / dt
     f = s.imag / (2 * np.pi)
@@ -114,7 +134,11 @@ def main() -> None:
     ap.add_argument("--order", type=int, default=60)
     ap.add_argument("--steps", type=int, default=146)
     ap.add_argument("--horizon", type=int, default=20)
+    ap.add_argument("--rate", type=float, default=None,
+                    help="elevator rate bound (deg/s) of two extra runs")
     a = ap.parse_args()
+    if a.rate is not None and not (np.isfinite(a.rate) and a.rate > 0):
+        ap.error(f"--rate = {a.rate!r}: must be a positive elevator rate (deg/s)")
     t0 = time.perf_counter()
     crossing = bff_crossing(tuple(a.bracket))
     case = case_at(a.velocity)
@@ -140,13 +164,17 @@ def main() -> None:
     tight = design.with_limit(TIGHT_LIMIT)
     runs["LQR, 2 deg limit"] = ff.fly(case, a.steps, tight.lqr, BIG_PULSE, "LQR, 2 deg limit")
     runs["MPC, 2 deg limit"] = ff.fly(case, a.steps, tight.mpc, BIG_PULSE, "MPC, 2 deg limit")
+    if a.rate is not None:
+        for law, ctrl in rate_limited(design, np.radians(a.rate)).items():
+            k = f"{law}, {a.rate:g} deg/s"
+            runs[k] = ff.fly(case, a.steps, ctrl, PULSE, k)
     t_fit = 0.4
     growth = ff.growth_rate(runs["open loop"].t, runs["open loop"].output("pitch_rate"), t_fit)
     res = {
         "case": CASE.name, "panels": list(PANELS), "wake_chords": WAKE,
         "velocity": a.velocity, "dt_s": dt, "reference": "untrimmed, undeformed, no gravity",
         "newmark_damping": 0.0,
-        "open_loop_bff": crossing,
+        "open_loop_bff": crossing, "elevator_rate_limit_deg_s": a.rate,
         "full_order_states": int(dm.n_states),
         "open_loop_bff_root": [bff.real, bff.imag / (2 * np.pi), -bff.real / abs(bff)],
         "removed_hidden": {"count": int(z_rem.size),
@@ -175,6 +203,11 @@ def main() -> None:
             "last_quarter_peak_bending_strain": float(e[-n:].max()),
             "peak_flap_deg": float(np.degrees(np.abs(r.flap).max())),
             "peak_flap_after_pulse_deg": float(np.degrees(np.abs(r.flap[PULSE[1] + 1:]).max())),
+            "peak_flap_rate_after_pulse_deg_s": float(np.degrees(
+                np.abs(np.diff(r.flap[PULSE[1] + 1:])).max()) / dt),
+            "on_rate_limit_fraction_after_pulse": float(np.mean(
+                np.abs(np.diff(r.flap[PULSE[1] + 1:]))
+                >= np.radians(a.rate) * dt * (1 - 1e-6))) if "deg/s" in k else None,
             "saturated_fraction_after_pulse": float(np.mean(
                 np.abs(r.flap[PULSE[1] + 1:])
                 >= (TIGHT_LIMIT if "limit" in k else FLAP_MAX) * (1 - 1e-9)))
@@ -192,20 +225,21 @@ def main() -> None:
                 res["nonlinear"][k]["decay_rate"] = None
     res["time_s"] = time.perf_counter() - t0
     OUT.mkdir(exist_ok=True)
-    write_json_atomic(OUT / "sfw_bff_control.json", res)
-    plot(runs, s_open, z_cl, dt, a.velocity)
+    tag = "" if a.rate is None else f"_rate{a.rate:g}"
+    write_json_atomic(OUT / f"sfw_bff_control{tag}.json", res)
+    plot(runs, s_open, z_cl, dt, a.velocity, tag)
     print({k: res[k] for k in ("open_loop_bff_root", "growth_ratio", "rom_order")})
     print(res["closed_loop_linear"])
     print({k: {j: v[j] for j in ("peak_flap_deg", "last_quarter_peak_pitch_rate")}
            for k, v in res["nonlinear"].items()})
 
 
-def plot(runs, s_open, z, dt, velocity: float) -> None:
+def plot(runs, s_open, z, dt, velocity: float, tag: str = "") -> None:
     import matplotlib.pyplot as plt
 
     fig, ax = plt.subplots(2, 2, figsize=(11, 7))
     for r in runs.values():
-        ls = "--" if "limit" in r.label else "-"
+        ls = "--" if "limit" in r.label else (":" if "deg/s" in r.label else "-")
         ax[0, 0].plot(r.t, r.output("pitch_rate"), ls, label=r.label)
         ax[0, 1].plot(r.t, r.output("root_bending_strain") * 1e6, ls, label=r.label)
         ax[1, 0].plot(r.t, np.degrees(r.flap), ls, label=r.label)
@@ -223,7 +257,7 @@ def plot(runs, s_open, z, dt, velocity: float) -> None:
     fig.suptitle(f"Swept flying wing, 4 x 8 panels, {velocity:g} m/s: BFF suppression "
                  "(nonlinear plant)")
     fig.tight_layout()
-    save_figure(fig, OUT / "sfw_bff_control.png")
+    save_figure(fig, OUT / f"sfw_bff_control{tag}.png")
 
 
 if __name__ == "__main__":
