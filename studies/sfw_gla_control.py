@@ -13,19 +13,19 @@ its inner pair ganged symmetrically here
 Newmark damping.  Chain (:mod:`aeroctrl.workflows.free_flight_gla`): the full-order model about
 the trim (wake-vertex states) -> [inner, outer, gust w/V] -> [pitch rate, root bending strain,
 n_z, pitch attitude] in command form; hidden unit-circle modes removed exactly and the undamped
-beam modes near Nyquist with residue < 1e-3 removed (``design_reduction_input``); balanced
-residualisation keeping the poles with ``|z| >= 1 - 1e-4`` (the phugoid) exactly; LQR and MPC
-(``fast``, H = 20, gust preview) with |flap| <= 5 deg, both through a Kalman filter of the ROM
-on the four measured outputs that is given the measured gust.  Runs: open loop, LQR, MPC with
-the 5 deg limit, and the same design bounded at ``--tight`` deg (the limit active), on the
-nonlinear plant and on the linear full-order model.
+beam modes near Nyquist with residue < 1e-5 above 30 Hz removed (``design_reduction_input``);
+balanced residualisation keeping the poles with ``|z| >= 1 - 1e-4`` (the phugoid) exactly; LQR
+and MPC (``fast``, H = 20, gust preview) with |flap| <= 5 deg, both through a Kalman filter of
+the ROM on the four measured outputs that is given the measured gust.  Runs: open loop, LQR,
+MPC with the 5 deg limit, and the same design bounded at ``--tight`` deg (the limit active), on
+the nonlinear plant and on the linear full-order model.
 
 Gust: 10 m '1 - cos', ``w/V`` = 1e-2 (0.30 m/s at 30 m/s; linear and nonlinear open loop agree
 within 2.1 % of peak, ``studies/sfw_trim_flight.py``), its front at the gust reference line 0.1
 s after the start.
 
 ``--velocity 45`` flies the same chain above the BFF speed (the BFF pair is unstable and kept
-exactly by the ROM): the open loop diverges, the closed loops stay bounded.
+exactly by the ROM): the open loop diverges, the 5 deg closed loops stay bounded.
 
 ``--rate R`` (deg/s) adds the same design with both flaps rate-limited, ``|u_k - u_(k-1)| <= R
 dt`` in the LQR's saturation and the MPC's constraints (:mod:`aeroctrl.control.law`), at the
