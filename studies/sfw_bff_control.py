@@ -204,9 +204,9 @@ def main() -> None:
             "peak_flap_deg": float(np.degrees(np.abs(r.flap).max())),
             "peak_flap_after_pulse_deg": float(np.degrees(np.abs(r.flap[PULSE[1] + 1:]).max())),
             "peak_flap_rate_after_pulse_deg_s": float(np.degrees(
-                np.abs(np.diff(r.flap[PULSE[1] + 1:])).max()) / dt),
+                np.abs(np.diff(r.flap[PULSE[1]:])).max()) / dt),
             "on_rate_limit_fraction_after_pulse": float(np.mean(
-                np.abs(np.diff(r.flap[PULSE[1] + 1:]))
+                np.abs(np.diff(r.flap[PULSE[1]:]))
                 >= np.radians(a.rate) * dt * (1 - 1e-6))) if "deg/s" in k else None,
             "saturated_fraction_after_pulse": float(np.mean(
                 np.abs(r.flap[PULSE[1] + 1:])

@@ -127,6 +127,10 @@ class SharedTangent:
     ----------
     state, dt
         The state and time step the matrix was built for (``state`` by identity).
+    key
+        What else the matrix depends on: the model (by identity), the Newmark damping
+        ``alpha``, gravity on or off and the storage (banded or dense); a solve with another
+        key builds its own matrix.
     factors
         Its factorisation (:func:`aeroctrl.beam.assembly.factorize`), or ``None``.
     reused
@@ -136,6 +140,7 @@ class SharedTangent:
     def __init__(self) -> None:
         self.state: BeamState | None = None
         self.dt = 0.0
+        self.key: tuple | None = None
         self.factors: tuple | None = None
         self.reused = 0
 
@@ -333,7 +338,9 @@ def _newton_step(model: BeamModel, state: BeamState, dt: float, loads: Loads, al
     factors = None
     if shared is not None and (full or offset is not None):
         shared = None
-    if shared is not None and shared.state is state and shared.dt == dt:
+    key = (id(model), float(alpha), bool(gravity), bool(band))
+    if (shared is not None and shared.state is state and shared.dt == dt
+            and shared.key == key):
         factors = shared.factors  # the predictor's matrix of an earlier solve of this step
         shared.reused += factors is not None
     r0 = 0.0
@@ -378,14 +385,19 @@ def _newton_step(model: BeamModel, state: BeamState, dt: float, loads: Loads, al
         if res <= max(tolerance * r0, abs_tolerance, floor) and rigid_done:
             break
         # stagnation far below the first residual: Newton has reached round-off
-        if it >= 2 and res > 0.5 * history[-2] and res < 1e-7 * r0:
+        if it >= 2 and res > 0.5 * history[-2] and res < 1e-7 * r0 and rigid_done:
             break
         if it == max_iterations or not np.isfinite(res):
             hist = ", ".join(f"{h:.3e}" for h in history)
+            bound = max(tolerance * r0, abs_tolerance, floor)
+            what = f"residual {res:.3e} > {bound:.3e}"
+            if res <= bound and not rigid_done:
+                what = (f"rigid-body rows' residual {rigid:.3e} > "
+                        f"{max(tolerance * r0, abs_tolerance):.3e} (all rows {res:.3e})")
             raise ConvergenceError(
                 f"dynamic beam step at t = {state.time + dt:.6g} s (dt = {dt:.3g} s): no "
-                f"convergence after {it} Newton iterations, residual {res:.3e} > "
-                f"{max(tolerance * r0, abs_tolerance, floor):.3e} (history: {hist})", history)
+                f"convergence after {it} Newton iterations, {what} (history: {hist})",
+                history)
         if it > 0 and factors is not None and (full or res > 0.25 * history[-2]):
             # rebuild the iteration matrix at this iterate
             factors = None
@@ -414,7 +426,7 @@ def _newton_step(model: BeamModel, state: BeamState, dt: float, loads: Loads, al
                                        f"singular iteration matrix (LAPACK info {factors[2]})",
                                        history)
             if shared is not None and it == 0:  # the matrix at the predictor
-                shared.state, shared.dt, shared.factors = state, dt, factors
+                shared.state, shared.dt, shared.key, shared.factors = state, dt, key, factors
         da = back_substitute(model, factors[0], factors[1], -r, band)
         trial = None
         lam, done = 0.0, 1.0  # fraction of the Newton step applied, fraction to apply

@@ -417,6 +417,33 @@ class ControlLaw:
             else:
                 self._w_prev = np.zeros(self.model.nw)
 
+    def hold(self, u: np.ndarray) -> None:
+        """Record a command applied outside the law (a pilot's pulse, a manual override): the
+        next :meth:`step`'s rate limit, input increment and estimator prediction start from it.
+
+        Parameters
+        ----------
+        u
+            ``(m,)`` applied command (the model's input units: rad for surfaces), finite; it
+            may lie outside the law's magnitude bounds (it is what was applied).
+
+        Raises
+        ------
+        ValueError
+            A command of the wrong shape or with a NaN or infinite entry.
+        """
+        m = self.model.m
+        try:
+            v = np.asarray(u, dtype=float)
+        except (TypeError, ValueError):
+            v = np.zeros(0)
+        if v.ndim == 0 and m == 1:
+            v = v.reshape(1)
+        if v.shape != (m,) or not np.all(np.isfinite(v)):
+            raise ValueError(f"{type(self).__name__}.hold: u = {u!r:.40}: allowed values are "
+                             f"({m},) finite commands")
+        self._u_prev[:] = v
+
     def reset(self) -> None:
         """Back to the initial state: the starting previous command (zero, or the admissible
         value nearest zero), estimators and counters cleared."""

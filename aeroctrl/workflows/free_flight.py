@@ -404,6 +404,8 @@ def fly(case: Case, steps: int, controller: Any = None, pulse: tuple[float, int]
         if k < n_pulse:
             u[ie] = amp
         elif controller is not None:
+            if k == n_pulse and n_pulse > 0:
+                controller.hold(np.array([amp]))  # the pulse was applied outside the law
             t0 = time.perf_counter()
             u[ie] = float(controller.step(y[k, iy])[0])
             solve.append(time.perf_counter() - t0)

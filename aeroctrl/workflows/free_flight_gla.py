@@ -320,9 +320,20 @@ class GlaDesign:
         lim = flap_max if limit is None else float(limit)
         if not lim > 0:
             raise ValueError(f"limit = {limit!r}: must be a positive angle (rad)")
-        if rate_max is not None and not (np.isfinite(rate_max) and rate_max > 0):
-            raise ValueError(f"rate_max = {rate_max!r}: must be a positive flap rate (rad/s) "
-                             "or None")
+        if rate_max is not None:
+            try:
+                rates = np.asarray(rate_max, dtype=float)
+            except (TypeError, ValueError):
+                rates = np.full(1, np.nan)
+            if rates.shape not in ((), (len(CONTROLS),)) or not np.all(
+                    np.isfinite(rates) & (rates > 0)):
+                raise ValueError(f"rate_max = {rate_max!r}: allowed values are None or a "
+                                 f"positive flap rate (rad/s), one or one per surface "
+                                 f"{list(CONTROLS)}")
+            if np.any(rates > 2 * np.pi):
+                raise ValueError(f"rate_max = {rate_max!r} rad/s: above 2 pi rad/s (360 deg/s); "
+                                 f"degrees per second passed as radians? Give rad/s, e.g. "
+                                 f"np.radians({np.max(rates):g})")
         ys = np.array([SCALES[o] for o in OUTPUTS])
         z = sla.eigvals(np.asarray(rom.A))
         b = np.asarray(rom.B)
@@ -344,7 +355,9 @@ class GlaDesign:
         weights = {"output_scales": dict(SCALES), "cost_factors": dict(COST),
                    "Qy_diag": np.diag(qy).tolist(), "Q": 1e-6, "R": r, "r_weight": r_weight,
                    "flap_max_rad": flap_max, "limit_rad": lim,
-                   "rate_max_rad_s": None if rate_max is None else float(rate_max),
+                   "rate_max_rad_s": None if rate_max is None else (
+                       float(rate_max) if np.ndim(rate_max) == 0
+                       else [float(v) for v in rate_max]),
                    "gust_scale_w_over_V": GUST_SCALE,
                    "kalman_process": "flap_max^2 B_u B_u^T + gust_scale^2 B_w B_w^T + 1e-6 I",
                    "kalman_measurement_diag": (ys ** 2).tolist(), "mpc_horizon": horizon,

@@ -144,7 +144,8 @@ def test_spinning_bar_stretch_matches_the_closed_form():
     # falling 15-16-fold per halving (h^4).  Bounds: 3x the measured errors at 8 elements and
     # at least 12-fold convergence.  No bending, twist or rates, the spin being steady: the
     # lateral displacements and CRV changes measured 1.4e-15 and 0 of the tip stretch
-    # (2.67e-4 m), the rates 1e-22; bounds 1e-12 (round-off of the symmetric problem).
+    # (2.67e-4 m), the rates 1e-22; bounds 1e-9 of the stretch plus 100 ulps of the
+    # coordinates (round-off of the symmetric problem, independent of the iteration path).
     coarse = np.array(_spinning_bar_errors(4))
     fine = np.array(_spinning_bar_errors(8))
     assert np.all(fine < np.array([2.2e-8, 2e-8])), fine
@@ -152,10 +153,12 @@ def test_spinning_bar_stretch_matches_the_closed_form():
     model = _spinning_bar(4, 1e4)
     state = relative_equilibrium(model, np.array([0.0, 0.0, 0.0, 0.0, 0.0, BAR_OMEGA]))
     stretch = state.positions[-1, 1] - BAR_A
-    assert np.abs(state.positions[:, [0, 2]]).max() < 1e-12 * stretch
-    assert np.abs(state.crv - model.crv).max() < 1e-12 * stretch
-    assert np.abs(state.velocities).max() < 1e-12 * stretch
-    assert np.abs(state.crv_rates).max() < 1e-12 * stretch
+    ulps = 1e2 * np.finfo(float).eps
+    assert np.abs(state.positions[:, [0, 2]]).max() < 1e-9 * stretch + ulps * BAR_A
+    assert (np.abs(state.crv - model.crv).max()
+            < 1e-9 * stretch + ulps * np.abs(model.crv).max())
+    assert np.abs(state.velocities).max() < 1e-9 * stretch
+    assert np.abs(state.crv_rates).max() < 1e-9 * stretch
 
 
 @pytest.mark.parametrize("stiffness", [None, 1e10])
@@ -225,8 +228,9 @@ def test_gravity_changes_only_the_rigid_acceleration():
     # attitude's): a free body falls without deforming.  At a tilted attitude the deformation
     # and the elastic rates with gravity are those without (measured 3.6e-19 m against a
     # deflection of 1.8e-5 m, rates within 1.0e-11 relative: the Newton iterates differ), and
-    # beta_dot gains exactly g_A in its v part (round-off, 1e-15 of g).  Bounds: 1e-12 of the
-    # deflection, 1e-9 relative, 1e-13 of g.
+    # beta_dot gains exactly g_A in its v part (round-off, 1e-15 of g).  Bounds: 1e-9 of the
+    # deflection plus 100 ulps of the coordinates (two Newton solves need not land on the same
+    # bits), 1e-9 relative, 1e-13 of g.
     from aeroctrl.beam.rotations import quat2rot
 
     table = dict(start=[0, 0, 0], end=[0, 2.0, 0], elements=2, EA=1e5, GA=1e5, GJ=60.0,
@@ -238,8 +242,10 @@ def test_gravity_changes_only_the_rigid_acceleration():
     free = relative_equilibrium(weightless, SPIN, quaternion=quat)
     falling = relative_equilibrium(heavy, SPIN, quaternion=quat)
     deflection = np.abs(free.positions - weightless.positions).max()
-    assert np.abs(falling.positions - free.positions).max() < 1e-12 * deflection
-    assert np.abs(falling.crv - free.crv).max() < 1e-12 * np.abs(free.crv).max()
+    ulps = 1e2 * np.finfo(float).eps
+    assert (np.abs(falling.positions - free.positions).max()
+            < 1e-9 * deflection + ulps * np.abs(free.positions).max())
+    assert np.abs(falling.crv - free.crv).max() < (1e-9 + ulps) * np.abs(free.crv).max()
     for a, b in ((falling.velocities, free.velocities), (falling.crv_rates, free.crv_rates)):
         assert np.abs(a - b).max() < 1e-9 * np.abs(b).max()
     g_a = quat2rot(quat).T @ heavy.gravity

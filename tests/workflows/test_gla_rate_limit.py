@@ -99,3 +99,16 @@ def test_a_bad_rate_is_refused(designs, bad):
     _, free, _, _ = designs
     with pytest.raises(ValueError, match="rate_max"):
         free.with_limit(FLAP_MAX, bad)
+
+
+def test_a_rate_in_degrees_or_of_the_wrong_shape_is_refused(designs):
+    """60 given for 60 deg/s (1.05 rad/s) would be a 3438 deg/s bound that never binds: above
+    2 pi rad/s is refused with the hint; a per-surface rate must have one entry per flap."""
+    _, free, _, _ = designs
+    with pytest.raises(ValueError, match=r"rate_max.*np\.radians"):
+        free.with_limit(FLAP_MAX, 60.0)
+    with pytest.raises(ValueError, match="rate_max"):
+        free.with_limit(FLAP_MAX, [1.0, 1.0, 1.0])
+    per_surface = free.with_limit(FLAP_MAX, [1.0, 2.0])
+    np.testing.assert_array_equal(per_surface.lqr.rate_max, [1.0, 2.0])
+    assert per_surface.weights["rate_max_rad_s"] == [1.0, 2.0]
