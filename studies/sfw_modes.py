@@ -6,7 +6,15 @@ span: the six rigid-body modes separated (:func:`aeroctrl.beam.rigid.free_modes`
 elastic modes classified (symmetric/antisymmetric; flapwise bending, in-plane, torsion) and
 compared with table 5.10, with the convergence in beam elements (10 and 20 three-noded
 elements per side; a node at every 5 % and 2.5 % of the span), and the sensitivity of the
-frequencies to the (fitted) sweep.
+frequencies to the (fitted) sweep.  The case's lumped masses carry SHARPy's 5 kg m^2 rotary
+inertias (``studies/sfw_geometry.py``).
+
+Mode identification (:func:`match`): the thesis's eight modes are paired with ours by symmetry
+and kind, in frequency order within each group: its symmetric out-of-plane modes (1sfb, 2sfb,
+1sT) with our symmetric flapwise/torsion modes, its antisymmetric ones (1asfb, 2asfb/1asT,
+3asfb/2asT, 3asT/3asfb) with our antisymmetric flapwise/torsion modes, 1sllb with our first
+symmetric in-plane mode.  Our labels name the dominant motion only; the thesis's coupled
+descriptions ("2asfb/1asT") are matched by their position in the group, not their name.
 
 Writes ``studies/results/sfw_modes.json`` and ``studies/results/sfw_modes.png`` (frequencies
 per configuration against table 5.10).  Run: ``python studies/sfw_modes.py`` (a few minutes).
@@ -37,6 +45,8 @@ THESIS_RIGID = {0.1: (153.1, 255.4, 28.18, 271.0), 0.2: (153.1, 293.8, 24.35, 30
                 0.3: (153.1, 357.8, 22.42, 367.6)}
 ELEMENTS = (10, 20)
 N_MODES = 12
+#: the case file's fitted sweep (deg, studies/sfw_geometry.py)
+FITTED_SWEEP = 20.327068
 
 
 def configuration(span_fraction: float, elements: int = 10, **extra: float) -> dict:
@@ -77,6 +87,26 @@ def classify(model, shapes: np.ndarray) -> list[str]:
     return labels
 
 
+#: thesis modes by group: (symmetric?, in-plane?) -> thesis indices in frequency order
+GROUPS = {(True, False): [0, 2, 6], (False, False): [1, 3, 5, 7], (True, True): [4]}
+
+
+def match(labels: list[str], freqs: list[float], thesis_hz: list[float]) -> list[dict]:
+    """Pair each thesis mode with one of ours (module docstring): index, label, frequency (Hz)
+    and relative difference, in the thesis's order; ``None`` where we have too few modes."""
+    out: list[dict] = [{}] * len(THESIS_MODES)
+    for (sym, inplane), idx in GROUPS.items():
+        ours = [k for k, lab in enumerate(labels)
+                if (lab[0] == "s") == sym and (lab[1:] == "ll") == inplane]
+        for j, t in enumerate(idx):
+            k = ours[j] if j < len(ours) else None
+            out[t] = {"thesis": THESIS_MODES[t], "thesis_hz": thesis_hz[t],
+                      "mode": k, "label": None if k is None else labels[k],
+                      "hz": None if k is None else freqs[k],
+                      "relative": None if k is None else freqs[k] / thesis_hz[t] - 1.0}
+    return out
+
+
 def solve(span_fraction: float, elements: int, **extra: float) -> dict:
     """Modes and rigid-body properties of one configuration."""
     case = load_case(CASE, configuration(span_fraction, elements, **extra))
@@ -101,6 +131,10 @@ def figure(results: dict) -> None:
         fine = r["elements"][str(ELEMENTS[-1])]
         th = THESIS_HZ[r["span_fraction"]]
         ax.plot(range(1, 9), th, "ks", mfc="none", label="thesis table 5.10")
+        for i, m in enumerate(fine["matched"]):
+            if m["mode"] is not None:
+                ax.plot([i + 1, m["mode"] + 1], [m["thesis_hz"], m["hz"]], "-", color="0.7",
+                        lw=0.8, label="identification" if i == 0 else None)
         ax.plot(range(1, len(fine["frequencies_hz"]) + 1), fine["frequencies_hz"], "o",
                 label=f"aeroctrl ({ELEMENTS[-1]} elements per side)")
         for i, (f, lab) in enumerate(zip(fine["frequencies_hz"], fine["labels"], strict=True)):
@@ -132,6 +166,10 @@ def run() -> dict:
                 flush=True)
         th = THESIS_RIGID[frac]
         r = per[str(ELEMENTS[-1])]
+        r["matched"] = match(r["labels"], r["frequencies_hz"], THESIS_HZ[frac])
+        print("   vs table 5.10: " + ", ".join(
+            f"{m['thesis']} {m['hz']:.2f}/{m['thesis_hz']} ({100 * m['relative']:+.1f} %)"
+            for m in r["matched"]), flush=True)
         print(f"   mass {r['mass']:.2f}/{th[0]}, Iroll {r['Iroll']:.2f}/{th[1]}, Ipitch "
               f"{r['Ipitch']:.2f}/{th[2]}, Iyaw {r['Iyaw']:.2f}/{th[3]}, CoG {r['cog_pct']:.2f} %",
               flush=True)
@@ -140,7 +178,7 @@ def run() -> dict:
                                                  strict=True))}
     # sensitivity to the fitted sweep (beam length kept at 4.30 m), baseline, 10 elements
     sens = {}
-    for sweep in (0.0, 10.0, 21.5289, 30.0):
+    for sweep in (0.0, 10.0, FITTED_SWEEP, 30.0):
         span = 4.3 * np.cos(np.radians(sweep))
         r = solve(0.1, 10, **{"surfaces.0.sweep_deg": sweep, "surfaces.0.span": float(span)})
         sens[f"{sweep:g}"] = {"frequencies_hz": r["frequencies_hz"][:8], "labels": r["labels"][:8],
