@@ -4,7 +4,7 @@ against the trim itself and the linear model about the same trim.
 
 Case: the swept flying wing (models/swept_flying_wing.toml, thesis 5.4.2) at 4 x 8 panels per
 side with a 6-chord wake (dt = c / (M V) = 9.58 ms at 30 m/s), gravity on, trimmed with thrust
-(alpha 6.68 deg, elevator -9.67 deg on the "outer" surfaces, thrust 27.3 N).  The plant's flap
+(alpha 6.35 deg, elevator -8.19 deg on the "outer" surfaces, thrust 25.1 N).  The plant's flap
 command is the deviation from the trim's deflections; the linear model is route (b) about the
 same :class:`~aeroctrl.coupling.trim.TrimResult` (the plant is built on the linear model's
 system and trim, so both start from the identical reference).
@@ -79,7 +79,7 @@ def test_the_trim_start_is_the_trims_converged_steady_wake(linear):
     assert (np.abs(ref.circulation - trim.circulation).max()
             <= 1e-12 * np.abs(trim.circulation).max())
     assert np.array_equal(plant.reference_state.flaps, trim.flaps)
-    assert trim.thrust > 1.0  # N: the induced drag at 6.7 deg (27.3 N)
+    assert trim.thrust > 1.0  # N: the induced drag at 6.3 deg (25.1 N)
     body = linear.system.model.body_node
     assert plant.constant_loads.dead[body, 0] == pytest.approx(-trim.thrust, rel=1e-15)
     assert trim_measure(linear.system, ref, trim.weight) < 10 * linear.system.case.trim.tolerance
@@ -94,25 +94,25 @@ def test_the_trim_start_is_the_trims_converged_steady_wake(linear):
 def test_the_trimmed_aircraft_holds_level_flight(linear):
     """100 steps (0.96 s) from the trim without input: body velocity, rates, attitude and
     altitude stay at the trim.  What moves it is the start residual: the beam residual at the
-    trim with zero accelerations is 9e-5 N on the elastic rows (the static solve's round-off
-    floor, 6e-7 of the largest nodal load) and 4e-5 N on the rigid-body rows (2.6e-8 of the
-    weight: the trim tolerance); the free-flying beam turns the elastic part into accelerations
-    of the light rotational DOFs (1e-2 rad/s^2), a small elastic transient.  Bounds: 1e-3 of
-    the response to the 1e-3 rad elevator doublet (peaks w 6.9e-3 m/s, q 1.3e-2 rad/s, theta
-    6.3e-4 rad), i.e. a drift the size of a 1e-6 rad elevator input: w 6.9e-6 m/s, q 1.3e-5
-    rad/s, theta 6.3e-7 rad, lateral velocity and rates 1e-6, n_z 1e-5; the altitude is the
-    integral of the vertical velocity, so its bound is that of w times the 0.96 s (6.6e-6 m).
-    Measured: w 4.6e-6 m/s, q 8.1e-6 rad/s, theta 1.8e-7 rad, altitude 6.5e-7 m, u 1.6e-7
-    m/s, v 1.5e-7 m/s, p 1.4e-7 rad/s, r 2.5e-8 rad/s, n_z 1.5e-6.  Tightening the trim
-    tolerance to 1e-11 does not change them (to 1e-3): they are not the trim's iteration
-    error but its structural round-off."""
+    trim with zero accelerations (on the earlier fitted geometry 9e-5 N on the elastic rows, the
+    static solve's round-off floor, 6e-7 of the largest nodal load, and 4e-5 N on the rigid-body
+    rows, 2.6e-8 of the weight: the trim tolerance; asserted below relative to those scales);
+    the free-flying beam turns the elastic part into accelerations of the light rotational DOFs,
+    a small elastic transient.  Bounds: 1e-3 of the response to the 1e-3 rad elevator doublet
+    (peaks w 5.8e-3 m/s, q 1.4e-2 rad/s, theta 6.6e-4 rad), i.e. a drift the size of a 1e-6 rad
+    elevator input: w 5.8e-6 m/s, q 1.4e-5 rad/s, theta 6.6e-7 rad, lateral velocity and rates
+    1e-6, n_z 1e-5; the altitude is the integral of the vertical velocity, so its bound is that
+    of w times the 0.96 s (5.6e-6 m).  Measured: w 1.8e-6 m/s, q 3.5e-6 rad/s, theta 7.7e-8
+    rad, altitude 3.9e-7 m, u 8.9e-8 m/s, v 1.5e-7 m/s, p 5.9e-8 rad/s, r 2.0e-8 rad/s, n_z
+    5.9e-7.  (On the earlier geometry tightening the trim tolerance to 1e-11 did not change
+    them, to 1e-3: they are not the trim's iteration error but its structural round-off.)"""
     plant = _plant(linear, FLIGHT_OUTPUTS)
     y = plant.run(STEPS)["y"]
     peak = dict(zip(FLIGHT_OUTPUTS, np.abs(y).max(axis=0), strict=True))
-    bounds = {"body_velocity_x": 1e-6, "body_velocity_y": 1e-6, "body_velocity_z": 6.9e-6,
-              "roll_rate": 1e-6, "pitch_rate": 1.3e-5, "yaw_rate": 1e-6,
-              "attitude_x": 1e-7, "attitude_y": 6.3e-7, "attitude_z": 1e-7,
-              "altitude": 6.9e-6 * STEPS * plant.dt, "load_factor": 1e-5}
+    bounds = {"body_velocity_x": 1e-6, "body_velocity_y": 1e-6, "body_velocity_z": 5.8e-6,
+              "roll_rate": 1e-6, "pitch_rate": 1.4e-5, "yaw_rate": 1e-6,
+              "attitude_x": 1e-7, "attitude_y": 6.6e-7, "attitude_z": 1e-7,
+              "altitude": 5.8e-6 * STEPS * plant.dt, "load_factor": 1e-5}
     for name, bound in bounds.items():
         assert peak[name] < bound, (name, peak[name], bound)
     # the start residual the bounds follow from
@@ -125,21 +125,14 @@ def test_the_trimmed_aircraft_holds_level_flight(linear):
     assert np.abs(r[m.n_dof:]).max() < 1e-7 * linear.trim.weight
 
 
-@pytest.mark.xfail(strict=True, reason="at 1e-2 rad the elastic tip displacement differs by "
-                   "1.06 % of peak (the other channels 0.30-0.76 %; all within 0.66 % at 1e-3 "
-                   "rad): the plant's nonlinearity, which grows with the input (next test), on "
-                   "top of a 0.69 % small-signal tip remainder not yet localised")
 def test_small_doublet_is_the_linear_model_about_the_trim(doublets):
     """Target: elevator doublets of 1e-3 and 1e-2 rad, pitch rate, load factor, pitch
     attitude, root bending strain, elastic tip displacement and heave velocity within 1 % of
     their peaks.  With the wake-vertex motion states of the linear model about the trim
-    (:mod:`aeroctrl.coupling.linear.wake`), measured (q, n_z, theta, bending, tip, w): 0.12,
-    0.10, 0.12, 0.16, 0.65, 0.12 % at 1e-3 rad; 0.54, 0.30, 0.40, 0.51, 1.06, 0.76 % at 1e-2
-    rad (frozen wake: 1.51, 1.69, 1.83, 1.74, 2.05, 1.43 % and 1.82, 1.64, 1.89, 1.56, 1.80,
-    1.59 %).  The 1e-2 rad run misses the bound on the tip displacement only.  Diagnostic (not
-    a test): with the unforced plant's start drift subtracted, at 1e-4 rad the rigid-body
-    channels and the bending agree to 0.09-0.12 % but the tip displacement keeps 0.69 %, a
-    small-signal remainder not localised here."""
+    (:mod:`aeroctrl.coupling.linear.wake`), measured (q, n_z, theta, bending, tip, w): 0.055,
+    0.066, 0.070, 0.057, 0.60, 0.10 % at 1e-3 rad; 0.17, 0.26, 0.39, 0.26, 0.60, 0.85 % at 1e-2
+    rad.  (On the earlier fitted geometry, without the lumped inertias, the 1e-2 rad tip missed
+    the bound at 1.06 %.)"""
     for amp, (y, y_lin) in doublets.items():
         peak = np.abs(y_lin).max(axis=0)
         err = np.abs(y - y_lin).max(axis=0) / peak
@@ -147,22 +140,23 @@ def test_small_doublet_is_the_linear_model_about_the_trim(doublets):
 
 
 def test_the_doublet_difference_grows_with_the_amplitude(doublets):
-    """With the wake-vertex states the small-signal gap is within the bound (the tip keeps a
-    0.69 % remainder, see the previous test): at 1e-3 rad the
-    plant-minus-linear difference is below 1 % of peak on every channel (measured 0.10-0.65 %;
-    the frozen-wake model's was 1.4-2.1 % at both amplitudes, proportional to the input), and
-    what remains grows with the input: the 1e-2 rad difference is larger on every channel
-    (ratio 1e-2 over 1e-3 above 1.3; measured 4.35, 2.91, 3.38, 3.21, 1.63, 6.48 for q, n_z,
-    theta, bending, tip, w), i.e. beyond the tip's remainder it is the plant's nonlinearity,
-    not a difference of small-signal models.  The peaks themselves scale with the input to 2 %
-    (a small-signal response)."""
+    """At 1e-3 rad the plant-minus-linear difference is below 1 % of peak on every channel
+    (measured 0.055-0.60 %), and on every channel but the tip it grows with the input: the
+    1e-2 rad difference is larger (ratio 1e-2 over 1e-3 above 1.3; measured 3.19, 3.91, 5.52,
+    4.59, 8.30 for q, n_z, theta, bending, w), i.e. it is the plant's nonlinearity, not a
+    difference of small-signal models.  The tip's difference is the same share of its peak at
+    both amplitudes (0.602 and 0.603 %: ratio 1.0008, bound |ratio - 1| < 0.05): a small-signal
+    remainder proportional to the input, not localised here.  The peaks themselves scale with
+    the input to 2 % (a small-signal response; measured within 0.17 %)."""
     errs, peaks = {}, {}
     for amp, (y, y_lin) in doublets.items():
         peaks[amp] = np.abs(y).max(axis=0) / amp
         errs[amp] = np.abs(y - y_lin).max(axis=0) / np.abs(y_lin).max(axis=0)
     assert np.all(errs[1e-3] < 0.01), errs[1e-3]
     ratio = errs[1e-2] / errs[1e-3]
-    assert np.all(ratio > 1.3), ratio
+    tip = PLANT_OUTS.index("tip_displacement_z")
+    assert np.all(np.delete(ratio, tip) > 1.3), ratio
+    assert abs(ratio[tip] - 1.0) < 0.05, ratio
     assert np.all(np.abs(peaks[1e-2] / peaks[1e-3] - 1.0) < 0.02), peaks
 
 

@@ -4,7 +4,8 @@ on the full-order free-flying linear model (closed-loop eigenvalues) and on the 
 free-flying plant (a perturbation that grows open loop decays closed loop).
 
 Case: ``models/swept_flying_wing.toml`` at 4 x 8 panels per side, 6-chord wake, 42 m/s, above
-the 4 x 8 open-loop BFF speed (37.6 m/s, ``studies/sfw_bff_linear.py``), untrimmed and
+the 4 x 8 open-loop BFF speed (39.0 m/s untrimmed, 8-chord wake, ``studies/sfw_bff_linear.py``;
+at this 6-chord wake the BFF root is already +2.44 1/s at 42 m/s), untrimmed and
 undeformed without gravity, no Newmark damping.  The full-order model is built here, not
 cached (about a second; nothing is written into the source tree).
 """
@@ -51,22 +52,23 @@ def _s(z, dt):
 
 
 def test_open_loop_is_unstable_and_lqr_on_the_rom_stabilises_the_full_model(chain):
-    """At 42 m/s the full-order model's BFF root (5.87 Hz) is unstable (Re s = 2.53 1/s,
-    bound > 1).  The ROM keeps it exactly (2 unstable poles of ``ORDER``).  The LQR + Kalman
-    filter designed on the ROM, closed on the full-order model without the removed hidden
-    modes: every root below 60 Hz has Re s < -0.1 1/s (margin against the unit circle:
-    ``|z| < exp(-0.1 dt) = 0.9993``; measured -0.208 1/s, a 58 Hz beam mode as damped open
-    loop; the least damped root at 3-12 Hz
-    -3.03 1/s at 7.97 Hz, damping ratio 0.060), none is outside the unit circle (the undamped
-    beam modes near Nyquist stay on it to round-off, 1e-9).  On the whole full-order model the
-    only roots with Re s > 1e-3 1/s are the removed ones the elevator cannot reach -- the
-    antisymmetric 28.0 Hz flutter root (Re s = 0.68 1/s) -- to 1e-6 relative: feedback
-    through a symmetric input leaves it where it is."""
+    """At 42 m/s the full-order model's BFF root (3.02 Hz: the short period merged with the
+    first symmetric bending) is unstable (Re s = 2.44 1/s, bound > 1), and so is a symmetric
+    33.5 Hz root (Re s = 0.57 1/s).  The ROM keeps both exactly (4 unstable poles of
+    ``ORDER``).  The LQR + Kalman filter designed on the ROM, closed on the full-order model
+    without the removed hidden modes: every root below 60 Hz has Re s < -0.1 1/s (margin
+    against the unit circle: ``|z| < exp(-0.1 dt) = 0.9993``; measured -0.328 1/s, a 53 Hz
+    beam mode; the least damped root at 1-12 Hz -1.04 1/s at 10.5 Hz, damping ratio 0.016),
+    none is outside the unit circle (the undamped beam modes near Nyquist stay on it to
+    round-off, 1e-9).  On the whole full-order model the only roots with Re s > 1e-3 1/s are
+    the removed ones the elevator cannot reach -- the antisymmetric 34.6 Hz flutter root (Re s
+    = 0.53 1/s) -- to 1e-6 relative (measured 4e-11): feedback through a symmetric input
+    leaves it where it is."""
     dm, hid, design = chain
     dt = dm.time_step_seconds
     bff = ff.bff_root(_s(sla.eigvals(np.asarray(dm.A)), dt))
-    assert bff.real > 1.0 and 5.0 < bff.imag / (2 * np.pi) < 7.0
-    assert design.rom_unstable == 2 and design.rom.n_states == ORDER
+    assert bff.real > 1.0 and 2.5 < bff.imag / (2 * np.pi) < 4.0
+    assert design.rom_unstable == 4 and design.rom.n_states == ORDER
     z = sla.eigvals(ff.closed_loop_matrix(hid.model, design.compensator))
     s = _s(z, dt)
     low = np.abs(s.imag) < 2 * np.pi * 60
@@ -79,13 +81,13 @@ def test_open_loop_is_unstable_and_lqr_on_the_rom_stabilises_the_full_model(chai
     assert bad.size == removed.size == 2
     for x in bad:
         assert np.min(np.abs(removed - x)) < 1e-6 * abs(x)
-    assert 27.5 < abs(bad[0].imag) / (2 * np.pi) < 28.5
+    assert 34.0 < abs(bad[0].imag) / (2 * np.pi) < 35.0
 
 
 def test_drop_hidden_keeps_the_transfer_function(chain):
     """The model without the removed unit-circle modes has the full model's impulse response
     (300 samples, 2 s, through the growing BFF) to 1e-8 of each output's peak (measured
-    3e-11: the Sylvester decoupling is exact up to round-off)."""
+    1.5e-11: the Sylvester decoupling is exact up to round-off)."""
     dm, hid, _ = chain
     u = np.zeros((300, 1))
     u[0] = 1.0
@@ -95,18 +97,21 @@ def test_drop_hidden_keeps_the_transfer_function(chain):
     assert np.all(err < 1e-8), err
 
 
-STEPS = 146  # 1.0 s at dt = 6.85 ms: six BFF periods
+STEPS = 146  # 1.0 s at dt = 6.85 ms: three BFF periods
 PULSE = (np.radians(0.5), 5)  # elevator pulse: rad, samples
 
 
 def test_nonlinear_plant_open_loop_grows_closed_loop_decays(case, chain):
     """On the nonlinear free-flying plant, after a 0.5 deg elevator pulse of 5 samples: open
-    loop the pitch rate grows at the linear model's BFF rate, 2.533 1/s, within 3 % (peaks of
-    |q| after 0.4 s; measured 2.521 1/s, -0.5 %, the rest the decaying roots and the plant's
-    nonlinearity at the run's 1.35 rad/s); with the LQR (through its Kalman filter on pitch
-    rate and root bending strain) it decays (fitted rate < -2 1/s, measured -4.76), its last
-    quarter second stays below 1 % of the open loop's (measured 0.27 %) and below 10 % of its
-    own peak, and the elevator stays within its 10 deg limit (measured peak 3.95 deg)."""
+    loop the pitch rate grows at the linear model's BFF rate, 2.438 1/s, within 3 % (peaks of
+    |q| after 0.4 s; measured 2.454 1/s, +0.6 %, the rest the decaying roots and the plant's
+    nonlinearity at the run's 0.72 rad/s); with the LQR (through its Kalman filter on pitch
+    rate and root bending strain) it decays (fitted rate < -0.5 1/s, measured -0.95), its last
+    quarter second stays below 5 % of the open loop's (measured 2.2 %) and below 50 % of its
+    own peak (measured 31 %), and the elevator stays within its 10 deg limit, which it reaches
+    (measured peak 10.0 deg).  On the earlier fitted geometry (BFF 5.87 Hz) the same design
+    decayed at -4.76 1/s (bounds -2 1/s, 1 %, 10 %) without reaching the limit (3.95 deg): the
+    design's weights are unchanged, the slower 3 Hz BFF saturates it."""
     dm, _, design = chain
     bff = ff.bff_root(_s(sla.eigvals(np.asarray(dm.A)), dm.time_step_seconds))
     open_ = ff.fly(case, STEPS, None, PULSE)
@@ -114,19 +119,20 @@ def test_nonlinear_plant_open_loop_grows_closed_loop_decays(case, chain):
     q_o, q_c = np.abs(open_.output("pitch_rate")), np.abs(closed.output("pitch_rate"))
     growth = ff.growth_rate(open_.t, q_o, 0.4)
     assert abs(growth / bff.real - 1.0) < 0.03, (growth, bff)
-    assert ff.growth_rate(closed.t, q_c, 0.1) < -2.0
+    assert ff.growth_rate(closed.t, q_c, 0.1) < -0.5
     n = STEPS // 4
-    assert q_c[-n:].max() < 0.01 * q_o[-n:].max()
-    assert q_c[-n:].max() < 0.1 * q_c.max()
+    assert q_c[-n:].max() < 0.05 * q_o[-n:].max()
+    assert q_c[-n:].max() < 0.5 * q_c.max()
     assert np.abs(closed.flap).max() <= FLAP_MAX + 1e-12
 
 
 def test_mpc_holds_the_bff_where_the_saturated_lqr_loses_it(case, chain):
     """The same design bounded at 2 deg, after a 2 deg elevator pulse: the MPC (``fast``, H =
     20) keeps the elevator within 2 deg (to 1e-12 rad, round-off of the bound), saturates on
-    part of the run and the pitch rate decays (fitted rate < -2 1/s, measured -4.69; last
-    quarter second below 10 % of its peak, measured 4 %).  (The saturated LQR diverges here:
-    ``studies/sfw_bff_control.py``.)"""
+    part of the run (measured 45 % of the steps) and the pitch rate decays (fitted rate < -0.3
+    1/s, measured -0.68; last quarter second below 30 % of its peak, measured 15 %; on the
+    earlier fitted geometry -4.69 1/s and 4 %, bounds -2 1/s and 10 %).  (The saturated LQR
+    diverged here on that geometry: ``studies/sfw_bff_control.py``.)"""
     _, _, design = chain
     limit = np.radians(2.0)
     run = ff.fly(case, STEPS, design.with_limit(limit).mpc, (limit, 5), "MPC, 2 deg")
@@ -135,5 +141,5 @@ def test_mpc_holds_the_bff_where_the_saturated_lqr_loses_it(case, chain):
     after = np.abs(run.flap[6:])
     assert after.max() <= limit + 1e-12
     assert np.mean(after >= limit * (1 - 1e-9)) > 0.05  # the bound is active
-    assert ff.growth_rate(run.t, q, 0.1) < -2.0
-    assert q[-(STEPS // 4):].max() < 0.1 * q.max()
+    assert ff.growth_rate(run.t, q, 0.1) < -0.3
+    assert q[-(STEPS // 4):].max() < 0.3 * q.max()

@@ -232,26 +232,28 @@ def _roots_near(lin, v: float, s_guess: complex, k: int = 4) -> np.ndarray:
 def test_swept_flying_wing_body_freedom_flutter_at_a_coarse_lattice():
     """The SFW (4 x 4 panels per side, 6-chord wake, rho = 1.225, undeformed reference without
     gravity): the short period is a damped symmetric root whose frequency rises with speed
-    (measured 2.32 Hz at 30 m/s, 3.17 Hz at 38), and the first symmetric bending root (6.9 Hz at
-    30 m/s, falling towards it: 5.7 Hz at 46) crosses into the right half plane between 38 and
-    46 m/s (Re s = -2.07, -2.22, +0.19 1/s at 30, 38, 46): body-freedom flutter.  Signs and
-    the direction of travel only: the speed itself depends on the lattice and on this model's
-    bending frequency (8-9 Hz in vacuo vs the thesis's 5.15, a geometry gap), see
-    studies/sfw_bff_linear.py."""
+    (measured 2.09 Hz at 30 m/s, 3.12 Hz at 38), and the first symmetric bending root (5.19 Hz
+    in vacuo with these 4 modes; 4.68 Hz at 30 m/s, falling towards it: 4.07 Hz at 38) merges
+    with it and the merged root crosses into the right half plane between 38 and 42 m/s (Re s
+    = -2.31, -3.39 at 30, 38 m/s; +0.96 at 3.65 Hz at 42, +3.20 at 3.73 Hz at 46, its damped
+    partner -11.5 1/s at 3.85 Hz): body-freedom flutter.  Signs and the direction of travel
+    only: the speed itself depends on the lattice, see studies/sfw_bff_linear.py.  The bands
+    (2.5-6 Hz for the bending root, 1.5-3.5 Hz near 2.5 Hz for the short period) separate the
+    two roots at 30 and 38 m/s by at least 0.38 Hz on either side."""
     case = load_case("models/swept_flying_wing.toml",
                      {"aero.chordwise_panels": 4, "aero.spanwise_panels": 4,
                       "aero.wake_chords": 6.0})
     lin = build_linear(case, LinearSettings(n_modes=4, gust=False))
 
     def bending(v):
-        r = _roots_near(lin, v, -1.0 + 2j * np.pi * 6.5)
-        r = r[(r.imag > 2 * np.pi * 4.5) & (r.imag < 2 * np.pi * 8.5)]
+        r = _roots_near(lin, v, -2.0 + 2j * np.pi * 4.2)
+        r = r[(r.imag > 2 * np.pi * 2.5) & (r.imag < 2 * np.pi * 6.0)]
         return r[np.argmax(r.real)]
 
     def short_period(v):
-        r = _roots_near(lin, v, -4.0 + 2j * np.pi * 2.7)
-        r = r[(r.imag > 2 * np.pi * 1.5) & (r.imag < 2 * np.pi * 4.0)]
-        return r[np.argmin(np.abs(r.imag - 2 * np.pi * 2.7))]
+        r = _roots_near(lin, v, -3.0 + 2j * np.pi * 2.5)
+        r = r[(r.imag > 2 * np.pi * 1.5) & (r.imag < 2 * np.pi * 3.5)]
+        return r[np.argmin(np.abs(r.imag - 2 * np.pi * 2.5))]
 
     b30, b46 = bending(30.0), bending(46.0)
     assert b30.real < -1.0 and b46.real > 0.0, (b30, b46)
