@@ -20,18 +20,32 @@ FIELDS = ("positions", "crv", "velocities", "crv_rates", "accelerations", "crv_a
           "beta", "beta_dot", "quaternion", "origin")
 
 
+#: the swept flying wing's geometry when the state was captured (before the refit with the
+#: lumped masses' rotary inertias, studies/sfw_geometry.py): the captured state and loads belong
+#: to that beam, so the test rebuilds it
+CAPTURED_SURFACE = {"span": 4.0069058, "sweep_deg": 21.276749, "elastic_axis": 0.3213}
+CAPTURED_BEAM = {"centre_of_mass": 0.4213, "centre_of_mass_direction": "streamwise"}
+CAPTURED_LUMPED = {"offset": [0.1, 0.0, 0.0], "offset_frame": "body", "inertia": [0.0, 0.0, 0.0]}
+
+
 def _sfw_model():
-    """The beam of the swept flying wing at the doublet study's 4 x 8 lattice (17 nodes)."""
-    import sys
+    """The beam of the swept flying wing at the doublet study's 4 x 8 lattice (17 nodes), with
+    the geometry of the capture."""
+    import tomllib
 
-    sys.path.insert(0, str(Path(__file__).resolve().parents[2] / "studies"))
-    try:
-        from sfw_free_flight_doublet import elevon_case
-    finally:
-        sys.path.pop(0)
+    from aeroctrl import load_case
     from aeroctrl.coupling.model import build_aeroelastic
+    from aeroctrl.io import SOURCE_ROOT
 
-    return build_aeroelastic(elevon_case()).model
+    raw = tomllib.loads((SOURCE_ROOT / "models" / "swept_flying_wing.toml").read_text())
+    raw["aero"].update({"chordwise_panels": 4, "spanwise_panels": 8, "wake_chords": 6.0})
+    raw["surfaces"][0].update(CAPTURED_SURFACE)
+    raw["surfaces"][0]["control_surfaces"] = [
+        {"name": "elevon", "hinge": 0.75, "span_start": 0.5, "span_end": 1.0}]
+    raw["beam"].update(CAPTURED_BEAM)
+    for lumped in raw["beam"]["lumped_masses"]:
+        lumped.update(CAPTURED_LUMPED)
+    return build_aeroelastic(load_case(raw)).model
 
 
 def _captured():
