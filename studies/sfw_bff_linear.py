@@ -22,14 +22,18 @@ at 10 % span) at rho = 1.225:
 
 The discrete-time model's step is the aerodynamic one, ``c / (M V)``.
 
-The model's first symmetric bending is 8.0-9.0 Hz in vacuo against the thesis's 5.15 Hz (a
-geometry gap of the reconstructed case, ``studies/sfw_modes.py``), so the thesis's BFF speeds
-(40, 42, 54 m/s) are not expected; the study reports what this model gives.
+With the lumped masses' rotary inertias (``studies/sfw_geometry.py``) the model's first
+symmetric bending is 5.06 Hz in vacuo (thesis 5.15 Hz), so the thesis's BFF speeds (fig 5.18/5.19:
+40, 42, 54 m/s at 10/20/30 % span) are the comparison.  The short period and the bending root
+merge before the crossing; either tracked branch may be the one that goes unstable, and the BFF
+speed is the first crossing of the two (:func:`bff_speed`).  ``--masses 0.2 0.3`` adds the
+20 % and 30 % configurations about the untrimmed reference.
 
 Writes ``studies/results/sfw_bff_linear.json`` and ``sfw_bff_linear.png``.  Run:
-``python studies/sfw_bff_linear.py [--panels M N ...] [--bending-only M N ...]`` (9 min at 4 x 8
-on a loaded machine); ``--append --bending-only 6 12`` adds the 6 x 12 bending crossings to the
-committed results (another 5-10 min).
+``python studies/sfw_bff_linear.py [--panels M N ...] [--masses F ...]
+[--bending-only M N ...]`` (about 10 min at 4 x 8 with ``--masses 0.2 0.3`` on a loaded
+machine); ``--append --bending-only 6 12`` adds the 6 x 12 crossings to the committed results
+(another 5-10 min).
 """
 
 from __future__ import annotations
@@ -181,10 +185,31 @@ def roots_near(lin, v: float, s_guess: complex, k: int = 4) -> np.ndarray:
 
 # --- (a) about the level-flight trim, and the same tracking about the untrimmed reference -------
 BRANCHES = {  # guess at V_ID (1/s), frequency band (Hz), which eigenvectors qualify
-    "short period": (-3.3 + 14.2j, (1.5, 4.0), "longitudinal"),
-    "1st symmetric bending": (-1.0 + 2j * np.pi * 7.6, (4.5, 12.0), "symmetric"),
+    # at 4 x 8, 30 m/s: short period 1.8 Hz, first symmetric bending 4.4 Hz (5.0 Hz in vacuo);
+    # they merge at 36-40 m/s, the bands overlap where they do (each branch follows the nearest
+    # qualifying root: either may be the one that goes unstable, :func:`bff_speed`)
+    "short period": (-2.0 + 2j * np.pi * 1.8, (0.8, 3.8), "longitudinal"),
+    "1st symmetric bending": (-2.3 + 2j * np.pi * 4.4, (2.5, 12.0), "symmetric"),
     "phugoid": (-0.02 + 0.45j, (0.02, 0.3), "longitudinal"),
 }
+
+
+def mass_overrides(span_fraction: float) -> dict:
+    """Case overrides putting both lumped masses at ``span_fraction`` of the span."""
+    return {f"beam.lumped_masses.{k}.span_fraction": span_fraction for k in range(2)}
+
+
+def bff_speed(run: dict) -> tuple[float | None, float | None, str | None]:
+    """BFF speed (m/s), frequency (Hz) and branch: the first zero crossing of the short-period
+    and first-symmetric-bending branches (after they merge, the unstable root may be tracked
+    from either)."""
+    best = (None, None, None)
+    for name in ("short period", "1st symmetric bending"):
+        b = run["branches"].get(name)
+        if b and b["instability_speed"] is not None and (
+                best[0] is None or b["instability_speed"] < best[0]):
+            best = (b["instability_speed"], b["instability_frequency_hz"], name)
+    return best
 
 
 def indicators(lin, vec: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
@@ -206,7 +231,8 @@ def pick(lin, sys, guess: complex, band: tuple[float, float], kind: str) -> comp
     s, vec = eig_near(sys, guess, k=6, vectors=True)
     sym, lon = indicators(lin, vec)
     f = s.imag / (2 * np.pi)
-    ok = (f > band[0]) & (f < band[1]) & ((sym > 0.5) if kind == "symmetric" else (lon > 0.5))
+    which = {"symmetric": sym > 0.5, "antisymmetric": sym < -0.5}.get(kind, lon > 0.5)
+    ok = (f > band[0]) & (f < band[1]) & which
     if not np.any(ok):
         return None
     c = s[ok]
@@ -251,11 +277,13 @@ def secant_crossing(model_at, branch: dict, band, kind: str, iters: int = 2):
 
 
 def run_tracks(m: int, n: int, wake: float, speeds: np.ndarray, trimmed: bool,
-               names: tuple[str, ...] = tuple(BRANCHES)) -> dict:
+               names: tuple[str, ...] = tuple(BRANCHES), span_fraction: float = 0.1) -> dict:
     """The tracked branches (``names``) and their crossings about the trim (a new trim and
-    model at every speed) or about the untrimmed reference (one model, rescaled)."""
+    model at every speed) or about the untrimmed reference (one model, rescaled), with the
+    lumped masses at ``span_fraction``."""
     t0 = time.perf_counter()
-    over = {"aero.chordwise_panels": m, "aero.spanwise_panels": n, "aero.wake_chords": wake}
+    over = {"aero.chordwise_panels": m, "aero.spanwise_panels": n, "aero.wake_chords": wake,
+            **mass_overrides(span_fraction)}
     models: dict[float, tuple] = {}
     if trimmed:
         def model_at(v: float):
@@ -291,7 +319,12 @@ def run_tracks(m: int, n: int, wake: float, speeds: np.ndarray, trimmed: bool,
         print(f"{m}x{n} {'trimmed' if trimmed else 'untrimmed'}: {name}: tracked "
               f"{min(b, default=0):.0f}-{max(b, default=0):.0f} m/s, instability {vc} m/s at "
               f"{fc} Hz", flush=True)
-    out = {"panels": [m, n], "wake_chords": wake, "identified_at": V_ID, "branches": branches}
+    out = {"panels": [m, n], "wake_chords": wake, "identified_at": V_ID, "branches": branches,
+           "span_fraction": span_fraction}
+    out["bff_speed"], out["bff_frequency_hz"], out["bff_branch"] = bff_speed(out)
+    print(f"{m}x{n} {'trimmed' if trimmed else 'untrimmed'}, masses at {span_fraction:g}: BFF "
+          f"{out['bff_speed']} m/s at {out['bff_frequency_hz']} Hz ({out['bff_branch']})",
+          flush=True)
     if trimmed:
         out["trim"] = {str(v): {"alpha_deg": float(np.degrees(lin.trim.alpha)),
                                 "elevator_deg": float(np.degrees(lin.trim.elevator)),
@@ -301,6 +334,41 @@ def run_tracks(m: int, n: int, wake: float, speeds: np.ndarray, trimmed: bool,
     out["states"] = int(next(iter(models.values()))[1].n_states)
     out["time_s"] = time.perf_counter() - t0
     return out
+
+
+#: the antisymmetric bending/torsion root of the thesis's second instability (fig 5.19: 150 m/s
+#: 14.3 Hz at 20 % span, 121 m/s 12.45 Hz at 30 %): guess at V_ID, band (Hz)
+ANTISYMMETRIC = (-1.0 + 2j * np.pi * 16.0, (9.0, 25.0))
+
+
+def antisymmetric_flutter(m: int, n: int, wake: float, span_fraction: float,
+                          speeds: np.ndarray) -> dict:
+    """The least damped antisymmetric root at 9-25 Hz (nearest 16 Hz at ``V_ID``) about the
+    untrimmed reference, followed to ``speeds`` (one model, rescaled), and its crossing."""
+    t0 = time.perf_counter()
+    over = {"aero.chordwise_panels": m, "aero.spanwise_panels": n, "aero.wake_chords": wake,
+            "flight.velocity": V_ID, **UNTRIMMED, **mass_overrides(span_fraction)}
+    base = build_linear(load_case(CASE, over), LinearSettings(n_modes=8, gust=False))
+    models: dict[float, tuple] = {}
+
+    def model_at(v: float):
+        if v not in models:
+            models[v] = (base, base.physical(velocity=v, density=RHO))
+        return models[v]
+
+    guess, band = ANTISYMMETRIC
+    b = track(model_at, speeds, guess, band, "antisymmetric")
+    vc, fc = secant_crossing(model_at, b, band, "antisymmetric") if b else (None, None)
+    s_arr = np.array(list(b.values()))
+    print(f"{m}x{n} untrimmed, masses at {span_fraction:g}: antisymmetric root tracked "
+          f"{min(b, default=0):.0f}-{max(b, default=0):.0f} m/s, instability {vc} m/s at {fc} Hz",
+          flush=True)
+    return {"panels": [m, n], "wake_chords": wake, "span_fraction": span_fraction,
+            "speeds": list(b), "real": s_arr.real.tolist(),
+            "frequency_hz": (s_arr.imag / (2 * np.pi)).tolist(),
+            "instability_speed": vc, "instability_frequency_hz": fc,
+            "in_vacuo_hz": base.basis.frequencies_hz.tolist(),
+            "time_s": time.perf_counter() - t0}
 
 
 def bending_crossing(m: int, n: int, wake: float, speeds=(36.0, 40.0, 44.0, 48.0, 52.0, 56.0)
@@ -360,9 +428,18 @@ def figure(results: dict) -> None:
                                 (0.0, b["instability_frequency_hz"]),
                                 xytext=(6, 4 if label == "trimmed" else -12),
                                 textcoords="offset points", fontsize=8)
-            b = run["branches"]["1st symmetric bending"]
-            ax2.plot(b["speeds"], b["real"], style, ms=3, color="C3" if label == "trimmed"
-                     else "C7", label=f"1st symmetric bending ({label})")
+            for name in ("short period", "1st symmetric bending"):
+                b = run["branches"][name]
+                ax2.plot(b["speeds"], b["real"], style, ms=3, color=colours[name],
+                         label=f"{name} ({label})")
+        for k, mc in enumerate(r for r in results["untrimmed"].get("mass_configurations", [])
+                               if r["panels"] == tr["panels"]):
+            if mc["bff_branch"] is None:
+                continue
+            b = mc["branches"][mc["bff_branch"]]
+            ax2.plot(b["speeds"], b["real"], ":", color=f"C{4 + k}",
+                     label=f"masses at {mc['span_fraction']:g}, {mc['bff_branch']} (untrimmed):"
+                     f" BFF {mc['bff_speed']:.1f} m/s")
         ax.axvline(0.0, color="k", lw=0.6)
         ax.set_xlim(-15, 12)
         ax.set_ylim(0, 12)
@@ -374,8 +451,8 @@ def figure(results: dict) -> None:
         ax.legend(fontsize=7, loc="upper left")
         ax2.axhline(0.0, color="k", lw=0.6)
         ax2.set_xlabel("speed [m/s]")
-        ax2.set_ylabel("Re s of the bending root [1/s]")
-        ax2.set_title("body-freedom flutter: trimmed (gravity) vs untrimmed")
+        ax2.set_ylabel("Re s [1/s]")
+        ax2.set_title("body-freedom flutter: short period and first symmetric bending")
         ax2.grid(alpha=0.3)
         ax2.legend(fontsize=8)
     fig.tight_layout()
@@ -389,16 +466,25 @@ def main(argv: list[str] | None = None) -> dict:
                    help="chordwise and spanwise (per side) panels; repeatable (default 4 8)")
     p.add_argument("--wake", type=float, default=8.0, help="wake length in root chords")
     p.add_argument("--step", type=float, default=2.0, help="speed step (m/s)")
+    p.add_argument("--vmax", type=float, default=60.0, help="highest speed (m/s)")
     p.add_argument("--convergence", type=int, nargs=2, action="append",
                    help="panels of an untrimmed bending-branch-only crossing search "
                    "(repeatable)")
     p.add_argument("--bending-only", type=int, nargs=2, action="append",
-                   help="panels of a trimmed and untrimmed bending-branch crossing at 30-50 m/s "
-                   "(4 m/s steps; repeatable)")
+                   help="panels of a trimmed and untrimmed bending-branch crossing at 30-54 m/s "
+                   "(4 m/s steps; repeatable); with --append and --masses also the untrimmed "
+                   "mass configurations at 30-70 m/s")
     p.add_argument("--append", action="store_true",
                    help="run only --bending-only and add it to the existing results JSON")
     p.add_argument("--figure", action="store_true",
                    help="only redraw the figure from the results JSON")
+    p.add_argument("--masses", type=float, nargs="+", default=[],
+                   help="extra lumped-mass span fractions tracked about the untrimmed "
+                   "reference only (e.g. 0.2 0.3; thesis fig 5.19)")
+    p.add_argument("--antisymmetric", type=float, nargs="+", default=[],
+                   help="lumped-mass span fractions whose antisymmetric bending/torsion root "
+                   "is tracked to 200 m/s about the untrimmed reference; with --append added "
+                   "to the committed results")
     p.add_argument("--untrimmed-locus", action="store_true",
                    help="also the dense untrimmed root locus at 4-50 m/s (slow)")
     args = p.parse_args(argv)
@@ -411,11 +497,13 @@ def main(argv: list[str] | None = None) -> dict:
         figure(results)
         return results
     panels = args.panels or [[4, 8]]
-    speeds = np.arange(20.0, 50.0 + 1e-9, args.step)
+    speeds = np.arange(20.0, args.vmax + 1e-9, args.step)
     trimmed = [run_tracks(m, n, args.wake, speeds, True) for m, n in panels]
     untrimmed = [run_tracks(m, n, args.wake, speeds, False) for m, n in panels]
     dense = [run_panels(m, n, np.arange(4.0, 50.0 + 1e-9, args.step), args.wake)
              for m, n in panels] if args.untrimmed_locus else []
+    masses = [run_tracks(m, n, args.wake, speeds, False, span_fraction=f)
+              for m, n in panels for f in args.masses]
     conv = [bending_crossing(m, n, args.wake) for m, n in (args.convergence or [])]
     extra = _bending_only(args)
     diff = _differences(list(zip(trimmed, untrimmed, strict=True)) + extra)
@@ -425,6 +513,7 @@ def main(argv: list[str] | None = None) -> dict:
                            "runs": trimmed},
                "untrimmed": {"reference": "undeformed, unloaded, no gravity, zero incidence",
                              "runs": untrimmed, "dense_root_locus": dense,
+                             "mass_configurations": masses,
                              "bending_crossing_convergence": conv},
                "bending_only": [{"trimmed": a, "untrimmed": b} for a, b in extra],
                "bff_speed": diff}
@@ -435,20 +524,21 @@ def main(argv: list[str] | None = None) -> dict:
 
 
 def _bending_only(args) -> list[tuple[dict, dict]]:
-    """The trimmed and untrimmed bending branch at 30-50 m/s for each ``--bending-only``."""
-    coarse_v = np.arange(30.0, 50.0 + 1e-9, 4.0)
-    bend = ("1st symmetric bending",)
+    """The trimmed and untrimmed short-period and bending branches at 30-54 m/s (4 m/s steps)
+    for each ``--bending-only``."""
+    coarse_v = np.arange(30.0, 54.0 + 1e-9, 4.0)
+    bend = ("short period", "1st symmetric bending")
     return [(run_tracks(m, n, args.wake, coarse_v, True, bend),
              run_tracks(m, n, args.wake, coarse_v, False, bend))
             for m, n in (args.bending_only or [])]
 
 
 def _differences(pairs: list[tuple[dict, dict]]) -> dict:
-    """Bending crossing speeds (m/s) trimmed, untrimmed and their difference, per lattice."""
+    """BFF speeds (m/s, :func:`bff_speed`) trimmed, untrimmed and their difference, per
+    lattice."""
     diff = {}
     for tr, un in pairs:
-        a = tr["branches"]["1st symmetric bending"]["instability_speed"]
-        b = un["branches"]["1st symmetric bending"]["instability_speed"]
+        a, b = bff_speed(tr)[0], bff_speed(un)[0]
         diff[f"{tr['panels'][0]}x{tr['panels'][1]}"] = {
             "trimmed": a, "untrimmed": b,
             "difference": None if a is None or b is None else a - b}
@@ -463,7 +553,23 @@ def _append(args) -> dict:
 
     path = OUT / "sfw_bff_linear.json"
     results = json.loads(path.read_text())
+    panels = args.panels or [[4, 8]]
+    anti = [antisymmetric_flutter(m, n, args.wake, f, np.arange(30.0, 200.0 + 1e-9, 10.0))
+            for m, n in panels for f in args.antisymmetric]
+    if anti:
+        keep = {(tuple(a["panels"]), a["span_fraction"]) for a in anti}
+        results["antisymmetric_flutter"] = [
+            a for a in results.get("antisymmetric_flutter", [])
+            if (tuple(a["panels"]), a["span_fraction"]) not in keep] + anti
     extra = _bending_only(args)
+    bend = ("short period", "1st symmetric bending")
+    masses = [run_tracks(m, n, args.wake, np.arange(30.0, 70.0 + 1e-9, 4.0), False, bend,
+                         span_fraction=f)
+              for m, n in (args.bending_only or []) for f in args.masses]
+    done = {(tuple(a["panels"]), a["span_fraction"]) for a in masses}
+    results["untrimmed"]["mass_configurations"] = [
+        a for a in results["untrimmed"].get("mass_configurations", [])
+        if (tuple(a["panels"]), a["span_fraction"]) not in done] + masses
     results["bending_only"] = [e for e in results.get("bending_only", [])
                                if tuple(e["trimmed"]["panels"]) not in
                                {tuple(a["panels"]) for a, _ in extra}] + \
