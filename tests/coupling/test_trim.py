@@ -57,10 +57,10 @@ def test_a_stiff_wing_trims_at_the_linear_aerodynamics_prediction():
     """A wing 1e4 times stiffer than the SFW, trimmed without thrust (the vertical force and
     the pitching moment, as the closed form): ``W = L_0 + L_a a + L_d d`` and ``0 = M_0 + M_a a
     + M_d d`` about the centre of mass, with the slopes from central differences of the same
-    steady UVLM on the rigid lattice (steps 1e-3 rad).  At 60 m/s (alpha 1.64 deg, elevator
-    -2.46 deg) the closed form leaves out terms of relative order alpha^2, delta^2 (2e-3) of
+    steady UVLM on the rigid lattice (steps 1e-3 rad).  At 60 m/s (alpha 1.55 deg, elevator
+    -2.09 deg) the closed form leaves out terms of relative order alpha^2, delta^2 (2e-3) of
     the lattice and flap rotations: measured differences 0.04 % in alpha, 0.10 % in delta;
-    bound 0.5 % of each.  The stiff wing's deformation is 7e-6 m (bound 1e-5 of the span)."""
+    bound 0.5 % of each.  The stiff wing's deformation is 7.8e-6 m (bound 1e-5 of the span)."""
     case = load_case(CASE, {**COARSE, **STIFF, "flight.velocity": 60.0, "trim.thrust": False})
     system = build_aeroelastic(case)
     trim = solve_trim(system)
