@@ -476,6 +476,9 @@ def main(argv: list[str] | None = None) -> dict:
                    "mass configurations at 30-70 m/s")
     p.add_argument("--append", action="store_true",
                    help="run only --bending-only and add it to the existing results JSON")
+    p.add_argument("--masses-only", action="store_true",
+                   help="with --append: only the --masses configurations at the --bending-only "
+                   "lattices")
     p.add_argument("--figure", action="store_true",
                    help="only redraw the figure from the results JSON")
     p.add_argument("--masses", type=float, nargs="+", default=[],
@@ -561,7 +564,7 @@ def _append(args) -> dict:
         results["antisymmetric_flutter"] = [
             a for a in results.get("antisymmetric_flutter", [])
             if (tuple(a["panels"]), a["span_fraction"]) not in keep] + anti
-    extra = _bending_only(args)
+    extra = [] if args.masses_only else _bending_only(args)
     bend = ("short period", "1st symmetric bending")
     masses = [run_tracks(m, n, args.wake, np.arange(30.0, 70.0 + 1e-9, 4.0), False, bend,
                          span_fraction=f)
