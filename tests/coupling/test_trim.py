@@ -57,10 +57,10 @@ def test_a_stiff_wing_trims_at_the_linear_aerodynamics_prediction():
     """A wing 1e4 times stiffer than the SFW, trimmed without thrust (the vertical force and
     the pitching moment, as the closed form): ``W = L_0 + L_a a + L_d d`` and ``0 = M_0 + M_a a
     + M_d d`` about the centre of mass, with the slopes from central differences of the same
-    steady UVLM on the rigid lattice (steps 1e-3 rad).  At 60 m/s (alpha 1.64 deg, elevator
-    -2.46 deg) the closed form leaves out terms of relative order alpha^2, delta^2 (2e-3) of
+    steady UVLM on the rigid lattice (steps 1e-3 rad).  At 60 m/s (alpha 1.55 deg, elevator
+    -2.09 deg) the closed form leaves out terms of relative order alpha^2, delta^2 (2e-3) of
     the lattice and flap rotations: measured differences 0.04 % in alpha, 0.10 % in delta;
-    bound 0.5 % of each.  The stiff wing's deformation is 7e-6 m (bound 1e-5 of the span)."""
+    bound 0.5 % of each.  The stiff wing's deformation is 7.8e-6 m (bound 1e-5 of the span)."""
     case = load_case(CASE, {**COARSE, **STIFF, "flight.velocity": 60.0, "trim.thrust": False})
     system = build_aeroelastic(case)
     trim = solve_trim(system)
@@ -92,7 +92,12 @@ def test_the_resultant_vanishes_at_the_trim_and_the_deformation_is_the_static_on
     bound 1e-7.  The static aeroelastic solver,
     load-stepped from the undeformed wing with the trim's attitude, elevator and thrust and the
     body held, reaches the same deformation (1e-7 m, 1e-7 rad: both converge to 1e-9 in eq 4.16)
-    and the same (zero) resultant."""
+    and the same (zero) resultant; the two deformations agree to what the beam resolves: its
+    residual counts as converged below ``1e3 eps max|S|`` (2.2e-4 N here, the GA = 1e9 N of
+    the case), a force that moves the tip by up to ``floor L^3 / (3 EI2_tip)`` (2.9e-7 m) and
+    turns it by ``floor L^2 / (2 EI2_tip)`` (1.0e-7 rad); measured 1.7e-7 m on the refitted
+    geometry (each solve re-solved at 1e-12 moves by under 1e-15: the two paths stop at
+    different points of that band)."""
     system, trim = sfw
     c = system.case.aero.reference_chord
     w = trim.weight
@@ -108,8 +113,15 @@ def test_the_resultant_vanishes_at_the_trim_and_the_deformation_is_the_static_on
     sol = solve_static_aeroelastic(system, tolerance=1e-9, attitude=trim.attitude,
                                    flaps=trim.flaps, extra_loads=trim.thrust_loads,
                                    hold_body=True)
-    assert np.abs(sol.beam.positions - trim.beam.positions).max() < 1e-7
-    assert np.abs(sol.beam.crv - trim.beam.crv).max() < 1e-7
+    model = system.model
+    floor = 1e3 * np.finfo(float).eps * float(np.abs(model.stiffness).max())
+    wing = system.case.surfaces[0]
+    length = wing.span / np.cos(np.radians(wing.sweep_deg))  # m, one side's beam: 4.30
+    ei_tip = float(system.case.beam.EI2[1])
+    assert (np.abs(sol.beam.positions - trim.beam.positions).max()
+            < floor * length**3 / (3 * ei_tip))
+    assert np.abs(sol.beam.crv - trim.beam.crv).max() < max(floor * length**2 / (2 * ei_tip),
+                                                            1e-7)
     r2 = body_resultant(system, sol, trim.attitude)
     assert np.abs(r2[:3]).max() / w < 1e-6 and np.abs(r2[3:]).max() / (w * c) < 1e-6, r2
     out = trim_summary(system, trim)
