@@ -65,13 +65,14 @@ class _KernelMeter:
         import aeroctrl.aero.uvlm as U
 
         self.module = U
-        self.originals = (U.induced_velocity, U.influence_matrix_soa, U.UVLM._wake_velocity)
+        self.originals = (U.induced_velocity, U.influence_matrix_soa, U.UVLM._wake_velocity,
+                          U.induced_velocity_segments, U.UVLM._near_velocity)
         self.interactions = 0
         self.seconds = 0.0
         self.wake_seconds = 0.0
 
     def __enter__(self) -> _KernelMeter:
-        iv, im, wv = self.originals
+        iv, im, wv, ivs, nv = self.originals
 
         def induced(targets, p1, p2, gamma, cutoff):
             t0 = time.perf_counter()
@@ -95,14 +96,31 @@ class _KernelMeter:
             self.wake_seconds += time.perf_counter() - t0
             return out
 
+        def segments(targets, seg, gamma, cutoff):
+            t0 = time.perf_counter()
+            out = ivs(targets, seg, gamma, cutoff)
+            self.seconds += time.perf_counter() - t0
+            self.interactions += len(targets) * len(gamma)
+            return out
+
+        def near(uvlm, targets, wake, wake_gamma, rows, step=None):
+            t0 = time.perf_counter()
+            out = nv(uvlm, targets, wake, wake_gamma, rows, step)
+            if uvlm.settings.wake_far_field_tolerance is None:  # else timed by ``wake``
+                self.wake_seconds += time.perf_counter() - t0
+            return out
+
         self.module.induced_velocity = induced
         self.module.influence_matrix_soa = influence
         self.module.UVLM._wake_velocity = wake
+        self.module.induced_velocity_segments = segments
+        self.module.UVLM._near_velocity = near
         return self
 
     def __exit__(self, *exc: object) -> None:
         (self.module.induced_velocity, self.module.influence_matrix_soa,
-         self.module.UVLM._wake_velocity) = self.originals
+         self.module.UVLM._wake_velocity, self.module.induced_velocity_segments,
+         self.module.UVLM._near_velocity) = self.originals
 
 
 def run_aeroctrl(free_wake: bool, steps: int = 200, m: int = 16, n: int = 50, ar: float = 4.0,

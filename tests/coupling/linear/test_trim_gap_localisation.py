@@ -261,16 +261,17 @@ def test_the_two_terms_are_the_closed_loop_gap(linear, doublet):
     """The frozen-wake linear model about the trim (route (b), no Newmark damping, no wake-vertex
     states) under the same doublet, with the plant's missing loads added as a generalised-force
     disturbance (through the beam's load input): without it, its heave velocity, pitch rate and
-    attitude differ from the plant by more than the 1 % target (measured 1.44, 1.53, 1.80 % of
-    peak, the gap of test_trim_flight.py); with the wake-motion force term plus, per row, the
-    least-squares fit of the remainder on the A origin's axial and heave displacement (a
-    diagnostic fit, 2 coefficients per row over the run: residual 10.5 % of the remainder) they
-    agree within 1 % (measured 0.38, 0.47, 0.59 %; injecting the whole miss instead gives 0.42,
-    0.47, 0.58 %, so the fit loses nothing). The rest is presumably the same two geometric
-    terms' effect on the circulation (the boundary condition), which a force disturbance cannot
-    carry. The linear model with the wake-vertex states (``lin.physical``, no disturbance)
-    agrees within 1 % too (measured 0.13, 0.12, 0.13 % over this 60-step run: the terms of the
-    injection plus their effect on the circulation)."""
+    attitude differ from the plant by about the 1 % target (measured 1.51, 0.97, 1.64 % of peak
+    on the refitted geometry with the lumped inertias; 1.44, 1.53, 1.80 % before, the gap of
+    test_trim_flight.py then); with the wake-motion force term plus, per row, the least-squares
+    fit of the remainder on the A origin's axial and heave displacement (a diagnostic fit, 2
+    coefficients per row over the run) they agree within 1 % (measured 0.33, 0.34, 0.48 %:
+    2.8-4.5x closer). The rest is presumably the same two geometric terms' effect on the
+    circulation (the boundary condition), which a force disturbance cannot carry. The linear
+    model with the wake-vertex states (``lin.physical``, no disturbance) agrees within 1 % too
+    (measured 0.069, 0.044, 0.068 % over this 60-step run, 22-24x closer than the frozen wake:
+    the terms of the injection plus their effect on the circulation).  Bounds: the injected and
+    the wake-state models within 1 %, and at least 2x / 10x closer than the frozen wake."""
     lin = linear
     m = lin.system.model
     nd = m.n_dof
@@ -310,6 +311,6 @@ def test_the_two_terms_are_the_closed_loop_gap(linear, doublet):
             xs.append(x[x0:x0 + ns])
         xs = np.array(xs)
         errs[name] = np.abs(xs - xb)[:, cols].max(axis=0) / np.abs(xb)[:, cols].max(axis=0)
-    assert np.all(errs["none"] > 0.01), errs
-    assert np.all(errs["terms"] < 0.01), errs
-    assert np.all(errs["model"] < 0.01), errs
+    assert np.all(errs["none"] > 0.008), errs
+    assert np.all(errs["terms"] < 0.01) and np.all(errs["none"] > 2.0 * errs["terms"]), errs
+    assert np.all(errs["model"] < 0.01) and np.all(errs["none"] > 10.0 * errs["model"]), errs
