@@ -56,6 +56,7 @@ from ...aero.linear_maps import GustLag, InputMap
 from ...aero.linear_wake import WakeMotion
 from ...beam.linear import input_matrix, linearise, modal_state_space, state_space
 from ...beam.model import BeamModel, BeamState
+from ...beam.quaternions import quat2rot
 from ...beam.strains import root_strain_matrix
 from ...lti import DiscreteLTI
 from ...scaling import Scaling
@@ -646,9 +647,7 @@ def physical_model(lm: LinearUVLM, model: BeamModel, interface: PhysicalInterfac
     names = list(STRUCTURAL_OUTPUTS[:2])
     tip = model.tip_node()
     if model.node_dof[tip] >= 0:
-        row = np.zeros((1, nd))
-        row[0, model.node_dof[tip] + 2] = 1.0
-        rows.append(row)
+        rows.append(tip_displacement_row(model, ref))
         names.append(STRUCTURAL_OUTPUTS[2])
     if basis is not None and not model.free_flying:
         mass = linearise(model, ref, gravity=False).M[:nd, :nd]
@@ -715,6 +714,32 @@ def physical_state_slices(lm: LinearUVLM, model: BeamModel, gust: GustLag | None
     return out
 
 
+def tip_displacement_row(model: BeamModel, ref: BeamState) -> np.ndarray:
+    """Tip vertical displacement (m) per structural DOF: ``(1, n_dof)``.
+
+    Clamped, the tip node's ``z`` position DOF.  Free flying, the plant's definition
+    (:class:`~aeroctrl.coupling.plant_state.PlantOutput`): the elastic displacement relative
+    to A in the reference attitude's axes, ``z`` row of ``C_GA,ref (R_tip - R_tip,ref)`` --
+    about a trim at incidence ``alpha`` that is ``cos(alpha) dz_A - sin(alpha) dx_A``, not the
+    A-frame ``dz_A`` alone (a first-order difference of ``1 - cos(alpha)`` plus the sweep's
+    axial tip motion).
+
+    Parameters
+    ----------
+    model
+        The beam (its tip node unconstrained).
+    ref
+        Reference state (its attitude ``C_GA,ref``).
+    """
+    row = np.zeros((1, model.n_dof))
+    k = model.node_dof[model.tip_node()]
+    if model.free_flying:
+        row[0, k:k + 3] = quat2rot(np.ascontiguousarray(ref.quaternion, float))[2]
+    else:
+        row[0, k + 2] = 1.0
+    return row
+
+
 def structural_outputs(model: BeamModel, shapes: np.ndarray, state: BeamState | None = None
                        ) -> tuple[np.ndarray, tuple[str, ...]]:
     """Root bending/torsion strain (1/m) and tip vertical displacement (m) per unit modal
@@ -734,6 +759,6 @@ def structural_outputs(model: BeamModel, shapes: np.ndarray, state: BeamState | 
     names = list(STRUCTURAL_OUTPUTS[:2])
     tip = model.tip_node()
     if model.node_dof[tip] >= 0:
-        rows.append(shapes[model.node_dof[tip] + 2][None, :])
+        rows.append(tip_displacement_row(model, ref)[:, :shapes.shape[0]] @ shapes)
         names.append(STRUCTURAL_OUTPUTS[2])
     return np.vstack(rows), tuple(names)

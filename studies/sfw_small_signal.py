@@ -1,0 +1,152 @@
+"""The trimmed swept flying wing's small-signal limit: does the nonlinear plant's response tend
+to the linear model's as the input tends to zero?
+
+Case and runs as :mod:`studies.sfw_trim_flight` (``models/swept_flying_wing.toml``, 4 x 8
+panels per side, 6-chord wake, 30 m/s, gravity, trimmed with thrust; the plant started at the
+trim, the linear model route (b) about the same trim with its wake-vertex states, no Newmark
+damping), at input amplitudes ``a`` = 1e-3, 1e-4, 1e-5, 1e-6 (an elevator doublet of ``a`` rad,
+10 samples up and 10 down; a 10 m '1 - cos' gust of ``w/V = a``).  The plant is tightened so its
+own convergence error is far below the response: beam Newton ``tolerance`` 1e-10, FSI
+``fsi_tolerance`` 1e-8 (both relative to the step's deviation from the reference), every wake
+row re-evaluated in double precision on every sub-iteration (``fsi_near_wake_rows = None``,
+``fsi_far_wake_precision = "double"``), and the unforced plant's trim drift (the trim balances
+to 2e-9) subtracted: the plant response is ``y(a) - y(0)``.
+
+For each channel (pitch rate, load factor, pitch attitude, root bending strain, elastic tip
+displacement, heave velocity): the largest plant-minus-linear difference as a fraction of the
+linear peak, against ``a``.  Proportional to ``a`` means the two systems agree at first order
+(the difference is the plant's nonlinearity); a floor means a first-order inconsistency.
+Writes ``studies/results/sfw_small_signal.json``.  Run: ``python studies/sfw_small_signal.py``
+(a few minutes).
+"""
+
+from __future__ import annotations
+
+import argparse
+import time
+from pathlib import Path
+
+import numpy as np
+
+from aeroctrl import load_case
+from aeroctrl.aero.gusts import gust_input, one_minus_cos
+from aeroctrl.coupling import LinearSettings, NonlinearPlant, PlantSettings, build_linear
+from aeroctrl.io import write_json_atomic
+
+OUT = Path(__file__).resolve().parent / "results"
+CASE = Path(__file__).resolve().parents[1] / "models" / "swept_flying_wing.toml"
+OVERRIDES = {"aero.chordwise_panels": 4, "aero.spanwise_panels": 8, "aero.wake_chords": 6.0,
+             "flight.gravity": True}
+PLANT_OUTS = ("pitch_rate", "load_factor", "attitude_y", "root_bending_strain",
+              "tip_displacement_z", "body_velocity_z")
+LINEAR_OUTS = ("pitch_rate", "load_factor_z", "attitude_y", "root_bending_strain",
+               "tip_displacement_z", "body_velocity_z")
+STEPS, DOUBLET, ELEVATOR = 100, 10, 1  # inputs (inner, outer, gust w/V)
+AMPLITUDES = (1e-3, 1e-4, 1e-5, 1e-6)
+GUST_LENGTH = 10.0  # m
+TIGHT = {"tolerance": 1e-10, "fsi_tolerance": 1e-8, "fsi_near_wake_rows": None,
+         "fsi_far_wake_precision": "double", "fsi_max_iterations": 60,
+         "fsi_nonconvergence": "warn"}
+
+
+def relative_difference(y: np.ndarray, y_lin: np.ndarray) -> np.ndarray:
+    """Largest ``|y - y_lin|`` per channel over the run as a fraction of ``max |y_lin|``.
+
+    Parameters
+    ----------
+    y, y_lin
+        ``(n_samples, n_channels)`` plant and linear responses (any units, the same per column).
+
+    Returns
+    -------
+    numpy.ndarray
+        ``(n_channels,)`` relative differences (-).
+    """
+    return np.abs(y - y_lin).max(axis=0) / np.abs(y_lin).max(axis=0)
+
+
+def scaling_order(amps: np.ndarray, diffs: np.ndarray) -> np.ndarray:
+    """Log-log slope of the relative difference against the amplitude, per channel, between
+    the two smallest amplitudes (1: nonlinearity only; 0: a floor).
+
+    Parameters
+    ----------
+    amps
+        ``(n,)`` amplitudes (descending or not).
+    diffs
+        ``(n, n_channels)`` relative differences at them.
+
+    Returns
+    -------
+    numpy.ndarray
+        ``(n_channels,)`` slopes (-).
+    """
+    i = np.argsort(amps)[:2]
+    return np.log(diffs[i[1]] / diffs[i[0]]) / np.log(amps[i[1]] / amps[i[0]])
+
+
+def main(amplitudes=AMPLITUDES, steps: int = STEPS, out: Path | None = OUT,
+         kinds=("doublet", "gust")) -> dict:
+    """Run the doublets and gusts at ``amplitudes``; write the JSON (unless ``out`` is None)."""
+    case = load_case(CASE, OVERRIDES)
+    lin = build_linear(case, LinearSettings(n_modes=4, gust=True))
+    sysd = lin.physical(newmark_damping=0.0, sparse=False)
+    cols = [list(sysd.output_names).index(o) for o in LINEAR_OUTS]
+    trim, system = lin.trim, lin.system
+    v = case.flight.velocity
+    x_ref = float(lin.gust.x_ref)
+    settings = PlantSettings(outputs=PLANT_OUTS, **TIGHT)
+    hold = NonlinearPlant(system, settings, reference=trim).run(steps)["y"]
+    print("unforced drift:", np.abs(hold).max(axis=0), flush=True)
+    runs = []
+    for kind in kinds:
+        for a in amplitudes:
+            w = np.zeros((steps + 1, sysd.n_inputs))
+            if kind == "doublet":
+                u = np.zeros((steps, 2))
+                u[:DOUBLET, ELEVATOR], u[DOUBLET:2 * DOUBLET, ELEVATOR] = a, -a
+                w[1:, :2] = u  # the command at sample n is the linear model's input w[n+1]
+                plant = NonlinearPlant(system, settings, reference=trim)
+            else:
+                u = None
+                gust = one_minus_cos(a * v, GUST_LENGTH, front=x_ref)
+                w[:, 2] = gust_input(case, steps, x_ref, gust)
+                plant = NonlinearPlant.from_case(case, settings, gust=gust, reference=trim)
+            t1 = time.perf_counter()
+            run = plant.run(steps, u)
+            y_lin = sysd.simulate(w)[0][:, cols]
+            d = relative_difference(run["y"] - hold, y_lin)
+            d_raw = relative_difference(run["y"], y_lin)
+            runs.append({"input": kind, "amplitude": a,
+                         "difference_of_linear_peak": dict(zip(PLANT_OUTS, d.tolist(),
+                                                               strict=True)),
+                         "without_drift_subtraction": dict(zip(PLANT_OUTS, d_raw.tolist(),
+                                                               strict=True)),
+                         "linear_peak_per_unit": dict(zip(
+                             PLANT_OUTS, (np.abs(y_lin).max(axis=0) / a).tolist(), strict=True)),
+                         "fsi_iterations_mean": float(run["fsi_iterations"].mean()),
+                         "run_s": time.perf_counter() - t1})
+            np.save(f"/tmp/ssgap/{kind}_{a:g}.npy", np.c_[run["y"] - hold, y_lin])
+            print(kind, f"{a:g}", " ".join(f"{100 * x:.4f}" for x in d), "% ",
+                  f"{runs[-1]['fsi_iterations_mean']:.1f} it {runs[-1]['run_s']:.0f} s",
+                  flush=True)
+    res = {"case": "models/swept_flying_wing.toml", "overrides": OVERRIDES,
+           "plant_settings": TIGHT, "steps": steps, "doublet_samples": DOUBLET,
+           "gust_length_m": GUST_LENGTH, "outputs": list(PLANT_OUTS),
+           "unforced_drift": dict(zip(PLANT_OUTS, np.abs(hold).max(axis=0).tolist(),
+                                      strict=True)),
+           "runs": runs}
+    if out is not None:
+        out.mkdir(parents=True, exist_ok=True)
+        write_json_atomic(out / "sfw_small_signal.json", res)
+    return res
+
+
+if __name__ == "__main__":
+    p = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    p.add_argument("--amplitudes", type=float, nargs="+", default=AMPLITUDES)
+    p.add_argument("--steps", type=int, default=STEPS)
+    p.add_argument("--no-write", action="store_true")
+    p.add_argument("--kinds", nargs="+", default=("doublet", "gust"))
+    args = p.parse_args()
+    main(tuple(args.amplitudes), args.steps, None if args.no_write else OUT, tuple(args.kinds))
