@@ -43,7 +43,7 @@ LINEAR_OUTS = ("pitch_rate", "load_factor_z", "attitude_y", "root_bending_strain
                "tip_displacement_z", "body_velocity_z")
 STEPS, DOUBLET, ELEVATOR = 100, 10, 1  # inputs (inner, outer, gust w/V)
 AMPLITUDES = (1e-3, 1e-4, 1e-5, 1e-6)
-GUST_LENGTH = 10.0  # m
+GUST_LENGTH = 10.0  # m (--gust-length)
 TIGHT = {"tolerance": 1e-10, "fsi_tolerance": 1e-8, "fsi_near_wake_rows": None,
          "fsi_far_wake_precision": "double", "fsi_max_iterations": 60,
          "fsi_nonconvergence": "warn"}
@@ -86,7 +86,7 @@ def scaling_order(amps: np.ndarray, diffs: np.ndarray) -> np.ndarray:
 
 
 def main(amplitudes=AMPLITUDES, steps: int = STEPS, out: Path | None = OUT,
-         kinds=("doublet", "gust")) -> dict:
+         kinds=("doublet", "gust"), gust_length: float = GUST_LENGTH) -> dict:
     """Run the doublets and gusts at ``amplitudes``; write the JSON (unless ``out`` is None)."""
     case = load_case(CASE, OVERRIDES)
     lin = build_linear(case, LinearSettings(n_modes=4, gust=True))
@@ -109,7 +109,7 @@ def main(amplitudes=AMPLITUDES, steps: int = STEPS, out: Path | None = OUT,
                 plant = NonlinearPlant(system, settings, reference=trim)
             else:
                 u = None
-                gust = one_minus_cos(a * v, GUST_LENGTH, front=x_ref)
+                gust = one_minus_cos(a * v, gust_length, front=x_ref)
                 w[:, 2] = gust_input(case, steps, x_ref, gust)
                 plant = NonlinearPlant.from_case(case, settings, gust=gust, reference=trim)
             t1 = time.perf_counter()
@@ -132,7 +132,7 @@ def main(amplitudes=AMPLITUDES, steps: int = STEPS, out: Path | None = OUT,
                   flush=True)
     res = {"case": "models/swept_flying_wing.toml", "overrides": OVERRIDES,
            "plant_settings": TIGHT, "steps": steps, "doublet_samples": DOUBLET,
-           "gust_length_m": GUST_LENGTH, "outputs": list(PLANT_OUTS),
+           "gust_length_m": gust_length, "outputs": list(PLANT_OUTS),
            "unforced_drift": dict(zip(PLANT_OUTS, np.abs(hold).max(axis=0).tolist(),
                                       strict=True)),
            "runs": runs}
@@ -148,5 +148,7 @@ if __name__ == "__main__":
     p.add_argument("--steps", type=int, default=STEPS)
     p.add_argument("--no-write", action="store_true")
     p.add_argument("--kinds", nargs="+", default=("doublet", "gust"))
+    p.add_argument("--gust-length", type=float, default=GUST_LENGTH)
     args = p.parse_args()
-    main(tuple(args.amplitudes), args.steps, None if args.no_write else OUT, tuple(args.kinds))
+    main(tuple(args.amplitudes), args.steps, None if args.no_write else OUT, tuple(args.kinds),
+         args.gust_length)

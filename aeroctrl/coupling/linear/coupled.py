@@ -63,7 +63,7 @@ from ...scaling import Scaling
 from ..channels import STRUCTURAL_OUTPUTS
 from .modal_aero import ModalAerodynamics, ModalBasis
 from .planar import StructuralMap, nodal_load_map
-from .wake import append_wake_states
+from .wake import append_wake_gust_states, append_wake_states
 
 FLAP_RATES = ("difference", "input")
 RIGID_BODY_OUTPUTS = ("body_velocity_x", "body_velocity_y", "body_velocity_z", "roll_rate",
@@ -641,6 +641,9 @@ def physical_model(lm: LinearUVLM, model: BeamModel, interface: PhysicalInterfac
     if wake_motion is not None:
         e, a, b, ld_w = append_wake_states(e, a, b, wake_motion, lm, lmat, s_mat, fb, bb,
                                            q_inf, state, model, dt_s, sc.chord, na + ng, ns)
+        if g is not None:  # the plant's wake also rises with the gust
+            e, a, b = append_wake_gust_states(e, a, b, wake_motion, g, na, n_core,
+                                              lm.n_vertices, dt_s * sc.velocity / sc.chord)
     # outputs
     ref = BeamState.reference(model) if state is None else state
     rows = [root_strain_matrix(model, ref)[:, :nd]]
@@ -676,7 +679,7 @@ def physical_model(lm: LinearUVLM, model: BeamModel, interface: PhysicalInterfac
         if nh:
             row[x0 + ns:n_core] = q_inf * gz @ ld_v @ v_now
         if wake_motion is not None:
-            row[n_core:] = q_inf * gz @ ld_w
+            row[n_core:n_core + ld_w.shape[1]] = q_inf * gz @ ld_w
         c = sp.vstack([c.tocsr(), sp.csr_matrix(row[None] / weight)], format="lil")
         names.append("load_factor_z")
     mats_out = [e, a, b, c.tocsr(), sp.csr_matrix((c.shape[0], b.shape[1]))]

@@ -19,6 +19,7 @@ import numpy as np
 import scipy.sparse as sp
 
 from ...aero.linear import LinearUVLM
+from ...aero.linear_maps import GustLag
 from ...aero.linear_wake import WakeMotion
 from ...beam.model import BeamModel, BeamState
 from ...beam.quaternions import quat2rot
@@ -123,3 +124,61 @@ def append_wake_states(e: sp.csr_matrix, a: sp.csr_matrix, b: sp.csr_matrix, wm:
                         [sp.hstack([lead, a_w[:, :ns], tail]), a_w[:, ns:]]], format="csr")
     b = sp.vstack([b, sp.csr_matrix((nw3, b.shape[1]))], format="csr")
     return e, a, b, ld_w
+
+
+def append_wake_gust_states(e: sp.csr_matrix, a: sp.csr_matrix, b: sp.csr_matrix,
+                            wm: WakeMotion, gust: GustLag, g0: int, s0: int, n_vertices: int,
+                            step_chords: float
+                            ) -> tuple[sp.csr_matrix, sp.csr_matrix, sp.csr_matrix]:
+    """Append the gust carried by the wake vertices (after the wake-vertex states).
+
+    The plant convects its wake with the whole atmosphere, the gust included
+    (:meth:`aeroctrl.aero.uvlm.UVLM.convect_wake`): a wake vertex rises by ``dt w`` per step,
+    ``w`` the gust at the vertex.  A frozen gust convected with the free stream is constant
+    along a vertex's path, so each carried vertex keeps the (vertical, ``w/V``) gust of the
+    trailing edge it left: states ``h`` (one per carried vertex) with
+    ``h[n+1] = P h[n] + T w_te[n]``, ``w_te`` the gust lag's trailing-edge values at step
+    ``n``, and the wake-vertex states gain ``s[n+1] += (dt V / c) e_z h[n+1]`` (their move over
+    the step, from the gust at their position at ``t_n``)::
+
+        s[n+1] - (dt V / c) e_z h[n+1] = (as before)
+
+    Parameters
+    ----------
+    e, a, b
+        The descriptor matrices after :func:`append_wake_states` (``(n, n)``, ``(n, n)``,
+        ``(n, m)``).
+    wm
+        The wake-vertex blocks (their row shift and trailing-edge feed).
+    gust
+        The gust lag states (their map to the vertex velocity inputs, ``w/V``).
+    g0
+        First gust lag state.
+    s0
+        First wake-vertex state.
+    n_vertices
+        Lattice vertices ``Kz``.
+    step_chords
+        ``dt V / c`` (-): the free stream's travel per step in chords.
+
+    Returns
+    -------
+    tuple of scipy.sparse.csr_matrix
+        ``(E, A, B)`` with ``Nw`` more states.
+    """
+    n, nw3, kz = e.shape[0], wm.n_states, n_vertices
+    nw = nw3 // 3
+    shift = sp.csr_matrix(wm.shift)[2::3, 2::3]  # (Nw, Nw): the z rows of the row shift
+    feed = sp.csr_matrix(wm.feed)[2::3, 2::3]  # (Nw, Kz)
+    to_z = sp.csr_matrix(gust.to_inputs)[6 * kz + 2:9 * kz:3]  # (Kz, J): vertical w/V
+    lift = sp.csr_matrix((np.full(nw, step_chords), (3 * np.arange(nw) + 2, np.arange(nw))),
+                         shape=(nw3, nw))
+    col_e = sp.lil_matrix((n, nw))
+    col_e[s0:s0 + nw3] = -lift
+    row_a = sp.lil_matrix((nw, n))
+    row_a[:, g0:g0 + gust.n_states] = feed @ to_z
+    e = sp.block_array([[e, col_e.tocsr()],
+                        [sp.csr_matrix((nw, n)), sp.identity(nw, format="csr")]], format="csr")
+    a = sp.block_array([[a, sp.csr_matrix((n, nw))], [row_a.tocsr(), shift]], format="csr")
+    b = sp.vstack([b, sp.csr_matrix((nw, b.shape[1]))], format="csr")
+    return e, a, b
