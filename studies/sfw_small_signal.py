@@ -44,6 +44,7 @@ LINEAR_OUTS = ("pitch_rate", "load_factor_z", "attitude_y", "root_bending_strain
 STEPS, DOUBLET, ELEVATOR = 100, 10, 1  # inputs (inner, outer, gust w/V)
 AMPLITUDES = (1e-3, 1e-4, 1e-5, 1e-6)
 GUST_LENGTH = 10.0  # m (--gust-length)
+LONG_GUST = 40.0  # m: the delay line's interpolation error falls as 1/length^2
 TIGHT = {"tolerance": 1e-10, "fsi_tolerance": 1e-8, "fsi_near_wake_rows": None,
          "fsi_far_wake_precision": "double", "fsi_max_iterations": 60,
          "fsi_nonconvergence": "warn"}
@@ -86,7 +87,7 @@ def scaling_order(amps: np.ndarray, diffs: np.ndarray) -> np.ndarray:
 
 
 def main(amplitudes=AMPLITUDES, steps: int = STEPS, out: Path | None = OUT,
-         kinds=("doublet", "gust"), gust_length: float = GUST_LENGTH) -> dict:
+         kinds=("doublet", "gust", "long_gust"), gust_length: float = GUST_LENGTH) -> dict:
     """Run the doublets and gusts at ``amplitudes``; write the JSON (unless ``out`` is None)."""
     case = load_case(CASE, OVERRIDES)
     lin = build_linear(case, LinearSettings(n_modes=4, gust=True))
@@ -102,6 +103,7 @@ def main(amplitudes=AMPLITUDES, steps: int = STEPS, out: Path | None = OUT,
     for kind in kinds:
         for a in amplitudes:
             w = np.zeros((steps + 1, sysd.n_inputs))
+            length = None
             if kind == "doublet":
                 u = np.zeros((steps, 2))
                 u[:DOUBLET, ELEVATOR], u[DOUBLET:2 * DOUBLET, ELEVATOR] = a, -a
@@ -109,7 +111,8 @@ def main(amplitudes=AMPLITUDES, steps: int = STEPS, out: Path | None = OUT,
                 plant = NonlinearPlant(system, settings, reference=trim)
             else:
                 u = None
-                gust = one_minus_cos(a * v, gust_length, front=x_ref)
+                length = LONG_GUST if kind == "long_gust" else gust_length
+                gust = one_minus_cos(a * v, length, front=x_ref)
                 w[:, 2] = gust_input(case, steps, x_ref, gust)
                 plant = NonlinearPlant.from_case(case, settings, gust=gust, reference=trim)
             t1 = time.perf_counter()
@@ -118,6 +121,7 @@ def main(amplitudes=AMPLITUDES, steps: int = STEPS, out: Path | None = OUT,
             d = relative_difference(run["y"] - hold, y_lin)
             d_raw = relative_difference(run["y"], y_lin)
             runs.append({"input": kind, "amplitude": a,
+                         "gust_length_m": None if kind == "doublet" else length,
                          "difference_of_linear_peak": dict(zip(PLANT_OUTS, d.tolist(),
                                                                strict=True)),
                          "without_drift_subtraction": dict(zip(PLANT_OUTS, d_raw.tolist(),
@@ -126,7 +130,6 @@ def main(amplitudes=AMPLITUDES, steps: int = STEPS, out: Path | None = OUT,
                              PLANT_OUTS, (np.abs(y_lin).max(axis=0) / a).tolist(), strict=True)),
                          "fsi_iterations_mean": float(run["fsi_iterations"].mean()),
                          "run_s": time.perf_counter() - t1})
-            np.save(f"/tmp/ssgap/{kind}_{a:g}.npy", np.c_[run["y"] - hold, y_lin])
             print(kind, f"{a:g}", " ".join(f"{100 * x:.4f}" for x in d), "% ",
                   f"{runs[-1]['fsi_iterations_mean']:.1f} it {runs[-1]['run_s']:.0f} s",
                   flush=True)
@@ -147,7 +150,7 @@ if __name__ == "__main__":
     p.add_argument("--amplitudes", type=float, nargs="+", default=AMPLITUDES)
     p.add_argument("--steps", type=int, default=STEPS)
     p.add_argument("--no-write", action="store_true")
-    p.add_argument("--kinds", nargs="+", default=("doublet", "gust"))
+    p.add_argument("--kinds", nargs="+", default=("doublet", "gust", "long_gust"))
     p.add_argument("--gust-length", type=float, default=GUST_LENGTH)
     args = p.parse_args()
     main(tuple(args.amplitudes), args.steps, None if args.no_write else OUT, tuple(args.kinds),
