@@ -16,7 +16,11 @@ For each channel (pitch rate, load factor, pitch attitude, root bending strain, 
 displacement, heave velocity): the largest plant-minus-linear difference as a fraction of the
 linear peak, against ``a``.  Proportional to ``a`` means the two systems agree at first order
 (the difference is the plant's nonlinearity); a floor means a first-order inconsistency.
-Writes ``studies/results/sfw_small_signal.json``.  Run: ``python studies/sfw_small_signal.py``
+Also a 40 m gust (``long_gust``): the linear delay line interpolates the gust input linearly
+between samples, an error of at most ``(V dt)^2 (2 pi / L)^2 / 16`` of the amplitude (0.20 %
+at 10 m), which falls as ``1 / L^2``; tests/coupling/linear/test_small_signal.py has the
+findings.  Writes ``studies/results/sfw_small_signal.json``.  Run:
+``python studies/sfw_small_signal.py``
 (a few minutes).
 """
 
