@@ -177,13 +177,19 @@ def full_order_model(case: Case, settings: LinearSettings | None = None,
         if route == "physical":
             sl = physical_state_slices(lin.lm, lin.system.model, lin.gust)
             blocks = {k: (int(v.start), int(v.stop)) for k, v in sl.items()}
-            n_wake = 0  # the wake-vertex states of a model about a trim come last
+            # the wake-vertex states of a model about a trim come last, then (with a gust
+            # input) the gust their vertices carry, one state per vertex
+            n_wake = 0
             if lin.trim is not None:
                 wm = lin.wake_motion()
                 n_wake = 0 if wm.is_zero else wm.n_states
-            blocks["history"] = (blocks["eta_dot"][1], model.n_states - n_wake)
+            n_carried = n_wake // 3 if lin.gust is not None else 0
+            end = model.n_states - n_carried
+            blocks["history"] = (blocks["eta_dot"][1], end - n_wake)
             if n_wake:
-                blocks["wake_vertices"] = (model.n_states - n_wake, model.n_states)
+                blocks["wake_vertices"] = (end - n_wake, end)
+            if n_carried:
+                blocks["wake_gust"] = (end, model.n_states)
         x_ref = float(lin.gust.x_ref) if lin.gust is not None else None
         return FullOrder(model, route, blocks, x_ref,
                          tuple(float(f) for f in lin.basis.frequencies_hz), _NO_INFO)

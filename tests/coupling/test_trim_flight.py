@@ -130,9 +130,10 @@ def test_small_doublet_is_the_linear_model_about_the_trim(doublets):
     attitude, root bending strain, elastic tip displacement and heave velocity within 1 % of
     their peaks.  With the wake-vertex motion states of the linear model about the trim
     (:mod:`aeroctrl.coupling.linear.wake`), measured (q, n_z, theta, bending, tip, w): 0.055,
-    0.066, 0.070, 0.057, 0.60, 0.10 % at 1e-3 rad; 0.17, 0.26, 0.39, 0.26, 0.60, 0.85 % at 1e-2
-    rad.  (On the earlier fitted geometry, without the lumped inertias, the 1e-2 rad tip missed
-    the bound at 1.06 %.)"""
+    0.066, 0.070, 0.057, 0.048, 0.10 % at 1e-3 rad; 0.17, 0.26, 0.39, 0.26, 0.26, 0.85 % at 1e-2
+    rad (the tip 0.60 % at both before the linear tip row took the plant's definition, in the
+    reference attitude's axes: ``tip_displacement_row``).  (On the earlier fitted geometry,
+    without the lumped inertias, the 1e-2 rad tip missed the bound at 1.06 %.)"""
     for amp, (y, y_lin) in doublets.items():
         peak = np.abs(y_lin).max(axis=0)
         err = np.abs(y - y_lin).max(axis=0) / peak
@@ -141,22 +142,20 @@ def test_small_doublet_is_the_linear_model_about_the_trim(doublets):
 
 def test_the_doublet_difference_grows_with_the_amplitude(doublets):
     """At 1e-3 rad the plant-minus-linear difference is below 1 % of peak on every channel
-    (measured 0.055-0.60 %), and on every channel but the tip it grows with the input: the
-    1e-2 rad difference is larger (ratio 1e-2 over 1e-3 above 1.3; measured 3.19, 3.91, 5.52,
-    4.59, 8.30 for q, n_z, theta, bending, w), i.e. it is the plant's nonlinearity, not a
-    difference of small-signal models.  The tip's difference is the same share of its peak at
-    both amplitudes (0.602 and 0.603 %: ratio 1.0008, bound |ratio - 1| < 0.05): a small-signal
-    remainder proportional to the input, not localised here.  The peaks themselves scale with
-    the input to 2 % (a small-signal response; measured within 0.17 %)."""
+    (measured 0.048-0.10 %), and on every channel it grows with the input: the 1e-2 rad
+    difference is larger (ratio 1e-2 over 1e-3 above 1.3; measured 3.19, 3.91, 5.52, 4.59,
+    5.31, 8.30 for q, n_z, theta, bending, tip, w), i.e. it is the plant's nonlinearity, not a
+    difference of small-signal models (the tip's ratio was 1.0008 while the linear tip row was
+    the body-frame one: a 0.60 % small-signal remainder, tests/coupling/linear/
+    test_small_signal.py).  The peaks themselves scale with the input to 2 % (a small-signal
+    response; measured within 0.17 %)."""
     errs, peaks = {}, {}
     for amp, (y, y_lin) in doublets.items():
         peaks[amp] = np.abs(y).max(axis=0) / amp
         errs[amp] = np.abs(y - y_lin).max(axis=0) / np.abs(y_lin).max(axis=0)
     assert np.all(errs[1e-3] < 0.01), errs[1e-3]
     ratio = errs[1e-2] / errs[1e-3]
-    tip = PLANT_OUTS.index("tip_displacement_z")
-    assert np.all(np.delete(ratio, tip) > 1.3), ratio
-    assert abs(ratio[tip] - 1.0) < 0.05, ratio
+    assert np.all(ratio > 1.3), ratio
     assert np.all(np.abs(peaks[1e-2] / peaks[1e-3] - 1.0) < 0.02), peaks
 
 

@@ -1,6 +1,7 @@
 """The state blocks of a full-order model (:func:`aeroctrl.workflows.models.full_order_model`)
 about a trim: the wake-vertex states of the trimmed free-flying model come after the history
-block, which keeps the size it has without them.
+block, which keeps the size it has without them, and with a gust input the gust their vertices
+carry comes last.
 
 Case: ``models/swept_flying_wing.toml`` at 4 x 8 panels per side, 6-chord wake, 30 m/s,
 with and without gravity (the trim needs gravity; without it the reference is the untrimmed,
@@ -30,4 +31,7 @@ def test_wake_vertex_states_follow_the_history_block():
     assert plain.blocks["history"][1] == plain.n_states
     lo, hi = trimmed.blocks["wake_vertices"]
     assert trimmed.blocks["history"] == plain.blocks["history"] and lo == plain.n_states
-    assert hi == trimmed.n_states and (hi - lo) % 3 == 0 and hi > lo
+    assert (hi - lo) % 3 == 0 and hi > lo
+    # with the gust input, the gust each carried wake vertex holds: one state per vertex, last
+    assert trimmed.blocks["wake_gust"] == (hi, trimmed.n_states)
+    assert trimmed.n_states - hi == (hi - lo) // 3

@@ -56,13 +56,14 @@ from ...aero.linear_maps import GustLag, InputMap
 from ...aero.linear_wake import WakeMotion
 from ...beam.linear import input_matrix, linearise, modal_state_space, state_space
 from ...beam.model import BeamModel, BeamState
+from ...beam.quaternions import quat2rot
 from ...beam.strains import root_strain_matrix
 from ...lti import DiscreteLTI
 from ...scaling import Scaling
 from ..channels import STRUCTURAL_OUTPUTS
 from .modal_aero import ModalAerodynamics, ModalBasis
 from .planar import StructuralMap, nodal_load_map
-from .wake import append_wake_states
+from .wake import append_wake_gust_states, append_wake_states
 
 FLAP_RATES = ("difference", "input")
 RIGID_BODY_OUTPUTS = ("body_velocity_x", "body_velocity_y", "body_velocity_z", "roll_rate",
@@ -640,15 +641,16 @@ def physical_model(lm: LinearUVLM, model: BeamModel, interface: PhysicalInterfac
     if wake_motion is not None:
         e, a, b, ld_w = append_wake_states(e, a, b, wake_motion, lm, lmat, s_mat, fb, bb,
                                            q_inf, state, model, dt_s, sc.chord, na + ng, ns)
+        if g is not None:  # the plant's wake also rises with the gust
+            e, a, b = append_wake_gust_states(e, a, b, wake_motion, g, na, n_core,
+                                              lm.n_vertices, dt_s * sc.velocity / sc.chord)
     # outputs
     ref = BeamState.reference(model) if state is None else state
     rows = [root_strain_matrix(model, ref)[:, :nd]]
     names = list(STRUCTURAL_OUTPUTS[:2])
     tip = model.tip_node()
     if model.node_dof[tip] >= 0:
-        row = np.zeros((1, nd))
-        row[0, model.node_dof[tip] + 2] = 1.0
-        rows.append(row)
+        rows.append(tip_displacement_row(model, ref))
         names.append(STRUCTURAL_OUTPUTS[2])
     if basis is not None and not model.free_flying:
         mass = linearise(model, ref, gravity=False).M[:nd, :nd]
@@ -677,7 +679,7 @@ def physical_model(lm: LinearUVLM, model: BeamModel, interface: PhysicalInterfac
         if nh:
             row[x0 + ns:n_core] = q_inf * gz @ ld_v @ v_now
         if wake_motion is not None:
-            row[n_core:] = q_inf * gz @ ld_w
+            row[n_core:n_core + ld_w.shape[1]] = q_inf * gz @ ld_w
         c = sp.vstack([c.tocsr(), sp.csr_matrix(row[None] / weight)], format="lil")
         names.append("load_factor_z")
     mats_out = [e, a, b, c.tocsr(), sp.csr_matrix((c.shape[0], b.shape[1]))]
@@ -715,6 +717,32 @@ def physical_state_slices(lm: LinearUVLM, model: BeamModel, gust: GustLag | None
     return out
 
 
+def tip_displacement_row(model: BeamModel, ref: BeamState) -> np.ndarray:
+    """Tip vertical displacement (m) per structural DOF: ``(1, n_dof)``.
+
+    Clamped, the tip node's ``z`` position DOF.  Free flying, the plant's definition
+    (:class:`~aeroctrl.coupling.plant_state.PlantOutput`): the elastic displacement relative
+    to A in the reference attitude's axes, ``z`` row of ``C_GA,ref (R_tip - R_tip,ref)`` --
+    about a trim at incidence ``alpha`` that is ``cos(alpha) dz_A - sin(alpha) dx_A``, not the
+    A-frame ``dz_A`` alone (a first-order difference of ``1 - cos(alpha)`` plus the sweep's
+    axial tip motion).
+
+    Parameters
+    ----------
+    model
+        The beam (its tip node unconstrained).
+    ref
+        Reference state (its attitude ``C_GA,ref``).
+    """
+    row = np.zeros((1, model.n_dof))
+    k = model.node_dof[model.tip_node()]
+    if model.free_flying:
+        row[0, k:k + 3] = quat2rot(np.ascontiguousarray(ref.quaternion, float))[2]
+    else:
+        row[0, k + 2] = 1.0
+    return row
+
+
 def structural_outputs(model: BeamModel, shapes: np.ndarray, state: BeamState | None = None
                        ) -> tuple[np.ndarray, tuple[str, ...]]:
     """Root bending/torsion strain (1/m) and tip vertical displacement (m) per unit modal
@@ -734,6 +762,6 @@ def structural_outputs(model: BeamModel, shapes: np.ndarray, state: BeamState | 
     names = list(STRUCTURAL_OUTPUTS[:2])
     tip = model.tip_node()
     if model.node_dof[tip] >= 0:
-        rows.append(shapes[model.node_dof[tip] + 2][None, :])
+        rows.append(tip_displacement_row(model, ref)[:, :shapes.shape[0]] @ shapes)
         names.append(STRUCTURAL_OUTPUTS[2])
     return np.vstack(rows), tuple(names)
