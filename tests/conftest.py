@@ -23,7 +23,8 @@ _TESTS = Path(__file__).resolve().parent
 # every other argument -- the whole suite, the integration directories -- needs them all
 _PARTS_OF = {
     "aero": ("aero",),
-    "beam": ("beam_band", "beam_dense", "beam_parallel", "beam_band_gravity", "rotations"),
+    "beam": ("beam_band", "beam_dense", "beam_free", "beam_parallel", "beam_band_gravity",
+             "rotations"),
     "control": ("control", "aero"),  # the aerofoil model of the control tests is a UVLM
 }
 _REPORT: dict[str, object] = {}

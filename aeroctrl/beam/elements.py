@@ -26,6 +26,12 @@ Newton iterations of structures on a fixed A frame).  With the A frame at rest,
 :func:`~aeroctrl.beam.points.inertial_point_fixed_into` replaces
 :func:`~aeroctrl.beam.points.inertial_point` (same equations with ``v = omega = 0``, only the
 non-zero blocks).
+
+*Compilation.*  The element kernel is split into its elastic, fixed-frame inertial and
+moving-frame inertial parts, and a serial driver of a frame at rest calls only the first two:
+a clamped structure without lumped masses (the GLA demo's wing) never compiles the moving-frame
+inertial point kernel, the largest of the beam, nor the lumped-mass kernel (see
+:func:`nodal_terms`).  The arithmetic and its order are those of one element loop.
 """
 
 from __future__ import annotations
@@ -102,22 +108,12 @@ def shape_functions(xi: np.ndarray, nodes_per_element: int) -> tuple[np.ndarray,
 
 
 @njit(cache=True)
-def _element(e, slot, res, kel, cel, mel, ck, cc, cm, conn, pos, crv, vel, crv_rate, acc,
-             crv_acc, v, om, vd, omd, g, nk, dnk, wk, stiff, gamma0, kappa0, nm, wm, mass, cg,
-             inertia, inertia_mode, want_jac, fixed, work):
-    """Residual and tangents of element ``e`` added into row ``slot`` of the outputs.
-
-    The tangents are accumulated as ``ck K`` into ``kel``, ``cc C`` into ``cel`` and ``cm M``
-    into ``mel``; passing the same array three times accumulates ``ck K + cc C + cm M``.
-    ``fixed``: the A frame is at rest (no rigid-body DOFs), so the cheaper
-    :func:`~aeroctrl.beam.points.inertial_point_fixed_into` applies and the rigid-body rows
-    stay zero.  ``work`` is a :class:`~aeroctrl.beam.points.Work` (not shared between threads).
-    """
+def _element_elastic(e, slot, res, kel, ck, conn, pos, crv, nk, dnk, wk, stiff, gamma0, kappa0,
+                     want_jac, work):
+    """Elastic residual and ``ck K`` of element ``e`` added into row ``slot`` (see
+    :func:`_element`)."""
     npe = conn.shape[1]
     ngk = nk.shape[0]
-    ngm = nm.shape[0]
-    zero3 = np.zeros(3)
-    rb = 6 * npe
     rp = np.empty(3)
     ps = np.empty(3)
     psp = np.empty(3)
@@ -126,9 +122,6 @@ def _element(e, slot, res, kel, cel, mel, ck, cc, cm, conn, pos, crv, vel, crv_r
     p = work.p9
     kp = work.kp
     eps = work.eps
-    pf = work.p6
-    jf = work.jp
-    # --- elastic
     for q in range(ngk):
         for i in range(3):
             rp[i] = 0.0
@@ -171,66 +164,93 @@ def _element(e, slot, res, kel, cel, mel, ck, cc, cm, conn, pos, crv, vel, crv_r
                             kel[slot, ri, 6 * b + j] += rows[i, j] * db
                             kel[slot, ri, 6 * b + 3 + j] += (rows[i, 3 + j] * nb
                                                              + rows[i, 6 + j] * db)
-    if inertia_mode == 0:
-        return
-    # --- inertial / gravity
-    r = np.empty(3)
-    rd = np.empty(3)
-    psd = np.empty(3)
-    rdd = np.empty(3)
-    psdd = np.empty(3)
-    for q in range(ngm):
+
+
+@njit(cache=True)
+def _mass_point(e, q, conn, nm, pos, crv, vel, crv_rate, acc, crv_acc, inertia_mode, r, ps, rd,
+                psd, rdd, psdd):
+    """Interpolate ``R, psi`` (and, for ``inertia_mode == 2``, their rates and accelerations;
+    else zeros) at mass quadrature point ``q`` of element ``e`` into the (3,) outputs."""
+    for i in range(3):
+        r[i] = 0.0
+        ps[i] = 0.0
+        rd[i] = 0.0
+        psd[i] = 0.0
+        rdd[i] = 0.0
+        psdd[i] = 0.0
+    for a in range(conn.shape[1]):
+        nda = conn[e, a]
+        na = nm[q, a]
         for i in range(3):
-            r[i] = 0.0
-            ps[i] = 0.0
-            rd[i] = 0.0
-            psd[i] = 0.0
-            rdd[i] = 0.0
-            psdd[i] = 0.0
-        for a in range(npe):
-            nda = conn[e, a]
-            na = nm[q, a]
-            for i in range(3):
-                r[i] += na * pos[nda, i]
-                ps[i] += na * crv[nda, i]
-                if inertia_mode == 2:
-                    rd[i] += na * vel[nda, i]
-                    psd[i] += na * crv_rate[nda, i]
-                    rdd[i] += na * acc[nda, i]
-                    psdd[i] += na * crv_acc[nda, i]
+            r[i] += na * pos[nda, i]
+            ps[i] += na * crv[nda, i]
+            if inertia_mode == 2:
+                rd[i] += na * vel[nda, i]
+                psd[i] += na * crv_rate[nda, i]
+                rdd[i] += na * acc[nda, i]
+                psdd[i] += na * crv_acc[nda, i]
+
+
+@njit(cache=True)
+def _inertia_fixed(e, slot, res, kel, cel, mel, ck, cc, cm, conn, pos, crv, vel, crv_rate, acc,
+                   crv_acc, g, nm, wm, mass, cg, inertia, inertia_mode, want_jac, work):
+    """Inertial/gravity terms of element ``e`` on an A frame at rest (see :func:`_element`):
+    :func:`~aeroctrl.beam.points.inertial_point_fixed_into`, no rigid-body rows."""
+    npe = conn.shape[1]
+    r, ps, rd, psd, rdd, psdd = (np.empty(3), np.empty(3), np.empty(3), np.empty(3),
+                                 np.empty(3), np.empty(3))
+    pf = work.p6
+    jf = work.jp
+    for q in range(nm.shape[0]):
+        _mass_point(e, q, conn, nm, pos, crv, vel, crv_rate, acc, crv_acc, inertia_mode, r, ps,
+                    rd, psd, rdd, psdd)
         w = wm[e, q]
-        if fixed:
-            inertial_point_fixed_into(ps, psd, rdd, psdd, g, mass[e, q], cg[e, q], inertia[e, q],
-                                      want_jac, pf, jf, wk_)
-            for a in range(npe):
-                na = nm[q, a]
-                for i in range(6):
-                    res[slot, 6 * a + i] += w * na * pf[i]
-            if not want_jac:
-                continue
-            for a in range(npe):
-                for b in range(npe):
-                    c = w * nm[q, a] * nm[q, b]
-                    c1 = c * ck
-                    c2 = c * cc
-                    c3 = c * cm
-                    for i in range(6):
-                        for j in range(3):
-                            kel[slot, 6 * a + i, 6 * b + 3 + j] += c1 * jf[i, j]
-                            cel[slot, 6 * a + i, 6 * b + 3 + j] += c2 * jf[i, 3 + j]
-                            mel[slot, 6 * a + i, 6 * b + j] += c3 * jf[i, 6 + j]
-                            mel[slot, 6 * a + i, 6 * b + 3 + j] += c3 * jf[i, 9 + j]
+        inertial_point_fixed_into(ps, psd, rdd, psdd, g, mass[e, q], cg[e, q], inertia[e, q],
+                                  want_jac, pf, jf, work)
+        for a in range(npe):
+            na = nm[q, a]
+            for i in range(6):
+                res[slot, 6 * a + i] += w * na * pf[i]
+        if not want_jac:
             continue
+        for a in range(npe):
+            for b in range(npe):
+                c = w * nm[q, a] * nm[q, b]
+                c1 = c * ck
+                c2 = c * cc
+                c3 = c * cm
+                for i in range(6):
+                    for j in range(3):
+                        kel[slot, 6 * a + i, 6 * b + 3 + j] += c1 * jf[i, j]
+                        cel[slot, 6 * a + i, 6 * b + 3 + j] += c2 * jf[i, 3 + j]
+                        mel[slot, 6 * a + i, 6 * b + j] += c3 * jf[i, 6 + j]
+                        mel[slot, 6 * a + i, 6 * b + 3 + j] += c3 * jf[i, 9 + j]
+
+
+@njit(cache=True)
+def _inertia_moving(e, slot, res, kel, cel, mel, ck, cc, cm, conn, pos, crv, vel, crv_rate, acc,
+                    crv_acc, v, om, vd, omd, g, nm, wm, mass, cg, inertia, inertia_mode,
+                    want_jac):
+    """Inertial/gravity terms of element ``e`` with A-frame motion ``v, om, vd, omd`` and the
+    rigid-body rows and columns (see :func:`_element`):
+    :func:`~aeroctrl.beam.points.inertial_point`."""
+    npe = conn.shape[1]
+    zero3 = np.zeros(3)
+    rb = 6 * npe
+    r, ps, rd, psd, rdd, psdd = (np.empty(3), np.empty(3), np.empty(3), np.empty(3),
+                                 np.empty(3), np.empty(3))
+    for q in range(nm.shape[0]):
+        _mass_point(e, q, conn, nm, pos, crv, vel, crv_rate, acc, crv_acc, inertia_mode, r, ps,
+                    rd, psd, rdd, psdd)
+        w = wm[e, q]
         # one call site with writable C-contiguous copies: the same specialisation of
         # inertial_point as _lumped's (a read-only view would compile a second one)
         # (and a single call site, not one per inertia mode: half the inlined code)
         if inertia_mode == 2:
-            a_rd, a_psd, a_rdd, a_psdd, a_v, a_om, a_vd, a_omd = (rd, psd, rdd, psdd, v, om,
-                                                                  vd, omd)
+            a_v, a_om, a_vd, a_omd = v, om, vd, omd
         else:
-            a_rd, a_psd, a_rdd, a_psdd, a_v, a_om, a_vd, a_omd = (zero3, zero3, zero3, zero3,
-                                                                  zero3, zero3, zero3, zero3)
-        pg, jp = inertial_point(r, ps, a_rd, a_psd, a_rdd, a_psdd, a_v, a_om, a_vd, a_omd, g,
+            a_v, a_om, a_vd, a_omd = zero3, zero3, zero3, zero3
+        pg, jp = inertial_point(r, ps, rd, psd, rdd, psdd, a_v, a_om, a_vd, a_omd, g,
                                 mass[e, q], cg[e, q].copy(), inertia[e, q].copy(), want_jac)
         for a in range(npe):
             na = nm[q, a]
@@ -257,7 +277,52 @@ def _element(e, slot, res, kel, cel, mel, ck, cc, cm, conn, pos, crv, vel, crv_r
                     mel[slot, ro + i, rb + j] += cm * w * na * jp[po + i, 24 + j]
 
 
-def _make_driver(parallel):
+@njit(cache=True)
+def _element(e, slot, res, kel, cel, mel, ck, cc, cm, conn, pos, crv, vel, crv_rate, acc,
+             crv_acc, v, om, vd, omd, g, nk, dnk, wk, stiff, gamma0, kappa0, nm, wm, mass, cg,
+             inertia, inertia_mode, want_jac, fixed, work):
+    """Residual and tangents of element ``e`` added into row ``slot`` of the outputs.
+
+    The tangents are accumulated as ``ck K`` into ``kel``, ``cc C`` into ``cel`` and ``cm M``
+    into ``mel``; passing the same array three times accumulates ``ck K + cc C + cm M``.
+    ``fixed``: the A frame is at rest (no rigid-body DOFs), so the cheaper
+    :func:`~aeroctrl.beam.points.inertial_point_fixed_into` applies and the rigid-body rows
+    stay zero.  ``work`` is a :class:`~aeroctrl.beam.points.Work` (not shared between threads).
+    :func:`_element_fixed` is the same with ``fixed`` always true, a kernel that does not
+    contain (and compile) the moving-frame inertial terms.
+    """
+    _element_elastic(e, slot, res, kel, ck, conn, pos, crv, nk, dnk, wk, stiff, gamma0, kappa0,
+                     want_jac, work)
+    if inertia_mode == 0:
+        return
+    if fixed:
+        _inertia_fixed(e, slot, res, kel, cel, mel, ck, cc, cm, conn, pos, crv, vel, crv_rate,
+                       acc, crv_acc, g, nm, wm, mass, cg, inertia, inertia_mode, want_jac, work)
+    else:
+        _inertia_moving(e, slot, res, kel, cel, mel, ck, cc, cm, conn, pos, crv, vel, crv_rate,
+                        acc, crv_acc, v, om, vd, omd, g, nm, wm, mass, cg, inertia,
+                        inertia_mode, want_jac)
+
+
+@njit(cache=True)
+def _element_fixed(e, slot, res, kel, cel, mel, ck, cc, cm, conn, pos, crv, vel, crv_rate, acc,
+                   crv_acc, v, om, vd, omd, g, nk, dnk, wk, stiff, gamma0, kappa0, nm, wm, mass,
+                   cg, inertia, inertia_mode, want_jac, fixed, work):
+    """:func:`_element` on an A frame at rest (``fixed`` must be true; ``v, om, vd, omd``
+    are not used)."""
+    _element_elastic(e, slot, res, kel, ck, conn, pos, crv, nk, dnk, wk, stiff, gamma0, kappa0,
+                     want_jac, work)
+    if inertia_mode == 0:
+        return
+    _inertia_fixed(e, slot, res, kel, cel, mel, ck, cc, cm, conn, pos, crv, vel, crv_rate,
+                   acc, crv_acc, g, nm, wm, mass, cg, inertia, inertia_mode, want_jac, work)
+
+
+def _make_driver(parallel, fixed_frame):
+    """An element driver (``njit``; ``parallel``: ``prange`` over elements) calling
+    :func:`_element`, or with ``fixed_frame`` :func:`_element_fixed` (a closure constant: Numba
+    prunes the other branch, which is then neither typed nor compiled)."""
+
     def driver(conn, pos, crv, vel, crv_rate, acc, crv_acc, beta, beta_dot, g,
                nk, dnk, wk, stiff, gamma0, kappa0,
                nm, wm, mass, cg, inertia, inertia_mode, want_jac, fixed, ck, cc, cm, combined):
@@ -284,16 +349,25 @@ def _make_driver(parallel):
         for e in prange(ne):
             # prange: one work space per element (threads must not share it)
             we = new_work() if parallel else work
-            _element(e, e, res, kel, cel, mel, ck, cc, cm, conn, pos, crv, vel, crv_rate, acc,
-                     crv_acc, v, om, vd, omd, g, nk, dnk, wk, stiff, gamma0, kappa0, nm, wm, mass,
-                     cg, inertia, inertia_mode, want_jac, fixed, we)
+            if fixed_frame:
+                _element_fixed(e, e, res, kel, cel, mel, ck, cc, cm, conn, pos, crv, vel,
+                               crv_rate, acc, crv_acc, v, om, vd, omd, g, nk, dnk, wk, stiff,
+                               gamma0, kappa0, nm, wm, mass, cg, inertia, inertia_mode, want_jac,
+                               fixed, we)
+            else:
+                _element(e, e, res, kel, cel, mel, ck, cc, cm, conn, pos, crv, vel, crv_rate,
+                         acc, crv_acc, v, om, vd, omd, g, nk, dnk, wk, stiff, gamma0, kappa0, nm,
+                         wm, mass, cg, inertia, inertia_mode, want_jac, fixed, we)
         return res, kel, cel, mel
 
     return njit(cache=True, parallel=parallel)(driver)
 
 
-_element_terms_serial = _make_driver(False)
-_element_terms_parallel = _make_driver(True)
+_element_terms_serial = _make_driver(False, False)
+_element_terms_parallel = _make_driver(True, False)
+# the serial driver of an A frame at rest (clamped structures: the common case) does not
+# contain the moving-frame inertial terms, a third of the general driver's compilation
+_element_terms_fixed = _make_driver(False, True)
 PARALLEL_MIN_ELEMENTS = 64
 """Models with at least this many elements use the ``prange`` driver."""
 
@@ -343,7 +417,7 @@ def element_terms(conn, pos, crv, vel, crv_rate, acc, crv_acc, beta, beta_dot, g
         shared machine).
     """
     fn = _element_terms_parallel if conn.shape[0] >= PARALLEL_MIN_ELEMENTS else \
-        _element_terms_serial
+        _element_terms_fixed if fixed else _element_terms_serial
     if combine is None:
         ck, cc, cm, comb = 1.0, 1.0, 1.0, False
     else:
@@ -473,7 +547,60 @@ def _node_load(n, slot, res, kn, ck, pos, crv, dead, follower, want_jac, rigid, 
             kn[slot, 9 + i, 3 + j] -= ck * acc_ij
 
 
-@njit(cache=True)
+def _make_nodal(lumped):
+    """The nodal kernel (``njit``) of :func:`nodal_terms`, with or without (``lumped``, a
+    closure constant: Numba prunes the other branch) the lumped-mass terms."""
+
+    def nodal(pos, crv, vel, crv_rate, acc, crv_acc, beta, beta_dot, g, lumped_node, lumped_mass,
+              lumped_cg, lumped_inertia, dead, follower, inertia_mode, want_jac, ck, cc, cm,
+              combined):
+        nn = pos.shape[0]
+        res = np.zeros((nn, 12))
+        kn = np.zeros((nn, 12, 12))
+        if combined:
+            cn = kn
+            mn = kn
+        else:
+            cn = np.zeros((nn, 12, 12))
+            mn = np.zeros((nn, 12, 12))
+        if lumped:
+            v = np.empty(3)
+            om = np.empty(3)
+            vd = np.empty(3)
+            omd = np.empty(3)
+            for i in range(3):
+                v[i] = beta[i]
+                om[i] = beta[3 + i]
+                vd[i] = beta_dot[i]
+                omd[i] = beta_dot[3 + i]
+            for k in range(lumped_node.shape[0]):
+                n = lumped_node[k]
+                res1 = np.zeros((1, 12))
+                k1 = np.zeros((1, 12, 12))
+                c1 = np.zeros((1, 12, 12))
+                m1 = np.zeros((1, 12, 12))
+                _lumped(k, 0, res1, k1, c1, m1, ck, cc, cm, pos, crv, vel, crv_rate, acc,
+                        crv_acc, v, om, vd, omd, g, lumped_node, lumped_mass, lumped_cg,
+                        lumped_inertia, inertia_mode, want_jac)
+                for i in range(12):
+                    res[n, i] += res1[0, i]
+                    for j in range(12):
+                        kn[n, i, j] += k1[0, i, j]
+                        cn[n, i, j] += c1[0, i, j]
+                        mn[n, i, j] += m1[0, i, j]
+        work = new_work()
+        for n in range(nn):
+            if _has_load(dead, follower, n):
+                _node_load(n, n, res, kn, ck, pos, crv, dead, follower, want_jac, True, work)
+        return res, kn, cn, mn
+
+    return njit(cache=True)(nodal)
+
+
+_nodal_lumped = _make_nodal(True)
+_nodal_loads = _make_nodal(False)
+
+
 def nodal_terms(pos, crv, vel, crv_rate, acc, crv_acc, beta, beta_dot, g,
                 lumped_node, lumped_mass, lumped_cg, lumped_inertia,
                 dead, follower, inertia_mode, want_jac, ck=1.0, cc=1.0, cm=1.0, combined=False):
@@ -502,46 +629,14 @@ def nodal_terms(pos, crv, vel, crv_rate, acc, crv_acc, beta, beta_dot, g,
     res, kn, cn, mn
         (nn, 12) and (nn, 12, 12): rows and columns are the node's 6 DOFs then the 6 rigid-body
         DOFs; with ``combined`` one array ``ck K + cc C + cm M`` is returned three times.
+
+    Two kernels: with lumped masses (and ``inertia_mode > 0``) and without, which does not
+    contain (and compile) the lumped-mass terms and their moving-frame inertial point kernel.
     """
-    nn = pos.shape[0]
-    res = np.zeros((nn, 12))
-    kn = np.zeros((nn, 12, 12))
-    if combined:
-        cn = kn
-        mn = kn
-    else:
-        cn = np.zeros((nn, 12, 12))
-        mn = np.zeros((nn, 12, 12))
-    v = np.empty(3)
-    om = np.empty(3)
-    vd = np.empty(3)
-    omd = np.empty(3)
-    for i in range(3):
-        v[i] = beta[i]
-        om[i] = beta[3 + i]
-        vd[i] = beta_dot[i]
-        omd[i] = beta_dot[3 + i]
-    if inertia_mode > 0:
-        for k in range(lumped_node.shape[0]):
-            n = lumped_node[k]
-            res1 = np.zeros((1, 12))
-            k1 = np.zeros((1, 12, 12))
-            c1 = np.zeros((1, 12, 12))
-            m1 = np.zeros((1, 12, 12))
-            _lumped(k, 0, res1, k1, c1, m1, ck, cc, cm, pos, crv, vel, crv_rate, acc, crv_acc,
-                    v, om, vd, omd, g, lumped_node, lumped_mass, lumped_cg, lumped_inertia,
-                    inertia_mode, want_jac)
-            for i in range(12):
-                res[n, i] += res1[0, i]
-                for j in range(12):
-                    kn[n, i, j] += k1[0, i, j]
-                    cn[n, i, j] += c1[0, i, j]
-                    mn[n, i, j] += m1[0, i, j]
-    work = new_work()
-    for n in range(nn):
-        if _has_load(dead, follower, n):
-            _node_load(n, n, res, kn, ck, pos, crv, dead, follower, want_jac, True, work)
-    return res, kn, cn, mn
+    fn = _nodal_lumped if inertia_mode > 0 and lumped_node.shape[0] > 0 else _nodal_loads
+    return fn(pos, crv, vel, crv_rate, acc, crv_acc, beta, beta_dot, g, lumped_node, lumped_mass,
+              lumped_cg, lumped_inertia, dead, follower, inertia_mode, want_jac, float(ck),
+              float(cc), float(cm), bool(combined))
 
 
 @njit(cache=True)

@@ -152,9 +152,14 @@ def matTmul(a: np.ndarray, b: np.ndarray) -> np.ndarray:  # noqa: N802
     return out
 
 
-@njit(cache=True)
+# one explicit signature: the callers pass constant offsets, each of which would otherwise be a
+# specialisation of its own (``Literal[int]``; 13 in the inertial point kernel), all the same code
+# once LLVM has inlined it
+@njit("void(float64[:, ::1], int64, int64, float64[:, ::1], float64)", cache=True)
 def put(dst: np.ndarray, i0: int, j0: int, src: np.ndarray, scale: float) -> None:
     """In place ``dst[i0:i0+m, j0:j0+n] += scale * src`` (explicit loops).
+
+    Compiled for C-contiguous float64 ``dst`` and ``src`` only (what the point kernels pass).
 
     Parameters
     ----------

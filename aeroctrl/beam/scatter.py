@@ -11,7 +11,7 @@ from __future__ import annotations
 import numpy as np
 from numba import njit
 
-from .elements import _element, _has_load, _lumped, _node_load
+from .elements import _element_fixed, _has_load, _lumped, _node_load
 from .points import new_work
 
 
@@ -178,9 +178,9 @@ def system_band(conn, node_dof, ndof, kl, ku, pos, crv, vel, crv_rate, acc, crv_
     for e in range(ne):
         res1.fill(0.0)
         mat1.fill(0.0)
-        _element(e, 0, res1, mat1, mat1, mat1, ck, cc, cm, conn, pos, crv, vel, crv_rate, acc,
-                 crv_acc, zero3, zero3, zero3, zero3, g, nk, dnk, wk, stiff, gamma0, kappa0, nm,
-                 wm, mass, cg, inertia, inertia_mode, want_jac, True, work)
+        _element_fixed(e, 0, res1, mat1, mat1, mat1, ck, cc, cm, conn, pos, crv, vel, crv_rate,
+                       acc, crv_acc, zero3, zero3, zero3, zero3, g, nk, dnk, wk, stiff, gamma0,
+                       kappa0, nm, wm, mass, cg, inertia, inertia_mode, want_jac, True, work)
         for k in range(npe):
             d0 = node_dof[conn[e, k]]
             for i in range(6):

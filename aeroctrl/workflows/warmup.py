@@ -76,12 +76,16 @@ def _wing_case(boundary: str = "clamped", wake: str = "prescribed") -> dict[str,
     }
 
 
-def _beam_model(elements: int, boundary: str = "clamped", gravity: float = 0.0) -> Any:
+def _beam_model(elements: int, boundary: str = "clamped", gravity: float = 0.0,
+                lumped: bool = False) -> Any:
     from ..beam import build_beam
     from ..case import parse_beam
 
-    return build_beam(parse_beam(dict(_BEAM, elements=elements, boundary=boundary),
-                                 "warm_up"), gravity=gravity)
+    spec = dict(_BEAM, elements=elements, boundary=boundary)
+    if lumped:
+        spec["lumped_masses"] = [{"mass": 0.5, "span_fraction": 0.5,
+                                  "offset": [0.0, 0.05, 0.0]}]
+    return build_beam(parse_beam(spec, "warm_up"), gravity=gravity)
 
 
 def _read_only(values: Any) -> np.ndarray:
@@ -113,31 +117,46 @@ def _aero() -> None:
 
 
 def _beam_dense() -> None:
-    """Dense beam storage: statics, dynamics (full and modified Newton, clamped and
-    free-flying), strains, energy, modes -- the serial element driver."""
+    """Dense beam storage on an A frame at rest (clamped, with and without gravity): statics,
+    dynamics (full and modified Newton), root loads, modes -- the serial element driver of a
+    fixed frame; what the GLA demo's beam uses."""
+    from ..beam import initial_accelerations, natural_modes, root_loads, solve_static, step
+
+    for gravity in (0.0, 9.81):
+        model = _beam_model(_DENSE, "clamped", gravity)
+        st = solve_static(model)
+        s0 = initial_accelerations(model, st)
+        for newton in ("full", "modified"):
+            step(model, s0, 1e-3, newton=newton)
+        root_loads(model, st)
+        natural_modes(model, n=2)
+
+
+def _beam_free() -> None:
+    """The rest of dense storage, which a clamped structure without lumped masses stepped in
+    time (the GLA demo's) never compiles: a free-flying beam with gravity and a lumped mass
+    (full and modified Newton: the general serial element driver with the moving-frame
+    inertial terms, the lumped-mass kernel), energy and strains."""
     from ..beam import (
         BeamState,
         energy,
         initial_accelerations,
-        natural_modes,
         nodal_strains,
-        root_loads,
         solve_static,
         step,
         strain_jacobian,
     )
 
-    for boundary, gravity in (("clamped", 0.0), ("clamped", 9.81), ("free_flying", 9.81)):
-        model = _beam_model(_DENSE, boundary, gravity)
-        st = solve_static(model) if boundary == "clamped" else BeamState.reference(model)
-        s0 = initial_accelerations(model, st)
-        for newton in ("full", "modified"):
-            step(model, s0, 1e-3, newton=newton)
-        energy(model, st)
-        if boundary == "clamped":
-            nodal_strains(model, st), root_loads(model, st)
-            strain_jacobian(model, st, node=model.n_nodes - 1)
-            natural_modes(model, n=2)
+    model = _beam_model(_DENSE, "free_flying", 9.81, lumped=True)
+    st = BeamState.reference(model)
+    s0 = initial_accelerations(model, st)
+    for newton in ("full", "modified"):
+        step(model, s0, 1e-3, newton=newton)
+    energy(model, st)
+    model = _beam_model(_DENSE)
+    st = solve_static(model)
+    energy(model, st), nodal_strains(model, st)
+    strain_jacobian(model, st, node=model.n_nodes - 1)
 
 
 def _beam_band() -> None:
@@ -223,7 +242,8 @@ def _control() -> None:
 
 
 PARTS: dict[str, Callable[[], None]] = {
-    "beam_dense": _beam_dense, "beam_band": _beam_band, "beam_parallel": _beam_parallel,
+    "beam_dense": _beam_dense, "beam_free": _beam_free, "beam_band": _beam_band,
+    "beam_parallel": _beam_parallel,
     "aero": _aero, "control": _control, "rotations": _rotations,
     "beam_band_gravity": _beam_band_gravity, "coupling": _coupling,
 }
@@ -231,12 +251,17 @@ PARTS: dict[str, Callable[[], None]] = {
 kernel and the two element drivers take about 60 % of the whole)."""
 
 AFTER: dict[str, tuple[str, ...]] = {
-    # the band kernel and the prange driver call the point kernels that the serial driver
-    # compiles (elastic and inertial point terms): loaded from the cache, not compiled again
-    "beam_band": ("beam_dense",),
-    "beam_parallel": ("beam_dense",),
+    # the band kernel and the prange driver call the point kernels that the serial drivers
+    # compile (elastic and inertial point terms; the moving-frame ones and the lumped-mass
+    # kernel in beam_free): loaded from the cache, not compiled again
+    "beam_free": ("beam_dense",),
+    "beam_band": ("beam_dense", "beam_free"),
+    "beam_parallel": ("beam_dense", "beam_free"),
     "beam_band_gravity": ("beam_band", "beam_dense"),  # band assembly + the serial driver
     "coupling": ("beam_dense", "aero"),  # the plant steps the dense beam and the UVLM
+    # the beam's Python code calls the public rotation kernels with read-only rows of frozen
+    # states, as the rotations part does: loaded, not compiled in two processes at once
+    "rotations": ("beam_dense",),
 }
 """Parts that reuse other parts' kernels: started once those are in the cache (in a single
 process the order of :data:`PARTS` respects this)."""

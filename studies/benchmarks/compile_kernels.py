@@ -8,8 +8,16 @@ Run one part at a time (the machine is shared)::
 Every ``"numba:compile"`` event is timed with the compiling thread's CPU clock; a kernel's
 *inclusive* time contains the compilations it triggers (its callees), its *exclusive* time does
 not (but does contain LLVM's re-optimisation of the callees' code linked into its module).
-``signatures`` is the number of specialisations the kernel has after the part. The result is
-merged into ``--out`` under ``--label`` (the file is rewritten atomically).
+``signatures`` is the number of specialisations the kernel has after the part (``--signatures``
+lists every specialisation of every kernel). The result is merged into ``--out`` under
+``--label`` (the file is rewritten atomically).
+
+``--parallel N`` instead runs the comma-separated parts as :func:`warm_up` runs them for the
+demo (``N`` child processes, :data:`~aeroctrl.workflows.warmup.AFTER` respected), recording the
+CPU seconds of each part's process and the whole (its per-kernel times are not visible there)::
+
+    NUMBA_CACHE_DIR=$(mktemp -d) python studies/benchmarks/compile_kernels.py \
+        beam_dense,aero,control,rotations,coupling --parallel 2 --label after --out ...
 """
 
 from __future__ import annotations
@@ -23,7 +31,7 @@ from pathlib import Path
 from typing import Any
 
 
-def measure(part: str, top: int = 10) -> dict[str, Any]:
+def measure(part: str, top: int = 10, signatures: bool = False) -> dict[str, Any]:
     """Compile ``part`` of :func:`aeroctrl.workflows.warmup.warm_up` and time each kernel.
 
     Parameters
@@ -32,6 +40,10 @@ def measure(part: str, top: int = 10) -> dict[str, Any]:
         A key of :data:`aeroctrl.workflows.warmup.PARTS`.
     top
         Number of kernels to report, by exclusive compile CPU.
+    signatures
+        Also list every specialisation of every kernel after the part (``all_signatures``:
+        ``"module.kernel"`` -> argument types), to find duplicates from inconsistent argument
+        types.
 
     Returns
     -------
@@ -70,7 +82,7 @@ def measure(part: str, top: int = 10) -> dict[str, Any]:
     with event.install_listener("numba:compile", _Listener()):
         warm_up([part])
     ranked = sorted(rows.items(), key=lambda kv: -kv[1][1])
-    return {
+    out = {
         "part": part, "process_cpu_s": round(time.process_time() - c0, 2),
         "wall_s": round(time.perf_counter() - w0, 2),
         "compile_cpu_s": round(sum(r[1] for r in rows.values()), 2), "kernels": len(rows),
@@ -80,21 +92,68 @@ def measure(part: str, top: int = 10) -> dict[str, Any]:
                  "exclusive_cpu_s": round(r[1], 2), "inclusive_cpu_s": round(r[2], 2)}
                 for k, r in ranked[:top]],
     }
+    if signatures:
+        from aeroctrl.workflows.warmup import kernel_signatures
+
+        out["all_signatures"] = {k: [str(s) for s in d.signatures]
+                                 for k, d in sorted(dispatchers.items())}
+        out["all_signatures"].update({k: v for k, v in kernel_signatures().items()
+                                      if k not in out["all_signatures"]})
+    return out
+
+
+def measure_parallel(parts: list[str], processes: int) -> dict[str, Any]:
+    """Run ``parts`` in ``processes`` child processes from an empty cache.
+
+    Parameters
+    ----------
+    parts
+        Keys of :data:`aeroctrl.workflows.warmup.PARTS`.
+    processes
+        Child processes.
+
+    Returns
+    -------
+    dict
+        ``parts_cpu_s`` and ``parts_wall_s`` (per part, s), ``cpu_s`` and ``wall_s`` (the
+        whole, this process and its children), ``processes``, ``load_average_1min`` (at the
+        start and the end).
+    """
+    from aeroctrl.workflows.warmup import warm_up
+
+    load0 = os.getloadavg()[0]
+    cpu: dict[str, float] = {}
+    times = warm_up(parts, processes=processes, cpu=cpu)
+    return {"parts": parts, "processes": processes,
+            "parts_cpu_s": {k: round(v, 2) for k, v in cpu.items()},
+            "parts_wall_s": {k: round(v, 2) for k, v in times.items()
+                             if k not in ("total", "cpu")},
+            "cpu_s": round(times["cpu"], 2), "wall_s": round(times["total"], 2),
+            "load_average_1min": [load0, os.getloadavg()[0]]}
 
 
 def main(argv: list[str] | None = None) -> None:
     """Command line: measure one part and merge it into a JSON file under a label."""
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    ap.add_argument("part")
+    ap.add_argument("part", help="a part, or with --parallel comma-separated parts")
     ap.add_argument("--label", required=True, help="e.g. before, after")
     ap.add_argument("--out", type=Path, required=True)
     ap.add_argument("--top", type=int, default=10)
+    ap.add_argument("--signatures", action="store_true",
+                    help="also list every specialisation of every compiled kernel")
+    ap.add_argument("--parallel", type=int, default=0, metavar="N",
+                    help="run the parts in N child processes (whole-part CPU only)")
     args = ap.parse_args(argv)
     from aeroctrl.io.files import write_json_atomic
 
-    result = measure(args.part, args.top)
+    if args.parallel:
+        key = f"parallel:{args.part}"
+        result = measure_parallel(args.part.split(","), args.parallel)
+    else:
+        key = args.part
+        result = measure(args.part, args.top, args.signatures)
     data = json.loads(args.out.read_text()) if args.out.exists() else {}
-    data.setdefault(args.part, {})[args.label] = result
+    data.setdefault(key, {})[args.label] = result
     write_json_atomic(args.out, data, indent=2)
     print(json.dumps(result, indent=1), file=sys.stdout)
 

@@ -119,6 +119,28 @@ def test_parallel_element_driver_equals_serial():
         assert np.array_equal(a, b)
 
 
+def test_fixed_frame_element_driver_equals_general():
+    # clamped structures at rest use the driver without the moving-frame inertial terms; it
+    # runs the same element arithmetic in the same order as the general driver with
+    # fixed=True: exact equality, for each inertia mode, with and without combined tangents
+    from aeroctrl.beam import elements as el
+    from aeroctrl.beam.assembly import _w
+
+    model = _model(3, free_flying=False)
+    st = _state(model, moving_frame=False, seed=7)
+    for mode in (0, 1, 2):
+        for comb in ((1.0, 1.0, 1.0, False), (1.0, 2e3, 4e6, True)):
+            args = (model.connectivity, _w(st.positions), _w(st.crv), _w(st.velocities),
+                    _w(st.crv_rates), _w(st.accelerations), _w(st.crv_accelerations),
+                    _w(st.beta), _w(st.beta_dot), _w(st.gravity_a(model)), model.nk,
+                    model.dnk, model.wk, model.stiffness, model.gamma0, model.kappa0,
+                    model.nm, model.wm, model.mass, model.cg, model.inertia, mode, True, True,
+                    *comb)
+            for a, b in zip(el._element_terms_fixed(*args), el._element_terms_serial(*args),
+                            strict=True):
+                assert np.array_equal(a, b), (mode, comb)
+
+
 def test_attitude_derivative_of_gravity():
     # free-flying with gravity: the residual depends on the attitude through g_A = C_AG g_G;
     # K_attitude = d r / d phi for a small rotation phi of A (C_GA -> C_GA exp(skew(phi))),
