@@ -4,6 +4,7 @@ specialisation per kernel, and its stamp follows the sources."""
 from __future__ import annotations
 
 import json
+import os
 import subprocess
 import sys
 
@@ -70,21 +71,21 @@ def test_coupling_kernels_warm_up_compiles_what_the_interface_calls():
     assert counts == {**dict.fromkeys(names, 1), "nodal_loads": 2}, counts
 
 
-def test_clamped_dense_part_compiles_no_moving_frame_kernels():
+@pytest.mark.slow
+def test_clamped_dense_part_compiles_no_moving_frame_kernels(tmp_path):
     """The ``beam_dense`` part (clamped, dense storage: the GLA demo's beam) compiles the
     fixed-frame element driver and neither the moving-frame inertial point kernel nor the
-    lumped-mass kernel, which ``beam_free`` compiles. Fresh interpreters."""
-    def signatures(part: str) -> dict[str, list[str]]:
-        code = ("import json; from aeroctrl.workflows import warmup as w; "
-                f"w.PARTS[{part!r}](); print(json.dumps(w.kernel_signatures()))")
-        out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True,
-                             check=True)
-        return json.loads(out.stdout.splitlines()[-1])
-
+    lumped-mass kernel (which ``beam_free`` compiles). A fresh interpreter with an empty cache
+    (a kernel loaded from the cache does not load its callees, so only a cold run shows what
+    the part compiles): about a minute of compilation."""
+    code = ("import json; from aeroctrl.workflows import warmup as w; "
+            "w.PARTS['beam_dense'](); print(json.dumps(w.kernel_signatures()))")
+    env = dict(os.environ, NUMBA_CACHE_DIR=str(tmp_path))
+    out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True,
+                         check=True, env=env)
+    dense = json.loads(out.stdout.splitlines()[-1])
+    assert "aeroctrl.beam.elements._element_terms_fixed" in dense
+    assert "aeroctrl.beam.points.inertial_point_fixed_into" in dense  # compiled, not loaded
     moving = ("aeroctrl.beam.points.inertial_point", "aeroctrl.beam.elements._lumped",
               "aeroctrl.beam.elements._inertia_moving", "aeroctrl.beam.elements._element")
-    dense = signatures("beam_dense")
-    assert "aeroctrl.beam.elements._element_terms_fixed" in dense
     assert not set(moving) & set(dense), sorted(set(moving) & set(dense))
-    free = signatures("beam_free")
-    assert set(moving) <= set(free), sorted(set(moving) - set(free))

@@ -28,7 +28,9 @@ Newton iterations of structures on a fixed A frame).  With the A frame at rest,
 non-zero blocks).
 
 *Compilation.*  The element kernel is split into its elastic, fixed-frame inertial and
-moving-frame inertial parts, and a serial driver of a frame at rest calls only the first two:
+moving-frame inertial parts (inlined into their callers at Numba IR level: as one function, no
+reference counting of some 80 array arguments per element, which made the split driver 13 %
+slower), and a serial driver of a frame at rest calls only the first two:
 a clamped structure without lumped masses (the GLA demo's wing) never compiles the moving-frame
 inertial point kernel, the largest of the beam, nor the lumped-mass kernel (see
 :func:`nodal_terms`).  The arithmetic and its order are those of one element loop.
@@ -107,7 +109,7 @@ def shape_functions(xi: np.ndarray, nodes_per_element: int) -> tuple[np.ndarray,
 # element and nodal kernels
 
 
-@njit(cache=True)
+@njit(cache=True, inline="always")
 def _element_elastic(e, slot, res, kel, ck, conn, pos, crv, nk, dnk, wk, stiff, gamma0, kappa0,
                      want_jac, work):
     """Elastic residual and ``ck K`` of element ``e`` added into row ``slot`` (see
@@ -166,7 +168,7 @@ def _element_elastic(e, slot, res, kel, ck, conn, pos, crv, nk, dnk, wk, stiff, 
                                                              + rows[i, 6 + j] * db)
 
 
-@njit(cache=True)
+@njit(cache=True, inline="always")
 def _mass_point(e, q, conn, nm, pos, crv, vel, crv_rate, acc, crv_acc, inertia_mode, r, ps, rd,
                 psd, rdd, psdd):
     """Interpolate ``R, psi`` (and, for ``inertia_mode == 2``, their rates and accelerations;
@@ -191,7 +193,7 @@ def _mass_point(e, q, conn, nm, pos, crv, vel, crv_rate, acc, crv_acc, inertia_m
                 psdd[i] += na * crv_acc[nda, i]
 
 
-@njit(cache=True)
+@njit(cache=True, inline="always")
 def _inertia_fixed(e, slot, res, kel, cel, mel, ck, cc, cm, conn, pos, crv, vel, crv_rate, acc,
                    crv_acc, g, nm, wm, mass, cg, inertia, inertia_mode, want_jac, work):
     """Inertial/gravity terms of element ``e`` on an A frame at rest (see :func:`_element`):
@@ -227,7 +229,7 @@ def _inertia_fixed(e, slot, res, kel, cel, mel, ck, cc, cm, conn, pos, crv, vel,
                         mel[slot, 6 * a + i, 6 * b + 3 + j] += c3 * jf[i, 9 + j]
 
 
-@njit(cache=True)
+@njit(cache=True, inline="always")
 def _inertia_moving(e, slot, res, kel, cel, mel, ck, cc, cm, conn, pos, crv, vel, crv_rate, acc,
                     crv_acc, v, om, vd, omd, g, nm, wm, mass, cg, inertia, inertia_mode,
                     want_jac):
