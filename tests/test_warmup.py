@@ -87,5 +87,5 @@ def test_clamped_dense_part_compiles_no_moving_frame_kernels(tmp_path):
     assert "aeroctrl.beam.elements._element_terms_fixed" in dense
     assert "aeroctrl.beam.points.inertial_point_fixed_into" in dense  # compiled, not loaded
     moving = ("aeroctrl.beam.points.inertial_point", "aeroctrl.beam.elements._lumped",
-              "aeroctrl.beam.elements._inertia_moving", "aeroctrl.beam.elements._element")
+              "aeroctrl.beam.elements._element")
     assert not set(moving) & set(dense), sorted(set(moving) & set(dense))

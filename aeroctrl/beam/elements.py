@@ -27,13 +27,12 @@ Newton iterations of structures on a fixed A frame).  With the A frame at rest,
 :func:`~aeroctrl.beam.points.inertial_point` (same equations with ``v = omega = 0``, only the
 non-zero blocks).
 
-*Compilation.*  The element kernel is split into its elastic, fixed-frame inertial and
-moving-frame inertial parts (inlined into their callers at Numba IR level: as one function, no
-reference counting of some 80 array arguments per element, which made the split driver 13 %
-slower), and a serial driver of a frame at rest calls only the first two:
-a clamped structure without lumped masses (the GLA demo's wing) never compiles the moving-frame
-inertial point kernel, the largest of the beam, nor the lumped-mass kernel (see
-:func:`nodal_terms`).  The arithmetic and its order are those of one element loop.
+*Compilation.*  The element kernel exists twice, from one source: :func:`_element` and
+:func:`_element_fixed`, in which a closure constant prunes the moving-frame inertial branch, so
+that a serial driver of a frame at rest does not contain (or compile) it: a clamped structure
+without lumped masses (the GLA demo's wing) never compiles the moving-frame inertial point
+kernel, the largest of the beam, nor the lumped-mass kernel (see :func:`nodal_terms`).  The
+arithmetic is that of one element loop.
 """
 
 from __future__ import annotations
@@ -109,215 +108,172 @@ def shape_functions(xi: np.ndarray, nodes_per_element: int) -> tuple[np.ndarray,
 # element and nodal kernels
 
 
-@njit(cache=True, inline="always")
-def _element_elastic(e, slot, res, kel, ck, conn, pos, crv, nk, dnk, wk, stiff, gamma0, kappa0,
-                     want_jac, work):
-    """Elastic residual and ``ck K`` of element ``e`` added into row ``slot`` (see
-    :func:`_element`)."""
-    npe = conn.shape[1]
-    ngk = nk.shape[0]
-    rp = np.empty(3)
-    ps = np.empty(3)
-    psp = np.empty(3)
-    wk_ = work
-    rows = work.rows
-    p = work.p9
-    kp = work.kp
-    eps = work.eps
-    for q in range(ngk):
-        for i in range(3):
-            rp[i] = 0.0
-            ps[i] = 0.0
-            psp[i] = 0.0
-        for a in range(npe):
-            nda = conn[e, a]
-            da = dnk[e, q, a]
-            na = nk[q, a]
+def _make_element(fixed_only):
+    """The element kernel (``njit``); with ``fixed_only`` without the moving-frame inertial
+    terms (:func:`_element_fixed`: ``fixed`` must be true)."""
+
+    def _element(e, slot, res, kel, cel, mel, ck, cc, cm, conn, pos, crv, vel, crv_rate, acc,
+                 crv_acc, v, om, vd, omd, g, nk, dnk, wk, stiff, gamma0, kappa0, nm, wm, mass, cg,
+                 inertia, inertia_mode, want_jac, fixed, work):
+        """Residual and tangents of element ``e`` added into row ``slot`` of the outputs.
+
+        The tangents are accumulated as ``ck K`` into ``kel``, ``cc C`` into ``cel`` and ``cm M``
+        into ``mel``; passing the same array three times accumulates ``ck K + cc C + cm M``.
+        ``fixed``: the A frame is at rest (no rigid-body DOFs), so the cheaper
+        :func:`~aeroctrl.beam.points.inertial_point_fixed_into` applies and the rigid-body rows
+        stay zero.  ``work`` is a :class:`~aeroctrl.beam.points.Work` (not shared between threads).
+        With ``fixed_only`` (a closure constant) the kernel treats every frame as at rest and
+        Numba prunes the moving-frame branch: it neither types nor compiles it.
+        """
+        npe = conn.shape[1]
+        ngk = nk.shape[0]
+        ngm = nm.shape[0]
+        zero3 = np.zeros(3)
+        rb = 6 * npe
+        rp = np.empty(3)
+        ps = np.empty(3)
+        psp = np.empty(3)
+        wk_ = work
+        rows = work.rows
+        p = work.p9
+        kp = work.kp
+        eps = work.eps
+        pf = work.p6
+        jf = work.jp
+        # --- elastic
+        for q in range(ngk):
             for i in range(3):
-                rp[i] += da * pos[nda, i]
-                ps[i] += na * crv[nda, i]
-                psp[i] += da * crv[nda, i]
-        elastic_point_into(rp, ps, psp, stiff[e, q], gamma0[e, q], kappa0[e, q], want_jac, p, kp,
-                           eps, wk_)
-        w = wk[e, q]
-        for a in range(npe):
-            na = nk[q, a]
-            da = dnk[e, q, a]
-            for i in range(3):
-                res[slot, 6 * a + i] += w * da * p[i]
-                res[slot, 6 * a + 3 + i] += w * (na * p[3 + i] + da * p[6 + i])
-        w = w * ck
-        if want_jac and ck != 0.0:
-            # rows of node a: R rows = w da kp[R', :], psi rows = w (na kp[psi] + da kp[psi']);
-            # columns of node b: R cols = row[:, R'] db, psi cols = row[:, psi] nb + row[:, psi'] db
+                rp[i] = 0.0
+                ps[i] = 0.0
+                psp[i] = 0.0
             for a in range(npe):
-                na = w * nk[q, a]
-                da = w * dnk[e, q, a]
+                nda = conn[e, a]
+                da = dnk[e, q, a]
+                na = nk[q, a]
                 for i in range(3):
-                    for j in range(9):
-                        rows[i, j] = da * kp[i, j]
-                        rows[3 + i, j] = na * kp[3 + i, j] + da * kp[6 + i, j]
-                for b in range(npe):
-                    nb = nk[q, b]
-                    db = dnk[e, q, b]
+                    rp[i] += da * pos[nda, i]
+                    ps[i] += na * crv[nda, i]
+                    psp[i] += da * crv[nda, i]
+            elastic_point_into(rp, ps, psp, stiff[e, q], gamma0[e, q], kappa0[e, q], want_jac, p,
+                               kp, eps, wk_)
+            w = wk[e, q]
+            for a in range(npe):
+                na = nk[q, a]
+                da = dnk[e, q, a]
+                for i in range(3):
+                    res[slot, 6 * a + i] += w * da * p[i]
+                    res[slot, 6 * a + 3 + i] += w * (na * p[3 + i] + da * p[6 + i])
+            w = w * ck
+            if want_jac and ck != 0.0:
+                # rows of node a: R rows = w da kp[R', :], psi rows = w (na kp[psi]
+                # + da kp[psi']); columns of node b: R cols = row[:, R'] db, psi cols =
+                # row[:, psi] nb + row[:, psi'] db
+                for a in range(npe):
+                    na = w * nk[q, a]
+                    da = w * dnk[e, q, a]
+                    for i in range(3):
+                        for j in range(9):
+                            rows[i, j] = da * kp[i, j]
+                            rows[3 + i, j] = na * kp[3 + i, j] + da * kp[6 + i, j]
+                    for b in range(npe):
+                        nb = nk[q, b]
+                        db = dnk[e, q, b]
+                        for i in range(6):
+                            ri = 6 * a + i
+                            for j in range(3):
+                                kel[slot, ri, 6 * b + j] += rows[i, j] * db
+                                kel[slot, ri, 6 * b + 3 + j] += (rows[i, 3 + j] * nb
+                                                                 + rows[i, 6 + j] * db)
+        if inertia_mode == 0:
+            return
+        # --- inertial / gravity
+        r = np.empty(3)
+        rd = np.empty(3)
+        psd = np.empty(3)
+        rdd = np.empty(3)
+        psdd = np.empty(3)
+        for q in range(ngm):
+            for i in range(3):
+                r[i] = 0.0
+                ps[i] = 0.0
+                rd[i] = 0.0
+                psd[i] = 0.0
+                rdd[i] = 0.0
+                psdd[i] = 0.0
+            for a in range(npe):
+                nda = conn[e, a]
+                na = nm[q, a]
+                for i in range(3):
+                    r[i] += na * pos[nda, i]
+                    ps[i] += na * crv[nda, i]
+                    if inertia_mode == 2:
+                        rd[i] += na * vel[nda, i]
+                        psd[i] += na * crv_rate[nda, i]
+                        rdd[i] += na * acc[nda, i]
+                        psdd[i] += na * crv_acc[nda, i]
+            w = wm[e, q]
+            if fixed or fixed_only:
+                inertial_point_fixed_into(ps, psd, rdd, psdd, g, mass[e, q], cg[e, q],
+                                          inertia[e, q], want_jac, pf, jf, wk_)
+                for a in range(npe):
+                    na = nm[q, a]
                     for i in range(6):
-                        ri = 6 * a + i
-                        for j in range(3):
-                            kel[slot, ri, 6 * b + j] += rows[i, j] * db
-                            kel[slot, ri, 6 * b + 3 + j] += (rows[i, 3 + j] * nb
-                                                             + rows[i, 6 + j] * db)
-
-
-@njit(cache=True, inline="always")
-def _mass_point(e, q, conn, nm, pos, crv, vel, crv_rate, acc, crv_acc, inertia_mode, r, ps, rd,
-                psd, rdd, psdd):
-    """Interpolate ``R, psi`` (and, for ``inertia_mode == 2``, their rates and accelerations;
-    else zeros) at mass quadrature point ``q`` of element ``e`` into the (3,) outputs."""
-    for i in range(3):
-        r[i] = 0.0
-        ps[i] = 0.0
-        rd[i] = 0.0
-        psd[i] = 0.0
-        rdd[i] = 0.0
-        psdd[i] = 0.0
-    for a in range(conn.shape[1]):
-        nda = conn[e, a]
-        na = nm[q, a]
-        for i in range(3):
-            r[i] += na * pos[nda, i]
-            ps[i] += na * crv[nda, i]
+                        res[slot, 6 * a + i] += w * na * pf[i]
+                if not want_jac:
+                    continue
+                for a in range(npe):
+                    for b in range(npe):
+                        c = w * nm[q, a] * nm[q, b]
+                        c1 = c * ck
+                        c2 = c * cc
+                        c3 = c * cm
+                        for i in range(6):
+                            for j in range(3):
+                                kel[slot, 6 * a + i, 6 * b + 3 + j] += c1 * jf[i, j]
+                                cel[slot, 6 * a + i, 6 * b + 3 + j] += c2 * jf[i, 3 + j]
+                                mel[slot, 6 * a + i, 6 * b + j] += c3 * jf[i, 6 + j]
+                                mel[slot, 6 * a + i, 6 * b + 3 + j] += c3 * jf[i, 9 + j]
+                continue
+            # one call site with writable C-contiguous copies: the same specialisation of
+            # inertial_point as _lumped's (a read-only view would compile a second one)
+            # (and a single call site, not one per inertia mode: half the inlined code)
             if inertia_mode == 2:
-                rd[i] += na * vel[nda, i]
-                psd[i] += na * crv_rate[nda, i]
-                rdd[i] += na * acc[nda, i]
-                psdd[i] += na * crv_acc[nda, i]
-
-
-@njit(cache=True, inline="always")
-def _inertia_fixed(e, slot, res, kel, cel, mel, ck, cc, cm, conn, pos, crv, vel, crv_rate, acc,
-                   crv_acc, g, nm, wm, mass, cg, inertia, inertia_mode, want_jac, work):
-    """Inertial/gravity terms of element ``e`` on an A frame at rest (see :func:`_element`):
-    :func:`~aeroctrl.beam.points.inertial_point_fixed_into`, no rigid-body rows."""
-    npe = conn.shape[1]
-    r, ps, rd, psd, rdd, psdd = (np.empty(3), np.empty(3), np.empty(3), np.empty(3),
-                                 np.empty(3), np.empty(3))
-    pf = work.p6
-    jf = work.jp
-    for q in range(nm.shape[0]):
-        _mass_point(e, q, conn, nm, pos, crv, vel, crv_rate, acc, crv_acc, inertia_mode, r, ps,
-                    rd, psd, rdd, psdd)
-        w = wm[e, q]
-        inertial_point_fixed_into(ps, psd, rdd, psdd, g, mass[e, q], cg[e, q], inertia[e, q],
-                                  want_jac, pf, jf, work)
-        for a in range(npe):
-            na = nm[q, a]
-            for i in range(6):
-                res[slot, 6 * a + i] += w * na * pf[i]
-        if not want_jac:
-            continue
-        for a in range(npe):
-            for b in range(npe):
-                c = w * nm[q, a] * nm[q, b]
-                c1 = c * ck
-                c2 = c * cc
-                c3 = c * cm
+                a_rd, a_psd, a_rdd, a_psdd, a_v, a_om, a_vd, a_omd = (rd, psd, rdd, psdd, v, om,
+                                                                      vd, omd)
+            else:
+                a_rd, a_psd, a_rdd, a_psdd, a_v, a_om, a_vd, a_omd = (zero3, zero3, zero3, zero3,
+                                                                      zero3, zero3, zero3, zero3)
+            pg, jp = inertial_point(r, ps, a_rd, a_psd, a_rdd, a_psdd, a_v, a_om, a_vd, a_omd, g,
+                                    mass[e, q], cg[e, q].copy(), inertia[e, q].copy(), want_jac)
+            for a in range(npe):
+                na = nm[q, a]
                 for i in range(6):
-                    for j in range(3):
-                        kel[slot, 6 * a + i, 6 * b + 3 + j] += c1 * jf[i, j]
-                        cel[slot, 6 * a + i, 6 * b + 3 + j] += c2 * jf[i, 3 + j]
-                        mel[slot, 6 * a + i, 6 * b + j] += c3 * jf[i, 6 + j]
-                        mel[slot, 6 * a + i, 6 * b + 3 + j] += c3 * jf[i, 9 + j]
-
-
-@njit(cache=True, inline="always")
-def _inertia_moving(e, slot, res, kel, cel, mel, ck, cc, cm, conn, pos, crv, vel, crv_rate, acc,
-                    crv_acc, v, om, vd, omd, g, nm, wm, mass, cg, inertia, inertia_mode,
-                    want_jac):
-    """Inertial/gravity terms of element ``e`` with A-frame motion ``v, om, vd, omd`` and the
-    rigid-body rows and columns (see :func:`_element`):
-    :func:`~aeroctrl.beam.points.inertial_point`."""
-    npe = conn.shape[1]
-    zero3 = np.zeros(3)
-    rb = 6 * npe
-    r, ps, rd, psd, rdd, psdd = (np.empty(3), np.empty(3), np.empty(3), np.empty(3),
-                                 np.empty(3), np.empty(3))
-    for q in range(nm.shape[0]):
-        _mass_point(e, q, conn, nm, pos, crv, vel, crv_rate, acc, crv_acc, inertia_mode, r, ps,
-                    rd, psd, rdd, psdd)
-        w = wm[e, q]
-        # one call site with writable C-contiguous copies: the same specialisation of
-        # inertial_point as _lumped's (a read-only view would compile a second one)
-        # (and a single call site, not one per inertia mode: half the inlined code)
-        if inertia_mode == 2:
-            a_v, a_om, a_vd, a_omd = v, om, vd, omd
-        else:
-            a_v, a_om, a_vd, a_omd = zero3, zero3, zero3, zero3
-        pg, jp = inertial_point(r, ps, rd, psd, rdd, psdd, a_v, a_om, a_vd, a_omd, g,
-                                mass[e, q], cg[e, q].copy(), inertia[e, q].copy(), want_jac)
-        for a in range(npe):
-            na = nm[q, a]
+                    res[slot, 6 * a + i] += w * na * pg[i]
             for i in range(6):
-                res[slot, 6 * a + i] += w * na * pg[i]
-        for i in range(6):
-            res[slot, rb + i] += w * pg[6 + i]
-        if not want_jac:
-            continue
-        for a in range(npe + 1):
-            na = 1.0 if a == npe else nm[q, a]
-            ro = rb if a == npe else 6 * a
-            po = 6 if a == npe else 0
-            for b in range(npe):
-                c = w * na * nm[q, b]
+                res[slot, rb + i] += w * pg[6 + i]
+            if not want_jac:
+                continue
+            for a in range(npe + 1):
+                na = 1.0 if a == npe else nm[q, a]
+                ro = rb if a == npe else 6 * a
+                po = 6 if a == npe else 0
+                for b in range(npe):
+                    c = w * na * nm[q, b]
+                    for i in range(6):
+                        for j in range(6):
+                            kel[slot, ro + i, 6 * b + j] += ck * c * jp[po + i, j]
+                            cel[slot, ro + i, 6 * b + j] += cc * c * jp[po + i, 6 + j]
+                            mel[slot, ro + i, 6 * b + j] += cm * c * jp[po + i, 12 + j]
                 for i in range(6):
                     for j in range(6):
-                        kel[slot, ro + i, 6 * b + j] += ck * c * jp[po + i, j]
-                        cel[slot, ro + i, 6 * b + j] += cc * c * jp[po + i, 6 + j]
-                        mel[slot, ro + i, 6 * b + j] += cm * c * jp[po + i, 12 + j]
-            for i in range(6):
-                for j in range(6):
-                    cel[slot, ro + i, rb + j] += cc * w * na * jp[po + i, 18 + j]
-                    mel[slot, ro + i, rb + j] += cm * w * na * jp[po + i, 24 + j]
+                        cel[slot, ro + i, rb + j] += cc * w * na * jp[po + i, 18 + j]
+                        mel[slot, ro + i, rb + j] += cm * w * na * jp[po + i, 24 + j]
+
+    return njit(cache=True)(_element)
 
 
-@njit(cache=True)
-def _element(e, slot, res, kel, cel, mel, ck, cc, cm, conn, pos, crv, vel, crv_rate, acc,
-             crv_acc, v, om, vd, omd, g, nk, dnk, wk, stiff, gamma0, kappa0, nm, wm, mass, cg,
-             inertia, inertia_mode, want_jac, fixed, work):
-    """Residual and tangents of element ``e`` added into row ``slot`` of the outputs.
-
-    The tangents are accumulated as ``ck K`` into ``kel``, ``cc C`` into ``cel`` and ``cm M``
-    into ``mel``; passing the same array three times accumulates ``ck K + cc C + cm M``.
-    ``fixed``: the A frame is at rest (no rigid-body DOFs), so the cheaper
-    :func:`~aeroctrl.beam.points.inertial_point_fixed_into` applies and the rigid-body rows
-    stay zero.  ``work`` is a :class:`~aeroctrl.beam.points.Work` (not shared between threads).
-    :func:`_element_fixed` is the same with ``fixed`` always true, a kernel that does not
-    contain (and compile) the moving-frame inertial terms.
-    """
-    _element_elastic(e, slot, res, kel, ck, conn, pos, crv, nk, dnk, wk, stiff, gamma0, kappa0,
-                     want_jac, work)
-    if inertia_mode == 0:
-        return
-    if fixed:
-        _inertia_fixed(e, slot, res, kel, cel, mel, ck, cc, cm, conn, pos, crv, vel, crv_rate,
-                       acc, crv_acc, g, nm, wm, mass, cg, inertia, inertia_mode, want_jac, work)
-    else:
-        _inertia_moving(e, slot, res, kel, cel, mel, ck, cc, cm, conn, pos, crv, vel, crv_rate,
-                        acc, crv_acc, v, om, vd, omd, g, nm, wm, mass, cg, inertia,
-                        inertia_mode, want_jac)
-
-
-@njit(cache=True)
-def _element_fixed(e, slot, res, kel, cel, mel, ck, cc, cm, conn, pos, crv, vel, crv_rate, acc,
-                   crv_acc, v, om, vd, omd, g, nk, dnk, wk, stiff, gamma0, kappa0, nm, wm, mass,
-                   cg, inertia, inertia_mode, want_jac, fixed, work):
-    """:func:`_element` on an A frame at rest (``fixed`` must be true; ``v, om, vd, omd``
-    are not used)."""
-    _element_elastic(e, slot, res, kel, ck, conn, pos, crv, nk, dnk, wk, stiff, gamma0, kappa0,
-                     want_jac, work)
-    if inertia_mode == 0:
-        return
-    _inertia_fixed(e, slot, res, kel, cel, mel, ck, cc, cm, conn, pos, crv, vel, crv_rate,
-                   acc, crv_acc, g, nm, wm, mass, cg, inertia, inertia_mode, want_jac, work)
+_element = _make_element(False)
+_element_fixed = _make_element(True)
 
 
 def _make_driver(parallel, fixed_frame):
