@@ -26,6 +26,13 @@ Newton iterations of structures on a fixed A frame).  With the A frame at rest,
 :func:`~aeroctrl.beam.points.inertial_point_fixed_into` replaces
 :func:`~aeroctrl.beam.points.inertial_point` (same equations with ``v = omega = 0``, only the
 non-zero blocks).
+
+*Compilation.*  The element kernel exists twice, from one source: :func:`_element` and
+:func:`_element_fixed`, in which a closure constant prunes the moving-frame inertial branch, so
+that a serial driver of a frame at rest does not contain (or compile) it: a clamped structure
+without lumped masses (the GLA demo's wing) never compiles the moving-frame inertial point
+kernel, the largest of the beam, nor the lumped-mass kernel (see :func:`nodal_terms`).  The
+arithmetic is that of one element loop.
 """
 
 from __future__ import annotations
@@ -101,163 +108,179 @@ def shape_functions(xi: np.ndarray, nodes_per_element: int) -> tuple[np.ndarray,
 # element and nodal kernels
 
 
-@njit(cache=True)
-def _element(e, slot, res, kel, cel, mel, ck, cc, cm, conn, pos, crv, vel, crv_rate, acc,
-             crv_acc, v, om, vd, omd, g, nk, dnk, wk, stiff, gamma0, kappa0, nm, wm, mass, cg,
-             inertia, inertia_mode, want_jac, fixed, work):
-    """Residual and tangents of element ``e`` added into row ``slot`` of the outputs.
+def _make_element(fixed_only):
+    """The element kernel (``njit``); with ``fixed_only`` without the moving-frame inertial
+    terms (:func:`_element_fixed`: ``fixed`` must be true)."""
 
-    The tangents are accumulated as ``ck K`` into ``kel``, ``cc C`` into ``cel`` and ``cm M``
-    into ``mel``; passing the same array three times accumulates ``ck K + cc C + cm M``.
-    ``fixed``: the A frame is at rest (no rigid-body DOFs), so the cheaper
-    :func:`~aeroctrl.beam.points.inertial_point_fixed_into` applies and the rigid-body rows
-    stay zero.  ``work`` is a :class:`~aeroctrl.beam.points.Work` (not shared between threads).
-    """
-    npe = conn.shape[1]
-    ngk = nk.shape[0]
-    ngm = nm.shape[0]
-    zero3 = np.zeros(3)
-    rb = 6 * npe
-    rp = np.empty(3)
-    ps = np.empty(3)
-    psp = np.empty(3)
-    wk_ = work
-    rows = work.rows
-    p = work.p9
-    kp = work.kp
-    eps = work.eps
-    pf = work.p6
-    jf = work.jp
-    # --- elastic
-    for q in range(ngk):
-        for i in range(3):
-            rp[i] = 0.0
-            ps[i] = 0.0
-            psp[i] = 0.0
-        for a in range(npe):
-            nda = conn[e, a]
-            da = dnk[e, q, a]
-            na = nk[q, a]
+    def _element(e, slot, res, kel, cel, mel, ck, cc, cm, conn, pos, crv, vel, crv_rate, acc,
+                 crv_acc, v, om, vd, omd, g, nk, dnk, wk, stiff, gamma0, kappa0, nm, wm, mass, cg,
+                 inertia, inertia_mode, want_jac, fixed, work):
+        """Residual and tangents of element ``e`` added into row ``slot`` of the outputs.
+
+        The tangents are accumulated as ``ck K`` into ``kel``, ``cc C`` into ``cel`` and ``cm M``
+        into ``mel``; passing the same array three times accumulates ``ck K + cc C + cm M``.
+        ``fixed``: the A frame is at rest (no rigid-body DOFs), so the cheaper
+        :func:`~aeroctrl.beam.points.inertial_point_fixed_into` applies and the rigid-body rows
+        stay zero.  ``work`` is a :class:`~aeroctrl.beam.points.Work` (not shared between threads).
+        With ``fixed_only`` (a closure constant) the kernel treats every frame as at rest and
+        Numba prunes the moving-frame branch: it neither types nor compiles it.
+        """
+        npe = conn.shape[1]
+        ngk = nk.shape[0]
+        ngm = nm.shape[0]
+        zero3 = np.zeros(3)
+        rb = 6 * npe
+        rp = np.empty(3)
+        ps = np.empty(3)
+        psp = np.empty(3)
+        wk_ = work
+        rows = work.rows
+        p = work.p9
+        kp = work.kp
+        eps = work.eps
+        pf = work.p6
+        jf = work.jp
+        # --- elastic
+        for q in range(ngk):
             for i in range(3):
-                rp[i] += da * pos[nda, i]
-                ps[i] += na * crv[nda, i]
-                psp[i] += da * crv[nda, i]
-        elastic_point_into(rp, ps, psp, stiff[e, q], gamma0[e, q], kappa0[e, q], want_jac, p, kp,
-                           eps, wk_)
-        w = wk[e, q]
-        for a in range(npe):
-            na = nk[q, a]
-            da = dnk[e, q, a]
-            for i in range(3):
-                res[slot, 6 * a + i] += w * da * p[i]
-                res[slot, 6 * a + 3 + i] += w * (na * p[3 + i] + da * p[6 + i])
-        w = w * ck
-        if want_jac and ck != 0.0:
-            # rows of node a: R rows = w da kp[R', :], psi rows = w (na kp[psi] + da kp[psi']);
-            # columns of node b: R cols = row[:, R'] db, psi cols = row[:, psi] nb + row[:, psi'] db
+                rp[i] = 0.0
+                ps[i] = 0.0
+                psp[i] = 0.0
             for a in range(npe):
-                na = w * nk[q, a]
-                da = w * dnk[e, q, a]
+                nda = conn[e, a]
+                da = dnk[e, q, a]
+                na = nk[q, a]
                 for i in range(3):
-                    for j in range(9):
-                        rows[i, j] = da * kp[i, j]
-                        rows[3 + i, j] = na * kp[3 + i, j] + da * kp[6 + i, j]
-                for b in range(npe):
-                    nb = nk[q, b]
-                    db = dnk[e, q, b]
-                    for i in range(6):
-                        ri = 6 * a + i
-                        for j in range(3):
-                            kel[slot, ri, 6 * b + j] += rows[i, j] * db
-                            kel[slot, ri, 6 * b + 3 + j] += (rows[i, 3 + j] * nb
-                                                             + rows[i, 6 + j] * db)
-    if inertia_mode == 0:
-        return
-    # --- inertial / gravity
-    r = np.empty(3)
-    rd = np.empty(3)
-    psd = np.empty(3)
-    rdd = np.empty(3)
-    psdd = np.empty(3)
-    for q in range(ngm):
-        for i in range(3):
-            r[i] = 0.0
-            ps[i] = 0.0
-            rd[i] = 0.0
-            psd[i] = 0.0
-            rdd[i] = 0.0
-            psdd[i] = 0.0
-        for a in range(npe):
-            nda = conn[e, a]
-            na = nm[q, a]
+                    rp[i] += da * pos[nda, i]
+                    ps[i] += na * crv[nda, i]
+                    psp[i] += da * crv[nda, i]
+            elastic_point_into(rp, ps, psp, stiff[e, q], gamma0[e, q], kappa0[e, q], want_jac, p,
+                               kp, eps, wk_)
+            w = wk[e, q]
+            for a in range(npe):
+                na = nk[q, a]
+                da = dnk[e, q, a]
+                for i in range(3):
+                    res[slot, 6 * a + i] += w * da * p[i]
+                    res[slot, 6 * a + 3 + i] += w * (na * p[3 + i] + da * p[6 + i])
+            w = w * ck
+            if want_jac and ck != 0.0:
+                # rows of node a: R rows = w da kp[R', :], psi rows = w (na kp[psi]
+                # + da kp[psi']); columns of node b: R cols = row[:, R'] db, psi cols =
+                # row[:, psi] nb + row[:, psi'] db
+                for a in range(npe):
+                    na = w * nk[q, a]
+                    da = w * dnk[e, q, a]
+                    for i in range(3):
+                        for j in range(9):
+                            rows[i, j] = da * kp[i, j]
+                            rows[3 + i, j] = na * kp[3 + i, j] + da * kp[6 + i, j]
+                    for b in range(npe):
+                        nb = nk[q, b]
+                        db = dnk[e, q, b]
+                        for i in range(6):
+                            ri = 6 * a + i
+                            for j in range(3):
+                                kel[slot, ri, 6 * b + j] += rows[i, j] * db
+                                kel[slot, ri, 6 * b + 3 + j] += (rows[i, 3 + j] * nb
+                                                                 + rows[i, 6 + j] * db)
+        if inertia_mode == 0:
+            return
+        # --- inertial / gravity
+        r = np.empty(3)
+        rd = np.empty(3)
+        psd = np.empty(3)
+        rdd = np.empty(3)
+        psdd = np.empty(3)
+        for q in range(ngm):
             for i in range(3):
-                r[i] += na * pos[nda, i]
-                ps[i] += na * crv[nda, i]
-                if inertia_mode == 2:
-                    rd[i] += na * vel[nda, i]
-                    psd[i] += na * crv_rate[nda, i]
-                    rdd[i] += na * acc[nda, i]
-                    psdd[i] += na * crv_acc[nda, i]
-        w = wm[e, q]
-        if fixed:
-            inertial_point_fixed_into(ps, psd, rdd, psdd, g, mass[e, q], cg[e, q], inertia[e, q],
-                                      want_jac, pf, jf, wk_)
+                r[i] = 0.0
+                ps[i] = 0.0
+                rd[i] = 0.0
+                psd[i] = 0.0
+                rdd[i] = 0.0
+                psdd[i] = 0.0
+            for a in range(npe):
+                nda = conn[e, a]
+                na = nm[q, a]
+                for i in range(3):
+                    r[i] += na * pos[nda, i]
+                    ps[i] += na * crv[nda, i]
+                    if inertia_mode == 2:
+                        rd[i] += na * vel[nda, i]
+                        psd[i] += na * crv_rate[nda, i]
+                        rdd[i] += na * acc[nda, i]
+                        psdd[i] += na * crv_acc[nda, i]
+            w = wm[e, q]
+            if fixed or fixed_only:
+                inertial_point_fixed_into(ps, psd, rdd, psdd, g, mass[e, q], cg[e, q],
+                                          inertia[e, q], want_jac, pf, jf, wk_)
+                for a in range(npe):
+                    na = nm[q, a]
+                    for i in range(6):
+                        res[slot, 6 * a + i] += w * na * pf[i]
+                if not want_jac:
+                    continue
+                for a in range(npe):
+                    for b in range(npe):
+                        c = w * nm[q, a] * nm[q, b]
+                        c1 = c * ck
+                        c2 = c * cc
+                        c3 = c * cm
+                        for i in range(6):
+                            for j in range(3):
+                                kel[slot, 6 * a + i, 6 * b + 3 + j] += c1 * jf[i, j]
+                                cel[slot, 6 * a + i, 6 * b + 3 + j] += c2 * jf[i, 3 + j]
+                                mel[slot, 6 * a + i, 6 * b + j] += c3 * jf[i, 6 + j]
+                                mel[slot, 6 * a + i, 6 * b + 3 + j] += c3 * jf[i, 9 + j]
+                continue
+            # one call site with writable C-contiguous copies: the same specialisation of
+            # inertial_point as _lumped's (a read-only view would compile a second one)
+            # (and a single call site, not one per inertia mode: half the inlined code)
+            if inertia_mode == 2:
+                a_rd, a_psd, a_rdd, a_psdd, a_v, a_om, a_vd, a_omd = (rd, psd, rdd, psdd, v, om,
+                                                                      vd, omd)
+            else:
+                a_rd, a_psd, a_rdd, a_psdd, a_v, a_om, a_vd, a_omd = (zero3, zero3, zero3, zero3,
+                                                                      zero3, zero3, zero3, zero3)
+            pg, jp = inertial_point(r, ps, a_rd, a_psd, a_rdd, a_psdd, a_v, a_om, a_vd, a_omd, g,
+                                    mass[e, q], cg[e, q].copy(), inertia[e, q].copy(), want_jac)
             for a in range(npe):
                 na = nm[q, a]
                 for i in range(6):
-                    res[slot, 6 * a + i] += w * na * pf[i]
+                    res[slot, 6 * a + i] += w * na * pg[i]
+            for i in range(6):
+                res[slot, rb + i] += w * pg[6 + i]
             if not want_jac:
                 continue
-            for a in range(npe):
+            for a in range(npe + 1):
+                na = 1.0 if a == npe else nm[q, a]
+                ro = rb if a == npe else 6 * a
+                po = 6 if a == npe else 0
                 for b in range(npe):
-                    c = w * nm[q, a] * nm[q, b]
-                    c1 = c * ck
-                    c2 = c * cc
-                    c3 = c * cm
+                    c = w * na * nm[q, b]
                     for i in range(6):
-                        for j in range(3):
-                            kel[slot, 6 * a + i, 6 * b + 3 + j] += c1 * jf[i, j]
-                            cel[slot, 6 * a + i, 6 * b + 3 + j] += c2 * jf[i, 3 + j]
-                            mel[slot, 6 * a + i, 6 * b + j] += c3 * jf[i, 6 + j]
-                            mel[slot, 6 * a + i, 6 * b + 3 + j] += c3 * jf[i, 9 + j]
-            continue
-        # one call site with writable C-contiguous copies: the same specialisation of
-        # inertial_point as _lumped's (a read-only view would compile a second one)
-        # (and a single call site, not one per inertia mode: half the inlined code)
-        if inertia_mode == 2:
-            a_rd, a_psd, a_rdd, a_psdd, a_v, a_om, a_vd, a_omd = (rd, psd, rdd, psdd, v, om,
-                                                                  vd, omd)
-        else:
-            a_rd, a_psd, a_rdd, a_psdd, a_v, a_om, a_vd, a_omd = (zero3, zero3, zero3, zero3,
-                                                                  zero3, zero3, zero3, zero3)
-        pg, jp = inertial_point(r, ps, a_rd, a_psd, a_rdd, a_psdd, a_v, a_om, a_vd, a_omd, g,
-                                mass[e, q], cg[e, q].copy(), inertia[e, q].copy(), want_jac)
-        for a in range(npe):
-            na = nm[q, a]
-            for i in range(6):
-                res[slot, 6 * a + i] += w * na * pg[i]
-        for i in range(6):
-            res[slot, rb + i] += w * pg[6 + i]
-        if not want_jac:
-            continue
-        for a in range(npe + 1):
-            na = 1.0 if a == npe else nm[q, a]
-            ro = rb if a == npe else 6 * a
-            po = 6 if a == npe else 0
-            for b in range(npe):
-                c = w * na * nm[q, b]
+                        for j in range(6):
+                            kel[slot, ro + i, 6 * b + j] += ck * c * jp[po + i, j]
+                            cel[slot, ro + i, 6 * b + j] += cc * c * jp[po + i, 6 + j]
+                            mel[slot, ro + i, 6 * b + j] += cm * c * jp[po + i, 12 + j]
                 for i in range(6):
                     for j in range(6):
-                        kel[slot, ro + i, 6 * b + j] += ck * c * jp[po + i, j]
-                        cel[slot, ro + i, 6 * b + j] += cc * c * jp[po + i, 6 + j]
-                        mel[slot, ro + i, 6 * b + j] += cm * c * jp[po + i, 12 + j]
-            for i in range(6):
-                for j in range(6):
-                    cel[slot, ro + i, rb + j] += cc * w * na * jp[po + i, 18 + j]
-                    mel[slot, ro + i, rb + j] += cm * w * na * jp[po + i, 24 + j]
+                        cel[slot, ro + i, rb + j] += cc * w * na * jp[po + i, 18 + j]
+                        mel[slot, ro + i, rb + j] += cm * w * na * jp[po + i, 24 + j]
+
+    return njit(cache=True)(_element)
 
 
-def _make_driver(parallel):
+_element = _make_element(False)
+_element_fixed = _make_element(True)
+
+
+def _make_driver(parallel, fixed_frame):
+    """An element driver (``njit``; ``parallel``: ``prange`` over elements) calling
+    :func:`_element`, or with ``fixed_frame`` :func:`_element_fixed` (a closure constant: Numba
+    prunes the other branch, which is then neither typed nor compiled)."""
+
     def driver(conn, pos, crv, vel, crv_rate, acc, crv_acc, beta, beta_dot, g,
                nk, dnk, wk, stiff, gamma0, kappa0,
                nm, wm, mass, cg, inertia, inertia_mode, want_jac, fixed, ck, cc, cm, combined):
@@ -284,16 +307,25 @@ def _make_driver(parallel):
         for e in prange(ne):
             # prange: one work space per element (threads must not share it)
             we = new_work() if parallel else work
-            _element(e, e, res, kel, cel, mel, ck, cc, cm, conn, pos, crv, vel, crv_rate, acc,
-                     crv_acc, v, om, vd, omd, g, nk, dnk, wk, stiff, gamma0, kappa0, nm, wm, mass,
-                     cg, inertia, inertia_mode, want_jac, fixed, we)
+            if fixed_frame:
+                _element_fixed(e, e, res, kel, cel, mel, ck, cc, cm, conn, pos, crv, vel,
+                               crv_rate, acc, crv_acc, v, om, vd, omd, g, nk, dnk, wk, stiff,
+                               gamma0, kappa0, nm, wm, mass, cg, inertia, inertia_mode, want_jac,
+                               fixed, we)
+            else:
+                _element(e, e, res, kel, cel, mel, ck, cc, cm, conn, pos, crv, vel, crv_rate,
+                         acc, crv_acc, v, om, vd, omd, g, nk, dnk, wk, stiff, gamma0, kappa0, nm,
+                         wm, mass, cg, inertia, inertia_mode, want_jac, fixed, we)
         return res, kel, cel, mel
 
     return njit(cache=True, parallel=parallel)(driver)
 
 
-_element_terms_serial = _make_driver(False)
-_element_terms_parallel = _make_driver(True)
+_element_terms_serial = _make_driver(False, False)
+_element_terms_parallel = _make_driver(True, False)
+# the serial driver of an A frame at rest (clamped structures: the common case) does not
+# contain the moving-frame inertial terms, a third of the general driver's compilation
+_element_terms_fixed = _make_driver(False, True)
 PARALLEL_MIN_ELEMENTS = 64
 """Models with at least this many elements use the ``prange`` driver."""
 
@@ -343,7 +375,7 @@ def element_terms(conn, pos, crv, vel, crv_rate, acc, crv_acc, beta, beta_dot, g
         shared machine).
     """
     fn = _element_terms_parallel if conn.shape[0] >= PARALLEL_MIN_ELEMENTS else \
-        _element_terms_serial
+        _element_terms_fixed if fixed else _element_terms_serial
     if combine is None:
         ck, cc, cm, comb = 1.0, 1.0, 1.0, False
     else:
@@ -473,7 +505,60 @@ def _node_load(n, slot, res, kn, ck, pos, crv, dead, follower, want_jac, rigid, 
             kn[slot, 9 + i, 3 + j] -= ck * acc_ij
 
 
-@njit(cache=True)
+def _make_nodal(lumped):
+    """The nodal kernel (``njit``) of :func:`nodal_terms`, with or without (``lumped``, a
+    closure constant: Numba prunes the other branch) the lumped-mass terms."""
+
+    def nodal(pos, crv, vel, crv_rate, acc, crv_acc, beta, beta_dot, g, lumped_node, lumped_mass,
+              lumped_cg, lumped_inertia, dead, follower, inertia_mode, want_jac, ck, cc, cm,
+              combined):
+        nn = pos.shape[0]
+        res = np.zeros((nn, 12))
+        kn = np.zeros((nn, 12, 12))
+        if combined:
+            cn = kn
+            mn = kn
+        else:
+            cn = np.zeros((nn, 12, 12))
+            mn = np.zeros((nn, 12, 12))
+        if lumped:
+            v = np.empty(3)
+            om = np.empty(3)
+            vd = np.empty(3)
+            omd = np.empty(3)
+            for i in range(3):
+                v[i] = beta[i]
+                om[i] = beta[3 + i]
+                vd[i] = beta_dot[i]
+                omd[i] = beta_dot[3 + i]
+            for k in range(lumped_node.shape[0]):
+                n = lumped_node[k]
+                res1 = np.zeros((1, 12))
+                k1 = np.zeros((1, 12, 12))
+                c1 = np.zeros((1, 12, 12))
+                m1 = np.zeros((1, 12, 12))
+                _lumped(k, 0, res1, k1, c1, m1, ck, cc, cm, pos, crv, vel, crv_rate, acc,
+                        crv_acc, v, om, vd, omd, g, lumped_node, lumped_mass, lumped_cg,
+                        lumped_inertia, inertia_mode, want_jac)
+                for i in range(12):
+                    res[n, i] += res1[0, i]
+                    for j in range(12):
+                        kn[n, i, j] += k1[0, i, j]
+                        cn[n, i, j] += c1[0, i, j]
+                        mn[n, i, j] += m1[0, i, j]
+        work = new_work()
+        for n in range(nn):
+            if _has_load(dead, follower, n):
+                _node_load(n, n, res, kn, ck, pos, crv, dead, follower, want_jac, True, work)
+        return res, kn, cn, mn
+
+    return njit(cache=True)(nodal)
+
+
+_nodal_lumped = _make_nodal(True)
+_nodal_loads = _make_nodal(False)
+
+
 def nodal_terms(pos, crv, vel, crv_rate, acc, crv_acc, beta, beta_dot, g,
                 lumped_node, lumped_mass, lumped_cg, lumped_inertia,
                 dead, follower, inertia_mode, want_jac, ck=1.0, cc=1.0, cm=1.0, combined=False):
@@ -502,46 +587,14 @@ def nodal_terms(pos, crv, vel, crv_rate, acc, crv_acc, beta, beta_dot, g,
     res, kn, cn, mn
         (nn, 12) and (nn, 12, 12): rows and columns are the node's 6 DOFs then the 6 rigid-body
         DOFs; with ``combined`` one array ``ck K + cc C + cm M`` is returned three times.
+
+    Two kernels: with lumped masses (and ``inertia_mode > 0``) and without, which does not
+    contain (and compile) the lumped-mass terms and their moving-frame inertial point kernel.
     """
-    nn = pos.shape[0]
-    res = np.zeros((nn, 12))
-    kn = np.zeros((nn, 12, 12))
-    if combined:
-        cn = kn
-        mn = kn
-    else:
-        cn = np.zeros((nn, 12, 12))
-        mn = np.zeros((nn, 12, 12))
-    v = np.empty(3)
-    om = np.empty(3)
-    vd = np.empty(3)
-    omd = np.empty(3)
-    for i in range(3):
-        v[i] = beta[i]
-        om[i] = beta[3 + i]
-        vd[i] = beta_dot[i]
-        omd[i] = beta_dot[3 + i]
-    if inertia_mode > 0:
-        for k in range(lumped_node.shape[0]):
-            n = lumped_node[k]
-            res1 = np.zeros((1, 12))
-            k1 = np.zeros((1, 12, 12))
-            c1 = np.zeros((1, 12, 12))
-            m1 = np.zeros((1, 12, 12))
-            _lumped(k, 0, res1, k1, c1, m1, ck, cc, cm, pos, crv, vel, crv_rate, acc, crv_acc,
-                    v, om, vd, omd, g, lumped_node, lumped_mass, lumped_cg, lumped_inertia,
-                    inertia_mode, want_jac)
-            for i in range(12):
-                res[n, i] += res1[0, i]
-                for j in range(12):
-                    kn[n, i, j] += k1[0, i, j]
-                    cn[n, i, j] += c1[0, i, j]
-                    mn[n, i, j] += m1[0, i, j]
-    work = new_work()
-    for n in range(nn):
-        if _has_load(dead, follower, n):
-            _node_load(n, n, res, kn, ck, pos, crv, dead, follower, want_jac, True, work)
-    return res, kn, cn, mn
+    fn = _nodal_lumped if inertia_mode > 0 and lumped_node.shape[0] > 0 else _nodal_loads
+    return fn(pos, crv, vel, crv_rate, acc, crv_acc, beta, beta_dot, g, lumped_node, lumped_mass,
+              lumped_cg, lumped_inertia, dead, follower, inertia_mode, want_jac, float(ck),
+              float(cc), float(cm), bool(combined))
 
 
 @njit(cache=True)
