@@ -31,6 +31,15 @@ import time
 from pathlib import Path
 
 import numpy as np
+from sfw_trim_flight import (  # the trimmed-flight study's case, outputs and inputs
+    CASE,
+    DOUBLET,
+    ELEVATOR,
+    LINEAR_OUTS,
+    OVERRIDES,
+    PLANT_OUTS,
+    STEPS,
+)
 
 from aeroctrl import load_case
 from aeroctrl.aero.gusts import gust_input, one_minus_cos
@@ -38,14 +47,6 @@ from aeroctrl.coupling import LinearSettings, NonlinearPlant, PlantSettings, bui
 from aeroctrl.io import write_json_atomic
 
 OUT = Path(__file__).resolve().parent / "results"
-CASE = Path(__file__).resolve().parents[1] / "models" / "swept_flying_wing.toml"
-OVERRIDES = {"aero.chordwise_panels": 4, "aero.spanwise_panels": 8, "aero.wake_chords": 6.0,
-             "flight.gravity": True}
-PLANT_OUTS = ("pitch_rate", "load_factor", "attitude_y", "root_bending_strain",
-              "tip_displacement_z", "body_velocity_z")
-LINEAR_OUTS = ("pitch_rate", "load_factor_z", "attitude_y", "root_bending_strain",
-               "tip_displacement_z", "body_velocity_z")
-STEPS, DOUBLET, ELEVATOR = 100, 10, 1  # inputs (inner, outer, gust w/V)
 AMPLITUDES = (1e-3, 1e-4, 1e-5, 1e-6)
 GUST_LENGTH = 10.0  # m (--gust-length)
 LONG_GUST = 40.0  # m: the delay line's interpolation error falls as 1/length^2
