@@ -34,11 +34,11 @@ import numpy as np
 from sfw_trim_flight import (  # the trimmed-flight study's case, outputs and inputs
     CASE,
     DOUBLET,
-    ELEVATOR,
     LINEAR_OUTS,
     OVERRIDES,
     PLANT_OUTS,
     STEPS,
+    elevator_doublet,
 )
 
 from aeroctrl import load_case
@@ -110,9 +110,7 @@ def main(amplitudes=AMPLITUDES, steps: int = STEPS, out: Path | None = OUT,
             w = np.zeros((steps + 1, sysd.n_inputs))
             length = None
             if kind == "doublet":
-                u = np.zeros((steps, 2))
-                u[:DOUBLET, ELEVATOR], u[DOUBLET:2 * DOUBLET, ELEVATOR] = a, -a
-                w[1:, :2] = u  # the command at sample n is the linear model's input w[n+1]
+                u, w = elevator_doublet(a, steps, sysd.n_inputs)
                 plant = NonlinearPlant(system, settings, reference=trim)
             else:
                 u = None

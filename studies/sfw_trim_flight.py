@@ -57,6 +57,18 @@ def _compare(y: np.ndarray, y_lin: np.ndarray) -> dict:
             "linear_peak": dict(zip(PLANT_OUTS, peak.tolist(), strict=True))}
 
 
+def elevator_doublet(amplitude: float, steps: int, n_inputs: int
+                     ) -> tuple[np.ndarray, np.ndarray]:
+    """The elevator doublet (rad) of ``DOUBLET`` + ``DOUBLET`` samples: the plant's commands
+    ``(steps, 2)`` (inner, outer) and the linear model's inputs ``(steps + 1, n_inputs)`` (the
+    command at sample n is the linear model's input w[n+1])."""
+    u = np.zeros((steps, 2))
+    u[:DOUBLET, ELEVATOR], u[DOUBLET:2 * DOUBLET, ELEVATOR] = amplitude, -amplitude
+    w = np.zeros((steps + 1, n_inputs))
+    w[1:, :2] = u
+    return u, w
+
+
 def main() -> None:
     """Run the trim, the doublets and the gusts; write the JSON and the figure."""
     case = load_case(CASE, OVERRIDES)
@@ -80,9 +92,7 @@ def main() -> None:
         for a in amps:
             w = np.zeros((STEPS + 1, sysd.n_inputs))
             if kind == "doublet":
-                u = np.zeros((STEPS, 2))
-                u[:DOUBLET, ELEVATOR], u[DOUBLET:2 * DOUBLET, ELEVATOR] = a, -a
-                w[1:, :2] = u  # the command at sample n is the linear model's input w[n+1]
+                u, w = elevator_doublet(a, STEPS, sysd.n_inputs)
                 plant = NonlinearPlant(system, settings, reference=trim)
             else:
                 u = None
