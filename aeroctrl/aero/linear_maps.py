@@ -28,6 +28,7 @@ from dataclasses import dataclass
 import numpy as np
 import scipy.sparse as sp
 
+from ..errors import CaseError
 from ..lattice import cross3
 from .kinematics import FlapHinge
 from .linear import LinearUVLM
@@ -199,9 +200,10 @@ class GustLag:
     station; it reaches a vertex at ``x`` after ``tau = 2 (x - x_ref)/(c dt)`` steps (frozen,
     convected at ``V``). Each station carries the states ``g_j[n] = w[n - j]``, ``j = 0..L``,
     with ``g_0[n+1] = w[n+1]`` (the inputs of the linear UVLM act at ``n + 1``) and
-    ``g_j[n+1] = g_(j-1)[n]``. The velocity at a vertex interpolates linearly in the delay
-    (``tau`` need not be a whole number of steps: the vortex lattice sits a quarter panel aft of
-    the panels) and in span between stations (constant beyond the end stations).
+    ``g_j[n+1] = g_(j-1)[n]``. The velocity at a vertex interpolates in the delay (``tau`` need
+    not be a whole number of steps: the vortex lattice sits a quarter panel aft of the panels)
+    as :func:`delay_weights` says (``interpolation``: linear, eq 5.6, or 4-point Lagrange
+    cubic), and linearly in span between stations (constant beyond the end stations).
 
     Attributes
     ----------
@@ -223,6 +225,8 @@ class GustLag:
         ``(Kz,)`` delay of each vertex (steps).
     names
         One input name per station.
+    interpolation
+        Interpolation in the delay, one of :data:`GUST_INTERPOLATIONS`.
     """
 
     shift: sp.csr_matrix
@@ -234,6 +238,7 @@ class GustLag:
     x_ref: float
     delays: np.ndarray
     names: tuple[str, ...]
+    interpolation: str = "linear"
 
     @property
     def n_states(self) -> int:
@@ -279,9 +284,110 @@ def leading_edge(lm: LinearUVLM) -> float:
     return float(min(xs) * lm.scaling.chord)
 
 
+GUST_INTERPOLATIONS = ("linear", "cubic")
+
+
+def _check_interpolation(interpolation: str) -> None:
+    if interpolation not in GUST_INTERPOLATIONS:
+        raise CaseError(f"gust_interpolation = {interpolation!r}: allowed values are "
+                        f"{', '.join(GUST_INTERPOLATIONS)}")
+
+
+def delay_line_length(tau_max: float, interpolation: str = "linear") -> int:
+    """States per station of a delay line reaching a delay ``tau_max`` (steps).
+
+    Linear interpolation takes ``g_p, g_(p+1)`` (``p = floor(tau)``): ``floor(tau_max) + 2``
+    states; the cubic takes ``g_(p-1) .. g_(p+2)``: one more, and at least four.
+
+    Parameters
+    ----------
+    tau_max
+        Largest delay (steps, >= 0).
+    interpolation
+        One of :data:`GUST_INTERPOLATIONS`.
+    """
+    _check_interpolation(interpolation)
+    p = int(np.floor(tau_max))
+    return p + 2 if interpolation == "linear" else max(p + 3, 4)
+
+
+def delay_weights(tau: np.ndarray, interpolation: str = "linear"
+                  ) -> tuple[np.ndarray, np.ndarray]:
+    """Weights of the delay-line states that interpolate ``w(t_n - tau dt)`` from the samples
+    ``g_j[n] = w[n - j]``.
+
+    * ``"linear"`` (thesis eq 5.6): ``(1 - f) g_p + f g_(p+1)``, ``p = floor(tau)``,
+      ``f = tau - p``.  For ``w = e^(i omega t)`` the error is at most ``theta^2 f (1 - f) / 2``
+      of the amplitude, ``theta = omega dt`` (``theta^2 / 8`` at mid-sample).
+    * ``"cubic"``: the 4-point Lagrange interpolant through ``g_(p-1) .. g_(p+2)`` (centred on
+      the interval, exact for cubics in time, error O(theta^4)); where ``tau < 1`` the state
+      ``g_(-1)`` would be the next step's input, which a causal line does not have, and the
+      stencil is the one-sided ``g_0 .. g_3``.  With ``x`` the delay measured from the
+      stencil's first state and ``x_i`` its four nodes, the error for ``e^(i omega t)`` is at
+      most ``theta^4 |prod_i (x - x_i)| / 24`` of the amplitude (Hermite-Genocchi: the
+      divided difference of ``e^(i theta x)`` is bounded by ``theta^4 / 4!``), so
+      ``3 theta^4 / 128`` at mid-sample of a centred stencil (its largest) and at most
+      ``theta^4 / 24`` in the one-sided interval ``tau < 1`` (``prod = u (u + 2)``,
+      ``u = x^2 - 3x``: largest ``1`` at ``x = (3 - sqrt 5) / 2``).  Lagrange rather than a
+      Hermite (Catmull-Rom) cubic, whose finite-difference slopes make it O(theta^3), or a
+      B-spline, which needs a recursive prefilter (more states) to interpolate.
+
+    Parameters
+    ----------
+    tau
+        ``(Kz,)`` delays (steps, >= 0).
+    interpolation
+        One of :data:`GUST_INTERPOLATIONS`.
+
+    Returns
+    -------
+    tuple of numpy.ndarray
+        ``first (Kz,)`` int, the stencil's first lag, and ``weights (Kz, 2)`` (linear) or
+        ``(Kz, 4)`` (cubic) of the lags ``first, first + 1, ...``.
+    """
+    _check_interpolation(interpolation)
+    tau = np.asarray(tau, float)
+    p = np.floor(tau).astype(int)
+    if interpolation == "linear":
+        fr = tau - p
+        return p, np.stack([1.0 - fr, fr], axis=1)
+    first = np.maximum(p - 1, 0)
+    x = tau - first
+    w = np.stack([-(x - 1.0) * (x - 2.0) * (x - 3.0) / 6.0, x * (x - 2.0) * (x - 3.0) / 2.0,
+                  -x * (x - 1.0) * (x - 3.0) / 2.0, x * (x - 1.0) * (x - 2.0) / 6.0], axis=1)
+    return first, w
+
+
+def delay_error_bound(theta: float, tau: np.ndarray, interpolation: str = "linear"
+                      ) -> np.ndarray:
+    """Closed-form bound of :func:`delay_weights`' error for a sinusoid, per unit amplitude.
+
+    Parameters
+    ----------
+    theta
+        ``omega dt`` (rad per step).
+    tau
+        ``(Kz,)`` delays (steps).
+    interpolation
+        One of :data:`GUST_INTERPOLATIONS`.
+
+    Returns
+    -------
+    numpy.ndarray
+        ``(Kz,)`` bounds of ``|interpolated - e^(-i theta tau)|`` (-): ``theta^2 f (1 - f)/2``
+        (linear) or ``theta^4 |prod (x - x_i)| / 24`` (cubic), tight as ``theta -> 0``.
+    """
+    first, _ = delay_weights(tau, interpolation)
+    x = np.asarray(tau, float) - first
+    if interpolation == "linear":
+        return theta ** 2 * x * (1.0 - x) / 2.0
+    return theta ** 4 * np.abs(x * (x - 1.0) * (x - 2.0) * (x - 3.0)) / 24.0
+
+
 def gust_lag(lm: LinearUVLM, x_ref: float | None = None,
              stations: Sequence[float] | None = None,
-             direction: Sequence[float] = (0.0, 0.0, 1.0)) -> GustLag:
+             direction: Sequence[float] = (0.0, 0.0, 1.0),
+             interpolation: str = "linear") -> GustLag:
     """The gust lag states of eq 5.6 for a linear model.
 
     Parameters
@@ -296,7 +402,18 @@ def gust_lag(lm: LinearUVLM, x_ref: float | None = None,
         gust across the span).
     direction
         Direction of the gust velocity (default vertical, up).
+    interpolation
+        Interpolation in the delay (:func:`delay_weights`): ``"linear"`` (default, eq 5.6) or
+        ``"cubic"`` (4-point Lagrange, one more state per station).
+
+    Raises
+    ------
+    CaseError
+        ``interpolation`` not one of :data:`GUST_INTERPOLATIONS` (one line).
+    ValueError
+        ``x_ref`` downstream of vertices.
     """
+    _check_interpolation(interpolation)
     x_ref = leading_edge(lm) if x_ref is None else float(x_ref)
     c, dt = lm.scaling.chord, lm.dt
     tau = 2.0 * (lm.zeta0[:, 0] - x_ref / c) / dt
@@ -307,27 +424,26 @@ def gust_lag(lm: LinearUVLM, x_ref: float | None = None,
     y = lm.zeta0[:, 1] * c
     st = np.array([0.0] if stations is None else sorted(stations), dtype=float)
     ns, kz = st.size, lm.n_vertices
-    lags = int(np.floor(tau.max())) + 2
+    lags = delay_line_length(tau.max(), interpolation)
     j = np.tile(np.arange(lags), ns)
     station = np.repeat(np.arange(ns), lags)
     nstate = lags * ns
     first = np.nonzero(j > 0)[0]
     shift = sp.csr_matrix((np.ones(first.size), (first, first - 1)), shape=(nstate, nstate))
     inp = sp.csr_matrix((np.ones(ns), (np.arange(ns) * lags, np.arange(ns))), shape=(nstate, ns))
-    # spanwise weights (ns stations) and delay weights (two lags) of each vertex
+    # spanwise weights (ns stations) and delay weights (a stencil of lags) of each vertex
     if ns == 1:
         sw = [(np.zeros(kz, int), np.ones(kz))]
     else:
         k = np.clip(np.searchsorted(st, y) - 1, 0, ns - 2)
         f = np.clip((y - st[k]) / (st[k + 1] - st[k]), 0.0, 1.0)
         sw = [(k, 1.0 - f), (k + 1, f)]
-    p = np.floor(tau).astype(int)
-    fr = tau - p
+    p, lw = delay_weights(tau, interpolation)
     d = np.asarray(direction, float) / np.linalg.norm(direction)
     rows, cols, vals = [], [], []
     for s_idx, s_w in sw:
-        for lag_off, l_w in ((0, 1.0 - fr), (1, fr)):
-            w = s_w * l_w
+        for lag_off in range(lw.shape[1]):
+            w = s_w * lw[:, lag_off]
             for comp in range(3):
                 if d[comp] == 0.0:
                     continue
@@ -338,7 +454,7 @@ def gust_lag(lm: LinearUVLM, x_ref: float | None = None,
                                                       np.concatenate(cols))),
                               shape=(lm.n_inputs, nstate))
     names = tuple(f"gust w/V at y={s:.4g}" for s in st) if ns > 1 else ("gust w/V",)
-    return GustLag(shift, inp, to_inputs, j, station, st, x_ref, tau, names)
+    return GustLag(shift, inp, to_inputs, j, station, st, x_ref, tau, names, interpolation)
 
 
 # --- outputs ------------------------------------------------------------------------------------

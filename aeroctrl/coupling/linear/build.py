@@ -54,7 +54,7 @@ import numpy as np
 import scipy.sparse as sp
 
 from ...aero.linear import LinearUVLM
-from ...aero.linear_maps import GustLag, InputMap, gust_lag
+from ...aero.linear_maps import GUST_INTERPOLATIONS, GustLag, InputMap, gust_lag
 from ...aero.linear_wake import WakeMotion
 from ...beam.linear import natural_modes
 from ...beam.model import BeamState
@@ -97,6 +97,12 @@ class LinearSettings:
         ``"difference"`` (one input per flap) or ``"input"`` (``beta`` and ``beta'``).
     scheme
         Structural integration of route (a): ``"zoh"`` (eq 3.40) or ``"newmark"``.
+    gust_interpolation
+        Interpolation of the gust delay line in the delay
+        (:func:`~aeroctrl.aero.linear_maps.delay_weights`): ``"linear"`` (default, thesis eq
+        5.6: error ``(omega dt)^2 / 8`` of a sinusoid's amplitude at mid-sample) or
+        ``"cubic"`` (4-point Lagrange, ``3 (omega dt)^4 / 128``; one more gust state per
+        station).
     """
 
     n_modes: int = 4
@@ -104,6 +110,7 @@ class LinearSettings:
     gust: bool = True
     flap_rate: str = "difference"
     scheme: str = "zoh"
+    gust_interpolation: str = "linear"
 
     def __post_init__(self) -> None:
         if self.reference is not None and self.reference not in REFERENCES:
@@ -111,10 +118,19 @@ class LinearSettings:
                             f"{', '.join(REFERENCES)}")
         if int(self.n_modes) < 1:
             raise CaseError(f"n_modes = {self.n_modes}: must be a positive integer")
+        if self.gust_interpolation not in GUST_INTERPOLATIONS:
+            raise CaseError(f"gust_interpolation = {self.gust_interpolation!r}: allowed values "
+                            f"are {', '.join(GUST_INTERPOLATIONS)}")
 
     def as_dict(self) -> dict:
-        return {"n_modes": int(self.n_modes), "reference": self.reference,
-                "gust": bool(self.gust), "flap_rate": self.flap_rate, "scheme": self.scheme}
+        """The settings as JSON (an artifact's key); ``gust_interpolation`` only when it is
+        not the default ``"linear"``, so that the keys of the artifacts built before the option
+        existed are unchanged."""
+        out = {"n_modes": int(self.n_modes), "reference": self.reference,
+               "gust": bool(self.gust), "flap_rate": self.flap_rate, "scheme": self.scheme}
+        if self.gust_interpolation != "linear":
+            out["gust_interpolation"] = self.gust_interpolation
+        return out
 
 
 @dataclass(frozen=True)
@@ -353,7 +369,7 @@ def build_linear(case: Case, settings: LinearSettings | None = None,
     # free-flying: modes over [eta; int v_A; int omega_A], the six rigid-body ones first
     basis = ModalBasis(freq, shapes if nrb else shapes[:nd], out, names)
     flaps = [interface_flap_map(lm, li, j) for j in range(len(li.flap_names))]
-    gust = gust_lag(lm) if s.gust else None
+    gust = gust_lag(lm, interpolation=s.gust_interpolation) if s.gust else None
     return LinearAeroelastic(system, s, lm, state, li, basis, tuple(flaps), gust, loaded, trim)
 
 
