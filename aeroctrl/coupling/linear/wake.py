@@ -138,8 +138,11 @@ def append_wake_gust_states(e: sp.csr_matrix, a: sp.csr_matrix, b: sp.csr_matrix
     along a vertex's path, so each carried vertex keeps the (vertical, ``w/V``) gust of the
     trailing edge it left: states ``h`` (one per carried vertex) with
     ``h[n+1] = P h[n] + T w_te[n]``, ``w_te`` the gust lag's trailing-edge values at step
-    ``n``, and the wake-vertex states gain ``s[n+1] += (dt V / c) e_z h[n+1]`` (their move over
-    the step, from the gust at their position at ``t_n``)::
+    ``n`` (read through ``gust.to_inputs``: interpolated in the delay as at the lattice's
+    other vertices, ``gust.interpolation``, linear or cubic; then carried unchanged, as the
+    frozen gust is along the vertex's path), and the wake-vertex states gain
+    ``s[n+1] += (dt V / c) e_z h[n+1]`` (their move over the step, from the gust at their
+    position at ``t_n``)::
 
         s[n+1] - (dt V / c) e_z h[n+1] = (as before)
 
