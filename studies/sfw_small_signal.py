@@ -19,9 +19,13 @@ linear peak, against ``a``.  Proportional to ``a`` means the two systems agree a
 Also a 40 m gust (``long_gust``): the linear delay line interpolates the gust input linearly
 between samples, an error of at most ``(V dt)^2 (2 pi / L)^2 / 16`` of the amplitude (0.20 %
 at 10 m), which falls as ``1 / L^2``; tests/coupling/linear/test_small_signal.py has the
-findings.  Writes ``studies/results/sfw_small_signal.json``.  Run:
-``python studies/sfw_small_signal.py``
-(a few minutes).
+findings.  Each plant run is compared with the linear model of each gust interpolation of
+``--gust-interpolations`` (``LinearSettings.gust_interpolation``; default both: ``linear``,
+eq 5.6, the top-level keys of a run, and ``cubic``, 4-point Lagrange, whose bound is
+``theta^4 |prod (x - x_i)| / 24`` of a sinusoid, ``theta = 2 pi V dt / L``), each run's
+``interpolation_bound_of_amplitude`` the largest over the lattice's vertices of the 1-cos
+gust's (half the sinusoid's).  Writes ``studies/results/sfw_small_signal.json``.  Run:
+``python studies/sfw_small_signal.py`` (about five minutes on the loaded 2-core machine).
 """
 
 from __future__ import annotations
@@ -43,6 +47,7 @@ from sfw_trim_flight import (  # the trimmed-flight study's case, outputs and in
 
 from aeroctrl import load_case
 from aeroctrl.aero.gusts import gust_input, one_minus_cos
+from aeroctrl.aero.linear_maps import GUST_INTERPOLATIONS, delay_error_bound
 from aeroctrl.coupling import LinearSettings, NonlinearPlant, PlantSettings, build_linear
 from aeroctrl.io import write_json_atomic
 
@@ -50,6 +55,7 @@ OUT = Path(__file__).resolve().parent / "results"
 AMPLITUDES = (1e-3, 1e-4, 1e-5, 1e-6)
 GUST_LENGTH = 10.0  # m (--gust-length)
 LONG_GUST = 40.0  # m: the delay line's interpolation error falls as 1/length^2
+INTERPOLATIONS = GUST_INTERPOLATIONS  # linear (eq 5.6, the top-level keys), then cubic
 TIGHT = {"tolerance": 1e-10, "fsi_tolerance": 1e-8, "fsi_near_wake_rows": None,
          "fsi_far_wake_precision": "double", "fsi_max_iterations": 60,
          "fsi_nonconvergence": "warn"}
@@ -91,15 +97,33 @@ def scaling_order(amps: np.ndarray, diffs: np.ndarray) -> np.ndarray:
     return np.log(diffs[i[1]] / diffs[i[0]]) / np.log(amps[i[1]] / amps[i[0]])
 
 
+def _comparison(y: np.ndarray, hold: np.ndarray, y_lin: np.ndarray, a: float) -> dict:
+    """The differences of one plant run against one linear model's response (see
+    :func:`relative_difference`), with and without the drift subtraction, and the linear
+    peaks per unit input."""
+    return {"difference_of_linear_peak": dict(zip(PLANT_OUTS, relative_difference(
+                y - hold, y_lin).tolist(), strict=True)),
+            "without_drift_subtraction": dict(zip(PLANT_OUTS, relative_difference(
+                y, y_lin).tolist(), strict=True)),
+            "linear_peak_per_unit": dict(zip(PLANT_OUTS, (np.abs(y_lin).max(axis=0) / a)
+                                             .tolist(), strict=True))}
+
+
 def main(amplitudes=AMPLITUDES, steps: int = STEPS, out: Path | None = OUT,
-         kinds=("doublet", "gust", "long_gust"), gust_length: float = GUST_LENGTH) -> dict:
-    """Run the doublets and gusts at ``amplitudes``; write the JSON (unless ``out`` is None)."""
+         kinds=("doublet", "gust", "long_gust"), gust_length: float = GUST_LENGTH,
+         interpolations=INTERPOLATIONS) -> dict:
+    """Run the doublets and gusts at ``amplitudes``; write the JSON (unless ``out`` is None).
+
+    The first of ``interpolations`` gives a run's top-level differences, every other one its
+    ``gust_interpolation_<name>`` entry."""
     case = load_case(CASE, OVERRIDES)
-    lin = build_linear(case, LinearSettings(n_modes=4, gust=True))
-    sysd = lin.physical(newmark_damping=0.0, sparse=False)
+    lins = {k: build_linear(case, LinearSettings(n_modes=4, gust=True, gust_interpolation=k))
+            for k in interpolations}
+    models = {k: lin.physical(newmark_damping=0.0, sparse=False) for k, lin in lins.items()}
+    lin, sysd = lins[interpolations[0]], models[interpolations[0]]
     cols = [list(sysd.output_names).index(o) for o in LINEAR_OUTS]
     trim, system = lin.trim, lin.system
-    v = case.flight.velocity
+    v, dt = case.flight.velocity, lin.sample_time
     x_ref = float(lin.gust.x_ref)
     settings = PlantSettings(outputs=PLANT_OUTS, **TIGHT)
     hold = NonlinearPlant(system, settings, reference=trim).run(steps)["y"]
@@ -120,25 +144,30 @@ def main(amplitudes=AMPLITUDES, steps: int = STEPS, out: Path | None = OUT,
                 plant = NonlinearPlant.from_case(case, settings, gust=gust, reference=trim)
             t1 = time.perf_counter()
             run = plant.run(steps, u)
-            y_lin = sysd.simulate(w)[0][:, cols]
-            d = relative_difference(run["y"] - hold, y_lin)
-            d_raw = relative_difference(run["y"], y_lin)
-            runs.append({"input": kind, "amplitude": a,
-                         "gust_length_m": None if kind == "doublet" else length,
-                         "difference_of_linear_peak": dict(zip(PLANT_OUTS, d.tolist(),
-                                                               strict=True)),
-                         "without_drift_subtraction": dict(zip(PLANT_OUTS, d_raw.tolist(),
-                                                               strict=True)),
-                         "linear_peak_per_unit": dict(zip(
-                             PLANT_OUTS, (np.abs(y_lin).max(axis=0) / a).tolist(), strict=True)),
-                         "fsi_iterations_mean": float(run["fsi_iterations"].mean()),
-                         "run_s": time.perf_counter() - t1})
-            print(kind, f"{a:g}", " ".join(f"{100 * x:.4f}" for x in d), "% ",
-                  f"{runs[-1]['fsi_iterations_mean']:.1f} it {runs[-1]['run_s']:.0f} s",
-                  flush=True)
+            t_run = time.perf_counter() - t1
+            row = {"input": kind, "amplitude": a,
+                   "gust_length_m": None if kind == "doublet" else length}
+            for i, (name, m) in enumerate(models.items()):
+                cmp = _comparison(run["y"], hold, m.simulate(w)[0][:, cols], a)
+                if length is not None:  # the 1-cos gust's half-amplitude sinusoid
+                    theta = 2 * np.pi * v * dt / length
+                    cmp["interpolation_bound_of_amplitude"] = 0.5 * float(
+                        delay_error_bound(theta, lins[name].gust.delays, name).max())
+                if i == 0:
+                    row.update(cmp)
+                else:
+                    row[f"gust_interpolation_{name}"] = cmp
+                d = cmp["difference_of_linear_peak"].values()
+                print(kind, name, f"{a:g}", " ".join(f"{100 * x:.4f}" for x in d), "%",
+                      flush=True)
+            row.update(fsi_iterations_mean=float(run["fsi_iterations"].mean()), run_s=t_run)
+            runs.append(row)
+            print(f"  {row['fsi_iterations_mean']:.1f} it {t_run:.0f} s", flush=True)
     res = {"case": "models/swept_flying_wing.toml", "overrides": OVERRIDES,
            "plant_settings": TIGHT, "steps": steps, "doublet_samples": DOUBLET,
            "gust_length_m": gust_length, "outputs": list(PLANT_OUTS),
+           "gust_interpolations": list(interpolations),
+           "gust_states": {k: lin_k.gust.n_states for k, lin_k in lins.items()},
            "unforced_drift": dict(zip(PLANT_OUTS, np.abs(hold).max(axis=0).tolist(),
                                       strict=True)),
            "runs": runs}
@@ -155,6 +184,8 @@ if __name__ == "__main__":
     p.add_argument("--no-write", action="store_true")
     p.add_argument("--kinds", nargs="+", default=("doublet", "gust", "long_gust"))
     p.add_argument("--gust-length", type=float, default=GUST_LENGTH)
+    p.add_argument("--gust-interpolations", nargs="+", default=INTERPOLATIONS,
+                   choices=GUST_INTERPOLATIONS)
     args = p.parse_args()
     main(tuple(args.amplitudes), args.steps, None if args.no_write else OUT, tuple(args.kinds),
-         args.gust_length)
+         args.gust_length, tuple(args.gust_interpolations))
