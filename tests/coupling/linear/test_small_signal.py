@@ -15,7 +15,8 @@ subtracted.  Findings, each a test below:
   linear model's wake-vertex states now carry that lift (one gust state per carried vertex);
 * what is left of the gust floor is the gust delay line's linear interpolation in the delay, a
   linear-model discretisation of the input: at most ``(V dt)^2 (2 pi / L)^2 / 16`` of the gust
-  amplitude for a '1 - cos' gust of length ``L`` (0.20 % at 10 m), falling as ``1/L^2``.
+  amplitude for a '1 - cos' gust of length ``L`` (0.20 % at 10 m), falling as ``1/L^2``;
+  the cubic delay line (``gust_interpolation = "cubic"``) closes it to 0.002-0.005 %.
 """
 
 from __future__ import annotations
@@ -178,3 +179,24 @@ def test_gust_small_signal_floor_is_the_delay_line(linear, model, gust, hold, ca
         err = max(err, np.abs(lin_w - atm(zeta, n * dt)[:, 2]).max())
     bound = (v * dt) ** 2 * (2 * np.pi / 10.0) ** 2 / 16
     assert 0.5 * bound < err / u < bound * (1 + 1e-3), (err / u, bound)
+
+
+def test_cubic_gust_interpolation_closes_the_gust_floor(model, gust, doublet, hold, case):
+    """The same 1e-5 gust against the linear model with the cubic delay line
+    (``gust_interpolation = "cubic"``, 4-point Lagrange: bound ``theta^4 |prod| / 24`` of the
+    sinusoid, 0.0020 % of the 1-cos amplitude at 10 m against the linear's 0.204 %): every
+    channel within 0.01 % of its linear peak (measured 0.0017-0.0046 % over these 40 steps,
+    0.0020-0.0046 % over the study's 100: the bound times the dynamics' gain, which the linear
+    line showed to be 0.8-1.3), 16 times below the linear line's smallest channel (measured
+    34).  The
+    remaining gust difference is far below the doublet's floor (0.037-0.062 %), so that floor
+    is not a scalar common to both inputs (density, dynamic pressure, time step): it is in the
+    elevator's path."""
+    lin = build_linear(case, LinearSettings(n_modes=4, gust=True, gust_interpolation="cubic"))
+    cubic = lin.physical(newmark_damping=0.0, sparse=False)
+    d_cub, _ = _relative(gust, hold, cubic)
+    d_lin, _ = _relative(gust, hold, model)
+    d_dbl, _ = _relative(doublet, hold, model)
+    assert np.all(d_cub < 1e-4), dict(zip(PLANT_OUTS, d_cub, strict=True))
+    assert d_cub.max() < d_lin.min() / 16, (d_cub, d_lin)
+    assert d_cub.max() < d_dbl.min() / 3, (d_cub, d_dbl)
