@@ -7,7 +7,9 @@ side with a 6-chord wake (dt = 9.58 ms), trimmed with thrust
 (:class:`aeroctrl.coupling.NonlinearPlant`, ``reference = trim``: thrust as a constant body
 load, the trim's flaps as the flap reference, its converged steady wake) and the linear model
 (route (b), :meth:`aeroctrl.coupling.linear.build.LinearAeroelastic.physical`, no Newmark
-damping, the same trim) see
+damping, the same trim; its gust delay line interpolated by the cubic, ``gust_interpolation =
+"cubic"``, which removes the linear interpolation's 0.2 % small-signal floor of this gust,
+``sfw_small_signal.py``) see
 
 * no input for 100 samples (the trim holding level flight: the drift of every flight output);
 * an elevator doublet, ``+a`` for 10 samples then ``-a`` for 10, ``a`` = 1e-3 and 1e-2 rad;
@@ -48,6 +50,7 @@ STEPS, DOUBLET, ELEVATOR = 100, 10, 1  # inputs (inner, outer, gust w/V)
 DOUBLETS_RAD = (1e-3, 1e-2)
 GUST_LENGTH = 10.0  # m
 GUSTS_WV = (1e-3, 1e-2)
+GUST_INTERPOLATION = "cubic"  # the linear model's gust delay line (sfw_small_signal.py)
 
 
 def _compare(y: np.ndarray, y_lin: np.ndarray) -> dict:
@@ -73,7 +76,8 @@ def main() -> None:
     """Run the trim, the doublets and the gusts; write the JSON and the figure."""
     case = load_case(CASE, OVERRIDES)
     t0 = time.perf_counter()
-    lin = build_linear(case, LinearSettings(n_modes=4, gust=True))
+    lin = build_linear(case, LinearSettings(n_modes=4, gust=True,
+                                            gust_interpolation=GUST_INTERPOLATION))
     t_lin = time.perf_counter() - t0
     sysd = lin.physical(newmark_damping=0.0, sparse=False)
     cols = [list(sysd.output_names).index(o) for o in LINEAR_OUTS]
@@ -116,7 +120,7 @@ def main() -> None:
     write_json_atomic(OUT / "sfw_trim_flight.json", {
         "case": "models/swept_flying_wing.toml", "overrides": OVERRIDES, "dt_s": dt,
         "steps": STEPS, "doublet_samples": DOUBLET, "gust_length_m": GUST_LENGTH,
-        "gust_reference_x_m": x_ref,
+        "gust_reference_x_m": x_ref, "gust_interpolation": GUST_INTERPOLATION,
         "trim": {"alpha_deg": float(np.degrees(trim.alpha)),
                  "elevator_deg": float(np.degrees(trim.elevator)), "thrust_N": trim.thrust,
                  "weight_N": trim.weight, "iterations": trim.iterations,
