@@ -16,7 +16,10 @@ subtracted.  Findings, each a test below:
 * what is left of the gust floor is the gust delay line's linear interpolation in the delay, a
   linear-model discretisation of the input: at most ``(V dt)^2 (2 pi / L)^2 / 16`` of the gust
   amplitude for a '1 - cos' gust of length ``L`` (0.20 % at 10 m), falling as ``1/L^2``;
-  the cubic delay line (``gust_interpolation = "cubic"``) closes it to 0.002-0.005 %.
+  the cubic delay line (``gust_interpolation = "cubic"``) closes it to 0.002-0.005 %;
+* the doublet's floor (0.04-0.06 %) is two first-order terms of the flap's deflection the
+  linear model about a trim leaves out: the wake shed from the deflected flap's trailing edge
+  and the trim's forces at the moved flap vertices (with them: 0.0002-0.0009 % at 1e-5).
 """
 
 from __future__ import annotations
@@ -28,6 +31,7 @@ from aeroctrl import load_case
 from aeroctrl.aero.gusts import gust_input, one_minus_cos
 from aeroctrl.coupling import LinearSettings, NonlinearPlant, PlantSettings, build_linear
 from aeroctrl.coupling.linear.coupled import physical_state_slices
+from tests.cases import ROOT, load_study
 
 from ..test_trim_flight import CASE, COARSE, ELEVATOR, LINEAR_OUTS, PLANT_OUTS
 
@@ -200,3 +204,24 @@ def test_cubic_gust_interpolation_closes_the_gust_floor(model, gust, doublet, ho
     assert np.all(d_cub < 1e-4), dict(zip(PLANT_OUTS, d_cub, strict=True))
     assert d_cub.max() < d_lin.min() / 16, (d_cub, d_lin)
     assert d_cub.max() < d_dbl.min() / 3, (d_cub, d_dbl)
+
+
+def test_doublet_floor_is_the_flaps_configuration_terms(linear, model, doublet, hold,
+                                                        monkeypatch):
+    """The doublet's floor (0.037-0.062 % at every amplitude) is two first-order terms of the
+    flap's deflection that the linear model about a trim leaves out
+    (``studies/sfw_small_signal.py``, ``with_flap_configuration_terms``): the wake shed from the
+    deflected flap's trailing edge (the wake-vertex states are fed the beam's trailing-edge
+    displacement only; alone it brings the floor to 0.004-0.012 %) and the trim's vertex forces
+    at the vertices the flap moves (their moments about the beam nodes, the interface's
+    ``force_flap``, unused by the coupled model).  With both, the 1e-5 rad doublet's every
+    channel is within 0.005 % of its linear peak (measured 0.0002-0.0006 % over these 40 steps,
+    0.0002-0.0009 % over the study's 100; at 1e-4 / 1e-3 rad 0.002-0.009 % / 0.016-0.085 %:
+    proportional to the amplitude, the plant's nonlinearity), 10 times below the floor without
+    them (measured 57)."""
+    monkeypatch.syspath_prepend(str(ROOT / "studies"))  # the study imports sfw_trim_flight
+    fixed = load_study("sfw_small_signal").with_flap_configuration_terms(linear, model)
+    d_fix, _ = _relative(doublet, hold, fixed)
+    d, _ = _relative(doublet, hold, model)
+    assert np.all(d_fix < 5e-5), dict(zip(PLANT_OUTS, d_fix, strict=True))
+    assert d_fix.max() < d.min() / 10, (d_fix, d)
