@@ -176,3 +176,38 @@ def test_bad_interpolation_is_one_clear_error(wing):  # noqa: F811
         io.gust_lag(lm, interpolation="spline")
     with pytest.raises(CaseError, match=msg):
         io.delay_weights(np.zeros(3), "spline")
+
+
+def test_aerodynamic_gust_frequency_response_against_the_exact_delay(wing):  # noqa: F811
+    """The swept wing's lift and moment per unit gust (``total_force_gain``: the three
+    forces) from the structured frequency response, with the delay line's input against the
+    exact delays ``e^(-i theta tau)`` at every vertex: the difference is within
+    ``|T| bound``, ``T (p, Kz)`` the forces per unit vertical velocity at each vertex (the
+    same frequency response, one vertex at a time) and ``bound`` the line's closed-form bound
+    per vertex; at theta = 0.1 / 0.3 the cubic's relative error of the lift is below the
+    linear's by more than 150 / 20, half the smaller of the bounds' ratios (``16 / (3
+    theta^2)`` where ``tau >= 1``, ``3 / theta^2`` below: 533 or 300 / 59 or 33; measured
+    558 / 61)."""
+    case, _, _, lm = wing
+    kz = lm.n_vertices
+    out = io.total_force_gain(lm)
+    per_vertex = sp.csr_matrix((np.ones(kz), (6 * kz + 3 * np.arange(kz) + 2, np.arange(kz))),
+                               shape=(lm.n_inputs, kz))
+    ratio = {}
+    for theta in (0.1, 0.3):
+        k = theta / lm.dt
+        t = lm.frequency_response(k, per_vertex, out)[:, :, 0]  # (3, Kz)
+        z = np.exp(1j * theta)
+        errs = {}
+        for kind in io.GUST_INTERPOLATIONS:
+            g = io.gust_lag(lm, interpolation=kind)
+            h = lm.frequency_response(k, None, out, g.input_response)[:, 0, 0]
+            u = g.input_response(z)[6 * kz + 2::3, 0]
+            assert np.abs(h - t @ u).max() < 1e-10 * np.abs(h).max()  # linearity, round-off
+            exact = t @ np.exp(-1j * theta * g.delays)
+            err = np.abs(h - exact)
+            assert np.all(err <= np.abs(t) @ io.delay_error_bound(theta, g.delays, kind)
+                          * (1 + 1e-9) + 1e-12 * np.abs(exact).max()), (kind, theta)
+            errs[kind] = err[2] / abs(exact[2])  # the lift (z force)
+        ratio[theta] = errs["linear"] / errs["cubic"]
+    assert ratio[0.1] > 150 and ratio[0.3] > 20, ratio
