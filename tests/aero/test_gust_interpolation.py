@@ -179,9 +179,9 @@ def test_bad_interpolation_is_one_clear_error(wing):  # noqa: F811
 
 
 def test_aerodynamic_gust_frequency_response_against_the_exact_delay(wing):  # noqa: F811
-    """The swept wing's lift and moment per unit gust (``total_force_gain``: the three
-    forces) from the structured frequency response, with the delay line's input against the
-    exact delays ``e^(-i theta tau)`` at every vertex: the difference is within
+    """The swept wing's total force per unit gust (``total_force_gain``: its three
+    components, the lift the z one) from the structured frequency response, with the delay
+    line's input against the exact delays ``e^(-i theta tau)`` at every vertex: within
     ``|T| bound``, ``T (p, Kz)`` the forces per unit vertical velocity at each vertex (the
     same frequency response, one vertex at a time) and ``bound`` the line's closed-form bound
     per vertex; at theta = 0.1 / 0.3 the cubic's relative error of the lift is below the
