@@ -12,6 +12,7 @@ coefficient history. PteraSoftware runs the same wing, panels, steps, wake lengt
 steps of the same wing, ``smoke`` 6 steps of a 4 x 4 one. Run:
 
     python -m aeroctrl.benchmarks.uvlm [--quick | --smoke] [--no-peers]   # full: results/uvlm.json
+    python -m aeroctrl.benchmarks.uvlm --part ten_chord [--wake prescribed|free]  # merged into it
     aeroctrl bench uvlm [--quick | --smoke] [--no-peers] [--json]
 """
 
@@ -34,6 +35,8 @@ SIZES = {"full": (16, 50, 200), "quick": (16, 50, 20), "smoke": (4, 4, 6)}
 """``(M chordwise, N spanwise, steps)`` of each size."""
 PARTS = ("all", "ten_chord", "long_wake")
 """The parts of a run (:func:`run`)."""
+WAKES = ("prescribed", "free")
+"""The wakes of the 10-chord cases (``--wake``: one of them, or both)."""
 FAR_FIELD_TOLERANCE = 2e-3
 """``UVLMSettings.wake_far_field_tolerance`` of the long-wake far-field case."""
 LONG_WAKE_LENGTHS = {"full": (25, 50, 100, 200), "quick": (5, 10, 20), "smoke": (2, 4, 6)}
@@ -224,8 +227,8 @@ def _lift_difference(a: list[float], b: list[float], last: int) -> float:
 
 
 def run(quick: bool = False, peers: bool = True, progress: bool = False,
-        smoke: bool = False, part: str = "all", merge_into: str | None = None
-        ) -> dict[str, Any]:
+        smoke: bool = False, part: str = "all", merge_into: str | None = None,
+        wakes: Sequence[str] = WAKES) -> dict[str, Any]:
     """Run the benchmark.
 
     Parameters
@@ -243,7 +246,11 @@ def run(quick: bool = False, peers: bool = True, progress: bool = False,
         untruncated wake: exact and far field against PteraSoftware, :func:`run_long_wake`).
     merge_into
         With ``part="long_wake"``: an earlier result file whose other cases are kept, its
-        ``long_wake`` section replaced.
+        ``long_wake`` section replaced. With ``part="ten_chord"``: an earlier result file
+        whose ``long_wake`` section and the 10-chord cases of the other wakes are kept, those
+        of ``wakes`` replaced (ours and the peer's, from this run).
+    wakes
+        The 10-chord cases' wakes (:data:`WAKES`); one per run keeps a run short.
 
     Returns
     -------
@@ -256,6 +263,8 @@ def run(quick: bool = False, peers: bool = True, progress: bool = False,
 
     if part not in PARTS:
         raise ValueError(f"part = {part!r}: allowed values are {', '.join(PARTS)}")
+    if not wakes or any(w not in WAKES for w in wakes):
+        raise ValueError(f"wakes = {list(wakes)!r}: allowed values are {', '.join(WAKES)}")
     size = common.size_name(quick, smoke)
     if part == "long_wake":
         from aeroctrl.io import read_json
@@ -271,8 +280,8 @@ def run(quick: bool = False, peers: bool = True, progress: bool = False,
     warm = warm_up()
     cases, raw = [], {}
     threads = numba.get_num_threads()
-    for free in (False, True):
-        wake = "free" if free else "prescribed"
+    for wake in (w for w in WAKES if w in wakes):
+        free = wake == "free"
         for n_threads in sorted({threads, 1}, reverse=True):
             numba.set_num_threads(n_threads)
             try:
@@ -289,17 +298,39 @@ def run(quick: bool = False, peers: bool = True, progress: bool = False,
                           "kernel_fraction": r["kernel_s"] / r["run_s"], "total_s": r["run_s"]})
     status = common.peer_table(PEERS, peers)
     if peers:
-        status[PTERA] = _run_peers(cases, raw, steps, m, n, params, progress)
+        status[PTERA] = _run_peers(cases, raw, steps, m, n, params, progress, wakes)
+    load = common.load_average()
+    for c in cases:  # a merged file holds rows of several runs
+        c["load_average"] = load
     result = {**common.result_header("uvlm", size, status, packages=PEERS.values()),
               "cases": cases, "jit_warmup_s": warm}
     result["cl_history"] = {f"{code} {wake}": r["cl"] for (code, wake), r in raw.items()}
     if part == "all":
         result["long_wake"] = run_long_wake(size, peers, progress)
+    elif merge_into is not None and Path(merge_into).exists():
+        result = _merge_ten_chord(merge_into, result, wakes)
     return result
 
 
+def _merge_ten_chord(path: str, new: dict[str, Any], wakes: Sequence[str]) -> dict[str, Any]:
+    """``new`` (10-chord cases of ``wakes``) merged into the earlier result file at ``path``:
+    its ``long_wake`` section and its 10-chord cases of the other wakes kept."""
+    from aeroctrl.io import read_json
+
+    old = read_json(path)
+    keep = [c for c in old.get("cases", []) if c.get("wake") not in wakes]
+    history = {k: v for k, v in old.get("cl_history", {}).items()
+               if k.rsplit(" ", 1)[-1] not in wakes}
+    order = {w: i for i, w in enumerate(WAKES)}
+    cases = sorted(keep + new["cases"], key=lambda c: (c["peer"], order[c["wake"]]))
+    merged = {**old, **new, "cases": cases, "cl_history": {**history, **new["cl_history"]}}
+    if "long_wake" in old:
+        merged["long_wake"] = old["long_wake"]
+    return merged
+
+
 def _run_peers(cases: list, raw: dict, steps: int, m: int, n: int, params: dict,
-               progress: bool) -> str:
+               progress: bool, wakes: Sequence[str] = WAKES) -> str:
     """PteraSoftware on the same cases; returns its peer status."""
     import numba
 
@@ -311,7 +342,7 @@ def _run_peers(cases: list, raw: dict, steps: int, m: int, n: int, params: dict,
         warm = ptera_peer.warm_up()
         runs = {free: ptera_peer.run_pterasoftware(chordwise_panels=m, spanwise_panels=n,
                                                    steps=steps, free_wake=free)
-                for free in (False, True)}
+                for free in (w == "free" for w in WAKES if w in wakes)}
     except Exception as exc:  # recorded in the result; ours are still reported
         return common.failed(exc)
     for free, p in runs.items():
@@ -560,12 +591,15 @@ def main(argv: Sequence[str] | None = None) -> None:
     """
     def add_arguments(p) -> None:
         p.add_argument("--part", choices=PARTS, default="all",
-                       help="all, the 10-chord wake cases, or the untruncated wake (long_wake, "
-                            "merged into an existing result file)")
+                       help="all, the 10-chord wake cases (merged into an existing result "
+                            "file), or the untruncated wake (long_wake, merged likewise)")
+        p.add_argument("--wake", choices=("both", *WAKES), default="both",
+                       help="with --part ten_chord: the wakes rerun (the others' rows kept)")
 
     def run_options(args, path: Path | None) -> dict[str, Any]:
-        merge = str(path) if args.part == "long_wake" and path is not None else None
-        return {"part": args.part, "merge_into": merge}
+        merge = str(path) if args.part != "all" and path is not None else None
+        wakes = WAKES if args.wake == "both" else (args.wake,)
+        return {"part": args.part, "merge_into": merge, "wakes": wakes}
 
     common.bench_main("uvlm", run, format_table, argv, add_arguments, run_options)
 

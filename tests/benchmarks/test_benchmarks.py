@@ -228,3 +228,33 @@ def test_no_module_loads_files_by_path_or_edits_sys_path():
     problems = [f"{p.relative_to(PACKAGE.parent)}:{hit}"
                 for p in sorted(PACKAGE.rglob("*.py")) for hit in path_hacks(p.read_text())]
     assert problems == []
+
+
+def test_uvlm_ten_chord_rerun_keeps_the_other_rows(tmp_path):
+    """A ``--part ten_chord --wake free`` rerun replaces only the free-wake rows (ours and the
+    peer's) and their lift histories; the prescribed rows and the ``long_wake`` section stay."""
+    from aeroctrl.benchmarks import uvlm
+
+    def row(name, wake, peer, median):
+        return {"name": name, **common.stats([median * 1e-3], "ms"), "peer": peer,
+                "wake": wake}
+
+    old = {**common.result_header("uvlm", "full", {"PteraSoftware": common.RAN}),
+           "cases": [row("ours p", "prescribed", False, 1.0), row("ours f", "free", False, 2.0),
+                     row("theirs p", "prescribed", True, 10.0),
+                     row("theirs f", "free", True, 20.0)],
+           "cl_history": {"aeroctrl prescribed": [1.0], "aeroctrl free": [2.0]},
+           "long_wake": {"cases": [row("long", "prescribed", False, 5.0)]}}
+    path = tmp_path / "uvlm.json"
+    common.write_results(old, path)
+    new = {**common.result_header("uvlm", "full", {"PteraSoftware": common.RAN}),
+           "cases": [row("ours f", "free", False, 3.0), row("theirs f", "free", True, 30.0)],
+           "cl_history": {"aeroctrl free": [3.0]}}
+    merged = uvlm._merge_ten_chord(str(path), new, ("free",))
+    assert [(c["name"], c["median"]) for c in merged["cases"]] == [
+        ("ours p", 1.0), ("ours f", 3.0), ("theirs p", 10.0), ("theirs f", 30.0)]
+    assert merged["cl_history"] == {"aeroctrl prescribed": [1.0], "aeroctrl free": [3.0]}
+    assert merged["long_wake"] == old["long_wake"]
+    with pytest.raises(ValueError, match="wakes = \\['frozen'\\]: allowed values are "
+                                         "prescribed, free"):
+        uvlm.run(smoke=True, part="ten_chord", wakes=("frozen",))
