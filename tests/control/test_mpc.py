@@ -210,10 +210,14 @@ def test_fast_warm_starts_in_closed_loop_match_the_reference(extra):
     warm-started plans -- with box bounds only most are certified in the primal from the
     shifted simple-bound working set, the others (and every one with active soft rows) by the
     dual iteration -- equal the reference QP solution (first move 1e-6 rad, objective 1e-8
-    relative; measured about 1e-13 and 1e-12)."""
+    relative; measured about 1e-13 and 1e-12), and the cold solve of the same QP by the dual
+    iteration from the empty set over the whole plan to 1e-9 rad (a plan certified in the
+    primal is ``v_unc + d``, d the step its certificate was checked on; the dual's is ``v_unc
+    - (A H^-1)_W' S lambda``: the same point up to round-off)."""
     m, g, plant = _gust_case(220)
     kw = dict(Q=1.0, R=1.0, u_max=U_MAX, disturbance_inputs=[1], **extra)
     mpc = MPC(m, **kw)
+    cold = MPC(m, **kw)
     ref = MPC(m, backend="reference", **kw)
     plant.reset()
     checked, primal, largest, slack = 0, 0, 0, 0.0
@@ -231,6 +235,9 @@ def test_fast_warm_starts_in_closed_loop_match_the_reference(extra):
             j_r = ref.cost(plan_r, th)
             assert abs(mpc.cost(plan, th) - j_r) <= 1e-8 * abs(j_r)
             np.testing.assert_allclose(u, plan[0])
+            cold.backend.reset()
+            assert cold.backend.solve(th, False) == Status.SOLVED
+            assert np.abs(plan - cold.plan).max() <= 1e-9
             largest = max(largest, mpc.backend.working_set.size)
             slack = max(slack, float(mpc.backend.x[mpc.qp.n_plan:].max(initial=0.0)))
             checked += 1

@@ -386,25 +386,36 @@ def fast_qp_solve(F, I):  # noqa: E741, N803
     if status != 0:
         return status + 64 * total
 
-    # 3. the plan v = v_unc - (A H^-1)_W' S lambda (first move checked before writing)
+    # 3. the plan v = v_unc - (A H^-1)_W' S lambda (first move checked before writing); a
+    # warm start certified in the primal has it already: v = v_unc + d, d (in the same slot)
+    # the step the certificate was checked on, so the nw rows of (A H^-1)' are not read
     nw = iw[_IW_NW]
     m = idd[_M]
-    for c in range(m):
-        u = vun[c]
-        for i in range(nw):
-            u -= sgn[i] * lam[i] * kt[wset[i] * nv + c]
-        if not np.isfinite(u):
-            iw[_IW_ST] = 3
-            iw[_IW_NW] = 0
-            return 3 + 64 * total
     vt = fw[idd[_W_D]:idd[_W_D] + nv]  # the plan, accepted into v once checked
-    for i in range(nv):
-        vt[i] = vun[i]
-    for i in range(nw):
-        f = -sgn[i] * lam[i]
-        krow = kt[wset[i] * nv:wset[i] * nv + nv]
-        for c in range(nv):
-            vt[c] += f * krow[c]
+    if iw[_IW_PRIMAL] != 0:
+        for i in range(nv):
+            vt[i] += vun[i]
+        for c in range(m):
+            if not np.isfinite(vt[c]):
+                iw[_IW_ST] = 3
+                iw[_IW_NW] = 0
+                return 3 + 64 * total
+    else:
+        for c in range(m):
+            u = vun[c]
+            for i in range(nw):
+                u -= sgn[i] * lam[i] * kt[wset[i] * nv + c]
+            if not np.isfinite(u):
+                iw[_IW_ST] = 3
+                iw[_IW_NW] = 0
+                return 3 + 64 * total
+        for i in range(nv):
+            vt[i] = vun[i]
+        for i in range(nw):
+            f = -sgn[i] * lam[i]
+            krow = kt[wset[i] * nv:wset[i] * nv + nv]
+            for c in range(nv):
+                vt[c] += f * krow[c]
     # 4. honesty at extreme scales: the plan meets the hard input and rate bounds
     lim = fd[idd[_F_LIM]:idd[_F_LIM] + 3 * m]
     up = idd[_UPREV]
