@@ -1,5 +1,6 @@
 """What every timing benchmark shares: statistics, the machine record, results JSON, the text
-table of the ``cases`` list, the peer-status convention, worker subprocesses and ``main()``.
+table of the ``cases`` list, the peer-status convention, worker subprocesses, ``main()`` and
+the meter of the UVLM's kernels (:class:`KernelMeter`).
 
 The result of a benchmark's ``run`` is the JSON object of DESIGN.md's ``bench`` contract:
 ``cases`` is a list of ``{name, min, median, p99, max, unit, peer, <parameters>...}`` (ours
@@ -28,6 +29,7 @@ import os
 import platform
 import subprocess
 import sys
+import time
 from collections.abc import Callable, Iterable, Mapping, Sequence
 from importlib.metadata import PackageNotFoundError, version
 from pathlib import Path
@@ -331,6 +333,112 @@ def result_header(name: str, size: str, peers: Mapping[str, str], none: str | No
     return {"benchmark": name, "size": size, "peers": dict(peers),
             "peer_status": overall_status(peers, none),
             "machine": machine(packages, **machine_extra)}
+
+
+# --- the UVLM's kernels, metered ---------------------------------------------------------------
+class KernelMeter:
+    """Times the UVLM's Biot-Savart kernels, its wake velocity and its LU calls, and counts the
+    exact target-segment interactions, by wrapping the names :mod:`aeroctrl.aero.uvlm` and its
+    step glue (:mod:`aeroctrl.aero.step_kernels`) call them by (restored on exit; may be
+    entered again, the totals accumulate).
+
+    Attributes
+    ----------
+    kernel_s
+        Seconds in the Biot-Savart kernels (the far field's treecode included when the wake
+        velocity uses it).
+    single_s
+        Of which in the single-precision kernel (``induced_velocity_single``).
+    lu_s
+        Seconds in ``lu_factor`` / ``lu_solve``.
+    wake_s
+        Seconds in the wake's induced velocity (near and far rows, exact or treecode).
+    interactions
+        Exact target-segment interactions (targets times segments per kernel call).
+    """
+
+    def __init__(self) -> None:
+        self.kernel_s = 0.0
+        self.single_s = 0.0
+        self.lu_s = 0.0
+        self.wake_s = 0.0
+        self.interactions = 0
+        self._saved: tuple | None = None
+
+    def _timed(self, kernel: Callable, source: int, single: bool = False) -> Callable:
+        """``kernel(targets, *args)`` timed; ``len(args[source])`` sources per target."""
+        def wrapped(targets, *args):
+            t0 = time.perf_counter()
+            out = kernel(targets, *args)
+            dt = time.perf_counter() - t0
+            self.kernel_s += dt
+            if single:
+                self.single_s += dt
+            self.interactions += len(targets) * len(args[source])
+            return out
+        return wrapped
+
+    def __enter__(self) -> KernelMeter:
+        import aeroctrl.aero.step_kernels as glue
+        import aeroctrl.aero.uvlm as uv
+
+        self._saved = (uv.induced_velocity, uv.influence_matrix_soa, uv.induced_velocity_single,
+                       uv.induced_velocity_segments, uv.UVLM._wake_velocity,
+                       uv.UVLM._near_velocity, uv.sla, glue.sla)
+        iv, im, single, segs, wv, nv, sla, _ = self._saved
+        meter = self
+        # the sources: gamma of (p1, p2, gamma, cutoff) and of (seg, gamma, cutoff), the
+        # segments' second array of the influence matrix's arguments
+        uv.induced_velocity = self._timed(iv, 2)
+        uv.induced_velocity_single = self._timed(single, 2, single=True)
+        uv.induced_velocity_segments = self._timed(segs, 1)
+        uv.influence_matrix_soa = self._timed(im, 1)
+
+        def wake(uvlm, targets, p1, p2, gamma, cutoff, birth=None):
+            t0 = time.perf_counter()
+            out = wv(uvlm, targets, p1, p2, gamma, cutoff, birth)
+            dt = time.perf_counter() - t0
+            if uvlm.settings.wake_far_field_tolerance is not None:  # else counted by the kernel
+                meter.kernel_s += dt
+            meter.wake_s += dt
+            return out
+
+        def near(uvlm, targets, wake_, wake_gamma, rows, step=None):
+            t0 = time.perf_counter()
+            out = nv(uvlm, targets, wake_, wake_gamma, rows, step)
+            if uvlm.settings.wake_far_field_tolerance is None:  # else timed by ``wake``
+                meter.wake_s += time.perf_counter() - t0
+            return out
+
+        class _LU:
+            def __getattr__(self, name: str) -> Any:  # the rest of scipy.linalg as it is
+                return getattr(sla, name)
+
+            def lu_factor(self, *a, **k):
+                t0 = time.perf_counter()
+                out = sla.lu_factor(*a, **k)
+                meter.lu_s += time.perf_counter() - t0
+                return out
+
+            def lu_solve(self, *a, **k):
+                t0 = time.perf_counter()
+                out = sla.lu_solve(*a, **k)
+                meter.lu_s += time.perf_counter() - t0
+                return out
+
+        uv.UVLM._wake_velocity = wake
+        uv.UVLM._near_velocity = near
+        uv.sla = glue.sla = _LU()
+        return self
+
+    def __exit__(self, *exc: object) -> None:
+        import aeroctrl.aero.step_kernels as glue
+        import aeroctrl.aero.uvlm as uv
+
+        (uv.induced_velocity, uv.influence_matrix_soa, uv.induced_velocity_single,
+         uv.induced_velocity_segments, uv.UVLM._wake_velocity, uv.UVLM._near_velocity, uv.sla,
+         glue.sla) = self._saved
+        self._saved = None
 
 
 # --- text --------------------------------------------------------------------------------------

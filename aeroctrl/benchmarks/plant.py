@@ -76,83 +76,6 @@ CASES = {
 }
 
 
-class _Meter:
-    """Times the UVLM's Biot-Savart kernels and its LU calls by wrapping the names the UVLM
-    module and its step glue (the refined solve) use (restored on exit)."""
-
-    def __init__(self) -> None:
-        import aeroctrl.aero.step_kernels as G
-        import aeroctrl.aero.uvlm as U
-
-        self.module = U
-        self.glue = G
-        self.saved = (U.induced_velocity, U.influence_matrix_soa, U.sla,
-                      U.induced_velocity_single, U.induced_velocity_segments, G.sla)
-        self.kernel_s = 0.0
-        self.lu_s = 0.0
-        self.single_s = 0.0
-        self.interactions = 0
-
-    def __enter__(self) -> _Meter:
-        iv, im, sla, single, segs, _ = self.saved
-        meter = self
-
-        def induced(targets, p1, p2, gamma, cutoff):
-            t0 = time.perf_counter()
-            out = iv(targets, p1, p2, gamma, cutoff)
-            meter.kernel_s += time.perf_counter() - t0
-            meter.interactions += len(targets) * len(gamma)
-            return out
-
-        def induced_segments(targets, seg, gamma, cutoff):
-            t0 = time.perf_counter()
-            out = segs(targets, seg, gamma, cutoff)
-            meter.kernel_s += time.perf_counter() - t0
-            meter.interactions += len(targets) * len(gamma)
-            return out
-
-        def induced_single(targets, p1, p2, gamma, cutoff):
-            t0 = time.perf_counter()
-            out = single(targets, p1, p2, gamma, cutoff)
-            meter.kernel_s += time.perf_counter() - t0
-            meter.single_s += time.perf_counter() - t0
-            meter.interactions += len(targets) * len(gamma)
-            return out
-
-        def influence(targets, *args):
-            t0 = time.perf_counter()
-            out = im(targets, *args)
-            meter.kernel_s += time.perf_counter() - t0
-            meter.interactions += len(targets) * len(args[1])
-            return out
-
-        class _LU:
-            def lu_factor(self, *a, **k):
-                t0 = time.perf_counter()
-                out = sla.lu_factor(*a, **k)
-                meter.lu_s += time.perf_counter() - t0
-                return out
-
-            def lu_solve(self, *a, **k):
-                t0 = time.perf_counter()
-                out = sla.lu_solve(*a, **k)
-                meter.lu_s += time.perf_counter() - t0
-                return out
-
-        self.module.induced_velocity = induced
-        self.module.influence_matrix_soa = influence
-        self.module.sla = _LU()
-        self.module.induced_velocity_single = induced_single
-        self.module.induced_velocity_segments = induced_segments
-        self.glue.sla = _LU()
-        return self
-
-    def __exit__(self, *exc: object) -> None:
-        (self.module.induced_velocity, self.module.influence_matrix_soa,
-         self.module.sla, self.module.induced_velocity_single,
-         self.module.induced_velocity_segments, self.glue.sla) = self.saved
-
-
 def _plant(name: str, threads: int):
     from aeroctrl import load_case
     from aeroctrl.aero.gusts import one_minus_cos
@@ -199,7 +122,7 @@ def run_case(name: str, threads: int, quick: bool, progress: bool,
         from .._progress import bar
 
         it = bar(it, True, desc=f"plant {name}", unit="step")
-    with _Meter() as meter:
+    with common.KernelMeter() as meter:
         t_run = time.perf_counter()
         for _ in it:
             t0 = time.perf_counter()
@@ -275,7 +198,7 @@ def run_coupling(quick: bool, progress: bool, smoke: bool = False
     times: dict[str, list[float]] = {c: [] for c in plants}
     peaks = {c: np.zeros(len(OUTPUTS)) for c in plants}
     ys: dict[str, list[np.ndarray]] = {c: [] for c in plants}
-    meters = {c: _Meter() for c in plants}
+    meters = {c: common.KernelMeter() for c in plants}
     it = range(steps)
     if progress:
         from .._progress import bar

@@ -61,71 +61,6 @@ def _case(free_wake: bool, m: int, n: int, ar: float, chord: float, velocity: fl
     })
 
 
-class _KernelMeter:
-    """Counts target-source interactions and kernel time by wrapping the solver's kernels."""
-
-    def __init__(self) -> None:
-        import aeroctrl.aero.uvlm as U
-
-        self.module = U
-        self.originals = (U.induced_velocity, U.influence_matrix_soa, U.UVLM._wake_velocity,
-                          U.induced_velocity_segments, U.UVLM._near_velocity)
-        self.interactions = 0
-        self.seconds = 0.0
-        self.wake_seconds = 0.0
-
-    def __enter__(self) -> _KernelMeter:
-        iv, im, wv, ivs, nv = self.originals
-
-        def induced(targets, p1, p2, gamma, cutoff):
-            t0 = time.perf_counter()
-            out = iv(targets, p1, p2, gamma, cutoff)
-            self.seconds += time.perf_counter() - t0
-            self.interactions += len(targets) * len(gamma)
-            return out
-
-        def influence(targets, *args):
-            t0 = time.perf_counter()
-            out = im(targets, *args)
-            self.seconds += time.perf_counter() - t0
-            self.interactions += len(targets) * len(args[1])
-            return out
-
-        def wake(uvlm, targets, p1, p2, gamma, cutoff, birth=None):
-            t0 = time.perf_counter()
-            out = wv(uvlm, targets, p1, p2, gamma, cutoff, birth)
-            if uvlm.settings.wake_far_field_tolerance is not None:  # else counted by ``induced``
-                self.seconds += time.perf_counter() - t0
-            self.wake_seconds += time.perf_counter() - t0
-            return out
-
-        def segments(targets, seg, gamma, cutoff):
-            t0 = time.perf_counter()
-            out = ivs(targets, seg, gamma, cutoff)
-            self.seconds += time.perf_counter() - t0
-            self.interactions += len(targets) * len(gamma)
-            return out
-
-        def near(uvlm, targets, wake, wake_gamma, rows, step=None):
-            t0 = time.perf_counter()
-            out = nv(uvlm, targets, wake, wake_gamma, rows, step)
-            if uvlm.settings.wake_far_field_tolerance is None:  # else timed by ``wake``
-                self.wake_seconds += time.perf_counter() - t0
-            return out
-
-        self.module.induced_velocity = induced
-        self.module.influence_matrix_soa = influence
-        self.module.UVLM._wake_velocity = wake
-        self.module.induced_velocity_segments = segments
-        self.module.UVLM._near_velocity = near
-        return self
-
-    def __exit__(self, *exc: object) -> None:
-        (self.module.induced_velocity, self.module.influence_matrix_soa,
-         self.module.UVLM._wake_velocity, self.module.induced_velocity_segments,
-         self.module.UVLM._near_velocity) = self.originals
-
-
 def run_aeroctrl(free_wake: bool, steps: int = 200, m: int = 16, n: int = 50, ar: float = 4.0,
                  chord: float = 1.0, velocity: float = 10.0, pitch_deg: float = 5.0,
                  k: float = 1.0, progress: bool = False, wake_chords: float = 10.0,
@@ -181,25 +116,25 @@ def run_aeroctrl(free_wake: bool, steps: int = 200, m: int = 16, n: int = 50, ar
     setup = time.perf_counter() - t0
     qs = case.flight.dynamic_pressure * case.aero.reference_area
     step_times, cl, wake_times = [], [], []
-    with _KernelMeter() as meter:
+    with common.KernelMeter() as meter:
         gen = uv.run(kin, steps, progress=progress)
         t_run, cpu_run = time.perf_counter(), time.process_time()
         while True:
             t0 = time.perf_counter()
-            w0 = meter.wake_seconds
+            w0 = meter.wake_s
             try:
                 st = next(gen)
             except StopIteration:
                 break
             step_times.append(time.perf_counter() - t0)
-            wake_times.append(meter.wake_seconds - w0)
+            wake_times.append(meter.wake_s - w0)
             cl.append(st.loads.force[2] / qs)
         run_s = time.perf_counter() - t_run
         run_cpu_s = time.process_time() - cpu_run
     return {"step_times_s": step_times, "cl": cl, "setup_s": setup, "run_s": run_s,
             "run_cpu_s": run_cpu_s,
-            "interactions": meter.interactions, "kernel_s": meter.seconds,
-            "wake_s": meter.wake_seconds, "wake_times_s": wake_times,
+            "interactions": meter.interactions, "kernel_s": meter.kernel_s,
+            "wake_s": meter.wake_s, "wake_times_s": wake_times,
             "wake_rows": st.wake_rows, "panels": uv.lattice.n_rings}
 
 

@@ -258,3 +258,34 @@ def test_uvlm_ten_chord_rerun_keeps_the_other_rows(tmp_path):
     with pytest.raises(ValueError, match="wakes = \\['frozen'\\]: allowed values are "
                                          "prescribed, free"):
         uvlm.run(smoke=True, part="ten_chord", wakes=("frozen",))
+
+
+def test_kernel_meter_counts_interactions_and_restores_the_names():
+    """The shared meter of the UVLM's kernels (``common.KernelMeter``, used by the ``uvlm`` and
+    ``plant`` benchmarks): an exact kernel call through the UVLM module's name counts targets
+    x segments and returns the kernel's own result; every wrapped name is the original again
+    on exit, and a second entry accumulates."""
+    import aeroctrl.aero.step_kernels as glue
+    import aeroctrl.aero.uvlm as uv
+
+    names = ("induced_velocity", "influence_matrix_soa", "induced_velocity_single",
+             "induced_velocity_segments", "sla")
+    before = [getattr(uv, n) for n in names] + [uv.UVLM._wake_velocity,
+                                                uv.UVLM._near_velocity, glue.sla]
+    rng = np.random.default_rng(0)
+    targets = rng.standard_normal((5, 3))
+    p1, p2 = rng.standard_normal((7, 3)), rng.standard_normal((7, 3))
+    gamma = rng.standard_normal(7)
+    expected = uv.induced_velocity(targets, p1, p2, gamma, 1e-6)
+    meter = common.KernelMeter()
+    for n in (1, 2):
+        with meter:
+            assert uv.induced_velocity is not before[0]
+            out = uv.induced_velocity(targets, p1, p2, gamma, 1e-6)
+            assert uv.sla.lu_factor is not None and uv.sla.norm is before[4].norm
+        assert meter.interactions == 35 * n
+        np.testing.assert_array_equal(out, expected)
+        after = [getattr(uv, n) for n in names] + [uv.UVLM._wake_velocity,
+                                                   uv.UVLM._near_velocity, glue.sla]
+        assert all(a is b for a, b in zip(after, before, strict=True))
+    assert meter.lu_s == 0.0 and meter.single_s == 0.0
