@@ -300,12 +300,15 @@ class MPC(ControlLaw):
             return super().step(measurement, preview, x_ref=x_ref, u_ref=u_ref, y_ref=y_ref)
         # lean path of the fast backend: one Numba call solves, limits and stores u_prev
         t0 = perf_counter()
-        try:
-            meas = np.asarray(measurement, dtype=float)
-        except (TypeError, ValueError):  # the general path says what was expected
-            return super().step(measurement, preview)
-        if meas.shape != self._xshape:
-            raise ValueError(self._measurement_error(meas))
+        meas = measurement
+        # a float64 state vector as it is (no NumPy call); anything else through asarray
+        if type(meas) is not _NDARRAY or meas.dtype is not _F64 or meas.shape != self._xshape:
+            try:
+                meas = np.asarray(measurement, dtype=float)
+            except (TypeError, ValueError):  # the general path says what was expected
+                return super().step(measurement, preview)
+            if meas.shape != self._xshape:
+                raise ValueError(self._measurement_error(meas))
         if preview is not None and self._has_w:
             preview = self.check_preview(preview)
         if self.preview:
@@ -547,6 +550,9 @@ class MPC(ControlLaw):
 
 
 _SOLVED = Status.SOLVED
+_NDARRAY = np.ndarray
+_F64 = np.dtype(np.float64)
+"""The lean path's state type: a float64 array in native byte order (else converted)."""
 
 
 def _soft(value: object, size: int, name: str, side: int) -> np.ndarray | None:

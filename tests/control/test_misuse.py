@@ -181,3 +181,36 @@ def test_reprs_are_short(named):
         text = repr(obj)
         assert len(text) < 300 and "'root_" in repr(kf) and "ms" in text, text
         assert "'flap'" in text or obj is kf, text
+
+
+def test_lean_mpc_step_takes_any_array_like_state_alike(named):
+    """The fast MPC's lean step passes a native float64 vector to the kernel as it is and
+    converts anything else (a list, float32, big-endian float64, a strided view, an int
+    array) first: every form of the same state gives the same command, bit for bit (same
+    kernel, same floats after the exact conversion; the float32 state is the float32-rounded
+    one in both); a wrong shape is the one-line error either way."""
+    rng = np.random.default_rng(4)
+    xs = [rng.standard_normal(8) * 3e-2 for _ in range(6)]
+    forms = {"float64": lambda x: x.copy(), "list": lambda x: x.tolist(),
+             "big-endian": lambda x: x.astype(">f8"),
+             "strided": lambda x: np.repeat(x, 2)[::2],
+             "float32": lambda x: x.astype(np.float32),
+             "int": lambda x: np.round(1e2 * x).astype(np.int64)}
+    ref = {"float32": lambda x: x.astype(np.float32).astype(float),
+           "int": lambda x: np.round(1e2 * x).astype(float)}
+    for name, form in forms.items():
+        a = MPC(named, Q=1.0, H=10, u_max=U_MAX, disturbance_inputs=[1])
+        b = MPC(named, Q=1.0, H=10, u_max=U_MAX, disturbance_inputs=[1])
+        assert a._lean
+        for x in xs:
+            u = a.step(form(x))
+            assert u.dtype == np.float64 and u.shape == (1,)
+            np.testing.assert_array_equal(u, b.step(ref.get(name, lambda v: v.copy())(x)),
+                                          err_msg=name)
+        assert a.counters.on_input_limit > 0  # the bound was active: a non-trivial command
+    with pytest.raises(ValueError) as exc:
+        a.step(np.zeros(7))
+    assert "measurement has shape (7,), expected (8,)" in one_line(exc)
+    with pytest.raises(ValueError) as exc:
+        a.step(np.zeros((8, 1)))
+    assert "measurement has shape (8, 1)" in one_line(exc)
