@@ -209,7 +209,8 @@ def test_fast_warm_starts_in_closed_loop_match_the_reference(extra):
     soft output bounds that the gust violates): along the closed loop the fast backend's
     warm-started plans -- with box bounds only most are certified in the primal from the
     shifted simple-bound working set, the others (and every one with active soft rows) by the
-    dual iteration -- equal the reference QP solution (first move 1e-6 rad, objective 1e-8
+    dual iteration, and with box bounds only the steps before the gust by the unconstrained
+    minimiser's feasibility alone (empty working set) -- equal the reference QP solution (first move 1e-6 rad, objective 1e-8
     relative; measured about 1e-13 and 1e-12), and the cold solve of the same QP by the dual
     iteration from the empty set over the whole plan to 1e-9 rad (a plan certified in the
     primal is ``v_unc + d``, d the step its certificate was checked on; the dual's is ``v_unc
@@ -220,13 +221,15 @@ def test_fast_warm_starts_in_closed_loop_match_the_reference(extra):
     cold = MPC(m, **kw)
     ref = MPC(m, backend="reference", **kw)
     plant.reset()
-    checked, primal, largest, slack = 0, 0, 0, 0.0
+    checked, primal, largest, slack, free, free_checked = 0, 0, 0, 0.0, 0, 0
     for k in range(220):
         x = plant.state
         u_prev = mpc.u_prev
         u = mpc.step(x)
         primal += mpc.backend.solved_in_primal
+        free += mpc.backend.working_set.size == 0
         if k % 11 == 5:
+            free_checked += mpc.backend.working_set.size == 0
             th = mpc.theta(x, u_prev=u_prev)
             plan_r, st = ref.solve_plan(th)
             assert st == Status.SOLVED
@@ -245,8 +248,8 @@ def test_fast_warm_starts_in_closed_loop_match_the_reference(extra):
     assert checked == 20 and largest >= extra["H"] // 2  # long saturated stretches checked
     if "y_max" in extra:
         assert slack > 1e-4  # the soft bounds were violated, their rows active
-    else:
-        assert primal >= 20  # the primal certification was exercised
+    else:  # the primal certification and unconstrained steps (v_unc feasible) were exercised
+        assert primal >= 20 and free >= 20 and free_checked >= 2
 
 
 @pytest.mark.parametrize("seed", [0, 1, 2, 3])

@@ -16,6 +16,8 @@ to the parameter maps (``v_unc`` and ``A v_unc`` are affine in ``theta``), the G
    constraint is added and by a rank-one update when one is removed; the primal slack of every
    constraint is ``G[:, W] lambda``; linearly dependent additions take the dual step along the
    null direction (and report infeasibility if it is unbounded);
+   (skipped when the unconstrained minimiser ``v_unc`` already meets every row: the
+   solution, with the empty working set);
 3. termination when the multipliers are non-negative and every constraint holds to
    ``primal_tol``: this is the KKT certificate of the exact solution (the exactness check);
    the plan is ``v = v_unc - (A H^-1)_W' lambda``.
@@ -370,16 +372,25 @@ def fast_qp_solve(F, I):  # noqa: E741, N803
             bl[lidx[p]] += t * lval[p]
         for p in range(uptr[j], uptr[j + 1]):
             bu[uidx[p]] += t * uval[p]
+    worst = -np.inf  # the largest violation of the unconstrained minimiser
     for k in range(nc):
         bl[k] -= mw[k]
         bu[k] -= mw[k]
+        worst = max(worst, max(bl[k], -bu[k]))
 
-    # 2. dual active set (warm, then cold if the warm start runs out of iterations)
-    status, it = _dual_active_set(fd, idd, fw, iw, nv, nc, maxit, warm, advance)
-    total = it
-    if status == 1 and warm:
-        status, it = _dual_active_set(fd, idd, fw, iw, nv, nc, maxit, False, False)
-        total += it
+    # 2. dual active set (warm, then cold if the warm start runs out of iterations); when
+    # the unconstrained minimiser meets every row to primal_tol it is the solution (empty
+    # working set): what the dual iteration's first check finds, without entering it
+    if worst <= fd[idd[_F_TOL]] and maxit > 0:
+        iw[_IW_NW] = 0
+        iw[_IW_PRIMAL] = 0
+        status, total = 0, 1
+    else:
+        status, it = _dual_active_set(fd, idd, fw, iw, nv, nc, maxit, warm, advance)
+        total = it
+        if status == 1 and warm:
+            status, it = _dual_active_set(fd, idd, fw, iw, nv, nc, maxit, False, False)
+            total += it
     iw[_IW_IT] = total
     iw[_IW_ST] = status
     iw[_IW_SAT] = 0
