@@ -259,7 +259,7 @@ class MPC(ControlLaw):
                 # the general path (estimators, references) calls fast_qp_solve itself: a
                 # cache load of fast_qp_step does not give its callee a signature
                 self.backend.entry_point()
-            self._u_out = self.backend.u_out
+            self._outs = self._new_outputs()
         self._w_zero = np.zeros(cm.nw)  # the lean path's w_prev without a preview (never
         # written in place)
 
@@ -313,9 +313,14 @@ class MPC(ControlLaw):
             preview = self.check_preview(preview)
         if self.preview:
             self._fill_preview(self._theta, preview)
-        # one compiled call sets theta's state block, solves, limits the command and stores
-        # it as u_prev (which it leaves untouched unless it solved)
-        code = self._kernel(self._kF, self._kI, meas)
+        # one compiled call sets theta's state block, solves, limits the command, stores it
+        # as u_prev (which it leaves untouched unless it solved) and writes it to u: a row of
+        # a block allocated beforehand (no allocation per step; each step its own memory)
+        outs = self._outs
+        if not outs:
+            outs = self._outs = self._new_outputs()
+        u = outs.pop()
+        code = self._kernel(self._kF, self._kI, meas, u)
         if code & 15:
             return super().step(measurement, preview)
         c = self.counters
@@ -332,7 +337,6 @@ class MPC(ControlLaw):
         info.iterations = code >> 6
         info.fallback = None
         self._plan_age = 0
-        u = self._u_out.copy()
         if self._has_w:
             if preview is not None and len(preview):
                 self._w_prev = preview[0]  # checked above
@@ -340,6 +344,13 @@ class MPC(ControlLaw):
                 self._w_prev = self._w_zero
         self.last_time = info.solve_time = perf_counter() - t0
         return u
+
+    def _new_outputs(self) -> list[np.ndarray]:
+        """The lean step's next :data:`_OUTPUT_BLOCK` commands: rows of one new block, in the
+        order ``list.pop`` hands them out (each a distinct writable ``(m,)`` array)."""
+        rows = list(np.zeros((_OUTPUT_BLOCK, self.model.m)))
+        rows.reverse()
+        return rows
 
     def _fill_preview(self, th: np.ndarray, preview: np.ndarray | None) -> None:
         h, nw = self.horizon, self.model.nw
@@ -551,6 +562,9 @@ class MPC(ControlLaw):
 
 _SOLVED = Status.SOLVED
 _NDARRAY = np.ndarray
+_OUTPUT_BLOCK = 512
+"""Commands the lean step's output block holds (the block's views are made at once, about
+0.1 ms every 512 steps, instead of one array per step)."""
 _F64 = np.dtype(np.float64)
 """The lean path's state type: a float64 array in native byte order (else converted)."""
 

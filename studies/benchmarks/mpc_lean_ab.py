@@ -69,6 +69,10 @@ def profile(steps: int = 551, repeats: int = 3) -> dict:
     def trivial3(f, i, x):
         return i[0]
 
+    @njit
+    def trivial4(f, i, x, out):
+        return i[0]
+
     model = bench.case_model()
     gust = bench._gust(model, steps)
     out = {}
@@ -84,6 +88,8 @@ def profile(steps: int = 551, repeats: int = 3) -> dict:
             xs.append(x)
             plant.step(mpc.step(x))
         one_call = hasattr(mpc, "_kF")  # after: fast_qp_step(F, I, x)
+        four = hasattr(mpc, "_outs")  # later: fast_qp_step(F, I, x, out), out the command
+        tail = (np.zeros(model.m),) if four else ()
         fn = mpc._kernel
         args = (mpc._kF, mpc._kI) if one_call else mpc._kernel_args
         th, sx = mpc.backend.theta, mpc._lay.x
@@ -92,8 +98,8 @@ def profile(steps: int = 551, repeats: int = 3) -> dict:
         if one_call:  # as step_entry_point types it: a 1-D float64 state of any stride
             from numba import types
 
-            sig = sig[:2] + (types.Array(types.float64, 1, "A"),)
-        trivial = trivial3 if one_call else trivial2
+            sig = sig[:2] + (types.Array(types.float64, 1, "A"),) * (2 if four else 1)
+        trivial = trivial4 if four else trivial3 if one_call else trivial2
         trivial.compile(sig)
         triv = trivial.overloads[sig].entry_point
         res = {k: [] for k in KINDS}
@@ -110,14 +116,14 @@ def profile(steps: int = 551, repeats: int = 3) -> dict:
                             mpc.step(x)
                         elif kind == "kernel" and one_call:
                             t0 = pc()
-                            fn(args[0], args[1], x)
+                            fn(args[0], args[1], x, *tail)
                         elif kind == "kernel":
                             t0 = pc()
                             th[sx] = x
                             fn(*args)
                         elif kind == "call":
                             t0 = pc()
-                            triv(*args, *((x,) if one_call else ()))
+                            triv(*args, *((x,) if one_call else ()), *tail)
                         else:
                             t0 = pc()
                         ts[k] = pc() - t0

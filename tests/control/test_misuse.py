@@ -214,3 +214,29 @@ def test_lean_mpc_step_takes_any_array_like_state_alike(named):
     with pytest.raises(ValueError) as exc:
         a.step(np.zeros((8, 1)))
     assert "measurement has shape (8, 1)" in one_line(exc)
+
+
+def test_lean_mpc_commands_are_independent_arrays(named):
+    """The lean step writes each command into a row of a block made beforehand (no allocation
+    per step): every returned command is its own writable ``(1,)`` float64 array that later
+    steps -- past the block's end too -- leave alone, equal to what the general path (the
+    same QP through ``fast_qp_solve``, here forced by an all-zero ``u_ref``) returns."""
+    from aeroctrl.control import mpc as mpc_module
+
+    a = MPC(named, Q=1.0, H=10, u_max=U_MAX, disturbance_inputs=[1])
+    b = MPC(named, Q=1.0, H=10, u_max=U_MAX, disturbance_inputs=[1])
+    rng = np.random.default_rng(5)
+    steps = mpc_module._OUTPUT_BLOCK + 40
+    us, kept = [], []
+    for _ in range(steps):
+        x = rng.standard_normal(8) * 3e-2
+        u = a.step(x)
+        us.append(u)
+        kept.append(u.copy())
+        np.testing.assert_array_equal(u, b.step(x, u_ref=np.zeros(1)))
+        assert u.shape == (1,) and u.dtype == np.float64 and u.flags.writeable
+    assert a.counters.on_input_limit > 0
+    np.testing.assert_array_equal(np.concatenate(us), np.concatenate(kept))
+    us[0][0] = 123.0  # writing into one command changes no other
+    assert all(u[0] != 123.0 for u in us[1:])
+    assert len({u.__array_interface__["data"][0] for u in us}) == steps

@@ -210,8 +210,9 @@ def test_fast_warm_starts_in_closed_loop_match_the_reference(extra):
     warm-started plans -- with box bounds only most are certified in the primal from the
     shifted simple-bound working set, the others (and every one with active soft rows) by the
     dual iteration, and with box bounds only the steps before the gust by the unconstrained
-    minimiser's feasibility alone (empty working set) -- equal the reference QP solution (first move 1e-6 rad, objective 1e-8
-    relative; measured about 1e-13 and 1e-12), and the cold solve of the same QP by the dual
+    minimiser's feasibility alone (empty working set) -- equal the reference QP solution
+    (first move 1e-6 rad, objective 1e-8 relative; measured about 1e-13 and 1e-12), and the
+    cold solve of the same QP by the dual
     iteration from the empty set over the whole plan to 1e-9 rad (a plan certified in the
     primal is ``v_unc + d``, d the step its certificate was checked on; the dual's is ``v_unc
     - (A H^-1)_W' S lambda``: the same point up to round-off)."""

@@ -470,9 +470,11 @@ def fast_qp_solve(F, I):  # noqa: E741, N803
 
 
 @njit(cache=True)
-def fast_qp_step(F, I, x):  # noqa: E741, N803
+def fast_qp_step(F, I, x, out):  # noqa: E741, N803
     """One closed-loop step of the lean path: copy the state ``x`` into ``theta``'s state
-    block, then :func:`fast_qp_solve` (with the flags of :meth:`FastBackend.step`).
+    block, then :func:`fast_qp_solve` (with the flags of :meth:`FastBackend.step`), and, when
+    it solved, write the limited command to ``out`` as well (so that the caller returns it
+    without allocating).
 
     Parameters
     ----------
@@ -480,6 +482,8 @@ def fast_qp_step(F, I, x):  # noqa: E741, N803
         As :func:`fast_qp_solve`.
     x : (n,) float64
         The state (any stride; its size is checked by the caller).
+    out : (m,) float64
+        Where the command goes (any stride; ``m`` entries, the caller's to guarantee).
 
     Returns
     -------
@@ -489,7 +493,12 @@ def fast_qp_step(F, I, x):  # noqa: E741, N803
     th = F[I[_F_THETA] + I[_X0]:I[_F_THETA] + I[_X0] + I[_NX]]
     for i in range(th.size):
         th[i] = x[i]
-    return fast_qp_solve(F, I)
+    code = fast_qp_solve(F, I)
+    if code & 15 == 0:
+        uout = F[I[_F_WORK] + I[_W_UOUT]:I[_F_WORK] + I[_W_UOUT] + I[_M]]
+        for c in range(uout.size):
+            out[c] = uout[c]
+    return code
 
 
 def _structured_rows(a: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray,
@@ -734,14 +743,16 @@ class FastBackend(Backend):
         return self._typed(fast_qp_solve, ())
 
     def step_entry_point(self):
-        """The compiled :func:`fast_qp_step` for this backend's two arrays and a 1-D float64
-        state of any stride, bypassing Numba's type dispatch, with the flags of :meth:`step`
-        set: ``function(F, I, x)`` with ``(F, I)`` the returned arrays sets the state block of
-        :attr:`theta` to ``x`` and solves. The caller must pass a float64 ``(n,)`` array (the
-        entry point does not check types)."""
+        """The compiled :func:`fast_qp_step` for this backend's two arrays, a 1-D float64
+        state and a 1-D float64 command of any stride, bypassing Numba's type dispatch, with
+        the flags of :meth:`step` set: ``function(F, I, x, out)`` with ``(F, I)`` the returned
+        arrays sets the state block of :attr:`theta` to ``x``, solves and writes the command
+        to ``out`` (also to :attr:`u_out`). The caller must pass float64 ``(n,)`` and ``(m,)``
+        arrays (the entry point does not check types)."""
         from numba import types
 
-        return self._typed(fast_qp_step, (types.Array(types.float64, 1, "A"),))
+        vec = types.Array(types.float64, 1, "A")
+        return self._typed(fast_qp_step, (vec, vec))
 
     def _typed(self, kernel, extra: tuple):
         from numba import typeof
@@ -797,4 +808,4 @@ def warm_up() -> None:
         fn, args = b.entry_point()
         fn(*args)
         fs, fargs = b.step_entry_point()
-        fs(*fargs, th[:0])
+        fs(*fargs, th[:0], np.empty(1))
