@@ -564,7 +564,7 @@ _SOLVED = Status.SOLVED
 _NDARRAY = np.ndarray
 _OUTPUT_BLOCK = 512
 """Commands the lean step's output block holds (the block's views are made at once, about
-0.1 ms every 512 steps, instead of one array per step)."""
+70 us every 512 steps, instead of one array, about 0.5 us, per step)."""
 _F64 = np.dtype(np.float64)
 """The lean path's state type: a float64 array in native byte order (else converted)."""
 
