@@ -228,3 +228,64 @@ def test_no_module_loads_files_by_path_or_edits_sys_path():
     problems = [f"{p.relative_to(PACKAGE.parent)}:{hit}"
                 for p in sorted(PACKAGE.rglob("*.py")) for hit in path_hacks(p.read_text())]
     assert problems == []
+
+
+def test_uvlm_ten_chord_rerun_keeps_the_other_rows(tmp_path):
+    """A ``--part ten_chord --wake free`` rerun replaces only the free-wake rows (ours and the
+    peer's) and their lift histories; the prescribed rows and the ``long_wake`` section stay."""
+    from aeroctrl.benchmarks import uvlm
+
+    def row(name, wake, peer, median):
+        return {"name": name, **common.stats([median * 1e-3], "ms"), "peer": peer,
+                "wake": wake}
+
+    old = {**common.result_header("uvlm", "full", {"PteraSoftware": common.RAN}),
+           "cases": [row("ours p", "prescribed", False, 1.0), row("ours f", "free", False, 2.0),
+                     row("theirs p", "prescribed", True, 10.0),
+                     row("theirs f", "free", True, 20.0)],
+           "cl_history": {"aeroctrl prescribed": [1.0], "aeroctrl free": [2.0]},
+           "long_wake": {"cases": [row("long", "prescribed", False, 5.0)]}}
+    path = tmp_path / "uvlm.json"
+    common.write_results(old, path)
+    new = {**common.result_header("uvlm", "full", {"PteraSoftware": common.RAN}),
+           "cases": [row("ours f", "free", False, 3.0), row("theirs f", "free", True, 30.0)],
+           "cl_history": {"aeroctrl free": [3.0]}}
+    merged = uvlm._merge_ten_chord(str(path), new, ("free",))
+    assert [(c["name"], c["median"]) for c in merged["cases"]] == [
+        ("ours p", 1.0), ("ours f", 3.0), ("theirs p", 10.0), ("theirs f", 30.0)]
+    assert merged["cl_history"] == {"aeroctrl prescribed": [1.0], "aeroctrl free": [3.0]}
+    assert merged["long_wake"] == old["long_wake"]
+    with pytest.raises(ValueError, match="wakes = \\['frozen'\\]: allowed values are "
+                                         "prescribed, free"):
+        uvlm.run(smoke=True, part="ten_chord", wakes=("frozen",))
+
+
+def test_kernel_meter_counts_interactions_and_restores_the_names():
+    """The shared meter of the UVLM's kernels (``common.KernelMeter``, used by the ``uvlm`` and
+    ``plant`` benchmarks): an exact kernel call through the UVLM module's name counts targets
+    x segments and returns the kernel's own result; every wrapped name is the original again
+    on exit, and a second entry accumulates."""
+    import aeroctrl.aero.step_kernels as glue
+    import aeroctrl.aero.uvlm as uv
+
+    names = ("induced_velocity", "influence_matrix_soa", "induced_velocity_single",
+             "induced_velocity_segments", "sla")
+    before = [getattr(uv, n) for n in names] + [uv.UVLM._wake_velocity,
+                                                uv.UVLM._near_velocity, glue.sla]
+    rng = np.random.default_rng(0)
+    targets = rng.standard_normal((5, 3))
+    p1, p2 = rng.standard_normal((7, 3)), rng.standard_normal((7, 3))
+    gamma = rng.standard_normal(7)
+    expected = uv.induced_velocity(targets, p1, p2, gamma, 1e-6)
+    meter = common.KernelMeter()
+    for n in (1, 2):
+        with meter:
+            assert uv.induced_velocity is not before[0]
+            out = uv.induced_velocity(targets, p1, p2, gamma, 1e-6)
+            assert uv.sla.lu_factor is not None and uv.sla.norm is before[4].norm
+        assert meter.interactions == 35 * n
+        np.testing.assert_array_equal(out, expected)
+        after = [getattr(uv, n) for n in names] + [uv.UVLM._wake_velocity,
+                                                   uv.UVLM._near_velocity, glue.sla]
+        assert all(a is b for a, b in zip(after, before, strict=True))
+    assert meter.lu_s == 0.0 and meter.single_s == 0.0

@@ -16,6 +16,8 @@ to the parameter maps (``v_unc`` and ``A v_unc`` are affine in ``theta``), the G
    constraint is added and by a rank-one update when one is removed; the primal slack of every
    constraint is ``G[:, W] lambda``; linearly dependent additions take the dual step along the
    null direction (and report infeasibility if it is unbounded);
+   (skipped when the unconstrained minimiser ``v_unc`` already meets every row: the
+   solution, with the empty working set);
 3. termination when the multipliers are non-negative and every constraint holds to
    ``primal_tol``: this is the KKT certificate of the exact solution (the exactness check);
    the plan is ``v = v_unc - (A H^-1)_W' lambda``.
@@ -370,41 +372,61 @@ def fast_qp_solve(F, I):  # noqa: E741, N803
             bl[lidx[p]] += t * lval[p]
         for p in range(uptr[j], uptr[j + 1]):
             bu[uidx[p]] += t * uval[p]
+    worst = -np.inf  # the largest violation of the unconstrained minimiser
     for k in range(nc):
         bl[k] -= mw[k]
         bu[k] -= mw[k]
+        worst = max(worst, max(bl[k], -bu[k]))
 
-    # 2. dual active set (warm, then cold if the warm start runs out of iterations)
-    status, it = _dual_active_set(fd, idd, fw, iw, nv, nc, maxit, warm, advance)
-    total = it
-    if status == 1 and warm:
-        status, it = _dual_active_set(fd, idd, fw, iw, nv, nc, maxit, False, False)
-        total += it
+    # 2. dual active set (warm, then cold if the warm start runs out of iterations); when
+    # the unconstrained minimiser meets every row to primal_tol it is the solution (empty
+    # working set): what the dual iteration's first check finds, without entering it
+    if worst <= fd[idd[_F_TOL]] and maxit > 0:
+        iw[_IW_NW] = 0
+        iw[_IW_PRIMAL] = 0
+        status, total = 0, 1
+    else:
+        status, it = _dual_active_set(fd, idd, fw, iw, nv, nc, maxit, warm, advance)
+        total = it
+        if status == 1 and warm:
+            status, it = _dual_active_set(fd, idd, fw, iw, nv, nc, maxit, False, False)
+            total += it
     iw[_IW_IT] = total
     iw[_IW_ST] = status
     iw[_IW_SAT] = 0
     if status != 0:
         return status + 64 * total
 
-    # 3. the plan v = v_unc - (A H^-1)_W' S lambda (first move checked before writing)
+    # 3. the plan v = v_unc - (A H^-1)_W' S lambda (first move checked before writing); a
+    # warm start certified in the primal has it already: v = v_unc + d, d (in the same slot)
+    # the step the certificate was checked on, so the nw rows of (A H^-1)' are not read
     nw = iw[_IW_NW]
     m = idd[_M]
-    for c in range(m):
-        u = vun[c]
-        for i in range(nw):
-            u -= sgn[i] * lam[i] * kt[wset[i] * nv + c]
-        if not np.isfinite(u):
-            iw[_IW_ST] = 3
-            iw[_IW_NW] = 0
-            return 3 + 64 * total
     vt = fw[idd[_W_D]:idd[_W_D] + nv]  # the plan, accepted into v once checked
-    for i in range(nv):
-        vt[i] = vun[i]
-    for i in range(nw):
-        f = -sgn[i] * lam[i]
-        krow = kt[wset[i] * nv:wset[i] * nv + nv]
-        for c in range(nv):
-            vt[c] += f * krow[c]
+    if iw[_IW_PRIMAL] != 0:
+        for i in range(nv):
+            vt[i] += vun[i]
+        for c in range(m):
+            if not np.isfinite(vt[c]):
+                iw[_IW_ST] = 3
+                iw[_IW_NW] = 0
+                return 3 + 64 * total
+    else:
+        for c in range(m):
+            u = vun[c]
+            for i in range(nw):
+                u -= sgn[i] * lam[i] * kt[wset[i] * nv + c]
+            if not np.isfinite(u):
+                iw[_IW_ST] = 3
+                iw[_IW_NW] = 0
+                return 3 + 64 * total
+        for i in range(nv):
+            vt[i] = vun[i]
+        for i in range(nw):
+            f = -sgn[i] * lam[i]
+            krow = kt[wset[i] * nv:wset[i] * nv + nv]
+            for c in range(nv):
+                vt[c] += f * krow[c]
     # 4. honesty at extreme scales: the plan meets the hard input and rate bounds
     lim = fd[idd[_F_LIM]:idd[_F_LIM] + 3 * m]
     up = idd[_UPREV]
@@ -448,9 +470,11 @@ def fast_qp_solve(F, I):  # noqa: E741, N803
 
 
 @njit(cache=True)
-def fast_qp_step(F, I, x):  # noqa: E741, N803
+def fast_qp_step(F, I, x, out):  # noqa: E741, N803
     """One closed-loop step of the lean path: copy the state ``x`` into ``theta``'s state
-    block, then :func:`fast_qp_solve` (with the flags of :meth:`FastBackend.step`).
+    block, then :func:`fast_qp_solve` (with the flags of :meth:`FastBackend.step`), and, when
+    it solved, write the limited command to ``out`` as well (so that the caller returns it
+    without allocating).
 
     Parameters
     ----------
@@ -458,6 +482,8 @@ def fast_qp_step(F, I, x):  # noqa: E741, N803
         As :func:`fast_qp_solve`.
     x : (n,) float64
         The state (any stride; its size is checked by the caller).
+    out : (m,) float64
+        Where the command goes (any stride; ``m`` entries, the caller's to guarantee).
 
     Returns
     -------
@@ -467,7 +493,12 @@ def fast_qp_step(F, I, x):  # noqa: E741, N803
     th = F[I[_F_THETA] + I[_X0]:I[_F_THETA] + I[_X0] + I[_NX]]
     for i in range(th.size):
         th[i] = x[i]
-    return fast_qp_solve(F, I)
+    code = fast_qp_solve(F, I)
+    if code & 15 == 0:
+        uout = F[I[_F_WORK] + I[_W_UOUT]:I[_F_WORK] + I[_W_UOUT] + I[_M]]
+        for c in range(uout.size):
+            out[c] = uout[c]
+    return code
 
 
 def _structured_rows(a: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray,
@@ -712,14 +743,16 @@ class FastBackend(Backend):
         return self._typed(fast_qp_solve, ())
 
     def step_entry_point(self):
-        """The compiled :func:`fast_qp_step` for this backend's two arrays and a 1-D float64
-        state of any stride, bypassing Numba's type dispatch, with the flags of :meth:`step`
-        set: ``function(F, I, x)`` with ``(F, I)`` the returned arrays sets the state block of
-        :attr:`theta` to ``x`` and solves. The caller must pass a float64 ``(n,)`` array (the
-        entry point does not check types)."""
+        """The compiled :func:`fast_qp_step` for this backend's two arrays, a 1-D float64
+        state and a 1-D float64 command of any stride, bypassing Numba's type dispatch, with
+        the flags of :meth:`step` set: ``function(F, I, x, out)`` with ``(F, I)`` the returned
+        arrays sets the state block of :attr:`theta` to ``x``, solves and writes the command
+        to ``out`` (also to :attr:`u_out`). The caller must pass float64 ``(n,)`` and ``(m,)``
+        arrays (the entry point does not check types)."""
         from numba import types
 
-        return self._typed(fast_qp_step, (types.Array(types.float64, 1, "A"),))
+        vec = types.Array(types.float64, 1, "A")
+        return self._typed(fast_qp_step, (vec, vec))
 
     def _typed(self, kernel, extra: tuple):
         from numba import typeof
@@ -775,4 +808,4 @@ def warm_up() -> None:
         fn, args = b.entry_point()
         fn(*args)
         fs, fargs = b.step_entry_point()
-        fs(*fargs, th[:0])
+        fs(*fargs, th[:0], np.empty(1))
