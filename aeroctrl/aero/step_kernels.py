@@ -20,7 +20,10 @@ agree with it to round-off:
   :func:`aeroctrl.aero.forces.joukowski` with the trailing edge's net circulation), their
   resultant and resultant moment (:func:`aeroctrl.aero.forces.loads_from_vertex_forces`);
 * :func:`gather_segments` -- a wake index set's segment ends in structure-of-arrays form and
-  their net circulation.
+  their net circulation;
+* :func:`shift_wake` -- the wake's convection and circulation shift (eqs 2.4-2.5) of
+  :meth:`aeroctrl.aero.uvlm.UVLM.convect_wake`, bit-identical to the numpy code it replaced
+  (the same ``wake + dt vel`` per element).
 
 Also here, for the FSI sub-iterations of one step (:meth:`aeroctrl.aero.uvlm.UVLM.
 step_frozen_far_wake`): :class:`FarWake`, what they share, and :func:`refined_solve`, the AIC
@@ -78,6 +81,10 @@ class FarWake:
     """The step's convected wake ``(wake, wake_gamma, rows)`` of
     :meth:`aeroctrl.aero.uvlm.UVLM.convect_wake` (before the first row is attached to the
     trailing edge): the same in every evaluation."""
+    interpolation_error: float | None = None
+    """With the far wake interpolated (:mod:`aeroctrl.aero.far_wake_interp`): the
+    a-posteriori check's error relative to the far wake's largest speed (``None``: evaluated
+    at every target)."""
 
 
 @nb.njit(cache=True)
@@ -338,6 +345,47 @@ def gather_segments(vertices, first, second, gamma, rings):
     return seg, net_circulation(gamma, rings)
 
 
+@nb.njit(cache=True)
+def shift_wake(wake, vel, dt, dst, src, wake_gamma, ring_dst, ring_src, first_rings, te_gamma):
+    """The wake's convection and circulation shift (eqs 2.4-2.5) in one loop.
+
+    Parameters
+    ----------
+    wake : (Kzw, 3) float64, m
+        Wake vertices at ``t_n``.
+    vel : (Kzw, 3) float64, m/s
+        Their convection velocity (zero where not moved).
+    dt : float
+        Time step (s).
+    dst, src : (P,) int64
+        Vertex pairs: vertex ``dst`` takes ``wake[src] + dt vel[src]``.
+    wake_gamma : (Kw,) float64, m^2/s
+        Wake ring circulation at ``t_n``.
+    ring_dst, ring_src : (R,) int64
+        Ring pairs of the circulation shift.
+    first_rings : (N,) int64
+        The first wake row's rings, which take ``te_gamma``.
+    te_gamma : (N,) float64, m^2/s
+        The trailing-edge rings' circulation at ``t_n``.
+
+    Returns
+    -------
+    new_wake : (Kzw, 3) float64, m
+    new_gamma : (Kw,) float64, m^2/s
+    """
+    out = wake.copy()
+    for k in range(dst.shape[0]):
+        a, b = dst[k], src[k]
+        for d in range(3):
+            out[a, d] = wake[b, d] + dt * vel[b, d]
+    g = np.zeros_like(wake_gamma)
+    for k in range(ring_dst.shape[0]):
+        g[ring_dst[k]] = wake_gamma[ring_src[k]]
+    for k in range(first_rings.shape[0]):
+        g[first_rings[k]] = te_gamma[k]
+    return out, g
+
+
 def refined_solve(factor: tuple, a: np.ndarray, rhs: np.ndarray) -> np.ndarray | None:
     """``a^-1 rhs`` by iterative refinement with the LU ``factor`` of a nearby matrix, or
     ``None`` when it does not reach :data:`REFINE_TOLERANCE` in :data:`REFINE_ITERATIONS`.
@@ -508,5 +556,7 @@ def warm_up() -> None:
     rel, _, _ = boundary_rhs(zeta, zeta, *c, targets, normals)
     g = net_circulation(np.ones(1), rings)
     gather_segments(zeta, ends[:, 0].copy(), ends[:, 1].copy(), np.ones(1), rings)
+    pair = np.zeros(1, dtype=np.int64)
+    shift_wake(zeta, zeta, 1.0, pair, pair, np.ones(1), pair, pair, pair, np.ones(1))
     joukowski_loads(zeta, ends, g, np.zeros(1, dtype=np.int64), np.zeros(1), targets[1:],
                     targets, rel, *m, *mt, *ct, areas, normals, np.ones(1), 1.0, np.zeros(3))

@@ -34,6 +34,7 @@ import scipy.linalg as sla
 from ..case.load import Case
 from ..lattice import Lattice, SurfaceGrid, build_lattice
 from . import forces as F
+from .far_wake_interp import FarWakeInterpolation, check_interpolation_tolerance, wake_distance
 from .farfield import check_tolerance, far_field_velocity
 from .gusts import Atmosphere, VelocityField, atmosphere_from_case
 from .kernels import (
@@ -52,6 +53,7 @@ from .step_kernels import (  # noqa: F401  (REFINE_*: re-exported)
     FarWake,
     StepGlue,
     gather_segments,
+    shift_wake,
 )
 from .step_kernels import refined_solve as _refined_solve
 from .wake_tree import WakeForest
@@ -227,8 +229,12 @@ class UVLM:
             src_r.append(g.ring(i, j).ravel())
         self.wake_vertex_shift = (np.concatenate(dst_v), np.concatenate(src_v))
         self.wake_ring_shift = (np.concatenate(dst_r), np.concatenate(src_r))
+        self._ring_shift = (*(np.array(a, dtype=np.int64) for a in self.wake_ring_shift),
+                            np.array(self.wake_first_rings, dtype=np.int64))
+        self._shifts: dict[int, tuple] = {}  # convect_wake's index sets by formed rows
         self._rigid = RigidReuse()
         self._forest = WakeForest()  # the far field's trees of the marched wake's blocks
+        self._far_plans: dict[tuple[float, int], FarWakeInterpolation] = {}
         self._surface_matrix_fits = (3 * len(self.seg_ends) * lattice.n_rings * 8
                                      <= SURFACE_MATRIX_BYTES)
         self._glue = StepGlue(lattice, self.te_segments)  # the step's compiled glue
@@ -465,24 +471,26 @@ class UVLM:
             Number of formed wake rows after the step.
         """
         s = self.settings
-        rows = state.wake_rows
-        new_rows = min(rows + 1, s.wake_rows)
-        src_rows = self.wake_vertex_row <= new_rows - 1
+        new_rows = min(state.wake_rows + 1, s.wake_rows)
+        shift = self._shifts.get(new_rows)
+        if shift is None:  # the moved vertices and the vertex pairs of the shift, per row count
+            dst, src = self.wake_vertex_shift
+            keep = self.wake_vertex_row[src] <= new_rows - 1
+            shift = (np.nonzero(self.wake_vertex_row <= new_rows - 1)[0],
+                     np.array(dst[keep], dtype=np.int64), np.array(src[keep], dtype=np.int64))
+            self._shifts[new_rows] = shift
+        idx, dst, src = shift
         vel = np.zeros_like(state.wake)
-        idx = np.nonzero(src_rows)[0]
         pts = state.wake[idx]
         vel[idx] = self.atmosphere(pts, state.time)
         if s.free_wake:
             vel[idx] += self._induced_all(pts, state, s.wake_core)
-        moved = state.wake + s.time_step * vel
-        wake = state.wake.copy()
-        dst, src = self.wake_vertex_shift
-        keep = self.wake_vertex_row[src] <= new_rows - 1
-        wake[dst[keep]] = moved[src[keep]]
-        wg = np.zeros_like(state.wake_gamma)
-        dst, src = self.wake_ring_shift
-        wg[dst] = state.wake_gamma[src]
-        wg[self.wake_first_rings] = state.gamma[self.te_rings]
+        f8 = np.float64
+        wake, wg = shift_wake(np.ascontiguousarray(state.wake, dtype=f8), vel,
+                              float(s.time_step), dst, src,
+                              np.ascontiguousarray(state.wake_gamma, dtype=f8),
+                              *self._ring_shift, np.ascontiguousarray(
+                                  state.gamma[self.te_rings], dtype=f8))
         return wake, wg, new_rows
 
     def _induced_all(self, pts: np.ndarray, state: UVLMState, core: float) -> np.ndarray:
@@ -523,7 +531,8 @@ class UVLM:
 
     def step_frozen_far_wake(self, state: UVLMState, zeta: np.ndarray, zeta_dot: np.ndarray,
                              near_rows: int, far: FarWake | None = None,
-                             factor: tuple | None = None, single: bool = False
+                             factor: tuple | None = None, single: bool = False,
+                             interpolation: float | None = None
                              ) -> tuple[UVLMState, tuple, FarWake]:
         """:meth:`step` with the far wake's induced velocity reused between repeated
         evaluations of the same step (the FSI sub-iterations of a strongly coupled plant).
@@ -559,6 +568,13 @@ class UVLM:
             (:func:`~aeroctrl.aero.kernels.induced_velocity_single`: its error is below
             ``5e-5`` of the absolute-strength speed ``U_abs``, measured ``7e-8``), unless a
             ``wake_far_field_tolerance`` is set (the treecode then).
+        interpolation
+            ``None``: the far wake's velocity evaluated at every target.  A relative tolerance
+            in ``(0, 0.1]``: evaluated at a grid of nodes in the lattice's parametric
+            coordinates and interpolated to the targets, with its a-posteriori check and
+            direct values where the interpolant cannot follow the lattice
+            (:class:`~aeroctrl.aero.far_wake_interp.FarWakeInterpolation`; its error is in
+            :attr:`FarWake.interpolation_error`); not with a ``wake_far_field_tolerance``.
 
         Returns
         -------
@@ -570,11 +586,24 @@ class UVLM:
         """
         if far is not None and (far.step != state.step + 1 or far.near_rows != near_rows):
             far = None
-        return self._step(state, zeta, zeta_dot, factor, int(near_rows), far, single)
+        check_interpolation_tolerance(interpolation, "step_frozen_far_wake: interpolation")
+        return self._step(state, zeta, zeta_dot, factor, int(near_rows), far, single,
+                          interpolation)
+
+    def _far_interpolation(self, tolerance: float, near_rows: int, targets: np.ndarray,
+                           f1: np.ndarray, f2: np.ndarray) -> FarWakeInterpolation:
+        """The far wake's interpolation at ``tolerance`` beyond ``near_rows``, planned once
+        with the distance of the far segments ``f1 -> f2`` ``(S, 3)`` from ``targets`` (m)."""
+        key = (float(tolerance), int(near_rows))
+        if key not in self._far_plans:
+            self._far_plans[key] = FarWakeInterpolation(self.lattice, tolerance,
+                                                        wake_distance(targets, f1, f2))
+        return self._far_plans[key]
 
     def _step(self, state: UVLMState, zeta: np.ndarray, zeta_dot: np.ndarray,
               factor: tuple | None, near_rows: int | None, far: FarWake | None,
-              single: bool = False) -> tuple[UVLMState, tuple, FarWake | None]:
+              single: bool = False, interpolation: float | None = None
+              ) -> tuple[UVLMState, tuple, FarWake | None]:
         """The step of :meth:`step`; with ``near_rows`` the far wake of
         :meth:`step_frozen_far_wake`."""
         s = self.settings
@@ -598,10 +627,21 @@ class UVLM:
             u_wake = self._near_velocity(targets, wake, wake_gamma, near_rows)
             if far is None:
                 f1, f2, fg = self._wake_segments(wake, wake_gamma, rows, near_rows + 1)
-                u_far = (induced_velocity_single(targets, f1, f2, fg, s.cutoff)
-                         if single and s.wake_far_field_tolerance is None
-                         else self._wake_velocity(targets, f1, f2, fg, s.cutoff))
-                far = FarWake(state.step + 1, near_rows, u_far, convected=convected)
+                exact = s.wake_far_field_tolerance is None
+
+                def direct(pts: np.ndarray) -> np.ndarray:
+                    return (induced_velocity_single(pts, f1, f2, fg, s.cutoff)
+                            if single and exact
+                            else self._wake_velocity(pts, f1, f2, fg, s.cutoff))
+
+                err = None
+                if interpolation is not None and exact:
+                    plan = self._far_interpolation(interpolation, near_rows, targets, f1, f2)
+                    u_far, err = plan.velocity(zeta, targets, direct)
+                else:
+                    u_far = direct(targets)
+                far = FarWake(state.step + 1, near_rows, u_far, convected=convected,
+                              interpolation_error=err)
             u_wake = u_wake + far.velocity
         rel, rel_c, rhs = glue.rhs(self.atmosphere(zeta, t_new), zeta_dot, u_wake, normals)
         match = self._rigid.match(zeta)  # a rigid image of the last factorised lattice?

@@ -13,6 +13,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from ..aero.far_wake_interp import check_interpolation_tolerance
 from .channels import FLIGHT_OUTPUTS, OUTPUTS
 from .fsi import ACCELERATIONS, COUPLINGS, NONCONVERGENCE
 
@@ -104,6 +105,18 @@ class PlantSettings:
         mirror-symmetric, so a symmetric wing's antisymmetric modes are seeded at that level
         (an unstable antisymmetric root, hidden in a symmetric run, then grows from ~1e-7:
         ``"double"`` for long runs where that matters).
+    fsi_far_wake_interpolation
+        That once-per-step far wake (with ``fsi_near_wake_rows``) evaluated at a grid of nodes
+        in the lattice's parametric coordinates and interpolated to its ring centres and
+        segment midpoints (:mod:`aeroctrl.aero.far_wake_interp`: Chebyshev-Lobatto in chord,
+        piecewise in span, node counts from the tolerance, an a-posteriori check on the
+        trailing, root and tip edges, direct values where a deflected flap's kink leaves the
+        interpolant, every target evaluated when the check fails): the relative tolerance
+        ``0 < tol <= 0.1`` of the interpolated velocity against the far wake's largest speed
+        on the lattice (default ``1e-3``: on the Goland GLA case 108 nodes and 77 check targets
+        instead of 508 targets, error measured ``9.5e-5``-``3.7e-4`` of that speed; coarse
+        closed loop within 1.5e-6 of the exact path's peaks,
+        tests/coupling/test_plant_speed.py), or ``None`` (every target).
     fsi_predictor
         First interface loads of a strongly coupled step: ``"extrapolated"`` (default: the
         loads of the last three steps extrapolated quadratically to the new one, linearly
@@ -140,6 +153,7 @@ class PlantSettings:
     fsi_nonconvergence: str = "raise"
     fsi_near_wake_rows: int | None = 8
     fsi_far_wake_precision: str = "single"
+    fsi_far_wake_interpolation: float | None = 1e-3
     fsi_predictor: str = "extrapolated"
     fsi_beam_tangent: str = "shared"
 
@@ -160,6 +174,8 @@ class PlantSettings:
                                  or near < 1):
             raise ValueError(f"PlantSettings.fsi_near_wake_rows = {near!r}: allowed values are "
                              "integers >= 1 or None (every wake row in every sub-iteration)")
+        check_interpolation_tolerance(self.fsi_far_wake_interpolation,
+                                      "PlantSettings.fsi_far_wake_interpolation")
         for key, low in (("fsi_max_iterations", 1), ("fsi_reuse", 0)):
             v = getattr(self, key)
             if isinstance(v, bool) or not isinstance(v, int) or v < low:

@@ -126,3 +126,40 @@ def test_compiled_step_equals_its_recomputed_state(setup):
                                new.wake_rows)
     scale = np.abs(uv.lattice.operators.centre @ (nu - zdot)).max()
     assert np.abs(res).max() < 1e-12 * scale
+
+
+def _convect_numpy(uv, state):
+    """The wake convection and circulation shift as numpy code (eqs 2.4-2.5): the reference
+    of the compiled :func:`~aeroctrl.aero.step_kernels.shift_wake`."""
+    s = uv.settings
+    new_rows = min(state.wake_rows + 1, s.wake_rows)
+    idx = np.nonzero(uv.wake_vertex_row <= new_rows - 1)[0]
+    vel = np.zeros_like(state.wake)
+    vel[idx] = uv.atmosphere(state.wake[idx], state.time)
+    moved = state.wake + s.time_step * vel
+    wake = state.wake.copy()
+    dst, src = uv.wake_vertex_shift
+    keep = uv.wake_vertex_row[src] <= new_rows - 1
+    wake[dst[keep]] = moved[src[keep]]
+    wg = np.zeros_like(state.wake_gamma)
+    dst, src = uv.wake_ring_shift
+    wg[dst] = state.wake_gamma[src]
+    wg[uv.wake_first_rings] = state.gamma[uv.te_rings]
+    return wake, wg, new_rows
+
+
+@pytest.mark.parametrize("rows", [0, 3, None])
+def test_wake_convection_is_bit_identical_to_numpy(setup, rows):
+    """The compiled convection and shift equal the numpy code exactly (the same ``wake + dt
+    vel`` per element; gathers and copies): an impulsive start, a wake filling up and the
+    developed wake, with random circulations and vertex positions."""
+    uv, st, _, _, rng = setup
+    rows = uv.settings.wake_rows if rows is None else rows
+    state = type(st)(**{**st.__dict__, "wake_rows": rows,
+                        "wake": st.wake + 1e-2 * rng.standard_normal(st.wake.shape),
+                        "wake_gamma": rng.standard_normal(st.wake_gamma.shape),
+                        "gamma": rng.standard_normal(st.gamma.shape)})
+    wake, wg, n = uv.convect_wake(state)
+    ref_wake, ref_wg, ref_n = _convect_numpy(uv, state)
+    assert n == ref_n
+    assert np.array_equal(wake, ref_wake) and np.array_equal(wg, ref_wg)

@@ -3,7 +3,9 @@
 The fast path (the defaults): ``PlantSettings.fsi_near_wake_rows = 8`` evaluates the velocity
 of the wake beyond its first rows once per step instead of on every FSI sub-iteration's
 lattice, ``fsi_far_wake_precision = "single"`` evaluates that far wake in single precision and
-``fsi_predictor = "extrapolated"`` starts each step's sub-iterations from the loads of the last
+``fsi_far_wake_interpolation = 1e-3`` interpolates that far wake from a grid of nodes on the
+lattice (aeroctrl.aero.far_wake_interp; tested here on and off), ``fsi_predictor =
+"extrapolated"`` starts each step's sub-iterations from the loads of the last
 three steps extrapolated in time, ``fsi_beam_tangent = "shared"`` starts the beam's Newton of
 the later sub-iterations with the first one's matrix.  The exact path (the original
 algorithm): ``fsi_near_wake_rows = None`` (every row on every sub-iteration, double
@@ -45,14 +47,15 @@ def _closed_loop(**settings) -> tuple[dict, NonlinearPlant]:
 
 @pytest.fixture(scope="module")
 def runs():
-    return {None: _closed_loop(**EXACT), 8: _closed_loop()}
+    return {None: _closed_loop(**EXACT), 8: _closed_loop(fsi_far_wake_interpolation=None),
+            "interpolated": _closed_loop(fsi_far_wake_interpolation=1e-3)}
 
 
 def test_fast_path_closed_loop_equals_exact_path(runs):
-    """Outputs and flap of the fast path within 1e-5 of their peaks of the exact path (0.1 % is
-    allowed); measured 3.8e-7 (torsion), 7.4e-8 (bending), 2.8e-8 (tip), flap 3.8e-7 (flap
-    peak 0.043 rad): the level at which two runs converged to fsi_tolerance = 1e-6 from
-    different first loads (the extrapolated predictor) may differ."""
+    """Outputs and flap of the fast path, the far wake not interpolated, within 1e-5 of their
+    peaks of the exact path (0.1 % is allowed); measured 3.8e-7 (torsion), 7.4e-8 (bending),
+    2.8e-8 (tip), flap 3.8e-7 (flap peak 0.043 rad): the level at which two runs converged to
+    fsi_tolerance = 1e-6 from different first loads (the extrapolated predictor) may differ."""
     exact, fast = runs[None][0], runs[8][0]
     peak = np.abs(exact["y"]).max(axis=0)
     assert np.all(peak > 0)
@@ -62,6 +65,25 @@ def test_fast_path_closed_loop_equals_exact_path(runs):
     flap_err = np.abs(fast["flaps"] - exact["flaps"]).max() / np.abs(exact["flaps"]).max()
     assert flap_err < 1e-5, flap_err
     assert np.all(fast["fsi_residual"] <= 1e-6)  # the criterion is unchanged
+
+
+def test_interpolated_far_wake_closed_loop_equals_exact_path(runs):
+    """With the far wake interpolated on the lattice at tolerance 1e-3
+    (``fsi_far_wake_interpolation``, aeroctrl.aero.far_wake_interp), outputs and flap within
+    1e-5 of their peaks of the exact path (0.1 % is allowed): the far wake's velocity is a
+    fraction of a m/s and its error 1e-3 of that, against a 17 m/s gust; measured 1.5e-6
+    (torsion), 3.8e-7 (bending), 3.8e-7 (tip), flap 1.5e-6; every step's check passed (no
+    fallback to every target) and the interpolation was used in every step."""
+    exact, (fast, plant) = runs[None][0], runs["interpolated"]
+    peak = np.abs(exact["y"]).max(axis=0)
+    err = np.abs(fast["y"] - exact["y"]).max(axis=0) / peak
+    assert np.all(err < 1e-5), err
+    flap_err = np.abs(fast["flaps"] - exact["flaps"]).max() / np.abs(exact["flaps"]).max()
+    assert flap_err < 1e-5, flap_err
+    assert np.all(fast["fsi_residual"] <= 1e-6)
+    (interp,) = plant.system.uvlm._far_plans.values()
+    assert interp.evaluations == STEPS and interp.fallbacks == 0
+    assert interp.n_nodes + interp.check.size < interp.n_targets
 
 
 def test_fast_path_loads_within_the_fsi_tolerance(runs):
@@ -132,8 +154,9 @@ def test_refined_solve_with_a_nearby_factorisation_is_exact():
 
 def test_fast_path_settings_are_the_defaults_and_validated():
     s = PlantSettings()
-    assert (s.fsi_near_wake_rows, s.fsi_far_wake_precision, s.fsi_predictor,
-            s.fsi_beam_tangent) == (8, "single", "extrapolated", "shared")
+    assert (s.fsi_near_wake_rows, s.fsi_far_wake_precision, s.fsi_far_wake_interpolation,
+            s.fsi_predictor, s.fsi_beam_tangent) == (8, "single", 1e-3, "extrapolated",
+                                                     "shared")
     for key in ("fsi_far_wake_precision", "fsi_predictor", "fsi_beam_tangent"):
         with pytest.raises(ValueError, match=key):
             PlantSettings(**{key: "quadruple"})
