@@ -234,7 +234,7 @@ class UVLM:
         self._shifts: dict[int, tuple] = {}  # convect_wake's index sets by formed rows
         self._rigid = RigidReuse()
         self._forest = WakeForest()  # the far field's trees of the marched wake's blocks
-        self._far_plans: dict[tuple[float, int], FarWakeInterpolation] = {}
+        self._far_plans: dict[tuple[float, int], FarWakeInterpolation] = {}  # by tol, row
         self._surface_matrix_fits = (3 * len(self.seg_ends) * lattice.n_rings * 8
                                      <= SURFACE_MATRIX_BYTES)
         self._glue = StepGlue(lattice, self.te_segments)  # the step's compiled glue
@@ -532,7 +532,7 @@ class UVLM:
     def step_frozen_far_wake(self, state: UVLMState, zeta: np.ndarray, zeta_dot: np.ndarray,
                              near_rows: int, far: FarWake | None = None,
                              factor: tuple | None = None, single: bool = False,
-                             interpolation: float | None = None
+                             interpolation: float | None = None, interpolation_rows: int = 8
                              ) -> tuple[UVLMState, tuple, FarWake]:
         """:meth:`step` with the far wake's induced velocity reused between repeated
         evaluations of the same step (the FSI sub-iterations of a strongly coupled plant).
@@ -575,6 +575,11 @@ class UVLM:
             direct values where the interpolant cannot follow the lattice
             (:class:`~aeroctrl.aero.far_wake_interp.FarWakeInterpolation`; its error is in
             :attr:`FarWake.interpolation_error`); not with a ``wake_far_field_tolerance``.
+        interpolation_rows
+            With ``interpolation``: only the rows beyond ``max(near_rows,
+            interpolation_rows)`` are interpolated (the interpolant needs its sources some
+            distance behind the trailing edge); those between ``near_rows`` and them are
+            evaluated at every target, once per step like the rest of the far wake.
 
         Returns
         -------
@@ -588,21 +593,43 @@ class UVLM:
             far = None
         check_interpolation_tolerance(interpolation, "step_frozen_far_wake: interpolation")
         return self._step(state, zeta, zeta_dot, factor, int(near_rows), far, single,
-                          interpolation)
+                          None if interpolation is None
+                          else (float(interpolation), int(interpolation_rows)))
 
-    def _far_interpolation(self, tolerance: float, near_rows: int, targets: np.ndarray,
-                           f1: np.ndarray, f2: np.ndarray) -> FarWakeInterpolation:
-        """The far wake's interpolation at ``tolerance`` beyond ``near_rows``, planned once
-        with the distance of the far segments ``f1 -> f2`` ``(S, 3)`` from ``targets`` (m)."""
-        key = (float(tolerance), int(near_rows))
+    def _far_velocity(self, zeta: np.ndarray, targets: np.ndarray, wake: np.ndarray,
+                      wake_gamma: np.ndarray, rows: int, near_rows: int, single: bool,
+                      interpolation: tuple[float, int] | None
+                      ) -> tuple[np.ndarray, float | None]:
+        """The velocity ``(T, 3)`` (m/s) at ``targets`` of the lattice ``zeta`` of the wake rows
+        beyond ``near_rows`` (:meth:`step_frozen_far_wake`), and the interpolation's check
+        error (``None`` if not interpolated): with ``interpolation = (tolerance, beyond)`` the
+        rows beyond ``max(near_rows, beyond)`` are interpolated (planned once per tolerance
+        and row, with their distance from the targets), the others evaluated directly."""
+        s = self.settings
+        exact = s.wake_far_field_tolerance is None
+
+        def direct(first: int, last: int, pts: np.ndarray) -> np.ndarray:
+            f1, f2, fg = self._wake_segments(wake, wake_gamma, last, first)
+            return (induced_velocity_single(pts, f1, f2, fg, s.cutoff) if single and exact
+                    else self._wake_velocity(pts, f1, f2, fg, s.cutoff))
+
+        split = max(near_rows, interpolation[1]) if interpolation and exact else rows
+        if split >= rows:
+            return direct(near_rows + 1, rows, targets), None
+        key = (float(interpolation[0]), split)
         if key not in self._far_plans:
-            self._far_plans[key] = FarWakeInterpolation(self.lattice, tolerance,
+            f1, f2, _ = self._wake_segments(wake, wake_gamma, rows, split + 1)
+            self._far_plans[key] = FarWakeInterpolation(self.lattice, interpolation[0],
                                                         wake_distance(targets, f1, f2))
-        return self._far_plans[key]
+        u, err = self._far_plans[key].velocity(zeta, targets,
+                                               lambda p: direct(split + 1, rows, p))
+        if split > near_rows:  # the rows between: every target
+            u = u + direct(near_rows + 1, split, targets)
+        return u, err
 
     def _step(self, state: UVLMState, zeta: np.ndarray, zeta_dot: np.ndarray,
               factor: tuple | None, near_rows: int | None, far: FarWake | None,
-              single: bool = False, interpolation: float | None = None
+              single: bool = False, interpolation: tuple[float, int] | None = None
               ) -> tuple[UVLMState, tuple, FarWake | None]:
         """The step of :meth:`step`; with ``near_rows`` the far wake of
         :meth:`step_frozen_far_wake`."""
@@ -626,20 +653,8 @@ class UVLM:
         else:
             u_wake = self._near_velocity(targets, wake, wake_gamma, near_rows)
             if far is None:
-                f1, f2, fg = self._wake_segments(wake, wake_gamma, rows, near_rows + 1)
-                exact = s.wake_far_field_tolerance is None
-
-                def direct(pts: np.ndarray) -> np.ndarray:
-                    return (induced_velocity_single(pts, f1, f2, fg, s.cutoff)
-                            if single and exact
-                            else self._wake_velocity(pts, f1, f2, fg, s.cutoff))
-
-                err = None
-                if interpolation is not None and exact:
-                    plan = self._far_interpolation(interpolation, near_rows, targets, f1, f2)
-                    u_far, err = plan.velocity(zeta, targets, direct)
-                else:
-                    u_far = direct(targets)
+                u_far, err = self._far_velocity(zeta, targets, wake, wake_gamma, rows,
+                                                near_rows, single, interpolation)
                 far = FarWake(state.step + 1, near_rows, u_far, convected=convected,
                               interpolation_error=err)
             u_wake = u_wake + far.velocity

@@ -93,9 +93,12 @@ class PlantSettings:
         in every sub-iteration of a step and their velocity is evaluated once per step, on the
         first sub-iteration's lattice (:meth:`aeroctrl.aero.uvlm.UVLM.step_frozen_far_wake`).
         ``None``: every row on every sub-iteration (the exact path).  The difference is the far
-        wake's velocity change over the lattice's motion between sub-iterations of one step;
-        on the Goland GLA case it is below the FSI tolerance
-        (tests/coupling/test_plant_speed.py).
+        wake's velocity change over the lattice's motion between sub-iterations of one step
+        (first order in that motion: ``|grad u| |d zeta|``); on the Goland GLA case it is
+        below the FSI tolerance with 2 rows (the default) as with 8 (the earlier default; the
+        coarse closed loop of tests/coupling/test_plant_speed.py: the same outputs to 4.5e-8
+        of peak; tests/coupling/test_frozen_wake.py measures the velocity change, 1.4e-7 m/s
+        for a lattice motion of 1.3e-7 m between sub-iterations).
     fsi_far_wake_precision
         Arithmetic of that once-per-step far wake (with ``fsi_near_wake_rows``): ``"single"``
         (default: float32 per segment, :func:`aeroctrl.aero.kernels.induced_velocity_single`;
@@ -117,6 +120,12 @@ class PlantSettings:
         instead of 508 targets, error measured ``9.5e-5``-``3.7e-4`` of that speed; coarse
         closed loop within 1.5e-6 of the exact path's peaks,
         tests/coupling/test_plant_speed.py), or ``None`` (every target).
+    fsi_far_wake_interpolation_rows
+        With ``fsi_far_wake_interpolation``: only the wake rows beyond ``max(
+        fsi_near_wake_rows, fsi_far_wake_interpolation_rows)`` are interpolated (their
+        distance from the lattice sets the node counts); the rows between are evaluated at
+        every target once per step.  Integer ``>= 1``, default 8 (a chord behind the trailing
+        edge on the Goland GLA case).
     fsi_predictor
         First interface loads of a strongly coupled step: ``"extrapolated"`` (default: the
         loads of the last three steps extrapolated quadratically to the new one, linearly
@@ -151,9 +160,10 @@ class PlantSettings:
     fsi_reuse: int = 16
     fsi_relaxation: float = 1.0
     fsi_nonconvergence: str = "raise"
-    fsi_near_wake_rows: int | None = 8
+    fsi_near_wake_rows: int | None = 2
     fsi_far_wake_precision: str = "single"
     fsi_far_wake_interpolation: float | None = 1e-3
+    fsi_far_wake_interpolation_rows: int = 8
     fsi_predictor: str = "extrapolated"
     fsi_beam_tangent: str = "shared"
 
@@ -176,7 +186,8 @@ class PlantSettings:
                              "integers >= 1 or None (every wake row in every sub-iteration)")
         check_interpolation_tolerance(self.fsi_far_wake_interpolation,
                                       "PlantSettings.fsi_far_wake_interpolation")
-        for key, low in (("fsi_max_iterations", 1), ("fsi_reuse", 0)):
+        for key, low in (("fsi_max_iterations", 1), ("fsi_reuse", 0),
+                         ("fsi_far_wake_interpolation_rows", 1)):
             v = getattr(self, key)
             if isinstance(v, bool) or not isinstance(v, int) or v < low:
                 raise ValueError(f"PlantSettings.{key} = {v!r}: allowed values are integers "

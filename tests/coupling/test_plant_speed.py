@@ -1,6 +1,6 @@
 """The fast path of the strongly coupled plant against its exact path.
 
-The fast path (the defaults): ``PlantSettings.fsi_near_wake_rows = 8`` evaluates the velocity
+The fast path (the defaults): ``PlantSettings.fsi_near_wake_rows = 2`` evaluates the velocity
 of the wake beyond its first rows once per step instead of on every FSI sub-iteration's
 lattice, ``fsi_far_wake_precision = "single"`` evaluates that far wake in single precision and
 ``fsi_far_wake_interpolation = 1e-3`` interpolates that far wake from a grid of nodes on the
@@ -47,8 +47,10 @@ def _closed_loop(**settings) -> tuple[dict, NonlinearPlant]:
 
 @pytest.fixture(scope="module")
 def runs():
-    return {None: _closed_loop(**EXACT), 8: _closed_loop(fsi_far_wake_interpolation=None),
-            "interpolated": _closed_loop(fsi_far_wake_interpolation=1e-3)}
+    return {None: _closed_loop(**EXACT),
+            8: _closed_loop(fsi_near_wake_rows=8, fsi_far_wake_interpolation=None),
+            "interpolated": _closed_loop(fsi_near_wake_rows=8, fsi_far_wake_interpolation=1e-3),
+            "default": _closed_loop()}
 
 
 def test_fast_path_closed_loop_equals_exact_path(runs):
@@ -84,6 +86,23 @@ def test_interpolated_far_wake_closed_loop_equals_exact_path(runs):
     (interp,) = plant.system.uvlm._far_plans.values()
     assert interp.evaluations == STEPS and interp.fallbacks == 0
     assert interp.n_nodes + interp.check.size < interp.n_targets
+
+
+def test_default_near_rows_closed_loop_equals_exact_path(runs):
+    """The defaults: 2 near rows re-evaluated on every sub-iteration, rows 3-8 evaluated once
+    per step at every target, the rest interpolated.  Outputs and flap within 1e-5 of their
+    peaks of the exact path, and within 1e-7 of the 8-near-row interpolated run's peaks
+    (freezing rows 3-8 is first order in the lattice's motion between sub-iterations, far
+    below the FSI tolerance); measured 1.5e-6 torsion against the exact path, 4.5e-8 against
+    8 near rows."""
+    exact, near8, fast = runs[None][0], runs["interpolated"][0], runs["default"][0]
+    peak = np.abs(exact["y"]).max(axis=0)
+    assert np.all(np.abs(fast["y"] - exact["y"]).max(axis=0) / peak < 1e-5)
+    flap_peak = np.abs(exact["flaps"]).max()
+    assert np.abs(fast["flaps"] - exact["flaps"]).max() / flap_peak < 1e-5
+    err = np.abs(fast["y"] - near8["y"]).max(axis=0) / peak
+    assert np.all(err < 1e-7), err
+    assert np.all(fast["fsi_residual"] <= 1e-6)
 
 
 def test_fast_path_loads_within_the_fsi_tolerance(runs):
@@ -155,8 +174,8 @@ def test_refined_solve_with_a_nearby_factorisation_is_exact():
 def test_fast_path_settings_are_the_defaults_and_validated():
     s = PlantSettings()
     assert (s.fsi_near_wake_rows, s.fsi_far_wake_precision, s.fsi_far_wake_interpolation,
-            s.fsi_predictor, s.fsi_beam_tangent) == (8, "single", 1e-3, "extrapolated",
-                                                     "shared")
+            s.fsi_far_wake_interpolation_rows, s.fsi_predictor, s.fsi_beam_tangent) == (
+        2, "single", 1e-3, 8, "extrapolated", "shared")
     for key in ("fsi_far_wake_precision", "fsi_predictor", "fsi_beam_tangent"):
         with pytest.raises(ValueError, match=key):
             PlantSettings(**{key: "quadruple"})
