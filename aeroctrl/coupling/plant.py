@@ -45,7 +45,9 @@ One step ``n -> n+1``:
    The sub-iterations of one step share what does not depend on the iterate: the convected
    wake, the velocity of the wake beyond its first ``fsi_near_wake_rows`` rows (evaluated once
    per step on the first sub-iteration's lattice; ``None`` re-evaluates every row, the exact
-   path), that far wake evaluated in single precision (``fsi_far_wake_precision``) and the
+   path), that far wake evaluated in single precision (``fsi_far_wake_precision``) and beyond
+   ``fsi_far_wake_interpolation_rows`` interpolated from nodes on the lattice to a tolerance
+   (``fsi_far_wake_interpolation``, :mod:`aeroctrl.aero.far_wake_interp`), and the
    first sub-iteration's AIC factorisation (later ones solve their own AIC by iterative
    refinement to round-off) and the beam's Newton matrix at the step's predictor
    (``fsi_beam_tangent``; each solve still converges to its tolerance); see
