@@ -342,6 +342,69 @@ class FarWakeInterpolation:
         return out, err
 
 
+class FarWakePlans:
+    """The far-wake interpolations of one lattice, planned once per tolerance and first
+    interpolated row (the FSI sub-iterations' far wake,
+    :meth:`aeroctrl.aero.uvlm.UVLM.step_frozen_far_wake`).
+
+    Parameters
+    ----------
+    lattice
+        The lattice.
+    """
+
+    def __init__(self, lattice: Lattice) -> None:
+        self.lattice = lattice
+        self.plans: dict[tuple[float, int], FarWakeInterpolation] = {}
+
+    def values(self):
+        """The :class:`FarWakeInterpolation` planned so far."""
+        return self.plans.values()
+
+    def velocity(self, zeta: np.ndarray, targets: np.ndarray, rows: int, near_rows: int,
+                 interpolation: tuple[float, int] | None,
+                 segments: Callable[[int, int], tuple[np.ndarray, ...]],
+                 evaluate: Callable[[int, int, np.ndarray], np.ndarray]
+                 ) -> tuple[np.ndarray, float | None]:
+        """The velocity of the wake rows ``near_rows + 1 .. rows`` at the targets.
+
+        Parameters
+        ----------
+        zeta, targets
+            ``(Kz, 3)`` lattice vertices and ``(K + S, 3)`` its targets (m).
+        rows, near_rows
+            The formed wake rows and those excluded.
+        interpolation
+            ``(tolerance, beyond)``: the rows beyond ``max(near_rows, beyond)`` interpolated
+            (:class:`FarWakeInterpolation`, planned at the first call with their distance from
+            the targets), those between at every target; ``None``: every row at every target.
+        segments
+            ``(first, last) -> (p1, p2, gamma)``: ``(S, 3)`` ends (m) and ``(S,)`` circulations
+            (m^2/s) of the segments of rows ``first..last``.
+        evaluate
+            ``(first, last, points (P, 3)) -> (P, 3)``: their velocity (m/s).
+
+        Returns
+        -------
+        velocity, error
+            ``(K + S, 3)`` (m/s) and the check's relative error (``None`` if not
+            interpolated).
+        """
+        split = max(near_rows, interpolation[1]) if interpolation else rows
+        if split >= rows:
+            return evaluate(near_rows + 1, rows, targets), None
+        key = (float(interpolation[0]), split)
+        if key not in self.plans:
+            p1, p2, _ = segments(split + 1, rows)
+            self.plans[key] = FarWakeInterpolation(self.lattice, interpolation[0],
+                                                   wake_distance(targets, p1, p2))
+        u, err = self.plans[key].velocity(zeta, targets,
+                                          lambda p: evaluate(split + 1, rows, p))
+        if split > near_rows:  # the rows between: every target
+            u = u + evaluate(near_rows + 1, split, targets)
+        return u, err
+
+
 def wake_distance(targets: np.ndarray, p1: np.ndarray, p2: np.ndarray) -> float:
     """The smallest distance (m) between ``targets`` ``(T, 3)`` and the ends and midpoints of
     the segments ``p1 -> p2`` ``(S, 3)`` (m): the far wake's ``d`` (within half a segment's

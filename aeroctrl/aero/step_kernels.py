@@ -386,6 +386,54 @@ def shift_wake(wake, vel, dt, dst, src, wake_gamma, ring_dst, ring_src, first_ri
     return out, g
 
 
+class WakeShift:
+    """The index sets of the wake's convection and circulation shift (:func:`shift_wake`), per
+    number of formed rows, in the types the kernel is compiled for.
+
+    Parameters
+    ----------
+    vertex_row
+        ``(Kzw,)`` wake vertex row of each wake vertex.
+    vertex_shift, ring_shift
+        ``(destination, source)`` vertex and ring index pairs (row ``i + 1`` <- row ``i``).
+    first_rings
+        ``(N,)`` the first wake row's rings.
+    """
+
+    def __init__(self, vertex_row: np.ndarray, vertex_shift: tuple, ring_shift: tuple,
+                 first_rings: np.ndarray) -> None:
+        self.vertex_row = vertex_row
+        self.vertex_shift = vertex_shift
+        i8 = np.int64
+        self.rings = (np.array(ring_shift[0], dtype=i8), np.array(ring_shift[1], dtype=i8),
+                      np.array(first_rings, dtype=i8))
+        self._sets: dict[int, tuple] = {}
+
+    def _set(self, rows: int) -> tuple:
+        if rows not in self._sets:  # the moved vertices and the vertex pairs kept
+            dst, src = self.vertex_shift
+            keep = self.vertex_row[src] <= rows - 1
+            self._sets[rows] = (np.nonzero(self.vertex_row <= rows - 1)[0],
+                                np.array(dst[keep], dtype=np.int64),
+                                np.array(src[keep], dtype=np.int64))
+        return self._sets[rows]
+
+    def moved(self, rows: int) -> np.ndarray:
+        """The wake vertices convected when ``rows`` rows are formed after the step."""
+        return self._set(rows)[0]
+
+    def __call__(self, wake: np.ndarray, vel: np.ndarray, dt: float, wake_gamma: np.ndarray,
+                 te_gamma: np.ndarray, rows: int) -> tuple[np.ndarray, np.ndarray]:
+        """:func:`shift_wake` of ``wake`` ``(Kzw, 3)`` (m) with velocities ``vel`` (m/s) over
+        ``dt`` (s), ``wake_gamma`` ``(Kw,)`` and ``te_gamma`` ``(N,)`` (m^2/s), ``rows`` formed
+        after the step."""
+        f8 = np.float64
+        _, dst, src = self._set(rows)
+        return shift_wake(np.ascontiguousarray(wake, dtype=f8), vel, float(dt), dst, src,
+                          np.ascontiguousarray(wake_gamma, dtype=f8), *self.rings,
+                          np.ascontiguousarray(te_gamma, dtype=f8))
+
+
 def refined_solve(factor: tuple, a: np.ndarray, rhs: np.ndarray) -> np.ndarray | None:
     """``a^-1 rhs`` by iterative refinement with the LU ``factor`` of a nearby matrix, or
     ``None`` when it does not reach :data:`REFINE_TOLERANCE` in :data:`REFINE_ITERATIONS`.

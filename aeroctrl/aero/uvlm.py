@@ -34,7 +34,7 @@ import scipy.linalg as sla
 from ..case.load import Case
 from ..lattice import Lattice, SurfaceGrid, build_lattice
 from . import forces as F
-from .far_wake_interp import FarWakeInterpolation, check_interpolation_tolerance, wake_distance
+from .far_wake_interp import FarWakePlans, check_interpolation_tolerance
 from .farfield import check_tolerance, far_field_velocity
 from .gusts import Atmosphere, VelocityField, atmosphere_from_case
 from .kernels import (
@@ -52,8 +52,8 @@ from .step_kernels import (  # noqa: F401  (REFINE_*: re-exported)
     REFINE_TOLERANCE,
     FarWake,
     StepGlue,
+    WakeShift,
     gather_segments,
-    shift_wake,
 )
 from .step_kernels import refined_solve as _refined_solve
 from .wake_tree import WakeForest
@@ -229,12 +229,11 @@ class UVLM:
             src_r.append(g.ring(i, j).ravel())
         self.wake_vertex_shift = (np.concatenate(dst_v), np.concatenate(src_v))
         self.wake_ring_shift = (np.concatenate(dst_r), np.concatenate(src_r))
-        self._ring_shift = (*(np.array(a, dtype=np.int64) for a in self.wake_ring_shift),
-                            np.array(self.wake_first_rings, dtype=np.int64))
-        self._shifts: dict[int, tuple] = {}  # convect_wake's index sets by formed rows
+        self._shift = WakeShift(self.wake_vertex_row, self.wake_vertex_shift,
+                                self.wake_ring_shift, self.wake_first_rings)
         self._rigid = RigidReuse()
         self._forest = WakeForest()  # the far field's trees of the marched wake's blocks
-        self._far_plans: dict[tuple[float, int], FarWakeInterpolation] = {}  # by tol, row
+        self._far_plans = FarWakePlans(lattice)  # the far wake's interpolations
         self._surface_matrix_fits = (3 * len(self.seg_ends) * lattice.n_rings * 8
                                      <= SURFACE_MATRIX_BYTES)
         self._glue = StepGlue(lattice, self.te_segments)  # the step's compiled glue
@@ -472,25 +471,14 @@ class UVLM:
         """
         s = self.settings
         new_rows = min(state.wake_rows + 1, s.wake_rows)
-        shift = self._shifts.get(new_rows)
-        if shift is None:  # the moved vertices and the vertex pairs of the shift, per row count
-            dst, src = self.wake_vertex_shift
-            keep = self.wake_vertex_row[src] <= new_rows - 1
-            shift = (np.nonzero(self.wake_vertex_row <= new_rows - 1)[0],
-                     np.array(dst[keep], dtype=np.int64), np.array(src[keep], dtype=np.int64))
-            self._shifts[new_rows] = shift
-        idx, dst, src = shift
+        idx = self._shift.moved(new_rows)
         vel = np.zeros_like(state.wake)
         pts = state.wake[idx]
         vel[idx] = self.atmosphere(pts, state.time)
         if s.free_wake:
             vel[idx] += self._induced_all(pts, state, s.wake_core)
-        f8 = np.float64
-        wake, wg = shift_wake(np.ascontiguousarray(state.wake, dtype=f8), vel,
-                              float(s.time_step), dst, src,
-                              np.ascontiguousarray(state.wake_gamma, dtype=f8),
-                              *self._ring_shift, np.ascontiguousarray(
-                                  state.gamma[self.te_rings], dtype=f8))
+        wake, wg = self._shift(state.wake, vel, s.time_step, state.wake_gamma,
+                               state.gamma[self.te_rings], new_rows)
         return wake, wg, new_rows
 
     def _induced_all(self, pts: np.ndarray, state: UVLMState, core: float) -> np.ndarray:
@@ -568,18 +556,11 @@ class UVLM:
             (:func:`~aeroctrl.aero.kernels.induced_velocity_single`: its error is below
             ``5e-5`` of the absolute-strength speed ``U_abs``, measured ``7e-8``), unless a
             ``wake_far_field_tolerance`` is set (the treecode then).
-        interpolation
-            ``None``: the far wake's velocity evaluated at every target.  A relative tolerance
-            in ``(0, 0.1]``: evaluated at a grid of nodes in the lattice's parametric
-            coordinates and interpolated to the targets, with its a-posteriori check and
-            direct values where the interpolant cannot follow the lattice
-            (:class:`~aeroctrl.aero.far_wake_interp.FarWakeInterpolation`; its error is in
-            :attr:`FarWake.interpolation_error`); not with a ``wake_far_field_tolerance``.
-        interpolation_rows
-            With ``interpolation``: only the rows beyond ``max(near_rows,
-            interpolation_rows)`` are interpolated (the interpolant needs its sources some
-            distance behind the trailing edge); those between ``near_rows`` and them are
-            evaluated at every target, once per step like the rest of the far wake.
+        interpolation, interpolation_rows
+            ``None``: the far wake at every target.  A relative tolerance in ``(0, 0.1]``:
+            the rows beyond ``max(near_rows, interpolation_rows)`` interpolated from nodes on
+            the lattice (:mod:`aeroctrl.aero.far_wake_interp`, the check's error in
+            :attr:`FarWake.interpolation_error`), those between at every target.
 
         Returns
         -------
@@ -600,32 +581,21 @@ class UVLM:
                       wake_gamma: np.ndarray, rows: int, near_rows: int, single: bool,
                       interpolation: tuple[float, int] | None
                       ) -> tuple[np.ndarray, float | None]:
-        """The velocity ``(T, 3)`` (m/s) at ``targets`` of the lattice ``zeta`` of the wake rows
-        beyond ``near_rows`` (:meth:`step_frozen_far_wake`), and the interpolation's check
-        error (``None`` if not interpolated): with ``interpolation = (tolerance, beyond)`` the
-        rows beyond ``max(near_rows, beyond)`` are interpolated (planned once per tolerance
-        and row, with their distance from the targets), the others evaluated directly."""
+        """:meth:`FarWakePlans.velocity` of the wake rows beyond ``near_rows`` at ``targets``
+        ``(T, 3)`` (m) of the lattice ``zeta``: ``(T, 3)`` (m/s) and the check's error."""
         s = self.settings
         exact = s.wake_far_field_tolerance is None
 
-        def direct(first: int, last: int, pts: np.ndarray) -> np.ndarray:
-            f1, f2, fg = self._wake_segments(wake, wake_gamma, last, first)
+        def segments(first: int, last: int) -> tuple[np.ndarray, ...]:
+            return self._wake_segments(wake, wake_gamma, last, first)
+
+        def evaluate(first: int, last: int, pts: np.ndarray) -> np.ndarray:
+            f1, f2, fg = segments(first, last)
             return (induced_velocity_single(pts, f1, f2, fg, s.cutoff) if single and exact
                     else self._wake_velocity(pts, f1, f2, fg, s.cutoff))
 
-        split = max(near_rows, interpolation[1]) if interpolation and exact else rows
-        if split >= rows:
-            return direct(near_rows + 1, rows, targets), None
-        key = (float(interpolation[0]), split)
-        if key not in self._far_plans:
-            f1, f2, _ = self._wake_segments(wake, wake_gamma, rows, split + 1)
-            self._far_plans[key] = FarWakeInterpolation(self.lattice, interpolation[0],
-                                                        wake_distance(targets, f1, f2))
-        u, err = self._far_plans[key].velocity(zeta, targets,
-                                               lambda p: direct(split + 1, rows, p))
-        if split > near_rows:  # the rows between: every target
-            u = u + direct(near_rows + 1, split, targets)
-        return u, err
+        return self._far_plans.velocity(zeta, targets, rows, near_rows,
+                                        interpolation if exact else None, segments, evaluate)
 
     def _step(self, state: UVLMState, zeta: np.ndarray, zeta_dot: np.ndarray,
               factor: tuple | None, near_rows: int | None, far: FarWake | None,
