@@ -139,3 +139,9 @@ def test_interpolation_tolerance_validated(setup, bad):
     st = plant.reference_state.aero
     with pytest.raises(ValueError, match="interpolation"):
         uv.step_frozen_far_wake(st, st.zeta, st.zeta_dot, NEAR, interpolation=bad)
+
+
+@pytest.mark.parametrize("bad", [0, -2, 2.5, True])
+def test_interpolation_rows_validated(bad):
+    with pytest.raises(ValueError, match="fsi_far_wake_interpolation_rows"):
+        PlantSettings(fsi_far_wake_interpolation_rows=bad)
