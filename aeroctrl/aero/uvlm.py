@@ -34,6 +34,7 @@ import scipy.linalg as sla
 from ..case.load import Case
 from ..lattice import Lattice, SurfaceGrid, build_lattice
 from . import forces as F
+from .far_wake_interp import FarWakePlans, check_interpolation_tolerance
 from .farfield import check_tolerance, far_field_velocity
 from .gusts import Atmosphere, VelocityField, atmosphere_from_case
 from .kernels import (
@@ -51,6 +52,7 @@ from .step_kernels import (  # noqa: F401  (REFINE_*: re-exported)
     REFINE_TOLERANCE,
     FarWake,
     StepGlue,
+    WakeShift,
     gather_segments,
 )
 from .step_kernels import refined_solve as _refined_solve
@@ -227,8 +229,11 @@ class UVLM:
             src_r.append(g.ring(i, j).ravel())
         self.wake_vertex_shift = (np.concatenate(dst_v), np.concatenate(src_v))
         self.wake_ring_shift = (np.concatenate(dst_r), np.concatenate(src_r))
+        self._shift = WakeShift(self.wake_vertex_row, self.wake_vertex_shift,
+                                self.wake_ring_shift, self.wake_first_rings)
         self._rigid = RigidReuse()
         self._forest = WakeForest()  # the far field's trees of the marched wake's blocks
+        self._far_plans = FarWakePlans(lattice)  # the far wake's interpolations
         self._surface_matrix_fits = (3 * len(self.seg_ends) * lattice.n_rings * 8
                                      <= SURFACE_MATRIX_BYTES)
         self._glue = StepGlue(lattice, self.te_segments)  # the step's compiled glue
@@ -465,24 +470,15 @@ class UVLM:
             Number of formed wake rows after the step.
         """
         s = self.settings
-        rows = state.wake_rows
-        new_rows = min(rows + 1, s.wake_rows)
-        src_rows = self.wake_vertex_row <= new_rows - 1
+        new_rows = min(state.wake_rows + 1, s.wake_rows)
+        idx = self._shift.moved(new_rows)
         vel = np.zeros_like(state.wake)
-        idx = np.nonzero(src_rows)[0]
         pts = state.wake[idx]
         vel[idx] = self.atmosphere(pts, state.time)
         if s.free_wake:
             vel[idx] += self._induced_all(pts, state, s.wake_core)
-        moved = state.wake + s.time_step * vel
-        wake = state.wake.copy()
-        dst, src = self.wake_vertex_shift
-        keep = self.wake_vertex_row[src] <= new_rows - 1
-        wake[dst[keep]] = moved[src[keep]]
-        wg = np.zeros_like(state.wake_gamma)
-        dst, src = self.wake_ring_shift
-        wg[dst] = state.wake_gamma[src]
-        wg[self.wake_first_rings] = state.gamma[self.te_rings]
+        wake, wg = self._shift(state.wake, vel, s.time_step, state.wake_gamma,
+                               state.gamma[self.te_rings], new_rows)
         return wake, wg, new_rows
 
     def _induced_all(self, pts: np.ndarray, state: UVLMState, core: float) -> np.ndarray:
@@ -523,7 +519,8 @@ class UVLM:
 
     def step_frozen_far_wake(self, state: UVLMState, zeta: np.ndarray, zeta_dot: np.ndarray,
                              near_rows: int, far: FarWake | None = None,
-                             factor: tuple | None = None, single: bool = False
+                             factor: tuple | None = None, single: bool = False,
+                             interpolation: float | None = None, interpolation_rows: int = 8
                              ) -> tuple[UVLMState, tuple, FarWake]:
         """:meth:`step` with the far wake's induced velocity reused between repeated
         evaluations of the same step (the FSI sub-iterations of a strongly coupled plant).
@@ -559,6 +556,11 @@ class UVLM:
             (:func:`~aeroctrl.aero.kernels.induced_velocity_single`: its error is below
             ``5e-5`` of the absolute-strength speed ``U_abs``, measured ``7e-8``), unless a
             ``wake_far_field_tolerance`` is set (the treecode then).
+        interpolation, interpolation_rows
+            ``None``: the far wake at every target.  A relative tolerance in ``(0, 0.1]``:
+            the rows beyond ``max(near_rows, interpolation_rows)`` interpolated from nodes on
+            the lattice (:mod:`aeroctrl.aero.far_wake_interp`, the check's error in
+            :attr:`FarWake.interpolation_error`), those between at every target.
 
         Returns
         -------
@@ -570,11 +572,35 @@ class UVLM:
         """
         if far is not None and (far.step != state.step + 1 or far.near_rows != near_rows):
             far = None
-        return self._step(state, zeta, zeta_dot, factor, int(near_rows), far, single)
+        check_interpolation_tolerance(interpolation, "step_frozen_far_wake: interpolation")
+        return self._step(state, zeta, zeta_dot, factor, int(near_rows), far, single,
+                          None if interpolation is None
+                          else (float(interpolation), int(interpolation_rows)))
+
+    def _far_velocity(self, zeta: np.ndarray, targets: np.ndarray, wake: np.ndarray,
+                      wake_gamma: np.ndarray, rows: int, near_rows: int, single: bool,
+                      interpolation: tuple[float, int] | None
+                      ) -> tuple[np.ndarray, float | None]:
+        """:meth:`FarWakePlans.velocity` of the wake rows beyond ``near_rows`` at ``targets``
+        ``(T, 3)`` (m) of the lattice ``zeta``: ``(T, 3)`` (m/s) and the check's error."""
+        s = self.settings
+        exact = s.wake_far_field_tolerance is None
+
+        def segments(first: int, last: int) -> tuple[np.ndarray, ...]:
+            return self._wake_segments(wake, wake_gamma, last, first)
+
+        def evaluate(first: int, last: int, pts: np.ndarray) -> np.ndarray:
+            f1, f2, fg = segments(first, last)
+            return (induced_velocity_single(pts, f1, f2, fg, s.cutoff) if single and exact
+                    else self._wake_velocity(pts, f1, f2, fg, s.cutoff))
+
+        return self._far_plans.velocity(zeta, targets, rows, near_rows,
+                                        interpolation if exact else None, segments, evaluate)
 
     def _step(self, state: UVLMState, zeta: np.ndarray, zeta_dot: np.ndarray,
               factor: tuple | None, near_rows: int | None, far: FarWake | None,
-              single: bool = False) -> tuple[UVLMState, tuple, FarWake | None]:
+              single: bool = False, interpolation: tuple[float, int] | None = None
+              ) -> tuple[UVLMState, tuple, FarWake | None]:
         """The step of :meth:`step`; with ``near_rows`` the far wake of
         :meth:`step_frozen_far_wake`."""
         s = self.settings
@@ -597,11 +623,10 @@ class UVLM:
         else:
             u_wake = self._near_velocity(targets, wake, wake_gamma, near_rows)
             if far is None:
-                f1, f2, fg = self._wake_segments(wake, wake_gamma, rows, near_rows + 1)
-                u_far = (induced_velocity_single(targets, f1, f2, fg, s.cutoff)
-                         if single and s.wake_far_field_tolerance is None
-                         else self._wake_velocity(targets, f1, f2, fg, s.cutoff))
-                far = FarWake(state.step + 1, near_rows, u_far, convected=convected)
+                u_far, err = self._far_velocity(zeta, targets, wake, wake_gamma, rows,
+                                                near_rows, single, interpolation)
+                far = FarWake(state.step + 1, near_rows, u_far, convected=convected,
+                              interpolation_error=err)
             u_wake = u_wake + far.velocity
         rel, rel_c, rhs = glue.rhs(self.atmosphere(zeta, t_new), zeta_dot, u_wake, normals)
         match = self._rigid.match(zeta)  # a rigid image of the last factorised lattice?

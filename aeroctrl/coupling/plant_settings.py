@@ -13,6 +13,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from ..aero.far_wake_interp import check_interpolation_tolerance
 from .channels import FLIGHT_OUTPUTS, OUTPUTS
 from .fsi import ACCELERATIONS, COUPLINGS, NONCONVERGENCE
 
@@ -92,9 +93,12 @@ class PlantSettings:
         in every sub-iteration of a step and their velocity is evaluated once per step, on the
         first sub-iteration's lattice (:meth:`aeroctrl.aero.uvlm.UVLM.step_frozen_far_wake`).
         ``None``: every row on every sub-iteration (the exact path).  The difference is the far
-        wake's velocity change over the lattice's motion between sub-iterations of one step;
-        on the Goland GLA case it is below the FSI tolerance
-        (tests/coupling/test_plant_speed.py).
+        wake's velocity change over the lattice's motion between sub-iterations of one step
+        (first order in that motion: ``|grad u| |d zeta|``); on the Goland GLA case it is
+        below the FSI tolerance with 2 rows (the default) as with 8 (the earlier default; the
+        coarse closed loop of tests/coupling/test_plant_speed.py: the same outputs to 4.5e-8
+        of peak; tests/coupling/test_frozen_wake.py measures the velocity change, 1.4e-7 m/s
+        for a lattice motion of 1.3e-7 m between sub-iterations).
     fsi_far_wake_precision
         Arithmetic of that once-per-step far wake (with ``fsi_near_wake_rows``): ``"single"``
         (default: float32 per segment, :func:`aeroctrl.aero.kernels.induced_velocity_single`;
@@ -104,6 +108,24 @@ class PlantSettings:
         mirror-symmetric, so a symmetric wing's antisymmetric modes are seeded at that level
         (an unstable antisymmetric root, hidden in a symmetric run, then grows from ~1e-7:
         ``"double"`` for long runs where that matters).
+    fsi_far_wake_interpolation
+        That once-per-step far wake (with ``fsi_near_wake_rows``) evaluated at a grid of nodes
+        in the lattice's parametric coordinates and interpolated to its ring centres and
+        segment midpoints (:mod:`aeroctrl.aero.far_wake_interp`: Chebyshev-Lobatto in chord,
+        piecewise in span, node counts from the tolerance, an a-posteriori check on the
+        trailing, root and tip edges, direct values where a deflected flap's kink leaves the
+        interpolant, every target evaluated when the check fails): the relative tolerance
+        ``0 < tol <= 0.1`` of the interpolated velocity against the far wake's largest speed
+        on the lattice (default ``1e-3``: on the Goland GLA case 108 nodes and 77 check targets
+        instead of 508 targets, error measured ``9.5e-5``-``3.7e-4`` of that speed; coarse
+        closed loop within 1.5e-6 of the exact path's peaks,
+        tests/coupling/test_plant_speed.py), or ``None`` (every target).
+    fsi_far_wake_interpolation_rows
+        With ``fsi_far_wake_interpolation``: only the wake rows beyond ``max(
+        fsi_near_wake_rows, fsi_far_wake_interpolation_rows)`` are interpolated (their
+        distance from the lattice sets the node counts); the rows between are evaluated at
+        every target once per step.  Integer ``>= 1``, default 8 (a chord behind the trailing
+        edge on the Goland GLA case).
     fsi_predictor
         First interface loads of a strongly coupled step: ``"extrapolated"`` (default: the
         loads of the last three steps extrapolated quadratically to the new one, linearly
@@ -138,8 +160,10 @@ class PlantSettings:
     fsi_reuse: int = 16
     fsi_relaxation: float = 1.0
     fsi_nonconvergence: str = "raise"
-    fsi_near_wake_rows: int | None = 8
+    fsi_near_wake_rows: int | None = 2
     fsi_far_wake_precision: str = "single"
+    fsi_far_wake_interpolation: float | None = 1e-3
+    fsi_far_wake_interpolation_rows: int = 8
     fsi_predictor: str = "extrapolated"
     fsi_beam_tangent: str = "shared"
 
@@ -160,7 +184,10 @@ class PlantSettings:
                                  or near < 1):
             raise ValueError(f"PlantSettings.fsi_near_wake_rows = {near!r}: allowed values are "
                              "integers >= 1 or None (every wake row in every sub-iteration)")
-        for key, low in (("fsi_max_iterations", 1), ("fsi_reuse", 0)):
+        check_interpolation_tolerance(self.fsi_far_wake_interpolation,
+                                      "PlantSettings.fsi_far_wake_interpolation")
+        for key, low in (("fsi_max_iterations", 1), ("fsi_reuse", 0),
+                         ("fsi_far_wake_interpolation_rows", 1)):
             v = getattr(self, key)
             if isinstance(v, bool) or not isinstance(v, int) or v < low:
                 raise ValueError(f"PlantSettings.{key} = {v!r}: allowed values are integers "
