@@ -382,6 +382,8 @@ class KernelMeter:
         import aeroctrl.aero.step_kernels as glue
         import aeroctrl.aero.uvlm as uv
 
+        if self._saved is not None:  # wrapping the wrapped kernels would count them twice
+            raise RuntimeError("KernelMeter is already active: leave it before entering again")
         self._saved = (uv.induced_velocity, uv.influence_matrix_soa, uv.induced_velocity_single,
                        uv.induced_velocity_segments, uv.UVLM._wake_velocity,
                        uv.UVLM._near_velocity, uv.sla, glue.sla)

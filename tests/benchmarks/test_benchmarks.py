@@ -264,7 +264,8 @@ def test_kernel_meter_counts_interactions_and_restores_the_names():
     """The shared meter of the UVLM's kernels (``common.KernelMeter``, used by the ``uvlm`` and
     ``plant`` benchmarks): an exact kernel call through the UVLM module's name counts targets
     x segments and returns the kernel's own result; every wrapped name is the original again
-    on exit, and a second entry accumulates."""
+    on exit, a second entry accumulates, and entering it while active is refused (it would
+    wrap the wrapped kernels and count them twice)."""
     import aeroctrl.aero.step_kernels as glue
     import aeroctrl.aero.uvlm as uv
 
@@ -283,6 +284,8 @@ def test_kernel_meter_counts_interactions_and_restores_the_names():
             assert uv.induced_velocity is not before[0]
             out = uv.induced_velocity(targets, p1, p2, gamma, 1e-6)
             assert uv.sla.lu_factor is not None and uv.sla.norm is before[4].norm
+            with pytest.raises(RuntimeError, match="already active"), meter:
+                pass
         assert meter.interactions == 35 * n
         np.testing.assert_array_equal(out, expected)
         after = [getattr(uv, n) for n in names] + [uv.UVLM._wake_velocity,

@@ -100,9 +100,10 @@ class LinearSettings:
     gust_interpolation
         Interpolation of the gust delay line in the delay
         (:func:`~aeroctrl.aero.linear_maps.delay_weights`): ``"linear"`` (default, thesis eq
-        5.6: error ``(omega dt)^2 / 8`` of a sinusoid's amplitude at mid-sample) or
-        ``"cubic"`` (4-point Lagrange, ``3 (omega dt)^4 / 128``; one more gust state per
-        station).
+        5.6: error at most ``(omega dt)^2 / 8`` of a sinusoid's amplitude, at mid-sample) or
+        ``"cubic"`` (4-point Lagrange: ``3 (omega dt)^4 / 128`` at mid-sample of a centred
+        stencil, at most ``(omega dt)^4 / 24`` on the one-sided stencil of delays below one
+        step; one more gust state per station than the linear line, and at least four).
     """
 
     n_modes: int = 4
@@ -123,12 +124,13 @@ class LinearSettings:
                             f"are {', '.join(GUST_INTERPOLATIONS)}")
 
     def as_dict(self) -> dict:
-        """The settings as JSON (an artifact's key); ``gust_interpolation`` only when it is
-        not the default ``"linear"``, so that the keys of the artifacts built before the option
-        existed are unchanged."""
+        """The settings as JSON (an artifact's key); ``gust_interpolation`` only when the
+        model has gust states and it is not the default ``"linear"``, so that the keys of the
+        artifacts built before the option existed are unchanged and a model without a gust is
+        not stored twice."""
         out = {"n_modes": int(self.n_modes), "reference": self.reference,
                "gust": bool(self.gust), "flap_rate": self.flap_rate, "scheme": self.scheme}
-        if self.gust_interpolation != "linear":
+        if self.gust and self.gust_interpolation != "linear":
             out["gust_interpolation"] = self.gust_interpolation
         return out
 

@@ -34,7 +34,7 @@ def _dense(sys_) -> list[np.ndarray]:
 def test_settings_validation_and_artifact_key():
     """An unknown value is one line naming the key and the allowed values; the default is
     ``"linear"`` (eq 5.6) and leaves the settings' artifact key as it was before the option
-    (no ``gust_interpolation`` entry), the cubic adds it."""
+    (no ``gust_interpolation`` entry), the cubic adds it when the model has gust states."""
     with pytest.raises(CaseError, match=r"^gust_interpolation = 'quintic': allowed values "
                                         r"are linear, cubic$"):
         LinearSettings(gust_interpolation="quintic")
@@ -42,6 +42,9 @@ def test_settings_validation_and_artifact_key():
     assert LinearSettings().as_dict() == {"n_modes": 4, "reference": None, "gust": True,
                                           "flap_rate": "difference", "scheme": "zoh"}
     assert LinearSettings(gust_interpolation="cubic").as_dict()["gust_interpolation"] == "cubic"
+    # without gust states the option changes nothing, so it is not part of the key
+    assert (LinearSettings(gust=False, gust_interpolation="cubic").as_dict()
+            == LinearSettings(gust=False).as_dict())
 
 
 def test_the_option_leaves_the_rest_of_the_model_bit_identical():
