@@ -34,7 +34,8 @@ from ..io import CacheInfo, cached
 from ..lti import DiscreteLTI
 
 ROUTES = ("physical", "modal")
-MODEL_VERSION = 4  # 4: channel names of aeroctrl.coupling.channels
+MODEL_VERSION = 5  # 4: channel names of aeroctrl.coupling.channels; 5: the flaps' wake and
+# reference-force terms about a loaded reference
 """Version of the linear models' construction; part of every model key."""
 
 

@@ -230,7 +230,8 @@ class LinearAeroelastic:
         li = self.interface
         if not self.system.model.free_flying:
             stiff = sp.csr_matrix(li.nodal_dead_eta) if self.loaded else None
-            return PhysicalInterface(li.zeta_eta, li.nodal_dead, None, stiff)
+            return PhysicalInterface(li.zeta_eta, li.nodal_dead, None, stiff,
+                                     flap_loads=self._flap_loads())
         nd = li.n_dof
         # a loaded free-flying reference: the generalised load stiffness, rigid rows included
         force = (np.hstack([np.asarray(li.force_eta), np.asarray(li.force_attitude)])
@@ -238,7 +239,15 @@ class LinearAeroelastic:
         return PhysicalInterface(li.zeta_eta, li.nodal_dead, sp.csr_matrix(li.zetadot_eta),
                                  None, rigid_rate=sp.csr_matrix(li.zetadot_rate[:, nd:]),
                                  attitude=li.zeta_attitude, attitude_rate=li.zetadot_attitude,
-                                 force_stiffness=force)
+                                 force_stiffness=force, flap_loads=self._flap_loads())
+
+    def _flap_loads(self) -> np.ndarray | None:
+        """The reference forces' dead nodal loads per rad of each flap (N m per rad) about a
+        loaded reference with flaps (the interface's ``nodal_dead_flap``), else ``None``."""
+        li = self.interface
+        if not self.loaded or not li.flap_names:
+            return None
+        return np.asarray(li.nodal_dead_flap, float)
 
     def physical(self, velocity: float | None = None, density: float | None = None,
                  newmark_damping: float | None = None, sparse: bool = True) -> DiscreteLTI:

@@ -442,6 +442,12 @@ class PhysicalInterface:
         forces with respect to ``[eta; Theta]`` at fixed forces (N per m or rad; the
         ``force_eta`` and ``force_attitude`` of the linearised interface): the load stiffness of
         a loaded free-flying reference (a trim), rigid-body rows included; or ``None``.
+    flap_loads
+        ``(6 nn, nf)`` dead nodal loads in A per radian of each flap deflection at fixed
+        reference vertex forces ``F0`` (N m per rad: the moments ``C_AG (dzeta x F0)`` of the
+        forces at the vertices the flap moves, the interface's ``nodal_dead_flap``), one
+        column per flap in the order of :func:`physical_model`'s ``flaps``; or ``None``
+        (an unloaded reference).
     """
 
     displacement: sp.csr_matrix
@@ -452,6 +458,7 @@ class PhysicalInterface:
     attitude: np.ndarray | None = None
     attitude_rate: np.ndarray | None = None
     force_stiffness: np.ndarray | None = None
+    flap_loads: np.ndarray | None = None
 
 
 def planar_interface(model: BeamModel, fsi: StructuralMap,
@@ -524,7 +531,8 @@ def physical_model(lm: LinearUVLM, model: BeamModel, interface: PhysicalInterfac
 
     where ``S`` maps the beam state to the aerodynamic inputs (``zeta/c``, ``zeta_dot c/(2V)/c``),
     ``L`` the vertex forces to nodal loads, ``q_inf = rho V^2 c^2`` and ``K_L`` the load stiffness
-    of a loaded reference.
+    of a loaded reference; its flaps also move the reference forces (``interface.flap_loads``)
+    and, with ``wake_motion``, the trailing edge the wake is shed from.
 
     Parameters
     ----------
@@ -599,6 +607,8 @@ def physical_model(lm: LinearUVLM, model: BeamModel, interface: PhysicalInterfac
                     np.asarray((lm.C_rate.T @ lmat.T).T.toarray())])  # (6nn, na)
     ld_s = np.asarray(lmat @ lm.apply_D(s_mat.toarray()))  # (6nn, ns)
     ld_v = np.asarray(lmat @ lm.apply_D(flap_map.toarray()))  # (6nn, nv)
+    if interface.flap_loads is not None:  # the reference forces at the moved flap vertices
+        ld_v += _flap_load_columns(interface.flap_loads, flap_names) / q_inf
     if interface.load_stiffness is not None:
         ld_s[:, :nd] += np.asarray(sp.csr_matrix(interface.load_stiffness)[:, :nd].todense()) \
             / q_inf
@@ -639,8 +649,12 @@ def physical_model(lm: LinearUVLM, model: BeamModel, interface: PhysicalInterfac
     b = sp.block_array([[r[c] for c in bcols] for r in b_rows], format="csr")
     n_core = e.shape[0]
     if wake_motion is not None:
+        # the wake is shed from the deflected flap's trailing edge: row 1 fed zeta_flap beta[n]
+        flap_zeta = sp.csr_matrix(flap_map[3 * lm.n_vertices:6 * lm.n_vertices] @ z(v_now)) \
+            if nh else None
         e, a, b, ld_w = append_wake_states(e, a, b, wake_motion, lm, lmat, s_mat, fb, bb,
-                                           q_inf, state, model, dt_s, sc.chord, na + ng, ns)
+                                           q_inf, state, model, dt_s, sc.chord, na + ng, ns,
+                                           flap_zeta)
         if g is not None:  # the plant's wake also rises with the gust
             e, a, b = append_wake_gust_states(e, a, b, wake_motion, g, na, n_core,
                                               lm.n_vertices, dt_s * sc.velocity / sc.chord)
@@ -689,6 +703,19 @@ def physical_model(lm: LinearUVLM, model: BeamModel, interface: PhysicalInterfac
     return DiscreteLTI(A=a, B=b, C=c, D=d, dt=lm.dt, E=e, inputs_at_next_step=True,
                        scaling=sc, input_names=hist.names + (() if g is None else tuple(g.names)),
                        output_names=tuple(names))
+
+
+def _flap_load_columns(flap_loads: np.ndarray, names: Sequence[str]) -> np.ndarray:
+    """The flaps' dead nodal loads ``(6 nn, nf)`` (N m per rad) as columns of the aerodynamic
+    flap inputs ``names`` (``beta`` columns; zero at the rates ``beta'``)."""
+    loads = np.asarray(flap_loads, float)
+    cols = [i for i, n in enumerate(names) if not n.endswith("'")]
+    if loads.ndim != 2 or loads.shape[1] != len(cols):
+        raise ValueError(f"PhysicalInterface.flap_loads of shape {loads.shape}: expected "
+                         f"(6 n_nodes, {len(cols)}), one column per flap of {tuple(names)}")
+    out = np.zeros((loads.shape[0], len(names)))
+    out[:, cols] = loads
+    return out
 
 
 def physical_state_slices(lm: LinearUVLM, model: BeamModel, gust: GustLag | None = None

@@ -6,10 +6,12 @@ with the atmosphere only, while the body's origin ``r_A`` moves against it (trap
 linear state has no ``r_A``), so the wake-vertex states ``s`` (chords, G components) are
 carried relative to the A origin too; attitude and translation are then in the one term::
 
-    s[n+1] = P s[n] + T dzeta[n] - (dt / 2c) 1 C_GA0 (dv_A[n] + dv_A[n+1])
+    s[n+1] = P s[n] + T (dzeta[n] + Z_flap beta[n]) - (dt / 2c) 1 C_GA0 (dv_A[n] + dv_A[n+1])
 
 with ``P`` the row shift and ``T`` the trailing-edge feed of
-:class:`~aeroctrl.aero.linear_wake.WakeMotion`.  They enter the boundary condition through
+:class:`~aeroctrl.aero.linear_wake.WakeMotion`; ``dzeta`` the beam's lattice displacement and
+``Z_flap beta`` the flaps' (chords per rad: a deflected flap's trailing edge sheds the wake, as
+in the plant).  They enter the boundary condition through
 ``dR/dzeta_w`` and the vertex forces through ``dF/dzeta_w`` at the reference wake circulation.
 """
 
@@ -67,7 +69,8 @@ def wake_rows(wm: WakeMotion, s_zeta: sp.csr_matrix, rotation: np.ndarray, dt_s:
 def append_wake_states(e: sp.csr_matrix, a: sp.csr_matrix, b: sp.csr_matrix, wm: WakeMotion,
                        lm: LinearUVLM, lmat: sp.csr_matrix, s_mat: sp.csr_matrix,
                        fb: np.ndarray, bb: np.ndarray, q_inf: float, state: BeamState | None,
-                       model: BeamModel, dt_s: float, chord: float, x0: int, ns: int
+                       model: BeamModel, dt_s: float, chord: float, x0: int, ns: int,
+                       flap_zeta: sp.csr_matrix | None = None
                        ) -> tuple[sp.csr_matrix, sp.csr_matrix, sp.csr_matrix, np.ndarray]:
     """Append the wake-vertex states after all states of route (b)'s ``(E, A, B)``.
 
@@ -98,6 +101,10 @@ def append_wake_states(e: sp.csr_matrix, a: sp.csr_matrix, b: sp.csr_matrix, wm:
         Reference chord (m).
     x0, ns
         First beam state and number of beam states.
+    flap_zeta
+        ``(3Kz, n - x0 - ns)`` lattice displacement (chords) per state after the beam (the
+        flap input history; ``zeta_flap beta[n]``), or ``None``: the trailing edge the wake's
+        first row is shed from moves with the flaps as with the beam.
 
     Returns
     -------
@@ -118,10 +125,14 @@ def append_wake_states(e: sp.csr_matrix, a: sp.csr_matrix, b: sp.csr_matrix, wm:
     col_a[x0:x0 + ns] = q_inf * bb @ ld_w
     lead = sp.csr_matrix((nw3, x0))
     tail = sp.csr_matrix((nw3, n - x0 - ns))
+    tail_a = tail if flap_zeta is None else sp.csr_matrix(wm.feed @ sp.csr_matrix(flap_zeta))
+    if tail_a.shape != tail.shape:
+        raise ValueError(f"flap_zeta of {flap_zeta.shape[1]} columns: expected {tail.shape[1]} "
+                         "(the states after the beam)")
     e = sp.block_array([[e, col.tocsr()],
                         [sp.hstack([lead, e_w[:, :ns], tail]), e_w[:, ns:]]], format="csr")
     a = sp.block_array([[a, col_a.tocsr()],
-                        [sp.hstack([lead, a_w[:, :ns], tail]), a_w[:, ns:]]], format="csr")
+                        [sp.hstack([lead, a_w[:, :ns], tail_a]), a_w[:, ns:]]], format="csr")
     b = sp.vstack([b, sp.csr_matrix((nw3, b.shape[1]))], format="csr")
     return e, a, b, ld_w
 
