@@ -24,10 +24,10 @@ findings.  Each plant run is compared with the linear model of each gust interpo
 eq 5.6, the top-level keys of a run, and ``cubic``, 4-point Lagrange, whose bound is
 ``theta^4 |prod (x - x_i)| / 24`` of a sinusoid, ``theta = 2 pi V dt / L``), each run's
 ``interpolation_bound_of_amplitude`` the largest over the lattice's vertices of the 1-cos
-gust's (half the sinusoid's).  The doublets are also compared with the linear model plus the
-two first-order terms of the flap's deflection it leaves out
-(:func:`with_flap_configuration_terms`: the wake shed from the deflected flap's trailing edge,
-the trim's forces at the moved flap vertices), ``with_flap_configuration_terms``.  Writes
+gust's (half the sinusoid's).  The linear model has the flap's two first-order terms about the
+trim (:func:`aeroctrl.coupling.linear.coupled.physical_model`: the wake shed from the deflected
+flap's trailing edge, the trim's forces at the moved flap vertices), without which the doublet
+had a 0.04-0.06 % floor (the study's former diagnostic, now the library's model).  Writes
 ``studies/results/sfw_small_signal.json``.  Run: ``python studies/sfw_small_signal.py``
 (about five minutes on the loaded 2-core machine).
 """
@@ -36,11 +36,9 @@ from __future__ import annotations
 
 import argparse
 import time
-from dataclasses import replace
 from pathlib import Path
 
 import numpy as np
-import scipy.sparse as sp
 from sfw_trim_flight import (  # the trimmed-flight study's case, outputs and inputs
     CASE,
     DOUBLET,
@@ -56,7 +54,6 @@ from aeroctrl.aero.gusts import gust_input, one_minus_cos
 from aeroctrl.aero.linear_maps import GUST_INTERPOLATIONS, delay_error_bound
 from aeroctrl.coupling import LinearSettings, NonlinearPlant, PlantSettings, build_linear
 from aeroctrl.io import write_json_atomic
-from aeroctrl.lti import DiscreteLTI
 
 OUT = Path(__file__).resolve().parent / "results"
 AMPLITUDES = (1e-3, 1e-4, 1e-5, 1e-6)
@@ -116,75 +113,6 @@ def _comparison(y: np.ndarray, hold: np.ndarray, y_lin: np.ndarray, a: float) ->
                                              .tolist(), strict=True))}
 
 
-def with_flap_configuration_terms(lin, sysd: DiscreteLTI, newmark_damping: float = 0.0
-                                  ) -> DiscreteLTI:
-    """The physical linear model about a trim with the two first-order terms of a flap's
-    deflection that it leaves out (a diagnostic of the doublet's small-signal floor; the terms
-    belong in :func:`aeroctrl.coupling.linear.coupled.physical_model`):
-
-    * the wake-vertex states are fed the trailing edge's displacement by the beam only
-      (``T dzeta_beam[n]``), while the plant sheds its wake from the deflected flap's trailing
-      edge: add ``T Z_flap beta[n]`` (``Z_flap`` the flap's vertex displacement per radian);
-    * the trim's vertex forces ``F0`` (N, G) act at vertices the flap moves, which changes their
-      moments about the beam nodes at fixed forces by ``C_AG (dzeta x F0)`` per radian (the
-      interface's ``force_flap`` / ``nodal_dead_flap``, unused by the coupled model): add it to
-      the flap's nodal loads, at steps ``n`` and ``n + 1`` as the model's other flap loads.
-
-    Parameters
-    ----------
-    lin
-        The :class:`~aeroctrl.coupling.linear.build.LinearAeroelastic` about a trim.
-    sysd
-        Its ``lin.physical(newmark_damping=newmark_damping, sparse=False)``.
-    newmark_damping
-        The beam's Newmark damping of ``sysd``.
-
-    Returns
-    -------
-    DiscreteLTI
-        ``sysd`` with the two terms in ``A`` and ``B`` (dense).
-    """
-    from aeroctrl.beam.linear import state_space
-    from aeroctrl.beam.quaternions import quat2rot
-    from aeroctrl.coupling.linear.coupled import (
-        _flap_history,
-        _history_gain,
-        physical_state_slices,
-    )
-
-    lm, model, trim = lin.lm, lin.system.model, lin.trim
-    names = tuple(n for m in lin.flaps for n in m.names)
-    flap_map = sp.hstack([m.matrix for m in lin.flaps], format="csr").toarray()
-    hist = _flap_history(names, lm.dt, lin.settings.flap_rate)
-    v_now, v_next = _history_gain(hist)
-    pi = lin.physical_interface()
-    bss = state_space(model, lin.sample_time, lin.state, alpha=newmark_damping, gravity=True,
-                      extra_stiffness=-np.asarray(pi.force_stiffness, float))
-    x0, ns, nh = physical_state_slices(lm, model, lin.gust)["eta"].start, bss.n_states, \
-        hist.n_states
-    hcols, n_core = slice(x0 + ns, x0 + ns + nh), x0 + ns + nh
-    # the trim's forces at the moved flap vertices: nodal moments about the node (A), per rad
-    zf = np.asarray(lin.interface.zeta_flap)  # (3Kz, nf) m/rad, G
-    node = np.asarray(lin.system.interface.vertex_node)
-    cag = quat2rot(np.ascontiguousarray(trim.beam.quaternion)).T
-    loads = np.zeros((6 * model.n_nodes, len(names)))
-    for j, col in enumerate(i for i, n in enumerate(names) if not n.endswith("'")):
-        dz = zf[:, j].reshape(-1, 3)
-        moved = np.nonzero(np.any(dz != 0.0, axis=1))[0]
-        mom = np.cross(dz[moved], np.asarray(trim.forces)[moved]) @ cag.T
-        for i in range(3):
-            np.add.at(loads[:, col], 6 * node[moved] + 3 + i, mom[:, i])
-    a, b = np.array(sysd.A, float), np.array(sysd.B, float)
-    fb, bb = np.asarray(bss.F.todense() if sp.issparse(bss.F) else bss.F), \
-        np.asarray(bss.B.todense() if sp.issparse(bss.B) else bss.B)
-    a[x0:x0 + ns, hcols] += bb @ loads @ v_now - fb @ loads @ v_next
-    b[x0:x0 + ns, :hist.n_inputs] -= fb @ loads @ hist.p0
-    wm = lin.wake_motion()
-    n3 = 3 * lm.n_vertices
-    a[n_core:n_core + wm.n_states, hcols] += wm.feed @ flap_map[n3:2 * n3] @ v_now
-    return replace(sysd, A=a, B=b)
-
-
 def main(amplitudes=AMPLITUDES, steps: int = STEPS, out: Path | None = OUT,
          kinds=("doublet", "gust", "long_gust"), gust_length: float = GUST_LENGTH,
          interpolations=INTERPOLATIONS) -> dict:
@@ -197,7 +125,6 @@ def main(amplitudes=AMPLITUDES, steps: int = STEPS, out: Path | None = OUT,
             for k in interpolations}
     models = {k: lin.physical(newmark_damping=0.0, sparse=False) for k, lin in lins.items()}
     lin, sysd = lins[interpolations[0]], models[interpolations[0]]
-    fixed = with_flap_configuration_terms(lin, sysd)  # the doublet floor's diagnostic
     cols = [list(sysd.output_names).index(o) for o in LINEAR_OUTS]
     trim, system = lin.trim, lin.system
     v, dt = case.flight.velocity, lin.sample_time
@@ -236,12 +163,6 @@ def main(amplitudes=AMPLITUDES, steps: int = STEPS, out: Path | None = OUT,
                     row[f"gust_interpolation_{name}"] = cmp
                 d = cmp["difference_of_linear_peak"].values()
                 print(kind, name, f"{a:g}", " ".join(f"{100 * x:.4f}" for x in d), "%",
-                      flush=True)
-            if kind == "doublet":
-                cmp = _comparison(run["y"], hold, fixed.simulate(w)[0][:, cols], a)
-                row["with_flap_configuration_terms"] = cmp
-                d = cmp["difference_of_linear_peak"].values()
-                print(kind, "+flap terms", f"{a:g}", " ".join(f"{100 * x:.4f}" for x in d), "%",
                       flush=True)
             row.update(fsi_iterations_mean=float(run["fsi_iterations"].mean()), run_s=t_run)
             runs.append(row)
