@@ -607,7 +607,7 @@ def physical_model(lm: LinearUVLM, model: BeamModel, interface: PhysicalInterfac
                     np.asarray((lm.C_rate.T @ lmat.T).T.toarray())])  # (6nn, na)
     ld_s = np.asarray(lmat @ lm.apply_D(s_mat.toarray()))  # (6nn, ns)
     ld_v = np.asarray(lmat @ lm.apply_D(flap_map.toarray()))  # (6nn, nv)
-    if interface.flap_loads is not None:  # the reference forces at the moved flap vertices
+    if interface.flap_loads is not None and flap_names:  # reference forces at moved vertices
         ld_v += _flap_load_columns(interface.flap_loads, flap_names) / q_inf
     if interface.load_stiffness is not None:
         ld_s[:, :nd] += np.asarray(sp.csr_matrix(interface.load_stiffness)[:, :nd].todense()) \

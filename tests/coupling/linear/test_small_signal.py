@@ -17,9 +17,12 @@ subtracted.  Findings, each a test below:
   linear-model discretisation of the input: at most ``(V dt)^2 (2 pi / L)^2 / 16`` of the gust
   amplitude for a '1 - cos' gust of length ``L`` (0.20 % at 10 m), falling as ``1/L^2``;
   the cubic delay line (``gust_interpolation = "cubic"``) closes it to 0.002-0.005 %;
-* the doublet's floor (0.04-0.06 %) is two first-order terms of the flap's deflection the
-  linear model about a trim leaves out: the wake shed from the deflected flap's trailing edge
-  and the trim's forces at the moved flap vertices (with them: 0.0002-0.0009 % at 1e-5).
+* the doublet's former floor (0.04-0.06 % at every amplitude) was two first-order terms of
+  the flap's deflection the linear model about a trim left out: the wake shed from the
+  deflected flap's trailing edge and the trim's forces at the moved flap vertices; with them
+  (now in :func:`aeroctrl.coupling.linear.coupled.physical_model`, tested against the
+  nonlinear operators in test_flap_terms.py) the doublet's differences scale with the
+  amplitude (0.0002-0.0006 % at 1e-5 rad).
 """
 
 from __future__ import annotations
@@ -31,7 +34,6 @@ from aeroctrl import load_case
 from aeroctrl.aero.gusts import gust_input, one_minus_cos
 from aeroctrl.coupling import LinearSettings, NonlinearPlant, PlantSettings, build_linear
 from aeroctrl.coupling.linear.coupled import physical_state_slices
-from tests.cases import ROOT, load_study
 
 from ..test_trim_flight import CASE, COARSE, ELEVATOR, LINEAR_OUTS, PLANT_OUTS
 
@@ -58,20 +60,21 @@ def _wake_rel(plant: NonlinearPlant) -> np.ndarray:
     return np.asarray(st.aero.wake, float) - np.asarray(st.beam.origin, float)
 
 
-def _run(linear, case, kind: str | None, length: float = 10.0) -> dict:
+def _run(linear, case, kind: str | None, length: float = 10.0, amp: float = AMP) -> dict:
     """Plant outputs ``(STEPS + 1, 6)`` and wakes relative to A ``(STEPS + 1, Kzw, 3)``
-    under nothing, an elevator doublet or a '1 - cos' gust (``AMP``), and the linear inputs."""
+    under nothing, an elevator doublet or a '1 - cos' gust (amplitude ``amp``, rad or
+    ``w/V``), and the linear inputs."""
     settings = PlantSettings(outputs=PLANT_OUTS, **TIGHT)
     w = np.zeros((STEPS + 1, 3))
     u = np.zeros((STEPS, 2))
     if kind == "gust":
         x_ref = float(linear.gust.x_ref)
-        gust = one_minus_cos(AMP * case.flight.velocity, length, front=x_ref)
+        gust = one_minus_cos(amp * case.flight.velocity, length, front=x_ref)
         w[:, 2] = gust_input(case, STEPS, x_ref, gust)
         plant = NonlinearPlant.from_case(case, settings, gust=gust, reference=linear.trim)
     else:
         if kind == "doublet":
-            u[:10, ELEVATOR], u[10:20, ELEVATOR] = AMP, -AMP
+            u[:10, ELEVATOR], u[10:20, ELEVATOR] = amp, -amp
             w[1:, :2] = u  # the command at sample n is the linear model's input w[n+1]
         plant = NonlinearPlant(linear.system, settings, reference=linear.trim)
     ys, wakes = [plant.output()], [_wake_rel(plant)]
@@ -97,6 +100,11 @@ def doublet(linear, case):
 
 
 @pytest.fixture(scope="module")
+def doublet_1e4(linear, case):
+    return _run(linear, case, "doublet", amp=10 * AMP)
+
+
+@pytest.fixture(scope="module")
 def gust(linear, case):
     return _run(linear, case, "gust")
 
@@ -108,14 +116,23 @@ def _relative(run, hold, model):
     return np.abs(y - y_lin[:, cols]).max(axis=0) / np.abs(y_lin[:, cols]).max(axis=0), x_lin
 
 
-def test_doublet_small_signal_floor(linear, model, doublet, hold):
-    """A 1e-5 rad elevator doublet: every channel within 0.15 % of its linear peak (measured
-    0.037-0.062 % over these 40 steps and over the study's 100 at 1e-3 ... 1e-6 rad, the same
-    to two digits at every amplitude: a floor, not the plant's nonlinearity, and 10x below the
-    1e-2 rad difference).  The tip displacement in the A frame (the former linear output row,
+def test_doublet_difference_scales_with_the_amplitude(linear, model, doublet, doublet_1e4,
+                                                       hold):
+    """A 1e-5 rad elevator doublet: every channel within 2e-5 of its linear peak (measured
+    1.7e-6 ... 6.4e-6 over these 40 steps; the former floor without the flap's two terms was
+    3.7e-4 ... 6.2e-4 at every amplitude).  The bound is the measured amplitude law: the
+    differences are proportional to the amplitude, the largest channel (heave velocity)
+    0.85 ``a`` over the study's 100 steps at 1e-3 and 1e-4 rad (0.62 ``a`` here), i.e.
+    8.5e-6 at 1e-5, with a factor 2.4 for the plant's own convergence error (at 1e-6 the study's
+    differences no longer fall, 1e-6 ... 7e-6).  The 1e-4 rad doublet's differences are 5 to 20
+    times the 1e-5 one's in every channel (measured 9.3-10.3; a floor gives 1: the former
+    model's 0.99-1.0).  The tip displacement in the A frame (the former linear output row,
     ``dz_A``) misses the plant's by more than 0.4 % (measured 0.59 %, the former floor)."""
     d, x = _relative(doublet, hold, model)
-    assert np.all(d < 1.5e-3), dict(zip(PLANT_OUTS, d, strict=True))
+    assert np.all(d < 2e-5), dict(zip(PLANT_OUTS, d, strict=True))
+    d10, _ = _relative(doublet_1e4, hold, model)
+    ratio = d10 / d
+    assert np.all((ratio > 5) & (ratio < 20)), dict(zip(PLANT_OUTS, ratio, strict=True))
     m = linear.system.model
     x0 = physical_state_slices(linear.lm, m, linear.gust)["eta"].start
     k = m.node_dof[m.tip_node()]
@@ -124,6 +141,24 @@ def test_doublet_small_signal_floor(linear, model, doublet, hold):
         - hold["y"][:, PLANT_OUTS.index("tip_displacement_z")]
     miss = np.abs(tip - tip_a).max() / np.abs(tip_a).max()
     assert miss > 4e-3, miss
+
+
+def test_wake_states_follow_the_plants_wake_in_a_doublet(linear, model, doublet, hold):
+    """The 1e-5 rad doublet: the linear wake-vertex states (chords, relative to A) against the
+    plant's wake vertices relative to its A origin, minus the unforced plant's, within 1e-4 of
+    their peak (measured 9.0e-6: the plant's nonlinearity at this amplitude, as the outputs';
+    without the wake shed from the deflected flap's trailing edge 0.21)."""
+    _, x = _relative(doublet, hold, model)
+    wm = linear.wake_motion()
+    nw3 = wm.n_states
+    s0 = model.E.shape[0] - nw3 - nw3 // 3  # [..., wake vertices (3 Nw), their gust (Nw)]
+    c = linear.scaling.chord
+    s_pl = np.array([wm.displacement(a, b) for a, b in zip(doublet["wake"], hold["wake"],
+                                                           strict=True)]) / c
+    peak = np.abs(s_pl).max()
+    assert peak > 0
+    err = np.abs(s_pl - x[:, s0:s0 + nw3]).max() / peak
+    assert err < 1e-4, err
 
 
 def test_tip_row_is_the_reference_attitude_z_row(linear, model):
@@ -185,43 +220,17 @@ def test_gust_small_signal_floor_is_the_delay_line(linear, model, gust, hold, ca
     assert 0.5 * bound < err / u < bound * (1 + 1e-3), (err / u, bound)
 
 
-def test_cubic_gust_interpolation_closes_the_gust_floor(model, gust, doublet, hold, case):
+def test_cubic_gust_interpolation_closes_the_gust_floor(model, gust, hold, case):
     """The same 1e-5 gust against the linear model with the cubic delay line
     (``gust_interpolation = "cubic"``, 4-point Lagrange: bound ``theta^4 |prod| / 24`` of the
     sinusoid, 0.0020 % of the 1-cos amplitude at 10 m against the linear's 0.204 %): every
     channel within 0.01 % of its linear peak (measured 0.0017-0.0046 % over these 40 steps,
     0.0020-0.0046 % over the study's 100: the bound times the dynamics' gain, which the linear
     line showed to be 0.8-1.3), 16 times below the linear line's smallest channel (measured
-    34).  The
-    remaining gust difference is far below the doublet's floor (0.037-0.062 %), so that floor
-    is not a scalar common to both inputs (density, dynamic pressure, time step): it is in the
-    elevator's path."""
+    34)."""
     lin = build_linear(case, LinearSettings(n_modes=4, gust=True, gust_interpolation="cubic"))
     cubic = lin.physical(newmark_damping=0.0, sparse=False)
     d_cub, _ = _relative(gust, hold, cubic)
     d_lin, _ = _relative(gust, hold, model)
-    d_dbl, _ = _relative(doublet, hold, model)
     assert np.all(d_cub < 1e-4), dict(zip(PLANT_OUTS, d_cub, strict=True))
     assert d_cub.max() < d_lin.min() / 16, (d_cub, d_lin)
-    assert d_cub.max() < d_dbl.min() / 3, (d_cub, d_dbl)
-
-
-def test_doublet_floor_is_the_flaps_configuration_terms(linear, model, doublet, hold,
-                                                        monkeypatch):
-    """The doublet's floor (0.037-0.062 % at every amplitude) is two first-order terms of the
-    flap's deflection that the linear model about a trim leaves out
-    (``studies/sfw_small_signal.py``, ``with_flap_configuration_terms``): the wake shed from the
-    deflected flap's trailing edge (the wake-vertex states are fed the beam's trailing-edge
-    displacement only; alone it brings the floor to 0.004-0.012 %) and the trim's vertex forces
-    at the vertices the flap moves (their moments about the beam nodes, the interface's
-    ``force_flap``, unused by the coupled model).  With both, the 1e-5 rad doublet's every
-    channel is within 0.005 % of its linear peak (measured 0.0002-0.0006 % over these 40 steps,
-    0.0002-0.0009 % over the study's 100; at 1e-4 / 1e-3 rad 0.002-0.009 % / 0.016-0.085 %:
-    proportional to the amplitude, the plant's nonlinearity), 10 times below the floor without
-    them (measured 57)."""
-    monkeypatch.syspath_prepend(str(ROOT / "studies"))  # the study imports sfw_trim_flight
-    fixed = load_study("sfw_small_signal").with_flap_configuration_terms(linear, model)
-    d_fix, _ = _relative(doublet, hold, fixed)
-    d, _ = _relative(doublet, hold, model)
-    assert np.all(d_fix < 5e-5), dict(zip(PLANT_OUTS, d_fix, strict=True))
-    assert d_fix.max() < d.min() / 10, (d_fix, d)
