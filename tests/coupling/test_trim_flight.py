@@ -129,10 +129,11 @@ def test_small_doublet_is_the_linear_model_about_the_trim(doublets):
     """Target: elevator doublets of 1e-3 and 1e-2 rad, pitch rate, load factor, pitch
     attitude, root bending strain, elastic tip displacement and heave velocity within 1 % of
     their peaks.  With the wake-vertex motion states of the linear model about the trim
-    (:mod:`aeroctrl.coupling.linear.wake`), measured (q, n_z, theta, bending, tip, w): 0.055,
-    0.066, 0.070, 0.057, 0.048, 0.10 % at 1e-3 rad; 0.17, 0.26, 0.39, 0.26, 0.26, 0.85 % at 1e-2
-    rad (the tip 0.60 % at both before the linear tip row took the plant's definition, in the
-    reference attitude's axes: ``tip_displacement_row``).  (On the earlier fitted geometry,
+    (:mod:`aeroctrl.coupling.linear.wake`) and the flap's two terms about the trim, measured
+    (q, n_z, theta, bending, tip, w): 0.027, 0.022, 0.036, 0.035, 0.031, 0.098 % at 1e-3 rad;
+    0.16, 0.23, 0.36, 0.25, 0.25, 0.86 % at 1e-2 rad (without the flap terms 0.055-0.10 % and
+    0.17-0.85 %; the tip 0.60 % at both before the linear tip row took the plant's definition,
+    in the reference attitude's axes: ``tip_displacement_row``).  (On the earlier fitted geometry,
     without the lumped inertias, the 1e-2 rad tip missed the bound at 1.06 %.)"""
     for amp, (y, y_lin) in doublets.items():
         peak = np.abs(y_lin).max(axis=0)
@@ -142,9 +143,10 @@ def test_small_doublet_is_the_linear_model_about_the_trim(doublets):
 
 def test_the_doublet_difference_grows_with_the_amplitude(doublets):
     """At 1e-3 rad the plant-minus-linear difference is below 1 % of peak on every channel
-    (measured 0.048-0.10 %), and on every channel it grows with the input: the 1e-2 rad
-    difference is larger (ratio 1e-2 over 1e-3 above 1.3; measured 3.19, 3.91, 5.52, 4.59,
-    5.31, 8.30 for q, n_z, theta, bending, tip, w), i.e. it is the plant's nonlinearity, not a
+    (measured 0.022-0.098 %), and on every channel it grows with the input: the 1e-2 rad
+    difference is larger (ratio 1e-2 over 1e-3 above 1.3; measured 6.1, 10.4, 9.9, 7.1, 7.9,
+    8.7 for q, n_z, theta, bending, tip, w; 3.2-8.3 without the flap's two terms about the
+    trim), i.e. it is the plant's nonlinearity, not a
     difference of small-signal models (the tip's ratio was 1.0008 while the linear tip row was
     the body-frame one: a 0.60 % small-signal remainder, tests/coupling/linear/
     test_small_signal.py).  The peaks themselves scale with the input to 2 % (a small-signal
