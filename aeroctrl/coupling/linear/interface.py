@@ -322,7 +322,9 @@ class LinearInterface:
         by node; rows of constrained nodes zero).  So a linear model written with dead nodal
         loads ``du`` (``M dEta_ddot + ... = G du``) is exact with
         ``du = nodal_dead dF + nodal_dead_eta dEta + nodal_dead_flap dFlap`` (clamped
-        structures; a free-flying one should use the generalised ``force_*`` rows).
+        structures; a free-flying one should use the generalised ``force_*`` rows, except
+        for ``nodal_dead_flap``: pure moments, whose rigid-body rows through ``G`` are
+        ``force_flap``'s too, tests/coupling/linear/test_flap_terms.py).
     n_dof, n_total
         Structural and total beam DOFs.
     flap_names
