@@ -66,14 +66,16 @@ def check_demo_output(out: str | Path, files: tuple[str, ...], overwrite: bool =
 
 QUICK = {"aero.chordwise_panels": 6, "aero.spanwise_panels": 8, "aero.wake_chords": 5.0}
 """The case overrides of ``aeroctrl demo --quick``."""
-GLA_WARM_UP_PARTS = ("beam_dense", "aero", "control", "rotations", "coupling")
+GLA_WARM_UP_PARTS = ("beam_dense", "beam_band", "aero", "control", "coupling")
 """The parts of :func:`aeroctrl.workflows.warmup.warm_up` whose kernels the GLA demo uses: a
-clamped, gravity-free wing of 10 elements (dense beam storage, the serial element driver) with
-a prescribed wake. :func:`aeroctrl.workflows.warmup.kernel_signatures` after a demo that
-built its models lists no kernel of banded storage or of the ``prange`` driver, so
-``beam_band`` (22 s of CPU time of a cold demo's 213 s of compilation), ``beam_band_gravity``
-and ``beam_parallel`` are left out; whatever the parts miss is compiled on use and counted in
-the demo's ``compile.in_process``."""
+clamped, gravity-free wing of 10 elements with a prescribed wake -- dense beam storage for its
+linear model (the serial element driver), band storage for the nonlinear plant's static and
+dynamic steps (the band system kernel, ``beam_band``). A cold demo run in one process compiles
+exactly the specialisations these parts compile or load, nothing else
+(``tests/workflows/test_demo_warm_up.py``); ``aero_free`` (the free wake's far field),
+``rotations`` (the public rotation kernels with a user's argument types) and the moving-frame
+and lumped-mass beam parts are left out. Whatever the parts miss is compiled on use and counted
+in the demo's ``compile.in_process``."""
 
 
 def precompile(parts: tuple[str, ...] = GLA_WARM_UP_PARTS, processes: int | None = None

@@ -18,8 +18,11 @@ two-panel wing: UVLM steps and linearisation, interface, beam statics and dynami
 nonlinear plant; a small MPC and saturated LQR), which produce exactly the argument types the
 library passes, and call the public kernels with plain arrays as a user or a test does.
 
-The parts are independent units that share no large kernel, so that they can be compiled in
-parallel processes (:data:`AFTER` orders the two that reuse another part's kernels). Once the
+The parts are units that can be compiled in parallel processes: :data:`AFTER` starts a part
+only after the parts whose kernels it reuses, or that compile specialisations of the same
+functions, have finished (two processes would compile the same callee twice, and adding to one
+function's cache index at the same time loses an entry). The GLA demo compiles only the parts
+it uses (:data:`aeroctrl.workflows.demos.GLA_WARM_UP_PARTS`). Once the
 cache holds everything, a stamp (:func:`stamp_path`) records the kernel sources and versions it
 was built from, and :func:`is_warm` lets callers skip the warm-up altogether.
 """
@@ -96,33 +99,48 @@ def _read_only(values: Any) -> np.ndarray:
 
 # --- the parts ------------------------------------------------------------------------------
 def _aero() -> None:
-    """UVLM kernels: direct calls, steady solutions, prescribed- and free-wake steps, the
-    linearisation."""
-    from ..aero import farfield, kernels, linear_kernels, rigid, step_kernels
+    """UVLM kernels with a prescribed wake: direct calls of the ring, influence and step
+    kernels with plain arrays (serial and ``prange`` twins: which one the library calls depends
+    on the problem's size), a steady solution, one step, the linearisation -- what the GLA
+    demo's UVLM uses."""
+    from ..aero import kernels, linear_kernels, rigid, step_kernels
     from ..aero.linear import LinearUVLM
     from ..aero.uvlm import uvlm_from_case
     from ..case import load_case
 
     kernels.warm_up()
-    farfield.warm_up()
     linear_kernels.warm_up()
     step_kernels.warm_up()
     rigid.matvec(np.eye(2), np.ones(2))
-    for wake in ("prescribed", "free"):
-        case = load_case(_wing_case(wake=wake))
-        uv, _ = uvlm_from_case(case)
-        st = uv.steady()
-        uv.step(st, st.zeta, st.zeta_dot)
-        if wake == "prescribed":
-            LinearUVLM(uv, st, case.scaling)
+    case = load_case(_wing_case(wake="prescribed"))
+    uv, _ = uvlm_from_case(case)
+    st = uv.steady()
+    uv.step(st, st.zeta, st.zeta_dot)
+    LinearUVLM(uv, st, case.scaling)
+
+
+def _aero_free() -> None:
+    """The free wake: the treecode far field's kernels and a free-wake step (not used by the
+    GLA demo's prescribed wake)."""
+    from ..aero import farfield
+    from ..aero.uvlm import uvlm_from_case
+    from ..case import load_case
+
+    farfield.warm_up()
+    uv, _ = uvlm_from_case(load_case(_wing_case(wake="free")))
+    st = uv.steady()
+    uv.step(st, st.zeta, st.zeta_dot)
 
 
 def _beam_dense() -> None:
     """Dense beam storage on an A frame at rest (clamped, with and without gravity): statics,
     dynamics (full and modified Newton), root loads, modes -- the serial element driver of a
     fixed frame; what the GLA demo's beam uses."""
-    from ..beam import initial_accelerations, natural_modes, root_loads, solve_static, step
+    from ..beam import initial_accelerations, linalg3, natural_modes, root_loads, solve_static, step
 
+    # a callee that the band kernel (beam_band) and the interface kernels (coupling), which
+    # may compile at the same time, both use: compiled here, before either starts
+    linalg3.cross(np.zeros(3), np.ones(3))
     for gravity in (0.0, 9.81):
         model = _beam_model(_DENSE, "clamped", gravity)
         st = solve_static(model)
@@ -245,11 +263,11 @@ def _control() -> None:
 PARTS: dict[str, Callable[[], None]] = {
     "beam_dense": _beam_dense, "beam_free": _beam_free, "beam_band": _beam_band,
     "beam_parallel": _beam_parallel,
-    "aero": _aero, "control": _control, "rotations": _rotations,
-    "beam_band_gravity": _beam_band_gravity, "coupling": _coupling,
+    "aero": _aero, "aero_free": _aero_free, "control": _control,
+    "beam_band_gravity": _beam_band_gravity, "coupling": _coupling, "rotations": _rotations,
 }
-"""The parts of :func:`warm_up`, the longest first (measured on two cores: the band system
-kernel and the two element drivers take about 60 % of the whole)."""
+"""The parts of :func:`warm_up`, in the order they are started (measured on two cores: the band
+system kernel and the element drivers take about half of the whole)."""
 
 AFTER: dict[str, tuple[str, ...]] = {
     # the band kernel and the prange driver call the point kernels that the serial drivers
@@ -257,15 +275,24 @@ AFTER: dict[str, tuple[str, ...]] = {
     # kernel in beam_free): loaded from the cache, not compiled again
     "beam_free": ("beam_dense",),
     "beam_band": ("beam_dense", "beam_free"),
-    "beam_parallel": ("beam_dense", "beam_free"),
+    # both compile specialisations of the element kernel (the band kernel's literal node
+    # index, the prange driver's unsigned one): Numba keeps one index file per function, and
+    # two processes adding to it at once lose one entry (or pair an entry with the other's
+    # code), so they never run together
+    "beam_parallel": ("beam_dense", "beam_free", "beam_band"),
     "beam_band_gravity": ("beam_band", "beam_dense"),  # band assembly + the serial driver
     "coupling": ("beam_dense", "aero"),  # the plant steps the dense beam and the UVLM
-    # the beam's Python code calls the public rotation kernels with read-only rows of frozen
-    # states, as the rotations part does: loaded, not compiled in two processes at once
-    "rotations": ("beam_dense",),
+    "aero_free": ("aero",),  # the free wake's step calls the prescribed wake's kernels
+    # the public rotation kernels with a user's argument types: some are also compiled by the
+    # free-flying beam (quaternion steps, the *_co operators) and the interface (dxtv, hess),
+    # so this part waits for both (one process compiles each specialisation, one writes each
+    # index file at a time)
+    "rotations": ("beam_dense", "beam_free", "coupling"),
 }
-"""Parts that reuse other parts' kernels: started once those are in the cache (in a single
-process the order of :data:`PARTS` respects this)."""
+"""Parts that reuse other parts' kernels, or compile specialisations of the same function, are
+started once those have finished (in a single process the order of :data:`PARTS` respects
+this). Two parts without such an order compile no function in common (measured from an empty
+cache: ``studies/benchmarks/coldstart_profile.py``)."""
 
 
 # --- running them ---------------------------------------------------------------------------
