@@ -313,7 +313,10 @@ def _make_driver(parallel, fixed_frame):
                                gamma0, kappa0, nm, wm, mass, cg, inertia, inertia_mode, want_jac,
                                fixed, we)
             else:
-                _element(e, e, res, kel, cel, mel, ck, cc, cm, conn, pos, crv, vel, crv_rate,
+                # prange's index is unsigned: as int64, the serial driver's specialisation of
+                # the element kernel serves both (6.6 s of compile CPU)
+                ei = np.int64(e)
+                _element(ei, ei, res, kel, cel, mel, ck, cc, cm, conn, pos, crv, vel, crv_rate,
                          acc, crv_acc, v, om, vd, omd, g, nk, dnk, wk, stiff, gamma0, kappa0, nm,
                          wm, mass, cg, inertia, inertia_mode, want_jac, fixed, we)
         return res, kel, cel, mel
@@ -547,9 +550,11 @@ def _make_nodal(lumped):
                         cn[n, i, j] += c1[0, i, j]
                         mn[n, i, j] += m1[0, i, j]
         work = new_work()
+        rigid = np.bool_(True)
         for n in range(nn):
             if _has_load(dead, follower, n):
-                _node_load(n, n, res, kn, ck, pos, crv, dead, follower, want_jac, True, work)
+                # rigid rows as a plain bool (as the band kernel passes it): one specialisation
+                _node_load(n, n, res, kn, ck, pos, crv, dead, follower, want_jac, rigid, work)
         return res, kn, cn, mn
 
     return njit(cache=True)(nodal)

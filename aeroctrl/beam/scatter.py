@@ -175,12 +175,18 @@ def system_band(conn, node_dof, ndof, kl, ku, pos, crv, vel, crv_rate, acc, crv_
     zero3 = np.zeros(3)
     idx = np.empty(6 * npe, dtype=np.int64)
     work = new_work()
+    # row 0 and "frame at rest" as plain int64 / bool, not literals: the element and nodal-load
+    # kernels then have the argument types the element drivers give them, one compilation
+    # each (literals would be further specialisations, 5.5 s of compile CPU)
+    slot0 = np.int64(0)
+    at_rest, no_rigid = np.bool_(True), np.bool_(False)
     for e in range(ne):
         res1.fill(0.0)
         mat1.fill(0.0)
-        _element_fixed(e, 0, res1, mat1, mat1, mat1, ck, cc, cm, conn, pos, crv, vel, crv_rate,
-                       acc, crv_acc, zero3, zero3, zero3, zero3, g, nk, dnk, wk, stiff, gamma0,
-                       kappa0, nm, wm, mass, cg, inertia, inertia_mode, want_jac, True, work)
+        _element_fixed(e, slot0, res1, mat1, mat1, mat1, ck, cc, cm, conn, pos, crv, vel,
+                       crv_rate, acc, crv_acc, zero3, zero3, zero3, zero3, g, nk, dnk, wk, stiff,
+                       gamma0, kappa0, nm, wm, mass, cg, inertia, inertia_mode, want_jac,
+                       at_rest, work)
         for k in range(npe):
             d0 = node_dof[conn[e, k]]
             for i in range(6):
@@ -219,7 +225,8 @@ def system_band(conn, node_dof, ndof, kl, ku, pos, crv, vel, crv_rate, acc, crv_
             continue
         res12.fill(0.0)
         mat12.fill(0.0)
-        _node_load(n, 0, res12, mat12, ck, pos, crv, dead, follower, want_jac, False, work)
+        _node_load(n, slot0, res12, mat12, ck, pos, crv, dead, follower, want_jac, no_rigid,
+                   work)
         for i in range(6):
             r[d0 + i] += res12[0, i]
             if want_jac:
