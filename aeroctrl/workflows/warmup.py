@@ -261,13 +261,16 @@ def _control() -> None:
 
 
 PARTS: dict[str, Callable[[], None]] = {
-    "beam_dense": _beam_dense, "beam_free": _beam_free, "beam_band": _beam_band,
-    "beam_parallel": _beam_parallel,
-    "aero": _aero, "aero_free": _aero_free, "control": _control,
-    "beam_band_gravity": _beam_band_gravity, "coupling": _coupling, "rotations": _rotations,
+    "beam_dense": _beam_dense, "aero": _aero, "coupling": _coupling, "beam_free": _beam_free,
+    "beam_band": _beam_band, "beam_parallel": _beam_parallel, "aero_free": _aero_free,
+    "control": _control, "beam_band_gravity": _beam_band_gravity, "rotations": _rotations,
 }
-"""The parts of :func:`warm_up`, in the order they are started (measured on two cores: the band
-system kernel and the element drivers take about half of the whole)."""
+"""The parts of :func:`warm_up`, in the order they are started when a process is free and what
+they wait for (:data:`AFTER`) has finished. The two longest, ``beam_dense`` and ``aero``, go
+first; ``coupling``, which waits for both, before the rest: in the GLA demo's warm-up
+(``beam_dense``, ``aero``, ``coupling``, ``beam_band``, ``control``) ``control`` fills the
+other process while ``beam_dense`` finishes, and ``beam_band`` runs beside ``coupling``
+instead of leaving one process idle at the end."""
 
 AFTER: dict[str, tuple[str, ...]] = {
     # the band kernel and the prange driver call the point kernels that the serial drivers

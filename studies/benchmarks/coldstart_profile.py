@@ -1,6 +1,6 @@
 """The cold start's compile profile: per warm-up part and per kernel, from an empty cache.
 
-Three measurements, each in fresh processes sharing one ``NUMBA_CACHE_DIR`` (make it empty)::
+Four measurements, each in fresh processes sharing one ``NUMBA_CACHE_DIR`` (make it empty)::
 
     NUMBA_CACHE_DIR=$(mktemp -d) python studies/benchmarks/coldstart_profile.py parts \
         beam_dense,aero,control,rotations,coupling --label before --out profile.json
@@ -8,6 +8,8 @@ Three measurements, each in fresh processes sharing one ``NUMBA_CACHE_DIR`` (mak
         python studies/benchmarks/coldstart_profile.py demo --label before --out profile.json
     NUMBA_CACHE_DIR=$(mktemp -d) python studies/benchmarks/coldstart_profile.py serial \
         --label before --out profile.json
+    NUMBA_CACHE_DIR=$(mktemp -d) python studies/benchmarks/coldstart_profile.py parallel \
+        [parts] -j 2 --label before --out profile.json
 
 ``parts`` runs the parts one after another, each in its own process, in the given order (the
 order must respect :data:`aeroctrl.workflows.warmup.AFTER`, so that a part loads what an earlier
@@ -18,9 +20,11 @@ dispatcher the part's process holds afterwards (compiled or loaded), from which 
 part compiles that the demo never calls are found. ``demo`` then runs the GLA demo's
 computation in one process on that cache (an empty model cache, so that the models are built)
 and records what it compiles there (nothing, if the warm-up is complete) and the entry points it
-uses. ``serial`` compiles a ``parallel=False`` twin of every ``prange`` kernel of the package
-for the argument types the warm-up gave the original, and of the original, each from an empty
-in-memory state (no cache), to price parfor lowering.
+uses. ``serial`` compiles a ``parallel=False`` twin of every ``prange`` kernel that the given
+parts (default ``aero``) compile, for the argument types they gave it, and the original again,
+each afresh (no cache), to price parfor lowering. ``parallel`` runs the parts as the warm-up
+does (child processes, ``AFTER``), each child recording its compilations, and lists what two
+parts both compiled.
 
 Times are the compiling thread's CPU (:func:`time.thread_time`); a kernel's inclusive time
 contains the compilations it triggers, its exclusive time does not.
@@ -186,12 +190,17 @@ def profile_demo(quick: bool = False) -> dict[str, Any]:
     return out
 
 
-def profile_serial_twins() -> dict[str, Any]:
+def profile_serial_twins(parts: list[str]) -> dict[str, Any]:
     """Compile every ``prange`` kernel and a ``parallel=False`` twin of it, no cache.
 
-    The argument types are those the warm-up gives the kernel (the whole warm-up runs first,
-    loading from or filling the cache); each kernel and its twin are then compiled afresh from
-    their Python source, the twin first, with the same options otherwise.
+    The argument types are those the warm-up ``parts`` give the kernel (they run first, loading
+    from or filling the cache); each kernel and its twin are then compiled afresh from their
+    Python source, the twin first, with the same options otherwise.
+
+    Parameters
+    ----------
+    parts
+        Keys of :data:`aeroctrl.workflows.warmup.PARTS`.
 
     Returns
     -------
@@ -206,7 +215,7 @@ def profile_serial_twins() -> dict[str, Any]:
 
     from aeroctrl.workflows.warmup import KERNEL_MODULES, warm_up
 
-    warm_up()
+    warm_up(parts)
     out: dict[str, Any] = {}
     for mod_name in KERNEL_MODULES:
         mod = importlib.import_module(mod_name)
@@ -311,7 +320,8 @@ def main(argv: list[str] | None = None) -> None:
     if argv[:1] == ["--child"]:
         mode, arg = argv[1], argv[2]
         result = (profile_part(arg) if mode == "part" else
-                  profile_demo(arg == "quick") if mode == "demo" else profile_serial_twins())
+                  profile_demo(arg == "quick") if mode == "demo" else
+                  profile_serial_twins(arg.split(",")))
         print(json.dumps(result))
         return
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
@@ -351,7 +361,7 @@ def main(argv: list[str] | None = None) -> None:
         print(f"demo: {result['process_cpu_s']:.1f} s CPU, compiled "
               f"{result['specialisations']} specialisations ({result['compile_cpu_s']:.1f} s)")
     else:
-        result = _child("serial", "")
+        result = _child("serial", args.parts or "aero")
         print(f"prange kernels: parallel {result['parallel_cpu_s']:.1f} s, serial twins "
               f"{result['serial_cpu_s']:.1f} s compile CPU")
     data = json.loads(args.out.read_text()) if args.out.exists() else {}
