@@ -22,7 +22,7 @@ _TESTS = Path(__file__).resolve().parent
 # the warm-up parts a test directory needs (a missing part only means a worker compiles it);
 # every other argument -- the whole suite, the integration directories -- needs them all
 _PARTS_OF = {
-    "aero": ("aero",),
+    "aero": ("aero", "aero_free"),
     "beam": ("beam_band", "beam_dense", "beam_free", "beam_parallel", "beam_band_gravity",
              "rotations"),
     "control": ("control", "aero"),  # the aerofoil model of the control tests is a UVLM

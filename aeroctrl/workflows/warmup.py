@@ -180,7 +180,7 @@ def _beam_free() -> None:
 
 def _beam_band() -> None:
     """Banded beam storage without gravity: static and dynamic steps -- the band system
-    kernel."""
+    kernel, which the GLA demo's plant beam (10 clamped elements) uses."""
     from ..beam import initial_accelerations, solve_static, step
 
     model = _beam_model(_BAND)

@@ -51,7 +51,7 @@ def _ordered(a: str, b: str) -> bool:
 
 
 @pytest.mark.parametrize("pair", [
-    # measured from an empty cache (studies/benchmarks/results/compile_cold_start.json): the
+    # measured from an empty cache (studies/benchmarks/results/coldstart_profile.json): the
     # element kernel (band kernel and prange driver), the quaternion step and *_co operators
     # (free-flying beam and rotations), dxtv and hess (interface and rotations)
     ("beam_band", "beam_parallel"), ("beam_free", "rotations"), ("coupling", "rotations"),
