@@ -277,12 +277,10 @@ AFTER: dict[str, tuple[str, ...]] = {
     # compile (elastic and inertial point terms; the moving-frame ones and the lumped-mass
     # kernel in beam_free): loaded from the cache, not compiled again
     "beam_free": ("beam_dense",),
+    # (the band kernel also reuses beam_dense's specialisations of the element and nodal-load
+    # kernels; with beam_free it compiles only itself, the prange driver only itself)
     "beam_band": ("beam_dense", "beam_free"),
-    # both compile specialisations of the element kernel (the band kernel's literal node
-    # index, the prange driver's unsigned one): Numba keeps one index file per function, and
-    # two processes adding to it at once lose one entry (or pair an entry with the other's
-    # code), so they never run together
-    "beam_parallel": ("beam_dense", "beam_free", "beam_band"),
+    "beam_parallel": ("beam_dense", "beam_free"),
     "beam_band_gravity": ("beam_band", "beam_dense"),  # band assembly + the serial driver
     "coupling": ("beam_dense", "aero"),  # the plant steps the dense beam and the UVLM
     "aero_free": ("aero",),  # the free wake's step calls the prescribed wake's kernels
@@ -295,7 +293,9 @@ AFTER: dict[str, tuple[str, ...]] = {
 """Parts that reuse other parts' kernels, or compile specialisations of the same function, are
 started once those have finished (in a single process the order of :data:`PARTS` respects
 this). Two parts without such an order compile no function in common (measured from an empty
-cache: ``studies/benchmarks/coldstart_profile.py``)."""
+cache: ``studies/benchmarks/coldstart_profile.py``): Numba keeps one cache index file per
+function, and two processes adding to it at once lose one entry (or pair an entry with the
+other's code), besides compiling a shared callee twice."""
 
 
 # --- running them ---------------------------------------------------------------------------

@@ -52,10 +52,11 @@ def _ordered(a: str, b: str) -> bool:
 
 @pytest.mark.parametrize("pair", [
     # measured from an empty cache (studies/benchmarks/results/coldstart_profile.json): the
-    # element kernel (band kernel and prange driver), the quaternion step and *_co operators
-    # (free-flying beam and rotations), dxtv and hess (interface and rotations)
-    ("beam_band", "beam_parallel"), ("beam_free", "rotations"), ("coupling", "rotations"),
-    # the band kernel adds specialisations to the element and nodal-load kernels of beam_dense
+    # quaternion step and *_co operators (free-flying beam and rotations), dxtv and hess
+    # (interface and rotations), the moving-frame point kernels (beam_free, and the band kernel
+    # without it: the demo's warm-up)
+    ("beam_free", "rotations"), ("coupling", "rotations"), ("beam_free", "beam_band"),
+    # the band kernel reuses beam_dense's element and nodal-load specialisations
     ("beam_dense", "beam_band")])
 def test_parts_compiling_the_same_functions_never_run_together(pair):
     a, b = pair
