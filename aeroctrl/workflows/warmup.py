@@ -21,7 +21,7 @@ library passes, and call the public kernels with plain arrays as a user or a tes
 The parts are units that can be compiled in parallel processes: :data:`AFTER` starts a part
 only after the parts whose kernels it reuses, or that compile specialisations of the same
 functions, have finished (two processes would compile the same callee twice, and adding to one
-function's cache index at the same time loses an entry). The GLA demo compiles only the parts
+function's cache index at the same time can lose an entry). The GLA demo compiles only the parts
 it uses (:data:`aeroctrl.workflows.demos.GLA_WARM_UP_PARTS`). Once the
 cache holds everything, a stamp (:func:`stamp_path`) records the kernel sources and versions it
 was built from, and :func:`is_warm` lets callers skip the warm-up altogether.
@@ -294,7 +294,7 @@ AFTER: dict[str, tuple[str, ...]] = {
 started once those have finished (in a single process the order of :data:`PARTS` respects
 this). Two parts without such an order compile no function in common (measured from an empty
 cache: ``studies/benchmarks/coldstart_profile.py``): Numba keeps one cache index file per
-function, and two processes adding to it at once lose one entry (or pair an entry with the
+function, and two processes adding to it at once can lose one entry (or pair an entry with the
 other's code), besides compiling a shared callee twice."""
 
 
