@@ -320,12 +320,16 @@ class FlightRun:
     names
         Output names.
     flap
-        ``(N + 1,)`` the elevator deflection at each sample (rad).
+        ``(N + 1,)`` the first input's deflection (the elevator) at each sample (rad).
     solve_s
         ``(N,)`` seconds per controller step (empty for an open loop).
     failure
         ``None``, or the plant's error message if a step failed (the histories then end at the
         last completed sample).
+    flaps
+        ``(N + 1, m)`` the deflections of all ``inputs`` (rad); ``None``: ``flap`` only.
+    inputs
+        Names of the columns of ``flaps``.
     """
 
     label: str
@@ -335,6 +339,8 @@ class FlightRun:
     flap: np.ndarray
     solve_s: np.ndarray
     failure: str | None = None
+    flaps: np.ndarray | None = None
+    inputs: tuple[str, ...] = (ELEVATOR,)
 
     def output(self, name: str) -> np.ndarray:
         """``(N + 1,)`` history of one output.
@@ -348,17 +354,20 @@ class FlightRun:
 
 
 def plant_outputs() -> tuple[str, ...]:
-    """Outputs of the plant runs: :data:`MEASURED`, then the body velocities, the attitude
-    and the tip deflection (for the neutral modes and the figure)."""
+    """Outputs of the plant runs: :data:`MEASURED`, then the body velocities, the attitude,
+    the tip deflection and the roll rate (for the neutral modes, the antisymmetric motion and
+    the figures)."""
     return MEASURED + ("body_velocity_x", "body_velocity_z", "attitude_y", "attitude_x",
-                       "attitude_z", "tip_displacement_z")
+                       "attitude_z", "tip_displacement_z", "roll_rate")
 
 
 def fly(case: Case, steps: int, controller: Any = None, pulse: tuple[float, int] = (0.0, 0),
-        label: str = "open loop", newmark_damping: float = 0.0) -> FlightRun:
-    """Fly the nonlinear free-flying plant from its reference: an elevator pulse of
-    ``pulse = (amplitude rad, samples)`` and then, from the end of the pulse, the controller's
-    commands (zero without one).
+        label: str = "open loop", newmark_damping: float = 0.0, *,
+        inputs: Sequence[str] = (ELEVATOR,), measured: Sequence[str] = MEASURED,
+        pulse_input: str | None = None) -> FlightRun:
+    """Fly the nonlinear free-flying plant from its reference: a surface pulse of ``pulse =
+    (amplitude rad, samples)`` and then, from the end of the pulse, the controller's commands
+    (zero without one).
 
     Parameters
     ----------
@@ -367,14 +376,23 @@ def fly(case: Case, steps: int, controller: Any = None, pulse: tuple[float, int]
     steps
         Number of samples.
     controller
-        A :class:`~aeroctrl.control.law.ControlLaw` with a :data:`MEASURED` estimator (its
-        ``step`` takes the measured outputs), or ``None``.
+        A law whose ``step`` takes the ``measured`` outputs and returns the ``inputs``'
+        commands (a :class:`~aeroctrl.control.law.ControlLaw` with an estimator, or a
+        :class:`~aeroctrl.workflows.free_flight_rate.IncrementalLaw`), or ``None``.
     pulse
-        Elevator pulse: amplitude (rad) and length (samples).
+        Pulse: amplitude (rad) and length (samples).
     label
         Name of the run.
     newmark_damping
         The beam's Newmark damping (0: the plant's default).
+    inputs
+        The case's control surfaces the controller commands, in its order (default the
+        elevator alone).
+    measured
+        Plant outputs the controller measures, in its order (default :data:`MEASURED`).
+    pulse_input
+        Surface of the pulse (default the first of ``inputs``); the law is told the pulse
+        (``hold``) on that input, zero on the others.
 
     Returns
     -------
@@ -385,38 +403,50 @@ def fly(case: Case, steps: int, controller: Any = None, pulse: tuple[float, int]
     from ..coupling import NonlinearPlant, PlantSettings
     from ..errors import ConvergenceError
 
-    names = plant_outputs()
+    names = plant_outputs() + tuple(o for o in measured if o not in plant_outputs())
     plant = NonlinearPlant.from_case(case, PlantSettings(outputs=names,
                                                          newmark_damping=newmark_damping))
     surfaces = [cs.name for s in case.surfaces for cs in s.control_surfaces]
-    ie = surfaces.index(ELEVATOR)
+    inputs = tuple(inputs)
+    pulse_on = inputs[0] if pulse_input is None else pulse_input
+    for key, vals in (("inputs", inputs), ("pulse_input", (pulse_on,))):
+        bad = [v for v in vals if v not in surfaces]
+        if bad:
+            raise ValueError(f"{key} = {bad[0]!r}: allowed values are "
+                             + ", ".join(repr(n) for n in surfaces))
+    ic = [surfaces.index(x) for x in inputs]
+    ip = surfaces.index(pulse_on)
     nu = len(surfaces)
     y = np.zeros((steps + 1, len(names)))
-    flap = np.zeros(steps + 1)
+    flaps = np.zeros((steps + 1, len(ic)))
     y[0] = plant.output()
-    iy = [names.index(o) for o in MEASURED]
+    iy = [names.index(o) for o in measured]
     amp, n_pulse = float(pulse[0]), int(pulse[1])
+    held = np.array([amp if i == ip else 0.0 for i in ic])
     solve = []
     if controller is not None:
         controller.reset()
+
+    def run(n: int, failure: str | None = None) -> FlightRun:
+        return FlightRun(label, np.arange(n) * plant.dt, y[:n], names, flaps[:n, 0].copy(),
+                         np.array(solve), failure, flaps[:n].copy(), inputs)
+
     for k in range(steps):
         u = np.zeros(nu)
         if k < n_pulse:
-            u[ie] = amp
+            u[ip] = amp
         elif controller is not None:
             if k == n_pulse and n_pulse > 0:
-                controller.hold(np.array([amp]))  # the pulse was applied outside the law
+                controller.hold(held)  # the pulse was applied outside the law
             t0 = time.perf_counter()
-            u[ie] = float(controller.step(y[k, iy])[0])
+            u[ic] = np.asarray(controller.step(y[k, iy]), float)
             solve.append(time.perf_counter() - t0)
         try:
             y[k + 1] = plant.step(u)
         except ConvergenceError as exc:
-            n = k + 1
-            return FlightRun(label, np.arange(n) * plant.dt, y[:n], names, flap[:n],
-                             np.array(solve), str(exc).split(" (history")[0])
-        flap[k + 1] = float(plant.state.flaps[ie] - plant.reference.flaps[ie])
-    return FlightRun(label, np.arange(steps + 1) * plant.dt, y, names, flap, np.array(solve))
+            return run(k + 1, str(exc).split(" (history")[0])
+        flaps[k + 1] = plant.state.flaps[ic] - plant.reference.flaps[ic]
+    return run(steps + 1)
 
 
 def growth_rate(t: np.ndarray, x: np.ndarray, t_start: float) -> float:
