@@ -121,6 +121,25 @@ def test_incremental_loop_with_unit_ku_is_the_compensator_loop():
     assert max(np.min(np.abs(z0 - x)) for x in sla.eigvals(plant.A)) < 1e-9
 
 
+def test_input_loop_closed_is_the_nominal_loop():
+    """Broken at either input, ``a + b c`` (closing ``v = u`` on that channel) is the nominal
+    :func:`~aeroctrl.workflows.free_flight_rate.incremental_loop_matrix` (to 1e-13: round-off
+    of entries of order one), and the open channel's plant column is ``b``; a channel out of range names the
+    allowed ones."""
+    plant = _model(6, 2, 3, 7, feedthrough=False)
+    rom = _model(4, 2, 3, 8)
+    rng = np.random.default_rng(9)
+    kx, ku, lg = (0.1 * rng.standard_normal((2, 4)), np.eye(2) + 0.1 * rng.standard_normal(
+        (2, 2)), 0.1 * rng.standard_normal((4, 3)))
+    nominal = fr.incremental_loop_matrix(plant, rom, kx, ku, lg)
+    for ch in (0, 1):
+        a, b, c = fr.input_loop(plant, rom, kx, ku, lg, ch)
+        assert np.allclose(a + np.outer(b, c), nominal, rtol=0, atol=1e-13)
+        assert np.array_equal(b[:6], plant.B[:, ch]) and not b[6:].any()
+    with pytest.raises(ValueError, match="allowed values are 0 .. 1"):
+        fr.input_loop(plant, rom, kx, ku, lg, 2)
+
+
 def test_loop_margins_of_a_first_order_loop():
     """``L(z) = k / (z - p)`` (``a = p``, ``b = 1``, ``c = -k``), ``p = 0.5``, ``k = 0.8``:
     closed-loop pole ``p - k = -0.3``; ``g L = -1`` at ``z = -1`` for ``g = (1 + p) / k =
