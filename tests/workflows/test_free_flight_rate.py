@@ -124,8 +124,8 @@ def test_incremental_loop_with_unit_ku_is_the_compensator_loop():
 def test_input_loop_closed_is_the_nominal_loop():
     """Broken at either input, ``a + b c`` (closing ``v = u`` on that channel) is the nominal
     :func:`~aeroctrl.workflows.free_flight_rate.incremental_loop_matrix` (to 1e-13: round-off
-    of entries of order one), and the open channel's plant column is ``b``; a channel out of range names the
-    allowed ones."""
+    of entries of order one), and the open channel's plant column is ``b``; a channel out of
+    range names the allowed ones."""
     plant = _model(6, 2, 3, 7, feedthrough=False)
     rom = _model(4, 2, 3, 8)
     rng = np.random.default_rng(9)
