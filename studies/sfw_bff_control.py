@@ -189,6 +189,7 @@ def run_record(r: ff.FlightRun, dt: float, limit: float, rate: float | None) -> 
         "peak_pitch_rate": float(q.max()), "last_quarter_peak_pitch_rate": float(q[-n:].max()),
         "peak_bending_strain": float(e.max()),
         "last_quarter_peak_bending_strain": float(e[-n:].max()),
+        "peak_roll_rate": float(np.abs(r.output("roll_rate")).max()),
         "peak_flap_deg": float(np.degrees(np.abs(r.flap).max())),
         "peak_flap_after_pulse_deg": float(np.degrees(np.abs(r.flap[PULSE[1] + 1:]).max())),
         "peak_flap_rate_after_pulse_deg_s": float(np.degrees(du.max()) / dt),
