@@ -106,8 +106,14 @@ class IncrementalLaw:
         self.counters = dict.fromkeys(self.counters, 0)
 
     def hold(self, u: np.ndarray) -> None:
-        """Record a command applied outside the law (``(m,)`` rad): the next step's filter
-        prediction and increment start from it."""
+        """Record a command applied outside the law: the next step's filter prediction and
+        increment start from it.
+
+        Parameters
+        ----------
+        u
+            ``(m,)`` applied command (rad), finite.
+        """
         v = np.asarray(u, float).reshape(-1)
         if v.shape != self._u_prev.shape or not np.all(np.isfinite(v)):
             raise ValueError(f"IncrementalLaw.hold: u = {u!r:.40}: allowed values are "
@@ -119,7 +125,18 @@ class IncrementalLaw:
         return self._u_prev.copy()
 
     def step(self, measurement: np.ndarray) -> np.ndarray:
-        """The command ``(m,)`` (rad) for the measured outputs ``y[k]``."""
+        """The command for this sample.
+
+        Parameters
+        ----------
+        measurement
+            ``(p,)`` measured outputs ``y[k]`` (the ROM's outputs, SI).
+
+        Returns
+        -------
+        np.ndarray
+            ``(m,)`` command (rad) within ``u_max``.
+        """
         est = self.estimator.update(np.asarray(measurement, float), self._u_prev, np.zeros(0))
         du = np.asarray(self.law.step(np.concatenate([est.x, self._u_prev])), float)
         c = self.counters
