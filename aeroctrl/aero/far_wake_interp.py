@@ -15,47 +15,72 @@ targets:
 
 * chordwise: one Chebyshev-Lobatto interpolant of ``p`` nodes over ``[0, M]`` (nodes at the
   leading and trailing edges);
-* spanwise: ``B`` equal blocks of ``[0, N]``, each with ``q`` Chebyshev-Lobatto nodes (the
-  blocks share their end nodes; the root and tip columns are nodes), a piecewise polynomial
-  that is continuous across blocks.
+* spanwise: blocks of ``q`` Chebyshev-Lobatto nodes each (the blocks share their end nodes;
+  the root and tip columns are nodes), a piecewise polynomial that is continuous across
+  blocks.  The span is first cut at the reference lattice's **kinks** -- the columns where a
+  chordwise row of vertices turns by more than :data:`KINK_ANGLE` (a mirrored wing's root
+  chevron, a break of sweep, dihedral, taper or twist) -- and each piece is split into equal
+  blocks, so that no block spans a kink (a polynomial in ``eta`` cannot follow one: on the
+  swept flying wing a block across the root chevron left 928 of its 1008 targets off the
+  interpolant).
 
-A-priori choice of ``p``, ``B`` and ``q`` from the tolerance (Trefethen, *Approximation
-Theory and Approximation Practice*, thm 8.2: the degree ``n`` interpolant in Chebyshev points of
-a function analytic and bounded by ``F`` in the Bernstein ellipse ``E_rho`` errs by at most
-``4 F rho^-n / (rho - 1)``): for an interval of half-length ``h`` (m) whose nearest singularity
-lies ``d`` beyond its end along it, ``rho = a + sqrt(a^2 - 1)`` with ``a = 1 + d / h``
-(chordwise: the far wake is behind the trailing edge); for one whose singularities lie ``d``
-off its side, ``rho = (d + sqrt(d^2 + h^2)) / h`` (spanwise: the far wake is a chord behind
-the whole span).  The smallest node counts with ``4 rho^-n / (rho - 1) <= tolerance / 2`` in
-each direction are taken (the spanwise block count minimising the nodes), with ``F`` read as
-the far-wake speed's scale -- which it is not near the singularity, so the constant is not a
-bound: the **a-posteriori check** is.  Every evaluation also evaluates the far wake directly at
-the check targets -- those on the trailing edge and on the root and tip edges, nearest to the
-far wake and at the interpolants' ends -- and compares: the interpolated velocity is accepted
-when ``max |u_interp - u| <= tolerance max |u|`` there (``u`` the far wake's velocity at the
-nodes and check targets), otherwise the far wake is evaluated at every target (counted in
-:attr:`FarWakeInterpolation.fallbacks`).
+A-priori choice of ``p`` and ``q`` from the tolerance (Trefethen, *Approximation Theory and
+Approximation Practice*, thm 8.2: the degree ``n`` interpolant in Chebyshev points of a
+function analytic and bounded by ``F`` in the Bernstein ellipse ``E_rho`` errs by at most
+``4 F rho^-n / (rho - 1)``): for an interval of half-length ``h`` (m) whose nearest
+singularity lies ``d`` beyond its end along it, ``rho = a + sqrt(a^2 - 1)`` with ``a = 1 + d /
+h`` (chordwise: the far wake is behind the trailing edge); for one whose singularities lie
+``d`` off its side, ``rho = (d + sqrt(d^2 + h^2)) / h`` (spanwise: the far wake is a chord
+behind the whole span).  The smallest node counts with ``4 rho^-n / (rho - 1) <= tolerance /
+2`` in each direction are taken (the spanwise block counts minimising the nodes), with ``F``
+read as the far wake's speed scale -- which it is not near the singularity, so this is a
+choice of node counts, **not a bound** on the error.
 
-Kinks: the lattice's bilinear map has a kink where a deflected flap's hinge line and side
-edges are (and, far smaller, wherever the deformed lattice bends), which the polynomial
-interpolant of the node positions does not follow.  The interpolated velocity is that at the
-interpolant's position ``P(xi_t, eta_t)``, so a target ``x_t`` off it by ``e_t = |x_t - P|`` gets
-an extra error of about ``|grad u| e_t``, with ``|grad u| ~ 3 max |u| / d`` (the gradient bound
-of a field whose sources are ``d`` away): targets with ``e_t > tolerance d / 6`` are evaluated
-directly (with the check targets, in the same kernel call), which keeps that part below half the
-tolerance.  The kink also perturbs the interpolant elsewhere (its nodes sample the kinked
-surface); the check measures that on the edges, the trailing edge being where a flap moves
-most.  (An interpolated gradient cannot correct for the offset: the far wake alone -- rows
-beyond the split, open vortex lines -- is not irrotational, so its normal derivative does not
-follow from the tangential ones.)  With the GLA case's flap at 0.02-0.05 rad, 50-105 of the
-508 targets are evaluated so (tolerance ``1e-3``); when nodes and direct targets together
-would be no fewer than the targets, every target is evaluated directly.
+The **a-posteriori check** decides.  Every evaluation also evaluates the far wake directly at
+the check targets and compares; the interpolation is accepted when ``max |u_interp - u| <=
+CHECK_MARGIN tolerance max |u|`` there (``u`` the far wake's velocity at the nodes and check
+targets, :data:`CHECK_MARGIN` = 1/2), otherwise the far wake is evaluated at every target
+(counted in :attr:`FarWakeCounts.fallbacks`).  The check targets are where the error peaks: the
+error of a tensor-product Lobatto interpolant is the chordwise interpolant's error plus the
+spanwise one's, each largest midway between consecutive nodes (the nodal polynomial ``prod (x
+- x_k)`` peaks there, and vanishes at the nodes), so they are the target nearest to the centre
+of every cell of the node grid (consecutive chordwise nodes times consecutive spanwise nodes of
+a block), plus the last ring row (the nearest to the far wake).  An earlier check on the
+trailing, root and tip edges only reported half the true error on the Goland lattice (the
+largest errors were at ``x/c`` 0.5-0.8) and accepted a velocity 1.23 times over the tolerance.
+The targets are discrete, so the nearest one misses a cell's centre by up to half a panel and
+the check is still a sample, not a maximum: the margin ``1/2`` covers that -- measured over a
+sweep of singular fields (spanwise and streamwise vortex lines 0.15-0.9 chord above the
+lattice at its leading edge, mid-chord, trailing edge and behind it, vortex sheets 0.9-1.5 m
+behind, flap 0-0.2 rad; tests/aero/test_far_wake_interp.py), the largest error over every
+target of an accepted interpolation was at most 1.6 times the check's (on the Goland 8 x 20
+lattice), so an accepted velocity is within the tolerance there.
+
+Kinks of the deformed lattice: its bilinear map has a kink where a deflected flap's hinge line
+and side edges are (and, far smaller, wherever the deformed lattice bends), which the
+polynomial interpolant of the node positions does not follow.  The interpolated velocity is
+that at the interpolant's position ``P(xi_t, eta_t)``, so a target ``x_t`` off it by ``e_t =
+|x_t - P|`` gets an extra error of about ``|grad u| e_t``, with ``|grad u| ~ 3 max |u| / d``
+(the gradient bound of a field whose sources are ``d`` away): targets with ``e_t > tolerance d
+/ 6`` are evaluated directly (with the check targets, in the same kernel call), which keeps
+that part below half the tolerance.  The kink also perturbs the interpolant elsewhere (its
+nodes sample the kinked surface), which the check measures.  (An interpolated gradient cannot
+correct for the offset: the far wake alone -- rows beyond the split, open vortex lines -- is
+not irrotational, so its normal derivative does not follow from the tangential ones.)  When
+nodes and direct targets together would be no fewer than the targets, every target is
+evaluated directly (counted apart, :attr:`FarWakeCounts.all_direct`).
+
+:class:`FarWakePlans` keeps one interpolation per tolerance and first interpolated row,
+re-measures ``d`` at every call (a k-d tree of the targets, one query of the far segments'
+ends and midpoints) and plans again when it has shrunk by more than :data:`REPLAN_SHRINK`
+(after a reset, or when a free wake or a manoeuvre brings the far rows closer); after
+:data:`MAX_FAILED_CHECKS` consecutive failed checks it stops trying (evaluating every target
+without the nodes and checks, :attr:`FarWakeCounts.skipped`) until the next re-plan.
 
 Measured on the Goland GLA case (M = 8, N = 20, 8 near rows, ``d = 1.835`` m, the wake of 120
-steps into the design gust with a 0.03 rad flap; tests/aero/test_far_wake_interp.py checks the
-coarse size): tolerance ``1e-3`` -> 6 x 18 nodes + 36 check targets instead of 508, error over
-every target ``9.5e-5`` (flap at 0), ``3.1e-4`` (0.02 rad), ``3.7e-4`` (0.05 rad) of the far
-wake's largest speed; ``1e-2`` -> 4 x 14 nodes, ``3.2e-3``.
+steps into the design gust with a 0.03 rad flap): tolerance ``1e-3`` -> 6 x 18 nodes and the
+check targets (module constant-free count: :attr:`FarWakeInterpolation.check` ``.size``; the
+numbers are in docs/plant-speed.md).
 
 The nodes' bilinear map is a sparse matrix applied by the lattice's CSR kernel
 (:func:`~aeroctrl.aero.kernels.csr_apply`), the interpolation a dense ``(K + S, P)`` matrix
@@ -65,14 +90,33 @@ product: no kernel of its own.
 from __future__ import annotations
 
 import math
+import numbers
 from collections.abc import Callable
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 
 import numpy as np
 import scipy.sparse as sp
+from scipy.spatial import cKDTree
 
 from ..lattice import Lattice
 from .kernels import csr_apply
+
+CHECK_MARGIN = 0.5
+"""The check accepts an interpolation when its error at the check targets is at most this
+fraction of the tolerance (module docstring: the largest error over every target was measured
+at most 1.6 times the check's)."""
+
+KINK_ANGLE = math.radians(1.0)
+"""A column of the reference lattice is a kink when a chordwise row of vertices turns there by
+more than this (rad): spanwise blocks end at kinks."""
+
+REPLAN_SHRINK = 0.2
+""":class:`FarWakePlans` plans again when the far wake's distance has shrunk by more than this
+fraction of the planned one."""
+
+MAX_FAILED_CHECKS = 3
+"""Consecutive failed checks after which :class:`FarWakePlans` stops trying until the next
+re-plan."""
 
 
 def check_interpolation_tolerance(value: object, key: str) -> None:
@@ -81,16 +125,17 @@ def check_interpolation_tolerance(value: object, key: str) -> None:
     Parameters
     ----------
     value
-        The tolerance (relative to the far wake's largest speed on the lattice).
+        The tolerance (relative to the far wake's largest speed on the lattice): any finite
+        real number (Python or NumPy), not a bool.
     key
         The setting's name for the message.
     """
     if value is None:
         return
-    if isinstance(value, bool) or not isinstance(value, int | float) or not 0 < value <= 0.1:
+    if (isinstance(value, bool | np.bool_) or not isinstance(value, numbers.Real)
+            or not math.isfinite(float(value)) or not 0 < float(value) <= 0.1):
         raise ValueError(f"{key} = {value!r}: allowed values are None (direct evaluation) or "
                          "a relative tolerance 0 < tolerance <= 0.1")
-
 
 def lobatto(n: int, a: float, b: float) -> np.ndarray:
     """``n >= 2`` Chebyshev-Lobatto points on ``[a, b]``, ascending.
@@ -168,16 +213,54 @@ class SurfacePlan:
         ``p`` Lobatto points over ``[0, M]``.
     blocks, per_block
         ``B`` spanwise blocks of ``q`` Lobatto points each.
+    edges
+        ``B + 1`` block edges in ``eta`` (``0 .. N``; the reference lattice's kinks among
+        them).
     """
 
     chordwise: int
     blocks: int
     per_block: int
+    edges: tuple[float, ...] = ()
 
     @property
     def spanwise(self) -> int:
         """Spanwise node count ``B (q - 1) + 1``."""
         return self.blocks * (self.per_block - 1) + 1
+
+
+@dataclass
+class FarWakeCounts:
+    """What the far-wake interpolation of one tolerance and split did, call by call.
+
+    Attributes
+    ----------
+    evaluations
+        Calls that evaluated nodes and check targets (the interpolation tried).
+    interpolated
+        Of those, accepted by the check.
+    fallbacks
+        Of those, rejected by the check: every target then evaluated as well.
+    all_direct
+        Calls where nodes and direct targets would be no fewer than the targets: every target
+        evaluated, no interpolation tried.
+    skipped
+        Calls after :data:`MAX_FAILED_CHECKS` consecutive failed checks: every target
+        evaluated, no interpolation tried.
+    replans
+        Plans made again because the far wake came closer (:data:`REPLAN_SHRINK`).
+    """
+
+    evaluations: int = 0
+    interpolated: int = 0
+    fallbacks: int = 0
+    all_direct: int = 0
+    skipped: int = 0
+    replans: int = 0
+
+    def as_dict(self) -> dict[str, int]:
+        """The counts by name."""
+        return dict(vars(self))
 
 
 class FarWakeInterpolation:
@@ -187,22 +270,25 @@ class FarWakeInterpolation:
     Parameters
     ----------
     lattice
-        The lattice (its topology; the reference vertices size the a-priori node counts).
+        The lattice (its topology; the reference vertices size the a-priori node counts and
+        give the kinks).
     tolerance
         Relative tolerance of the interpolated velocity against the far wake's largest speed.
     distance
         ``d`` (m): the far wake's nearest distance from the lattice.
+    counts
+        The :class:`FarWakeCounts` to add to (a new one if ``None``).
     """
 
-    def __init__(self, lattice: Lattice, tolerance: float, distance: float) -> None:
+    def __init__(self, lattice: Lattice, tolerance: float, distance: float,
+                 counts: FarWakeCounts | None = None) -> None:
         check_interpolation_tolerance(tolerance, "far-wake interpolation tolerance")
         if not distance > 0:
             raise ValueError(f"far-wake interpolation: distance = {distance!r}: must be "
                              "positive (m)")
         self.tolerance = float(tolerance)
         self.distance = float(distance)
-        self.fallbacks = 0
-        self.evaluations = 0
+        self.counts = counts if counts is not None else FarWakeCounts()
         self.last_error = 0.0
         self.last_direct = 0
         zeta = lattice.vertices
@@ -223,8 +309,9 @@ class FarWakeInterpolation:
             v = s.vertex(i, j).ravel()
             param[v, 0], param[v, 1], param[v, 2] = xi[i.ravel()], eta[j.ravel()], si
             chord = float(np.linalg.norm(grid[-1] - grid[0], axis=1).max())
-            span = float(np.linalg.norm(np.diff(grid[0], axis=0), axis=1).sum())
-            plans.append(_plan(self.tolerance, self.distance, chord, span, s.n))
+            span = np.linalg.norm(np.diff(grid[0], axis=0), axis=1)  # (n,) panel widths
+            plans.append(_plan(self.tolerance, self.distance, chord, span, eta,
+                               _kinks(grid)))
         self.plans = tuple(plans)
         ops = lattice.operators
         tp = np.concatenate([ops.centre @ param, ops.midpoint @ param])  # targets' (xi, eta)
@@ -232,7 +319,7 @@ class FarWakeInterpolation:
         for si, (s, plan, (xi, eta)) in enumerate(zip(lattice.surfaces, plans, rows_xy,
                                                        strict=True)):
             xs = lobatto(plan.chordwise, 0.0, float(s.m))
-            edges = np.linspace(0.0, float(s.n), plan.blocks + 1)
+            edges = np.asarray(plan.edges)
             ys = np.concatenate([lobatto(plan.per_block, edges[b], edges[b + 1])[:-1]
                                  for b in range(plan.blocks)] + [[float(s.n)]])
             nx, ny = xs.size, ys.size
@@ -252,7 +339,8 @@ class FarWakeInterpolation:
             # targets of this surface: chordwise weights times the spanwise block's weights
             t = np.nonzero(np.isclose(tp[:, 2], si))[0]
             lx = lagrange_weights(xs, tp[t, 0])  # (T, nx)
-            blk = np.minimum((tp[t, 1] / (s.n / plan.blocks)).astype(int), plan.blocks - 1)
+            blk = np.clip(np.searchsorted(edges, tp[t, 1], side="right") - 1, 0,
+                          plan.blocks - 1)
             q = plan.per_block
             ly = np.zeros((t.size, ny))
             for b in range(plan.blocks):
@@ -261,11 +349,16 @@ class FarWakeInterpolation:
                 ly[np.ix_(sel, cols)] = lagrange_weights(ys[cols], tp[t[sel], 1])
             weights.append((np.repeat(t, nx * ny), np.tile(offset + np.arange(nx * ny), t.size),
                             (lx[:, :, None] * ly[:, None, :]).ravel()))
-            # check targets: the last ring row (nearest to the far wake) and the trailing,
-            # root and tip edges
-            on_edge = ((tp[t, 0] > xi[s.m - 1]) | np.isclose(tp[t, 1], 0.0)
-                       | np.isclose(tp[t, 1], s.n))
-            checks.append(t[on_edge])
+            # check targets: the one nearest to the centre of every cell of the node grid
+            # (where the nodal polynomials peak), in lengths (m) along the chord and span,
+            # and the last ring row (nearest to the far wake)
+            cx, cy = 0.5 * (xs[1:] + xs[:-1]), 0.5 * (ys[1:] + ys[:-1])
+            sx, sy = chord / s.m, float(span.sum()) / s.n
+            tree = cKDTree(np.stack([tp[t, 0] * sx, tp[t, 1] * sy], axis=1))
+            cgx, cgy = np.meshgrid(cx * sx, cy * sy, indexing="ij")
+            _, nearest = tree.query(np.stack([cgx.ravel(), cgy.ravel()], axis=1))
+            last_row = tp[t, 0] > xi[s.m - 1]
+            checks.append(np.union1d(t[nearest], t[last_row]))
             offset += nx * ny
         self.n_nodes = offset
         self.n_targets = n_targets
@@ -273,11 +366,21 @@ class FarWakeInterpolation:
                                                           np.concatenate(node_cols))),
                                 shape=(offset, kz))
         rows, cols, vals = (np.concatenate(c) for c in zip(*weights, strict=True))
-        self.check = np.sort(np.concatenate(checks)).astype(np.int64)
+        self.check = np.unique(np.concatenate(checks)).astype(np.int64)
         self._node_op = _csr(node_op)
         # dense: the (T, P) weights of a surface are all non-zero, and a BLAS product of a
         # few hundred rows beats the CSR loop
         self._weights = sp.csr_matrix((vals, (rows, cols)), shape=(n_targets, offset)).toarray()
+
+    @property
+    def fallbacks(self) -> int:
+        """Failed checks so far (:attr:`FarWakeCounts.fallbacks`)."""
+        return self.counts.fallbacks
+
+    @property
+    def evaluations(self) -> int:
+        """Interpolations tried so far (:attr:`FarWakeCounts.evaluations`)."""
+        return self.counts.evaluations
 
     @property
     def points(self) -> int:
@@ -293,7 +396,8 @@ class FarWakeInterpolation:
         return self._weights @ np.asarray(u_nodes, dtype=np.float64)
 
     def velocity(self, zeta: np.ndarray, targets: np.ndarray,
-                 evaluate: Callable[[np.ndarray], np.ndarray]) -> tuple[np.ndarray, float]:
+                 evaluate: Callable[[np.ndarray], np.ndarray]
+                 ) -> tuple[np.ndarray, float | None]:
         """The far wake's velocity at the targets, interpolated and checked.
 
         Parameters
@@ -308,9 +412,11 @@ class FarWakeInterpolation:
         Returns
         -------
         velocity
-            ``(K + S, 3)`` (m/s): interpolated, or direct where the check failed.
+            ``(K + S, 3)`` (m/s): interpolated (accepted when the check's error is at most
+            ``CHECK_MARGIN tolerance``), or direct at every target.
         error
-            The check's ``max |u_interp - u| / max |u|`` (``0`` without far-wake velocity).
+            The check's ``max |u_interp - u| / max |u|`` (``0`` without far-wake velocity), or
+            ``None`` when no interpolation was tried (every target direct).
         """
         nodes = self.nodes(zeta)
         # the targets the interpolant cannot follow: the lattice's bilinear map departs from
@@ -321,31 +427,39 @@ class FarWakeInterpolation:
         direct = np.union1d(self.check, np.nonzero(off)[0])
         nn = self.n_nodes
         if nn + direct.size >= targets.shape[0]:  # no fewer points than the targets
-            self.evaluations += 1
+            self.counts.all_direct += 1
             self.last_error = 0.0
             self.last_direct = targets.shape[0]
-            return evaluate(targets), 0.0
+            return evaluate(targets), None
         u = evaluate(np.concatenate([nodes, targets[direct]]))
         out = self.interpolate(u[:nn])
         scale = float(np.abs(u).max(initial=0.0))
-        check = self.check[~off[self.check]]  # the edge targets the interpolant would serve
+        check = self.check[~off[self.check]]  # the check targets the interpolant would serve
         err = float(np.abs(out[check] - u[nn + np.searchsorted(direct, check)]
                            ).max(initial=0.0))
         err = err / scale if scale > 0 else 0.0
-        self.evaluations += 1
+        self.counts.evaluations += 1
         self.last_error = err
         self.last_direct = direct.size
-        if err > self.tolerance:
-            self.fallbacks += 1
+        if err > CHECK_MARGIN * self.tolerance:
+            self.counts.fallbacks += 1
             return evaluate(targets), err
+        self.counts.interpolated += 1
         out[direct] = u[nn:]  # the direct values where they were computed
         return out, err
 
 
+@dataclass
+class _Entry:
+    interpolation: FarWakeInterpolation
+    failed: int = 0  # consecutive failed checks
+    counts: FarWakeCounts = field(default_factory=FarWakeCounts)
+
+
 class FarWakePlans:
-    """The far-wake interpolations of one lattice, planned once per tolerance and first
-    interpolated row (the FSI sub-iterations' far wake,
-    :meth:`aeroctrl.aero.uvlm.UVLM.step_frozen_far_wake`).
+    """The far-wake interpolations of one lattice, one per tolerance and first interpolated
+    row (the FSI sub-iterations' far wake, :meth:`aeroctrl.aero.uvlm.UVLM.step_frozen_far_wake`),
+    planned again when the far wake comes closer (module docstring).
 
     Parameters
     ----------
@@ -355,11 +469,19 @@ class FarWakePlans:
 
     def __init__(self, lattice: Lattice) -> None:
         self.lattice = lattice
-        self.plans: dict[tuple[float, int], FarWakeInterpolation] = {}
+        self._entries: dict[tuple[float, int], _Entry] = {}
 
     def values(self):
-        """The :class:`FarWakeInterpolation` planned so far."""
-        return self.plans.values()
+        """The current :class:`FarWakeInterpolation` of each tolerance and split."""
+        return [e.interpolation for e in self._entries.values()]
+
+    def counts(self) -> FarWakeCounts:
+        """The :class:`FarWakeCounts` summed over every tolerance and split."""
+        total = FarWakeCounts()
+        for e in self._entries.values():
+            for k, v in e.counts.as_dict().items():
+                setattr(total, k, getattr(total, k) + v)
+        return total
 
     def velocity(self, zeta: np.ndarray, targets: np.ndarray, rows: int, near_rows: int,
                  interpolation: tuple[float, int] | None,
@@ -376,8 +498,9 @@ class FarWakePlans:
             The formed wake rows and those excluded.
         interpolation
             ``(tolerance, beyond)``: the rows beyond ``max(near_rows, beyond)`` interpolated
-            (:class:`FarWakeInterpolation`, planned at the first call with their distance from
-            the targets), those between at every target; ``None``: every row at every target.
+            (:class:`FarWakeInterpolation`, planned with their distance from the targets,
+            again when it shrinks by more than :data:`REPLAN_SHRINK`), those between at every
+            target; ``None``: every row at every target.
         segments
             ``(first, last) -> (p1, p2, gamma)``: ``(S, 3)`` ends (m) and ``(S,)`` circulations
             (m^2/s) of the segments of rows ``first..last``.
@@ -394,12 +517,27 @@ class FarWakePlans:
         if split >= rows:
             return evaluate(near_rows + 1, rows, targets), None
         key = (float(interpolation[0]), split)
-        if key not in self.plans:
-            p1, p2, _ = segments(split + 1, rows)
-            self.plans[key] = FarWakeInterpolation(self.lattice, interpolation[0],
-                                                   wake_distance(targets, p1, p2))
-        u, err = self.plans[key].velocity(zeta, targets,
-                                          lambda p: evaluate(split + 1, rows, p))
+        p1, p2, _ = segments(split + 1, rows)
+        d = wake_distance(targets, p1, p2)
+        entry = self._entries.get(key)
+        if entry is None or d < (1.0 - REPLAN_SHRINK) * entry.interpolation.distance:
+            counts = entry.counts if entry is not None else FarWakeCounts()
+            if entry is not None:
+                counts.replans += 1
+            entry = _Entry(FarWakeInterpolation(self.lattice, interpolation[0], d, counts),
+                           counts=counts)
+            self._entries[key] = entry
+        far = lambda p: evaluate(split + 1, rows, p)  # noqa: E731
+        if entry.failed >= MAX_FAILED_CHECKS:
+            entry.counts.skipped += 1
+            u, err = far(targets), None
+        else:
+            before = entry.counts.fallbacks
+            u, err = entry.interpolation.velocity(zeta, targets, far)
+            if entry.counts.fallbacks > before:
+                entry.failed += 1
+            elif err is not None:
+                entry.failed = 0
         if split > near_rows:  # the rows between: every target
             u = u + evaluate(near_rows + 1, split, targets)
         return u, err
@@ -408,24 +546,56 @@ class FarWakePlans:
 def wake_distance(targets: np.ndarray, p1: np.ndarray, p2: np.ndarray) -> float:
     """The smallest distance (m) between ``targets`` ``(T, 3)`` and the ends and midpoints of
     the segments ``p1 -> p2`` ``(S, 3)`` (m): the far wake's ``d`` (within half a segment's
-    length of the distance to the segments themselves)."""
+    length of the distance to the segments themselves; a k-d tree of the targets)."""
     pts = np.concatenate([p1, p2, 0.5 * (p1 + p2)])
-    return min(float(np.sqrt(((targets - p) ** 2).sum(axis=1)).min()) for p in pts)
+    dist, _ = cKDTree(np.asarray(targets, dtype=np.float64)).query(pts)
+    return float(np.min(dist))
 
 
-def _plan(tolerance: float, distance: float, chord: float, span: float, n: int
-          ) -> SurfacePlan:
-    """Node counts of one surface of ``chord`` and ``span`` (m) with ``n`` spanwise panels
-    (module docstring)."""
+def _plan(tolerance: float, distance: float, chord: float, widths: np.ndarray,
+          eta: np.ndarray, kinks: np.ndarray) -> SurfacePlan:
+    """Node counts and block edges of one surface of ``chord`` (m) with spanwise panel
+    ``widths`` ``(N,)`` (m), column parameters ``eta`` ``(N + 1,)`` and kink columns
+    ``kinks`` (module docstring): the common ``q`` and the per-piece block counts that
+    minimise the spanwise nodes."""
     p = nodes_for(tolerance, rho_end(0.5 * chord, distance))
+    n = widths.size
+    cuts = np.concatenate([[0], np.asarray(kinks, dtype=int), [n]])
+    pieces = [(int(a), int(b)) for a, b in zip(cuts[:-1], cuts[1:], strict=True) if b > a]
+    lengths = [float(widths[a:b].sum()) for a, b in pieces]
     best = None
-    for b in range(1, n + 1):
-        q = nodes_for(tolerance, rho_side(0.5 * span / b, distance))
-        total = b * (q - 1) + 1
-        if best is None or total < best[0]:
-            best = (total, b, q)
-    assert best is not None
-    return SurfacePlan(p, best[1], best[2])
+    for q in range(3, 64):
+        counts = []
+        for (a, b), length in zip(pieces, lengths, strict=True):
+            nb = next((k for k in range(1, b - a + 1)
+                       if nodes_for(tolerance, rho_side(0.5 * length / k, distance)) <= q),
+                      None)
+            if nb is None:
+                break
+            counts.append(nb)
+        else:
+            total = sum(counts) * (q - 1) + 1
+            if best is None or total < best[0]:
+                best = (total, q, counts)
+    if best is None:  # too close for any count: one block per panel, the largest q needed
+        counts = [b - a for a, b in pieces]
+        q = max(nodes_for(tolerance, rho_side(0.5 * float(widths.max()), distance)), 3)
+        best = (0, q, counts)
+    _, q, counts = best
+    edges = [0.0]
+    for (a, b), nb in zip(pieces, counts, strict=True):
+        edges.extend(np.linspace(float(eta[a]), float(eta[b]), nb + 1)[1:].tolist())
+    edges[-1] = float(n)
+    return SurfacePlan(p, int(sum(counts)), int(q), tuple(edges))
+
+
+def _kinks(grid: np.ndarray) -> np.ndarray:
+    """Interior columns of a surface's reference vertices ``(M + 1, N + 1, 3)`` (m) where a
+    chordwise row of vertices turns by more than :data:`KINK_ANGLE`."""
+    t = np.diff(grid, axis=1)  # (M + 1, N, 3) spanwise edges
+    t = t / np.linalg.norm(t, axis=2, keepdims=True)
+    cos = np.clip((t[:, 1:] * t[:, :-1]).sum(axis=2), -1.0, 1.0)  # (M + 1, N - 1)
+    return np.nonzero(np.arccos(cos).max(axis=0, initial=0.0) > KINK_ANGLE)[0] + 1
 
 
 def _arc(lengths: np.ndarray, n: int) -> np.ndarray:

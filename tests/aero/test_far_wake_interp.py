@@ -8,7 +8,10 @@ deflected.  The tolerance is
 the user's: the accepted velocity must be within it (relative to the far wake's largest speed)
 at every target, not only at the check targets; the interpolant's exactness for polynomials is
 checked to round-off (1e-12) on the flat, uniformly spaced reference lattice, where the node map
-is affine.
+is affine.  Singular fields (vortex lines and sheets near, above and behind the lattice) on
+the full-size Goland lattice, a two-surface lattice and the swept flying wing check that
+an accepted interpolation is within the tolerance at EVERY target (not only at the check
+targets), and that it falls back to every target when it cannot be.
 """
 
 from __future__ import annotations
@@ -18,13 +21,19 @@ import pytest
 
 from aeroctrl import load_case
 from aeroctrl.aero.far_wake_interp import (
+    CHECK_MARGIN,
+    MAX_FAILED_CHECKS,
     FarWakeInterpolation,
+    FarWakePlans,
+    _kinks,
+    check_interpolation_tolerance,
     lagrange_weights,
     lobatto,
     wake_distance,
 )
 from aeroctrl.aero.kernels import induced_velocity
 from aeroctrl.coupling import NonlinearPlant, PlantSettings
+from aeroctrl.lattice import Lattice, SurfaceGrid, build_lattice
 
 CASE = "models/goland_gla.toml"
 COARSE = {"aero.chordwise_panels": 6, "aero.spanwise_panels": 8, "aero.wake_chords": 5.0}
@@ -99,7 +108,7 @@ def test_accepted_velocity_within_tolerance_at_every_target(setup, flap, tol):
     u, err = fi.velocity(zeta, targets, lambda p: induced_velocity(p, f1, f2, fg, cut))
     true = np.abs(u - exact).max() / np.abs(exact).max()
     assert true <= tol, (true, err)
-    assert err <= tol or fi.fallbacks == 1
+    assert err is None or err <= CHECK_MARGIN * tol or fi.fallbacks == 1  # None: all direct
 
 
 def test_failed_check_falls_back_to_every_target(setup):
@@ -114,7 +123,7 @@ def test_failed_check_falls_back_to_every_target(setup):
     fi = FarWakeInterpolation(uv.lattice, 1e-6, 50.0 * d)
     assert fi.points < targets.shape[0]
     u, err = fi.velocity(zeta, targets, lambda p: induced_velocity(p, f1, f2, fg, cut))
-    assert err > 1e-6 and fi.fallbacks == 1
+    assert err > CHECK_MARGIN * 1e-6 and fi.fallbacks == 1
     assert np.array_equal(u, induced_velocity(targets, f1, f2, fg, cut))
 
 
@@ -145,3 +154,166 @@ def test_interpolation_tolerance_validated(setup, bad):
 def test_interpolation_rows_validated(bad):
     with pytest.raises(ValueError, match="fsi_far_wake_interpolation_rows"):
         PlantSettings(fsi_far_wake_interpolation_rows=bad)
+
+
+def _targets(lat, zeta):
+    ops = lat.operators
+    return np.concatenate([ops.centre @ zeta, ops.midpoint @ zeta])
+
+
+def _lines(zeta, chord):
+    """Singular fields around a lattice: ``(p1, p2, gamma)`` of spanwise vortex lines 0.15-0.9
+    chord above its leading edge, mid-chord, trailing edge and 0.3 chord behind it, and
+    streamwise lines (tip-vortex like) from the leading edge at root, mid-span and tip."""
+    x0, y0, y1 = zeta[:, 0].min(), zeta[:, 1].min(), zeta[:, 1].max()
+    z = zeta[:, 2].mean()
+    for h in (0.15, 0.4, 0.9):
+        for fx in (0.0, 0.5, 1.0, 1.3):
+            ys = np.linspace(y0 - 1.0, y1 + 1.0, 80)
+            yield np.stack([np.full_like(ys, x0 + fx * chord), ys, np.full_like(ys, z + h * chord)],
+                           axis=1)
+        for fy in (0.0, 0.5, 1.0):
+            xs = np.linspace(x0, x0 + 30.0, 80)
+            yield np.stack([xs, np.full_like(xs, y0 + fy * (y1 - y0)),
+                            np.full_like(xs, z + h * chord)], axis=1)
+
+
+def _sweep(lat, tols):
+    """Every accepted interpolation within the tolerance at every target; a rejected one gives
+    the direct values.  Returns (accepted, fell back)."""
+    zeta = lat.vertices
+    targets = _targets(lat, zeta)
+    chord = float(np.ptp(lat.vertices[:lat.surfaces[0].vertices, 0]))
+    accepted = fell = 0
+    for pts in _lines(zeta, chord):
+        p1, p2 = pts[:-1], pts[1:]
+        g = np.ones(len(p1))
+        d = wake_distance(targets, p1, p2)
+        ev = lambda p: induced_velocity(p, p1, p2, g, 1e-6)  # noqa: B023, E731
+        exact = ev(targets)
+        for tol in tols:
+            fi = FarWakeInterpolation(lat, tol, d)
+            u, err = fi.velocity(zeta, targets, ev)
+            if err is None:  # every target direct: nothing interpolated
+                assert np.array_equal(u, exact)
+                continue
+            if fi.fallbacks:
+                assert np.array_equal(u, exact)
+                fell += 1
+                continue
+            true = np.abs(u - exact).max() / np.abs(exact).max()
+            assert true <= tol, (tol, d, err, true)
+            accepted += 1
+    return accepted, fell
+
+
+def test_singular_fields_within_tolerance_wherever_accepted():
+    """Full-size Goland lattice (M = 8, N = 20), vortex lines near and above it: the
+    reviewer's cases (a line 0.9 chord above mid-chord at 1e-3, 0.4 chord above the leading
+    and trailing edges at 3e-3) were accepted 1.15-1.23 times over the tolerance by the old
+    edge-only check.  Here every accepted velocity is within its tolerance at every target
+    (measured: at most 0.6 of it), and most cases are accepted (the check is not simply
+    rejecting everything)."""
+    lat, _ = build_lattice(load_case(CASE))
+    accepted, fell = _sweep(lat, (3e-2, 1e-2, 3e-3, 1e-3))
+    assert accepted >= 30, (accepted, fell)  # measured 35 accepted, 17 fell back
+
+
+def test_two_surfaces_within_tolerance_wherever_accepted():
+    """Two surfaces (the coarse Goland wing and a copy of it 3 m behind and 0.5 m above, as a
+    tail): each surface interpolated on its own nodes, every accepted velocity within the
+    tolerance at every target of both."""
+    lat, _ = build_lattice(load_case(CASE, COARSE))
+    (s,) = lat.surfaces
+    second = SurfaceGrid("tail", s.m, s.n, s.vertices, s.rings)
+    two = Lattice(np.concatenate([lat.vertices, lat.vertices + [3.0, 0.0, 0.5]]), (s, second))
+    accepted, fell = _sweep(two, (1e-2, 1e-3))
+    assert accepted >= 3, (accepted, fell)  # measured 4 accepted, 3 fell back
+
+
+def test_swept_flying_wing_interpolation_accepted():
+    """The swept flying wing (full size, M = 8, N = 2 x 20; mirrored: one surface with a
+    chevron at the root): the root column is a kink and a block edge, so no target leaves the
+    interpolant, and a far wake 1.72 m behind its trailing edge (a sheet of trailing lines) is
+    interpolated, accepted and within the tolerance at every target.  (Before, one block
+    spanned the chevron: 928 of the 1008 targets were evaluated directly and every check
+    failed.)"""
+    lat, _ = build_lattice(load_case("models/swept_flying_wing.toml"))
+    (s,) = lat.surfaces
+    grid = lat.vertices.reshape(s.m + 1, s.n + 1, 3)
+    assert s.n // 2 in _kinks(grid)
+    zeta = lat.vertices
+    targets = _targets(lat, zeta)
+    te = grid[-1]
+    y = te[:, 1]
+    g = np.sqrt(np.maximum(1.0 - (y / np.abs(y).max()) ** 2, 0.0)) + 0.1
+    a, b = te + [1.72, 0.0, 0.0], te + [31.72, 0.0, 0.0]
+    gam = np.concatenate([[0.0], g[:-1]]) - np.concatenate([g[1:], [0.0]])
+    p1 = np.concatenate([a, a[:-1]])
+    p2 = np.concatenate([b, a[1:]])
+    gam = np.concatenate([gam, g[:-1]])
+    ev = lambda p: induced_velocity(p, p1, p2, gam, 1e-6)  # noqa: E731
+    exact = ev(targets)
+    for tol in (1e-2, 1e-3):
+        fi = FarWakeInterpolation(lat, tol, wake_distance(targets, p1, p2))
+        u, err = fi.velocity(zeta, targets, ev)
+        assert err is not None and fi.fallbacks == 0, (tol, err, fi.last_direct)
+        assert fi.last_direct == fi.check.size  # no target off the interpolant
+        assert np.abs(u - exact).max() / np.abs(exact).max() <= tol
+
+
+def test_plans_replan_when_closer_and_stop_after_failed_checks(setup):
+    """FarWakePlans: planned again when the far wake's distance shrinks by more than a fifth
+    (counted in replans); after MAX_FAILED_CHECKS consecutive failed checks the interpolation
+    is no longer tried (counted in skipped), the velocity still the direct one."""
+    plant, uv, wake, wg, rows = setup
+    zeta = plant.reference_state.aero.zeta
+    targets, f1, f2, fg = _far(uv, wake, wg, rows, zeta)
+    cut = uv.settings.cutoff
+    exact = induced_velocity(targets, f1, f2, fg, cut)
+    plans = FarWakePlans(uv.lattice)
+    shift = [0.0]
+
+    def segments(first, last):
+        return f1 + shift[0], f2 + shift[0], fg
+
+    def evaluate(first, last, p):
+        return induced_velocity(p - shift[0], f1, f2, fg, cut)
+
+    u, err = plans.velocity(zeta, targets, rows, NEAR, (1e-3, NEAR), segments, evaluate)
+    assert err is not None and np.abs(u - exact).max() <= 1e-3 * np.abs(exact).max()
+    (first,) = plans.values()
+    d0 = first.distance
+    shift[0] = np.array([-0.5 * d0, 0.0, 0.0])  # the far wake half its distance closer
+    plans.velocity(zeta, targets, rows, NEAR, (1e-3, NEAR), segments, evaluate)
+    (second,) = plans.values()
+    assert second is not first and second.distance < 0.8 * d0
+    assert plans.counts().replans == 1 and second.n_nodes > first.n_nodes
+    # a field no polynomial of the plan's degree follows (a spanwise ripple of 1 % of the
+    # speed, wavelength 0.2 m): every check fails, then no more tries
+    shift[0] = 0.0
+    scale = np.abs(exact).max()
+
+    def rippled(first, last, p):
+        return evaluate(first, last, p) + 0.01 * scale * np.sin(31.4 * p[:, 1:2])
+
+    bad = FarWakePlans(uv.lattice)
+    calls = MAX_FAILED_CHECKS + 2
+    for _ in range(calls):
+        u, err = bad.velocity(zeta, targets, rows, NEAR, (1e-3, NEAR), segments, rippled)
+        assert np.array_equal(u, rippled(0, 0, targets))
+    c = bad.counts()
+    assert c.all_direct == 0 and c.interpolated == 0
+    assert c.fallbacks == MAX_FAILED_CHECKS and c.skipped == calls - MAX_FAILED_CHECKS
+
+
+@pytest.mark.parametrize("good", [np.float32(1e-3), np.float64(1e-3), 1e-3, np.int64(0) + 0.05])
+def test_numpy_reals_accepted(good):
+    check_interpolation_tolerance(good, "tol")
+    PlantSettings(fsi_far_wake_interpolation=good)
+
+
+@pytest.mark.parametrize("bad", [np.nan, np.inf, np.float32(0.5), np.bool_(True), 1j])
+def test_non_real_or_out_of_range_refused(bad):
+    with pytest.raises(ValueError, match="tol = .*allowed values are None"):
+        check_interpolation_tolerance(bad, "tol")
