@@ -9,7 +9,8 @@ a field bounded by ``U`` in a ball of radius ``r`` free of its sources (the grad
 of harmonic functions, each component of a Biot-Savart field being harmonic away from the
 segments).  Case: the Goland GLA wing at the coarse size of the plant tests (M = 6, N = 8,
 5-chord wake), a step 0.1 s into the design gust with a proportional flap law; the lattices
-are those of that step's own sub-iterations.
+are those of that step's own sub-iterations, at fsi_tolerance = 1e-10 so that the step takes
+more than one (at the default 1e-6 the extrapolated predictor can make one enough).
 """
 
 from __future__ import annotations
@@ -31,14 +32,16 @@ def test_frozen_rows_error_is_first_order_in_the_lattice_motion():
     """Rows 3-8 on the last sub-iteration's lattice against their frozen values from the first:
     within ``3 U / (r/2) max |dx|`` (the estimate on balls of radius ``r / 2``, ``r`` the rows'
     distance from the lattice, ``U`` their largest speed on the lattice, doubled for the ball's
-    reach), and a small fraction of the gust's 17 m/s: the error the default accepts.  Measured
-    1.4e-7 m/s for a lattice motion of 1.3e-7 m between the two sub-iterations (bound 1.5e-6
-    m/s; rows 3-8 0.68 m from the lattice, their largest speed 0.62 m/s): a second-order
+    reach): the error the default accepts, proportional to the lattice's motion between
+    sub-iterations (whatever it is: no absolute bound, which would depend on that motion).
+    Measured at fsi_tolerance = 1e-6: 1.4e-7 m/s for a lattice motion of 1.3e-7 m between the
+    two sub-iterations (bound 1.5e-6 m/s; rows 3-8 0.68 m from the lattice, their largest
+    speed 0.62 m/s): a second-order
     correction by the velocity gradient would remove 1e-8 of the gust's speed, at the cost of
     a gradient evaluation as large as the rows' re-evaluation it would save."""
     case = load_case(CASE, COARSE)
     plant = NonlinearPlant.from_case(case, PlantSettings(
-        newmark_damping=0.005, outputs=("root_torsion_strain",)))
+        newmark_damping=0.005, outputs=("root_torsion_strain",), fsi_tolerance=1e-10))
     y = plant.output()
     for _ in range(STEPS):
         y = plant.step(np.array([-GAIN * y[0]]))
@@ -55,7 +58,7 @@ def test_frozen_rows_error_is_first_order_in_the_lattice_motion():
         plant.step(np.array([-GAIN * y[0]]))
     finally:
         del uv.step_frozen_far_wake
-    assert len(seen) >= 2  # the step iterated
+    assert len(seen) >= 2  # the step iterated (a 1e-10 residual is not met by the predictor)
     st = plant.state.aero  # the accepted state: its wake is the step's convected wake
     rows = st.wake_rows
     f1, f2, fg = uv._wake_segments(st.wake, st.wake_gamma, 8, 3)
@@ -71,4 +74,3 @@ def test_frozen_rows_error_is_first_order_in_the_lattice_motion():
     err = float(np.abs(u2 - u1).max())
     assert moved > 0.0
     assert err <= 3.0 * (2.0 * big_u) / (0.5 * r) * moved, (err, big_u, r, moved)
-    assert err < 1e-6 * 17.07, err

@@ -50,7 +50,15 @@ def runs():
     return {None: _closed_loop(**EXACT),
             8: _closed_loop(fsi_near_wake_rows=8, fsi_far_wake_interpolation=None),
             "interpolated": _closed_loop(fsi_near_wake_rows=8, fsi_far_wake_interpolation=1e-3),
-            "default": _closed_loop()}
+            "default": _closed_loop(),
+            # both at a tight FSI tolerance: their difference is then the frozen rows' own,
+            # not that of two iterations stopped at fsi_tolerance = 1e-6
+            "interpolated_tight": _closed_loop(fsi_near_wake_rows=8, fsi_tolerance=TIGHT),
+            "default_tight": _closed_loop(fsi_tolerance=TIGHT)}
+
+
+TIGHT = 1e-10
+"""The FSI tolerance of the runs compared to 1e-7 (each converged far below that)."""
 
 
 def test_fast_path_closed_loop_equals_exact_path(runs):
@@ -73,9 +81,11 @@ def test_interpolated_far_wake_closed_loop_equals_exact_path(runs):
     """With the far wake interpolated on the lattice at tolerance 1e-3
     (``fsi_far_wake_interpolation``, aeroctrl.aero.far_wake_interp), outputs and flap within
     1e-5 of their peaks of the exact path (0.1 % is allowed): the far wake's velocity is a
-    fraction of a m/s and its error 1e-3 of that, against a 17 m/s gust; measured 1.5e-6
-    (torsion), 3.8e-7 (bending), 3.8e-7 (tip), flap 1.5e-6; every step's check passed (no
-    fallback to every target) and the interpolation was used in every step."""
+    fraction of a m/s and its error 1e-3 of that, against a 17 m/s gust.  The interpolation
+    proper was tried in every step (never the all-direct shortcut) and accepted in at least
+    90 % of them (measured 136 of 138: the check, at half the tolerance, rejected two steps
+    where the gust's wake passes the split, 5.1e-4 and 5.8e-4, and every target was
+    evaluated there)."""
     exact, (fast, plant) = runs[None][0], runs["interpolated"]
     peak = np.abs(exact["y"]).max(axis=0)
     err = np.abs(fast["y"] - exact["y"]).max(axis=0) / peak
@@ -84,25 +94,31 @@ def test_interpolated_far_wake_closed_loop_equals_exact_path(runs):
     assert flap_err < 1e-5, flap_err
     assert np.all(fast["fsi_residual"] <= 1e-6)
     (interp,) = plant.system.uvlm._far_plans.values()
-    assert interp.evaluations == STEPS and interp.fallbacks == 0
+    counts = plant.system.uvlm._far_plans.counts()
+    assert counts.evaluations == STEPS and counts.all_direct == 0 and counts.skipped == 0
+    assert counts.interpolated + counts.fallbacks == STEPS
+    assert counts.interpolated >= 0.9 * STEPS, counts
     assert interp.n_nodes + interp.check.size < interp.n_targets
 
 
 def test_default_near_rows_closed_loop_equals_exact_path(runs):
     """The defaults: 2 near rows re-evaluated on every sub-iteration, rows 3-8 evaluated once
     per step at every target, the rest interpolated.  Outputs and flap within 1e-5 of their
-    peaks of the exact path, and within 1e-7 of the 8-near-row interpolated run's peaks
-    (freezing rows 3-8 is first order in the lattice's motion between sub-iterations, far
-    below the FSI tolerance); measured 1.5e-6 torsion against the exact path, 4.5e-8 against
-    8 near rows."""
-    exact, near8, fast = runs[None][0], runs["interpolated"][0], runs["default"][0]
+    peaks of the exact path; and, both runs converged to fsi_tolerance = 1e-10 (so that the
+    difference is not that of two iterations stopped at 1e-6), within 1e-7 of the 8-near-row
+    interpolated run's peaks (freezing rows 3-8 is first order in the lattice's motion
+    between sub-iterations, far below the FSI tolerance); measured 9.2e-9 torsion against
+    8 near rows (1.2e-8 at fsi_tolerance = 1e-6)."""
+    exact, fast = runs[None][0], runs["default"][0]
+    near8, tight = runs["interpolated_tight"][0], runs["default_tight"][0]
     peak = np.abs(exact["y"]).max(axis=0)
     assert np.all(np.abs(fast["y"] - exact["y"]).max(axis=0) / peak < 1e-5)
     flap_peak = np.abs(exact["flaps"]).max()
     assert np.abs(fast["flaps"] - exact["flaps"]).max() / flap_peak < 1e-5
-    err = np.abs(fast["y"] - near8["y"]).max(axis=0) / peak
+    err = np.abs(tight["y"] - near8["y"]).max(axis=0) / peak
     assert np.all(err < 1e-7), err
     assert np.all(fast["fsi_residual"] <= 1e-6)
+    assert np.all(tight["fsi_residual"] <= TIGHT) and np.all(near8["fsi_residual"] <= TIGHT)
 
 
 def test_fast_path_loads_within_the_fsi_tolerance(runs):
