@@ -233,7 +233,7 @@ class UVLM:
                                 self.wake_ring_shift, self.wake_first_rings)
         self._rigid = RigidReuse()
         self._forest = WakeForest()  # the far field's trees of the marched wake's blocks
-        self._far_plans = FarWakePlans(lattice)  # the far wake's interpolations
+        self.far_plans = FarWakePlans(lattice)  # the far wake's interpolations
         self._surface_matrix_fits = (3 * len(self.seg_ends) * lattice.n_rings * 8
                                      <= SURFACE_MATRIX_BYTES)
         self._glue = StepGlue(lattice, self.te_segments)  # the step's compiled glue
@@ -594,7 +594,7 @@ class UVLM:
             return (induced_velocity_single(pts, f1, f2, fg, s.cutoff) if single and exact
                     else self._wake_velocity(pts, f1, f2, fg, s.cutoff))
 
-        return self._far_plans.velocity(zeta, targets, rows, near_rows,
+        return self.far_plans.velocity(zeta, targets, rows, near_rows,
                                         interpolation if exact else None, segments, evaluate)
 
     def _step(self, state: UVLMState, zeta: np.ndarray, zeta_dot: np.ndarray,

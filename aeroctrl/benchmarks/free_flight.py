@@ -131,8 +131,20 @@ def run_plants(lattice: str, steps: int, progress: bool = False) -> list[dict[st
             "fsi_residual_max": float(max(r.residual for r in plant.fsi_history)),
             "breakdown_s": {"beam_step": tm["structure"], "interface": tm["interface"],
                             "uvlm_step": tm["aerodynamics"]},
-            "peak_outputs": dict(zip(plant.output_names, peaks[b].tolist(), strict=True))})
+            "peak_outputs": dict(zip(plant.output_names, peaks[b].tolist(), strict=True)),
+            "far_wake_interpolation": _far_wake_counts(plant, steps)})
     return out
+
+
+def _far_wake_counts(plant, steps: int) -> dict[str, Any]:
+    """How the plant's far-wake interpolation went (:class:`~aeroctrl.aero.far_wake_interp.
+    FarWakeCounts`, over the ``steps`` and the plant's first step), and the fraction of its far
+    wakes evaluated at every target instead of interpolated (a failed check, the shortcut or
+    after failed checks)."""
+    c = plant.system.uvlm.far_plans.counts()
+    direct = c.fallbacks + c.all_direct + c.skipped
+    calls = c.evaluations + c.all_direct + c.skipped
+    return {**c.as_dict(), "fallback_fraction": direct / calls if calls else 0.0}
 
 
 def run_linear_build(lattice: str, repeats: int) -> dict[str, Any]:
@@ -217,6 +229,10 @@ def format_table(result: dict[str, Any]) -> str:
             extra = (f"  {c['total_s']:.2f} s / {c['steps']} steps, "
                      f"{c['fsi_iterations']['mean']:.2f} (max {c['fsi_iterations']['max']}) "
                      "evaluations/step")
+            fw = c.get("far_wake_interpolation")
+            if fw is not None:
+                extra += (f", far wake interpolated {fw['interpolated']}, direct "
+                          f"{fw['fallback_fraction']:.0%} of steps")
         rows.append(f"{c['name']:84s} {c['min']:8.2f} {c['median']:8.2f} {c['p99']:8.2f} "
                     f"{c['max']:8.2f}  {c['unit']:4s}{extra}")
     for lattice, r in result["free_vs_clamped"].items():

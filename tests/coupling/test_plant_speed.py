@@ -93,8 +93,8 @@ def test_interpolated_far_wake_closed_loop_equals_exact_path(runs):
     flap_err = np.abs(fast["flaps"] - exact["flaps"]).max() / np.abs(exact["flaps"]).max()
     assert flap_err < 1e-5, flap_err
     assert np.all(fast["fsi_residual"] <= 1e-6)
-    (interp,) = plant.system.uvlm._far_plans.values()
-    counts = plant.system.uvlm._far_plans.counts()
+    (interp,) = plant.system.uvlm.far_plans.values()
+    counts = plant.system.uvlm.far_plans.counts()
     assert counts.evaluations == STEPS and counts.all_direct == 0 and counts.skipped == 0
     assert counts.interpolated + counts.fallbacks == STEPS
     assert counts.interpolated >= 0.9 * STEPS, counts
