@@ -78,9 +78,16 @@ ends and midpoints) and plans again when it has shrunk by more than :data:`REPLA
 without the nodes and checks, :attr:`FarWakeCounts.skipped`) until the next re-plan.
 
 Measured on the Goland GLA case (M = 8, N = 20, 8 near rows, ``d = 1.835`` m, the wake of 120
-steps into the design gust with a 0.03 rad flap): tolerance ``1e-3`` -> 6 x 18 nodes and the
-check targets (module constant-free count: :attr:`FarWakeInterpolation.check` ``.size``; the
-numbers are in docs/plant-speed.md).
+steps into the design gust with a 0.03 rad flap): tolerance ``1e-3`` -> 6 x 18 nodes (one
+spanwise block) and 129 check targets -- the targets nearest the centres of the node grid's
+5 x 17 cells, and the 61 targets of the last ring row (its 20 ring centres, the midpoints of
+its 21 chordwise segments and of the 20 trailing-edge segments) -- instead of the 508 targets;
+error over every target ``9.5e-5`` (flap at 0), ``3.1e-4`` (0.02 rad), ``3.7e-4`` (0.05 rad)
+of the far wake's largest speed (measured with the earlier edge-only check set; the nodes, so
+the interpolant, are the same, and the check targets now get their direct values).  The
+coarse plant-test lattice (M = 6, N = 8): 5 x 14 nodes and 61 check targets of 158.  The
+swept flying wing (M = 8, N = 2 x 20, ``d = 1.72`` m): 5 x 27 nodes in two blocks (edges at
+the tips and the root chevron) and 196 check targets of 1008, no target off the interpolant.
 
 The nodes' bilinear map is a sparse matrix applied by the lattice's CSR kernel
 (:func:`~aeroctrl.aero.kernels.csr_apply`), the interpolation a dense ``(K + S, P)`` matrix

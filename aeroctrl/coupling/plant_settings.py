@@ -112,14 +112,16 @@ class PlantSettings:
         That once-per-step far wake (with ``fsi_near_wake_rows``) evaluated at a grid of nodes
         in the lattice's parametric coordinates and interpolated to its ring centres and
         segment midpoints (:mod:`aeroctrl.aero.far_wake_interp`: Chebyshev-Lobatto in chord,
-        piecewise in span, node counts from the tolerance, an a-posteriori check on the
-        trailing, root and tip edges, direct values where a deflected flap's kink leaves the
-        interpolant, every target evaluated when the check fails): the relative tolerance
-        ``0 < tol <= 0.1`` of the interpolated velocity against the far wake's largest speed
-        on the lattice (default ``1e-3``: on the Goland GLA case 108 nodes and 77 check targets
-        instead of 508 targets, error measured ``9.5e-5``-``3.7e-4`` of that speed; coarse
-        closed loop within 1.5e-6 of the exact path's peaks,
-        tests/coupling/test_plant_speed.py), or ``None`` (every target).
+        piecewise in span with blocks ending at the lattice's kinks, node counts from the
+        tolerance, an a-posteriori check at the targets nearest the node grid's cell centres
+        and on the last ring row accepting at half the tolerance, direct values where a
+        deflected flap's kink leaves the interpolant, every target evaluated when the check
+        fails): the relative tolerance ``0 < tol <= 0.1`` (any finite real) of the
+        interpolated velocity against the far wake's largest speed on the lattice (default
+        ``1e-3``: on the Goland GLA case 108 nodes and 129 check targets instead of 508
+        targets, error measured ``9.5e-5``-``3.7e-4`` of that speed; coarse closed loop
+        within 1e-5 of the exact path's peaks, tests/coupling/test_plant_speed.py), or
+        ``None`` (every target).
     fsi_far_wake_interpolation_rows
         With ``fsi_far_wake_interpolation``: only the wake rows beyond ``max(
         fsi_near_wake_rows, fsi_far_wake_interpolation_rows)`` are interpolated (their

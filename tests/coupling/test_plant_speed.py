@@ -81,11 +81,11 @@ def test_interpolated_far_wake_closed_loop_equals_exact_path(runs):
     """With the far wake interpolated on the lattice at tolerance 1e-3
     (``fsi_far_wake_interpolation``, aeroctrl.aero.far_wake_interp), outputs and flap within
     1e-5 of their peaks of the exact path (0.1 % is allowed): the far wake's velocity is a
-    fraction of a m/s and its error 1e-3 of that, against a 17 m/s gust.  The interpolation
-    proper was tried in every step (never the all-direct shortcut) and accepted in at least
-    90 % of them (measured 136 of 138: the check, at half the tolerance, rejected two steps
-    where the gust's wake passes the split, 5.1e-4 and 5.8e-4, and every target was
-    evaluated there)."""
+    fraction of a m/s and its error 1e-3 of that, against a 17 m/s gust; measured 2.6e-6
+    (torsion), 6.2e-7 (bending), 6.4e-7 (tip), flap 2.6e-6.  The interpolation proper was
+    tried in every step (never the all-direct shortcut) and accepted in at least 90 % of them
+    (measured 136 of 138: the check, at half the tolerance, rejected two steps where the
+    gust's wake passes the split, 5.1e-4 and 5.8e-4, and every target was evaluated there)."""
     exact, (fast, plant) = runs[None][0], runs["interpolated"]
     peak = np.abs(exact["y"]).max(axis=0)
     err = np.abs(fast["y"] - exact["y"]).max(axis=0) / peak
@@ -107,8 +107,8 @@ def test_default_near_rows_closed_loop_equals_exact_path(runs):
     peaks of the exact path; and, both runs converged to fsi_tolerance = 1e-10 (so that the
     difference is not that of two iterations stopped at 1e-6), within 1e-7 of the 8-near-row
     interpolated run's peaks (freezing rows 3-8 is first order in the lattice's motion
-    between sub-iterations, far below the FSI tolerance); measured 9.2e-9 torsion against
-    8 near rows (1.2e-8 at fsi_tolerance = 1e-6)."""
+    between sub-iterations, far below the FSI tolerance); measured 2.6e-6 torsion against the
+    exact path, 9.2e-9 against 8 near rows (1.2e-8 at fsi_tolerance = 1e-6)."""
     exact, fast = runs[None][0], runs["default"][0]
     near8, tight = runs["interpolated_tight"][0], runs["default_tight"][0]
     peak = np.abs(exact["y"]).max(axis=0)
