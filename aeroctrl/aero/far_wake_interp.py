@@ -71,8 +71,9 @@ nodes and direct targets together would be no fewer than the targets, every targ
 evaluated directly (counted apart, :attr:`FarWakeCounts.all_direct`).
 
 :class:`FarWakePlans` keeps one interpolation per tolerance and first interpolated row,
-re-measures ``d`` at every call (a k-d tree of the targets, one query of the far segments'
-ends and midpoints) and plans again when it has shrunk by more than :data:`REPLAN_SHRINK`
+re-measures at every call the far wake's distance from the targets' bounding box (one pass
+over the far segments' ends; a lower bound of ``d``) and plans again, with ``d`` itself (a k-d
+tree of the targets), when that has shrunk by more than :data:`REPLAN_SHRINK`
 (after a reset, or when a free wake or a manoeuvre brings the far rows closer); after
 :data:`MAX_FAILED_CHECKS` consecutive failed checks it stops trying (evaluating every target
 without the nodes and checks, :attr:`FarWakeCounts.skipped`) until the next re-plan.
@@ -459,6 +460,7 @@ class FarWakeInterpolation:
 @dataclass
 class _Entry:
     interpolation: FarWakeInterpolation
+    box_distance: float  # the far wake's distance from the targets' bounding box when planned
     failed: int = 0  # consecutive failed checks
     counts: FarWakeCounts = field(default_factory=FarWakeCounts)
 
@@ -525,14 +527,17 @@ class FarWakePlans:
             return evaluate(near_rows + 1, rows, targets), None
         key = (float(interpolation[0]), split)
         p1, p2, _ = segments(split + 1, rows)
-        d = wake_distance(targets, p1, p2)
+        # cheap per call: the distance from the targets' bounding box, a lower bound of d that
+        # follows it for a wake behind the lattice; the plan's own d is the full one
+        box = box_distance(targets, p1, p2)
         entry = self._entries.get(key)
-        if entry is None or d < (1.0 - REPLAN_SHRINK) * entry.interpolation.distance:
+        if entry is None or box < (1.0 - REPLAN_SHRINK) * entry.box_distance:
+            d = wake_distance(targets, p1, p2)
             counts = entry.counts if entry is not None else FarWakeCounts()
             if entry is not None:
                 counts.replans += 1
             entry = _Entry(FarWakeInterpolation(self.lattice, interpolation[0], d, counts),
-                           counts=counts)
+                           box, counts=counts)
             self._entries[key] = entry
         far = lambda p: evaluate(split + 1, rows, p)  # noqa: E731
         if entry.failed >= MAX_FAILED_CHECKS:
@@ -548,6 +553,18 @@ class FarWakePlans:
         if split > near_rows:  # the rows between: every target
             u = u + evaluate(near_rows + 1, split, targets)
         return u, err
+
+
+def box_distance(targets: np.ndarray, p1: np.ndarray, p2: np.ndarray) -> float:
+    """The smallest distance (m) between the axis-aligned bounding box of ``targets`` ``(T,
+    3)`` and the segment ends ``p1``, ``p2`` ``(S, 3)`` (m): a lower bound (within half a
+    segment) of :func:`wake_distance`, at the cost of one pass over the ends."""
+    lo, hi = targets.min(axis=0), targets.max(axis=0)
+    out = math.inf
+    for p in (p1, p2):
+        gap = np.maximum(np.maximum(lo - p, p - hi), 0.0)
+        out = min(out, float(np.sqrt((gap * gap).sum(axis=1)).min(initial=math.inf)))
+    return out
 
 
 def wake_distance(targets: np.ndarray, p1: np.ndarray, p2: np.ndarray) -> float:

@@ -586,8 +586,12 @@ class UVLM:
         s = self.settings
         exact = s.wake_far_field_tolerance is None
 
+        built: dict[tuple[int, int], tuple[np.ndarray, ...]] = {}  # each range built once
+
         def segments(first: int, last: int) -> tuple[np.ndarray, ...]:
-            return self._wake_segments(wake, wake_gamma, last, first)
+            if (first, last) not in built:
+                built[first, last] = self._wake_segments(wake, wake_gamma, last, first)
+            return built[first, last]
 
         def evaluate(first: int, last: int, pts: np.ndarray) -> np.ndarray:
             f1, f2, fg = segments(first, last)
