@@ -43,9 +43,9 @@ targets, :data:`CHECK_MARGIN` = 1/2), otherwise the far wake is evaluated at eve
 (counted in :attr:`FarWakeCounts.fallbacks`).  The check targets are where the error peaks: the
 error of a tensor-product Lobatto interpolant is the chordwise interpolant's error plus the
 spanwise one's, each largest midway between consecutive nodes (the nodal polynomial ``prod (x
-- x_k)`` peaks there, and vanishes at the nodes), so they are the target nearest to the centre
-of every cell of the node grid (consecutive chordwise nodes times consecutive spanwise nodes of
-a block), plus the last ring row (the nearest to the far wake).  An earlier check on the
+- x_k)`` peaks there, and vanishes at the nodes), so they are the targets nearest to the
+centres of the cells of the node grid (consecutive chordwise nodes times consecutive spanwise
+nodes of a block), one per cell.  An earlier check on the
 trailing, root and tip edges only reported half the true error on the Goland lattice (the
 largest errors were at ``x/c`` 0.5-0.8) and accepted a velocity 1.23 times over the tolerance.
 The targets are discrete, so the nearest one misses a cell's centre by up to half a panel and
@@ -53,8 +53,9 @@ the check is still a sample, not a maximum: the margin ``1/2`` covers that -- me
 sweep of singular fields (spanwise and streamwise vortex lines 0.15-0.9 chord above the
 lattice at its leading edge, mid-chord, trailing edge and behind it, vortex sheets 0.9-1.5 m
 behind, flap 0-0.2 rad; tests/aero/test_far_wake_interp.py), the largest error over every
-target of an accepted interpolation was at most 1.6 times the check's (on the Goland 8 x 20
-lattice), so an accepted velocity is within the tolerance there.
+target of an accepted interpolation was at most 1.20 times the check's on the Goland 8 x 20
+lattice (1.18 for the lines, 1.20 for the sheets with a deflected flap), so an accepted
+velocity was within 0.6 of the tolerance there.
 
 Kinks of the deformed lattice: its bilinear map has a kink where a deflected flap's hinge line
 and side edges are (and, far smaller, wherever the deformed lattice bends), which the
@@ -80,15 +81,14 @@ without the nodes and checks, :attr:`FarWakeCounts.skipped`) until the next re-p
 
 Measured on the Goland GLA case (M = 8, N = 20, 8 near rows, ``d = 1.835`` m, the wake of 120
 steps into the design gust with a 0.03 rad flap): tolerance ``1e-3`` -> 6 x 18 nodes (one
-spanwise block) and 129 check targets -- the targets nearest the centres of the node grid's
-5 x 17 cells, and the 61 targets of the last ring row (its 20 ring centres, the midpoints of
-its 21 chordwise segments and of the 20 trailing-edge segments) -- instead of the 508 targets;
+spanwise block) and 85 check targets -- the targets nearest the centres of the node grid's
+5 x 17 cells -- instead of the 508 targets (the earlier edge-only check: 75);
 error over every target ``9.5e-5`` (flap at 0), ``3.1e-4`` (0.02 rad), ``3.7e-4`` (0.05 rad)
 of the far wake's largest speed (measured with the earlier edge-only check set; the nodes, so
 the interpolant, are the same, and the check targets now get their direct values).  The
-coarse plant-test lattice (M = 6, N = 8): 5 x 14 nodes and 61 check targets of 158.  The
+coarse plant-test lattice (M = 6, N = 8): 5 x 14 nodes and 48 check targets of 158.  The
 swept flying wing (M = 8, N = 2 x 20, ``d = 1.72`` m): 5 x 27 nodes in two blocks (edges at
-the tips and the root chevron) and 196 check targets of 1008, no target off the interpolant.
+the tips and the root chevron) and 100 check targets of 1008, no target off the interpolant.
 
 The nodes' bilinear map is a sparse matrix applied by the lattice's CSR kernel
 (:func:`~aeroctrl.aero.kernels.csr_apply`), the interpolation a dense ``(K + S, P)`` matrix
@@ -112,7 +112,7 @@ from .kernels import csr_apply
 CHECK_MARGIN = 0.5
 """The check accepts an interpolation when its error at the check targets is at most this
 fraction of the tolerance (module docstring: the largest error over every target was measured
-at most 1.6 times the check's)."""
+at most 1.20 times the check's)."""
 
 KINK_ANGLE = math.radians(1.0)
 """A column of the reference lattice is a kink when a chordwise row of vertices turns there by
@@ -358,15 +358,13 @@ class FarWakeInterpolation:
             weights.append((np.repeat(t, nx * ny), np.tile(offset + np.arange(nx * ny), t.size),
                             (lx[:, :, None] * ly[:, None, :]).ravel()))
             # check targets: the one nearest to the centre of every cell of the node grid
-            # (where the nodal polynomials peak), in lengths (m) along the chord and span,
-            # and the last ring row (nearest to the far wake)
+            # (where the nodal polynomials peak), in lengths (m) along the chord and span
             cx, cy = 0.5 * (xs[1:] + xs[:-1]), 0.5 * (ys[1:] + ys[:-1])
             sx, sy = chord / s.m, float(span.sum()) / s.n
             tree = cKDTree(np.stack([tp[t, 0] * sx, tp[t, 1] * sy], axis=1))
             cgx, cgy = np.meshgrid(cx * sx, cy * sy, indexing="ij")
             _, nearest = tree.query(np.stack([cgx.ravel(), cgy.ravel()], axis=1))
-            last_row = tp[t, 0] > xi[s.m - 1]
-            checks.append(np.union1d(t[nearest], t[last_row]))
+            checks.append(np.unique(t[nearest]))
             offset += nx * ny
         self.n_nodes = offset
         self.n_targets = n_targets

@@ -114,11 +114,11 @@ class PlantSettings:
         segment midpoints (:mod:`aeroctrl.aero.far_wake_interp`: Chebyshev-Lobatto in chord,
         piecewise in span with blocks ending at the lattice's kinks, node counts from the
         tolerance, an a-posteriori check at the targets nearest the node grid's cell centres
-        and on the last ring row accepting at half the tolerance, direct values where a
+        accepting at half the tolerance, direct values where a
         deflected flap's kink leaves the interpolant, every target evaluated when the check
         fails): the relative tolerance ``0 < tol <= 0.1`` (any finite real) of the
         interpolated velocity against the far wake's largest speed on the lattice (default
-        ``1e-3``: on the Goland GLA case 108 nodes and 129 check targets instead of 508
+        ``1e-3``: on the Goland GLA case 108 nodes and 85 check targets instead of 508
         targets, error measured ``9.5e-5``-``3.7e-4`` of that speed; coarse closed loop
         within 1e-5 of the exact path's peaks, tests/coupling/test_plant_speed.py), or
         ``None`` (every target).

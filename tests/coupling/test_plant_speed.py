@@ -82,10 +82,10 @@ def test_interpolated_far_wake_closed_loop_equals_exact_path(runs):
     (``fsi_far_wake_interpolation``, aeroctrl.aero.far_wake_interp), outputs and flap within
     1e-5 of their peaks of the exact path (0.1 % is allowed): the far wake's velocity is a
     fraction of a m/s and its error 1e-3 of that, against a 17 m/s gust; measured 2.6e-6
-    (torsion), 6.2e-7 (bending), 6.4e-7 (tip), flap 2.6e-6.  The interpolation proper was
+    (torsion), 6.4e-7 (bending), 6.6e-7 (tip), flap 2.6e-6.  The interpolation proper was
     tried in every step (never the all-direct shortcut) and accepted in at least 90 % of them
     (measured 136 of 138: the check, at half the tolerance, rejected two steps where the
-    gust's wake passes the split, 5.1e-4 and 5.8e-4, and every target was evaluated there)."""
+    gust's wake passes the split, 5.1e-4 and 5.9e-4, and every target was evaluated there)."""
     exact, (fast, plant) = runs[None][0], runs["interpolated"]
     peak = np.abs(exact["y"]).max(axis=0)
     err = np.abs(fast["y"] - exact["y"]).max(axis=0) / peak
