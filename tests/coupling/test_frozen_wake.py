@@ -34,8 +34,8 @@ def test_frozen_rows_error_is_first_order_in_the_lattice_motion():
     distance from the lattice, ``U`` their largest speed on the lattice, doubled for the ball's
     reach): the error the default accepts, proportional to the lattice's motion between
     sub-iterations (whatever it is: no absolute bound, which would depend on that motion).
-    Measured at fsi_tolerance = 1e-6: 1.4e-7 m/s for a lattice motion of 1.3e-7 m between the
-    two sub-iterations (bound 1.5e-6 m/s; rows 3-8 0.68 m from the lattice, their largest
+    Measured (4 sub-iterations): 1.4e-7 m/s for a lattice motion of 1.3e-7 m between the
+    first and the last (bound 1.5e-6 m/s; rows 3-8 0.68 m from the lattice, their largest
     speed 0.62 m/s): a second-order
     correction by the velocity gradient would remove 1e-8 of the gust's speed, at the cost of
     a gradient evaluation as large as the rows' re-evaluation it would save."""
