@@ -199,15 +199,29 @@ def nodes_for(tolerance: float, rho: float) -> int:
 
 
 def rho_end(h: float, d: float) -> float:
-    """Bernstein parameter of an interval of half-length ``h`` with a singularity ``d`` beyond
-    its end along it (m)."""
+    """Bernstein parameter of an interval with a singularity beyond its end along it.
+
+    Parameters
+    ----------
+    h
+        The interval's half-length (m).
+    d
+        The singularity's distance beyond the interval's end (m).
+    """
     a = 1.0 + d / h
     return a + math.sqrt(a * a - 1.0)
 
 
 def rho_side(h: float, d: float) -> float:
-    """Bernstein parameter of an interval of half-length ``h`` with singularities ``d`` off
-    its side (m)."""
+    """Bernstein parameter of an interval with singularities off its side.
+
+    Parameters
+    ----------
+    h
+        The interval's half-length (m).
+    d
+        The singularities' distance from the interval (m).
+    """
     return (d + math.sqrt(d * d + h * h)) / h
 
 
@@ -394,11 +408,23 @@ class FarWakeInterpolation:
         return self.n_nodes + self.check.size
 
     def nodes(self, zeta: np.ndarray) -> np.ndarray:
-        """``(P, 3)`` node positions (m) on the lattice ``zeta`` ``(Kz, 3)`` (m)."""
+        """``(P, 3)`` node positions (m) on a lattice.
+
+        Parameters
+        ----------
+        zeta
+            ``(Kz, 3)`` lattice vertices (m).
+        """
         return csr_apply(*self._node_op, np.ascontiguousarray(zeta, dtype=np.float64))
 
     def interpolate(self, u_nodes: np.ndarray) -> np.ndarray:
-        """``(K + S, 3)`` velocities at the targets from ``(P, 3)`` node velocities (m/s)."""
+        """``(K + S, 3)`` velocities at the targets (m/s), interpolated.
+
+        Parameters
+        ----------
+        u_nodes
+            ``(P, 3)`` velocities at the nodes (m/s).
+        """
         return self._weights @ np.asarray(u_nodes, dtype=np.float64)
 
     def velocity(self, zeta: np.ndarray, targets: np.ndarray,
@@ -554,9 +580,17 @@ class FarWakePlans:
 
 
 def box_distance(targets: np.ndarray, p1: np.ndarray, p2: np.ndarray) -> float:
-    """The smallest distance (m) between the axis-aligned bounding box of ``targets`` ``(T,
-    3)`` and the segment ends ``p1``, ``p2`` ``(S, 3)`` (m): a lower bound (within half a
-    segment) of :func:`wake_distance`, at the cost of one pass over the ends."""
+    """The smallest distance (m) between the axis-aligned bounding box of the targets and the
+    segments' ends: a lower bound (within half a segment) of :func:`wake_distance`, at the cost
+    of one pass over the ends.
+
+    Parameters
+    ----------
+    targets
+        ``(T, 3)`` points (m).
+    p1, p2
+        ``(S, 3)`` segment ends (m).
+    """
     lo, hi = targets.min(axis=0), targets.max(axis=0)
     out = math.inf
     for p in (p1, p2):
@@ -566,9 +600,17 @@ def box_distance(targets: np.ndarray, p1: np.ndarray, p2: np.ndarray) -> float:
 
 
 def wake_distance(targets: np.ndarray, p1: np.ndarray, p2: np.ndarray) -> float:
-    """The smallest distance (m) between ``targets`` ``(T, 3)`` and the ends and midpoints of
-    the segments ``p1 -> p2`` ``(S, 3)`` (m): the far wake's ``d`` (within half a segment's
-    length of the distance to the segments themselves; a k-d tree of the targets)."""
+    """The smallest distance (m) between the targets and the ends and midpoints of the
+    segments: the far wake's ``d`` (within half a segment's length of the distance to the
+    segments themselves; a k-d tree of the targets).
+
+    Parameters
+    ----------
+    targets
+        ``(T, 3)`` points (m).
+    p1, p2
+        ``(S, 3)`` segment ends (m), from ``p1`` to ``p2``.
+    """
     pts = np.concatenate([p1, p2, 0.5 * (p1 + p2)])
     dist, _ = cKDTree(np.asarray(targets, dtype=np.float64)).query(pts)
     return float(np.min(dist))

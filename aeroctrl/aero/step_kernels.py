@@ -419,7 +419,13 @@ class WakeShift:
         return self._sets[rows]
 
     def moved(self, rows: int) -> np.ndarray:
-        """The wake vertices convected when ``rows`` rows are formed after the step."""
+        """The wake vertices convected when ``rows`` rows are formed after the step.
+
+        Parameters
+        ----------
+        rows
+            Wake rows formed after the step.
+        """
         return self._set(rows)[0]
 
     def __call__(self, wake: np.ndarray, vel: np.ndarray, dt: float, wake_gamma: np.ndarray,
