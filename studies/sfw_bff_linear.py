@@ -187,8 +187,11 @@ def roots_near(lin, v: float, s_guess: complex, k: int = 4) -> np.ndarray:
 BRANCHES = {  # guess at V_ID (1/s), frequency band (Hz), which eigenvectors qualify
     # at 4 x 8, 30 m/s: short period 1.8 Hz, first symmetric bending 4.4 Hz (5.0 Hz in vacuo);
     # they merge at 36-40 m/s, the bands overlap where they do (each branch follows the nearest
-    # qualifying root: either may be the one that goes unstable, :func:`bff_speed`)
-    "short period": (-2.0 + 2j * np.pi * 1.8, (0.8, 3.8), "longitudinal"),
+    # qualifying root: either may be the one that goes unstable, :func:`bff_speed`).  The short
+    # period's band starts at 0.2 Hz: with the masses at 30 % span on the 4 x 20 lattice it is
+    # 0.51 Hz at 30 m/s (4 x 10: 1.20 Hz), which a 0.8 Hz floor lost; the trimmed phugoid is at
+    # most 0.11 Hz (20 m/s) and the untrimmed model has none.
+    "short period": (-2.0 + 2j * np.pi * 1.8, (0.2, 3.8), "longitudinal"),
     "1st symmetric bending": (-2.3 + 2j * np.pi * 4.4, (2.5, 12.0), "symmetric"),
     "phugoid": (-0.02 + 0.45j, (0.02, 0.3), "longitudinal"),
 }
@@ -226,61 +229,160 @@ def indicators(lin, vec: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
     return sym, (v[0] + v[2]) / np.maximum(v.sum(axis=0), 1e-300)
 
 
-def pick(lin, sys, guess: complex, band: tuple[float, float], kind: str) -> complex | None:
-    """The qualifying eigenvalue nearest ``guess`` (``None`` if none of the six nearest)."""
-    s, vec = eig_near(sys, guess, k=6, vectors=True)
+def qualifying(lin, sys, near: complex, band: tuple[float, float], kind: str,
+               k: int = 10) -> np.ndarray:
+    """The eigenvalues ``s`` (1/s) among the ``k`` nearest ``near`` whose frequency is inside
+    ``band`` (Hz) and whose eigenvector is of ``kind`` ("symmetric", "antisymmetric" or
+    "longitudinal", :func:`indicators`)."""
+    s, vec = eig_near(sys, near, k=k, vectors=True)
     sym, lon = indicators(lin, vec)
     f = s.imag / (2 * np.pi)
     which = {"symmetric": sym > 0.5, "antisymmetric": sym < -0.5}.get(kind, lon > 0.5)
-    ok = (f > band[0]) & (f < band[1]) & which
-    if not np.any(ok):
-        return None
-    c = s[ok]
-    return complex(c[np.argmin(np.abs(c - guess))])
+    return s[(f > band[0]) & (f < band[1]) & which]
 
 
-def track(model_at, speeds: np.ndarray, guess: complex, band, kind: str) -> dict:
-    """A branch identified at ``V_ID`` near ``guess`` and followed to every speed by the nearest
-    qualifying root; stops where it is lost (a jump above 35 % of |s|) or above Nyquist / 2."""
-    s0 = pick(*model_at(V_ID), guess, band, kind)
-    out = {} if s0 is None else {V_ID: s0}
-    for vs in (speeds[speeds > V_ID], speeds[speeds < V_ID][::-1]):
-        prev = s0
-        for v in vs if s0 is not None else ():
-            lin, sys = model_at(float(v))
-            c = pick(lin, sys, prev, band, kind)
-            nyq = 0.5 / sys.time_step_seconds
-            if c is None or abs(c - prev) > 0.35 * abs(prev) or c.imag / (2 * np.pi) > 0.5 * nyq:
+def pick(lin, sys, guess: complex, band: tuple[float, float], kind: str) -> complex | None:
+    """The qualifying eigenvalue nearest ``guess`` (``None`` if none of the ten nearest)."""
+    c = qualifying(lin, sys, guess, band, kind)
+    return None if c.size == 0 else complex(c[np.argmin(np.abs(c - guess))])
+
+
+def follow(candidates, speeds: np.ndarray, v_id: float, guess: complex,
+           max_jump: float = 0.35, until_unstable: bool = False
+           ) -> tuple[dict[float, complex], dict[str, str]]:
+    """A root identified at ``v_id`` (the candidate nearest ``guess``) and followed up and down
+    ``speeds`` by the candidate nearest the previous root.
+
+    Parameters
+    ----------
+    candidates : callable
+        ``candidates(v, near) -> (roots, limit_hz)``: the qualifying roots (1/s, complex array)
+        near ``near`` at speed ``v`` (m/s), and the highest frequency (Hz) resolved there.
+    speeds : ndarray, shape (n,)
+        Speeds (m/s) to follow the root to.
+    v_id : float
+        Speed (m/s) where the root is identified.
+    guess : complex
+        Root (1/s) to identify at ``v_id``.
+    max_jump : float
+        Largest step between consecutive roots, as a fraction of the previous ``|s|``.
+    until_unstable : bool
+        Stop upwards at the first speed where the root is unstable (enough to bracket its first
+        crossing, :func:`refine_crossing`).
+
+    Returns
+    -------
+    branch : dict
+        Speed (m/s) -> root (1/s), ascending in speed.
+    stops : dict
+        Why the branch ends, for "up" and "down" ("end of speeds", "unstable at ...",
+        "no qualifying root at ...", "jump of ...", "above the resolved frequency ...") or,
+        if it was not identified, {"identified": "no qualifying root ..."}: a branch is never
+        lost silently.
+    """
+    c0, _ = candidates(v_id, guess)
+    if c0.size == 0:
+        return {}, {"identified": f"no qualifying root near {guess:.3f} 1/s at {v_id:g} m/s"}
+    s0 = complex(c0[np.argmin(np.abs(c0 - guess))])
+    out, stops = {float(v_id): s0}, {}
+    for key, vs in (("up", speeds[speeds > v_id]), ("down", speeds[speeds < v_id][::-1])):
+        prev, stops[key] = s0, "end of speeds"
+        for v in vs:
+            c, limit = candidates(float(v), prev)
+            if c.size == 0:
+                stops[key] = f"no qualifying root at {v:g} m/s"
                 break
-            out[float(v)] = c
-            prev = c
-    return dict(sorted(out.items()))
+            cand = complex(c[np.argmin(np.abs(c - prev))])
+            if abs(cand - prev) > max_jump * abs(prev):
+                stops[key] = (f"jump of {abs(cand - prev) / abs(prev):.0%} of |s| at {v:g} m/s "
+                              f"(to {cand:.3f} 1/s)")
+                break
+            if cand.imag / (2 * np.pi) > limit:
+                stops[key] = f"above the resolved frequency {limit:.1f} Hz at {v:g} m/s"
+                break
+            out[float(v)] = prev = cand
+            if until_unstable and key == "up" and cand.real > 0:
+                stops[key] = f"unstable at {v:g} m/s"
+                break
+    return dict(sorted(out.items())), stops
 
 
-def secant_crossing(model_at, branch: dict, band, kind: str, iters: int = 2):
-    """Speed and frequency (Hz) where a tracked branch's real part first crosses zero upwards
-    (secant steps on new models), or ``(None, None)``."""
+def refine_crossing(candidates, branch: dict[float, complex], iters: int = 2,
+                    tol: float = 0.0) -> tuple[float | None, float | None]:
+    """Speed (m/s) and frequency (Hz) where a followed branch's real part first crosses zero
+    upwards: regula falsi (Illinois) on the bracketing pair of ``branch``, a new root
+    (the candidate nearest the interpolated one) at each step, at most ``iters`` steps or until
+    the bracket is narrower than ``tol`` (m/s); ``(None, None)`` without an upward crossing.
+    ``candidates`` as in :func:`follow`."""
     vv, ss = np.array(list(branch)), np.array(list(branch.values()))
     idx = np.nonzero((ss.real[:-1] < 0) & (ss.real[1:] >= 0))[0]
     if idx.size == 0:
         return None, None
     i = int(idx[0])
-    va, vb, sa, sb = vv[i], vv[i + 1], ss[i], ss[i + 1]
+    va, vb, sa, sb = float(vv[i]), float(vv[i + 1]), complex(ss[i]), complex(ss[i + 1])
+    fa, fb, side = sa.real, sb.real, 0  # Illinois: the retained end's value is halved
     for _ in range(iters):
-        vc = float(va - sa.real * (vb - va) / (sb.real - sa.real))
-        sc = pick(*model_at(vc), sa + (sb - sa) * (vc - va) / (vb - va), band, kind)
-        if sc is None:
+        if vb - va <= tol:
             break
-        va, sa, vb, sb = (vc, sc, vb, sb) if sc.real < 0 else (va, sa, vc, sc)
-    vc = float(va - sa.real * (vb - va) / (sb.real - sa.real))
-    return vc, float((sa.imag + (sb.imag - sa.imag) * (vc - va) / (vb - va)) / (2 * np.pi))
+        vc = va - fa * (vb - va) / (fb - fa)
+        guess = sa + (sb - sa) * (vc - va) / (vb - va)
+        c, _ = candidates(vc, guess)
+        if c.size == 0:
+            break
+        sc = complex(c[np.argmin(np.abs(c - guess))])
+        if sc.real < 0:
+            va, sa, fa = vc, sc, sc.real
+            fb = fb / 2 if side == -1 else fb
+            side = -1
+        else:
+            vb, sb, fb = vc, sc, sc.real
+            fa = fa / 2 if side == 1 else fa
+            side = 1
+    vc = va - sa.real * (vb - va) / (sb.real - sa.real)
+    return float(vc), float((sa.imag + (sb.imag - sa.imag) * (vc - va) / (vb - va))
+                            / (2 * np.pi))
+
+
+def sfw_candidates(model_at, band: tuple[float, float], kind: str):
+    """:func:`follow`'s ``candidates`` for the SFW: :func:`qualifying` roots of
+    ``model_at(v) -> (lin, sys)``, resolved to half the Nyquist frequency."""
+    def candidates(v: float, near: complex):
+        lin, sys = model_at(float(v))
+        return qualifying(lin, sys, near, band, kind), 0.25 / sys.time_step_seconds
+    return candidates
+
+
+def track(model_at, speeds: np.ndarray, guess: complex, band, kind: str,
+          until_unstable: bool = False) -> tuple[dict[float, complex], dict[str, str]]:
+    """A branch identified at ``V_ID`` near ``guess`` and followed to every speed by the nearest
+    qualifying root (:func:`follow`): the branch and why it stops (lost: a jump above 35 % of
+    |s| or no qualifying root; above Nyquist / 2; or the end of ``speeds``)."""
+    return follow(sfw_candidates(model_at, band, kind), speeds, V_ID, guess,
+                  until_unstable=until_unstable)
+
+
+def secant_crossing(model_at, branch: dict, band, kind: str, iters: int = 2, tol: float = 0.0):
+    """:func:`refine_crossing` of an SFW branch on new models (``model_at``)."""
+    return refine_crossing(sfw_candidates(model_at, band, kind), branch, iters, tol)
+
+
+def lost(stops: dict[str, str]) -> str | None:
+    """Why a branch was lost (not identified, or stopped upwards before the end of the speeds
+    other than by the resolved frequency), else ``None``."""
+    if "identified" in stops:
+        return stops["identified"]
+    up = stops.get("up", "")
+    return None if up == "end of speeds" or up.startswith(("above the resolved", "unstable")) \
+        else up
 
 
 def run_tracks(m: int, n: int, wake: float, speeds: np.ndarray, trimmed: bool,
-               names: tuple[str, ...] = tuple(BRANCHES), span_fraction: float = 0.1) -> dict:
+               names: tuple[str, ...] = tuple(BRANCHES), span_fraction: float = 0.1,
+               crossing_iters: int = 2, crossing_tol: float = 0.0) -> dict:
     """The tracked branches (``names``) and their crossings about the trim (a new trim and
     model at every speed) or about the untrimmed reference (one model, rescaled), with the
-    lumped masses at ``span_fraction``."""
+    lumped masses at ``span_fraction``; each crossing refined by at most ``crossing_iters``
+    Illinois steps or to a bracket of ``crossing_tol`` (m/s)."""
     t0 = time.perf_counter()
     over = {"aero.chordwise_panels": m, "aero.spanwise_panels": n, "aero.wake_chords": wake,
             **mass_overrides(span_fraction)}
@@ -309,16 +411,21 @@ def run_tracks(m: int, n: int, wake: float, speeds: np.ndarray, trimmed: bool,
     for name, (guess, band, kind) in BRANCHES.items():
         if name not in names or (name == "phugoid" and not trimmed):
             continue  # no gravity: no phugoid
-        b = track(model_at, speeds, guess, band, kind)
-        vc, fc = secant_crossing(model_at, b, band, kind) if b else (None, None)
+        b, stops = track(model_at, speeds, guess, band, kind)
+        vc, fc = (secant_crossing(model_at, b, band, kind, iters=crossing_iters,
+                                  tol=crossing_tol) if b else (None, None))
         s_arr = np.array(list(b.values()))
         branches[name] = {"speeds": list(b), "real": s_arr.real.tolist(),
                           "frequency_hz": (s_arr.imag / (2 * np.pi)).tolist(),
                           "damping_ratio": (-s_arr.real / np.abs(s_arr)).tolist(),
-                          "instability_speed": vc, "instability_frequency_hz": fc}
+                          "instability_speed": vc, "instability_frequency_hz": fc,
+                          "stops": stops, "lost": lost(stops)}
         print(f"{m}x{n} {'trimmed' if trimmed else 'untrimmed'}: {name}: tracked "
-              f"{min(b, default=0):.0f}-{max(b, default=0):.0f} m/s, instability {vc} m/s at "
-              f"{fc} Hz", flush=True)
+              f"{min(b, default=0):.0f}-{max(b, default=0):.0f} m/s ({stops}), instability "
+              f"{vc} m/s at {fc} Hz", flush=True)
+        if lost(stops) and vc is None:
+            print(f"WARNING {m}x{n}, masses at {span_fraction:g}: {name} lost before any "
+                  f"crossing: {lost(stops)}", flush=True)
     out = {"panels": [m, n], "wake_chords": wake, "identified_at": V_ID, "branches": branches,
            "span_fraction": span_fraction}
     out["bff_speed"], out["bff_frequency_hz"], out["bff_branch"] = bff_speed(out)
@@ -342,7 +449,8 @@ ANTISYMMETRIC = (-1.0 + 2j * np.pi * 16.0, (9.0, 25.0))
 
 
 def antisymmetric_flutter(m: int, n: int, wake: float, span_fraction: float,
-                          speeds: np.ndarray) -> dict:
+                          speeds: np.ndarray, crossing_iters: int = 2,
+                          crossing_tol: float = 0.0) -> dict:
     """The least damped antisymmetric root at 9-25 Hz (nearest 16 Hz at ``V_ID``) about the
     untrimmed reference, followed to ``speeds`` (one model, rescaled), and its crossing."""
     t0 = time.perf_counter()
@@ -357,16 +465,19 @@ def antisymmetric_flutter(m: int, n: int, wake: float, span_fraction: float,
         return models[v]
 
     guess, band = ANTISYMMETRIC
-    b = track(model_at, speeds, guess, band, "antisymmetric")
-    vc, fc = secant_crossing(model_at, b, band, "antisymmetric") if b else (None, None)
+    b, stops = track(model_at, speeds, guess, band, "antisymmetric")
+    vc, fc = (secant_crossing(model_at, b, band, "antisymmetric", iters=crossing_iters,
+                              tol=crossing_tol) if b else (None, None))
     s_arr = np.array(list(b.values()))
     print(f"{m}x{n} untrimmed, masses at {span_fraction:g}: antisymmetric root tracked "
-          f"{min(b, default=0):.0f}-{max(b, default=0):.0f} m/s, instability {vc} m/s at {fc} Hz",
+          f"{min(b, default=0):.0f}-{max(b, default=0):.0f} m/s ({stops}), instability {vc} m/s "
+          f"at {fc} Hz",
           flush=True)
     return {"panels": [m, n], "wake_chords": wake, "span_fraction": span_fraction,
             "speeds": list(b), "real": s_arr.real.tolist(),
             "frequency_hz": (s_arr.imag / (2 * np.pi)).tolist(),
             "instability_speed": vc, "instability_frequency_hz": fc,
+            "stops": stops, "lost": lost(stops), "states": int(models[V_ID][1].n_states),
             "in_vacuo_hz": base.basis.frequencies_hz.tolist(),
             "time_s": time.perf_counter() - t0}
 
