@@ -21,8 +21,11 @@ order (1 and 2, both reported); the two combined assuming the effects add.
 Writes ``studies/results/sfw_bff_convergence.json`` (each run adds to it: ``--lattice M N``,
 repeatable) and ``sfw_bff_convergence.png``.  Run, e.g.:
 ``python studies/sfw_bff_convergence.py --lattice 4 10 --lattice 6 10``;
-``--antisymmetric`` also follows the antisymmetric root to 200 m/s (masses at 20 and 30 %);
-``--figure`` redraws from the JSON.
+``--antisymmetric`` also follows the antisymmetric root to 200 m/s (masses at 20 and 30 %),
+``--antisymmetric --antisymmetric-only`` adds it to a lattice's BFF records; ``--figure``
+recomputes the extrapolation from the JSON and redraws.  On the loaded 2-core machine a lattice
+and mass position took 1 min (4 x 10) to 4-9 min (8 x 20); the antisymmetric root 5-8 min more
+at 6 x 20.
 """
 
 from __future__ import annotations
@@ -235,6 +238,12 @@ def figure(results: dict) -> None:
                             ms=12, color=f"C{k}", mew=2,
                             label=f"M = {val}: N -> inf, order 2 / 1")
             ax.axhline(THESIS[f], color="k", ls="--", lw=1, label=f"thesis {THESIS[f]:g} m/s")
+            none = [r for r in runs if r["span_fraction"] == f and not r["bff_speed"]]
+            if none:
+                ax.text(0.02, 0.88, "no BFF found: " + ", ".join(
+                    f"{r['panels'][0]} x {r['panels'][1]} (to "
+                    f"{max(max(b['speeds'], default=0) for b in r['branches'].values()):g} m/s)"
+                    for r in none), transform=ax.transAxes, va="top", fontsize=8)
             if "combined" in ext and row == 1:
                 cb = ext["combined"]
                 ax.plot([0, 0], [cb["order_2"], cb["order_1"]], "k-", lw=3,
