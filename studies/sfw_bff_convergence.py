@@ -22,7 +22,8 @@ Writes ``studies/results/sfw_bff_convergence.json`` (each run adds to it: ``--la
 repeatable) and ``sfw_bff_convergence.png``.  Run, e.g.:
 ``python studies/sfw_bff_convergence.py --lattice 4 10 --lattice 6 10``;
 ``--antisymmetric`` also follows the antisymmetric root to 200 m/s (masses at 20 and 30 %),
-``--antisymmetric --antisymmetric-only`` adds it to a lattice's BFF records; ``--figure``
+``--antisymmetric --antisymmetric-only`` adds it to a lattice's BFF records (with ``--static``
+instead the real symmetric roots' crossing, a static pitch instability); ``--figure``
 recomputes the extrapolation from the JSON and redraws.  On the loaded 2-core machine a lattice
 and mass position took 1 min (4 x 10) to 4-9 min (8 x 20); the antisymmetric root 5-8 min more
 at 6 x 20.
@@ -55,6 +56,7 @@ THESIS = {0.1: 40.0, 0.2: 42.0, 0.3: 54.0}  # m/s, fig 5.19 (text p. 100)
 THESIS_ANTI = {0.2: (150.0, 14.3), 0.3: (121.0, 12.45)}  # m/s, Hz
 BFF_SPEEDS = np.arange(30.0, 90.0 + 1e-9, 4.0)  # m/s (followed until unstable)
 ANTI_SPEEDS = np.arange(30.0, 200.0 + 1e-9, 10.0)
+STATIC_SPEEDS = np.arange(42.0, 62.0 + 1e-9, 4.0)
 CROSSING_TOL = 0.005  # m/s: Illinois bracket
 CROSSING_ITERS = 10
 
@@ -66,8 +68,35 @@ def _branch(b: dict, stops: dict, crossing: tuple) -> dict:
             "instability_speed": crossing[0], "instability_frequency_hz": crossing[1]}
 
 
+def static_candidates(model_at):
+    """:func:`bff.follow`'s candidates for the real symmetric roots (|s| > 1e-3 1/s: not the
+    rigid-body zeros): the non-oscillatory short period and a static pitch instability."""
+    def candidates(v: float, near: complex):
+        lin, sys = model_at(float(v))
+        shift = near - 0.2 if abs(near) < 0.1 else near  # off the rigid-body zeros
+        s, vec = bff.eig_near(sys, shift, k=12, vectors=True)
+        sym, lon = bff.indicators(lin, vec)
+        ok = (np.abs(s.imag) < 1e-6) & (np.abs(s) > 1e-3) & (sym > 0.5) & (lon > 0.5)
+        return s[ok].real.astype(complex), np.inf
+    return candidates
+
+
+def static_crossing(model_at) -> dict:
+    """The largest real symmetric root at ``STATIC_SPEEDS`` and its first zero crossing
+    (Illinois steps on the root nearest the interpolated one)."""
+    cand = static_candidates(model_at)
+    top = {}
+    for v in STATIC_SPEEDS:
+        c, _ = cand(float(v), -0.5 + 0j)
+        if c.size:
+            top[float(v)] = complex(c[np.argmax(c.real)])
+    cr = bff.refine_crossing(cand, top, CROSSING_ITERS, CROSSING_TOL)
+    return {"speeds": list(top), "largest_real_root": [s.real for s in top.values()],
+            "instability_speed": cr[0]}
+
+
 def run(m: int, n: int, f: float, wake: float, antisymmetric: bool,
-        previous: dict | None = None) -> dict:
+        previous: dict | None = None, static: bool = False) -> dict:
     """BFF (and, if ``antisymmetric``, the antisymmetric root's crossing) of one lattice with
     the lumped masses at span fraction ``f``; with a ``previous`` record of the same lattice
     only the antisymmetric root, added to it."""
@@ -114,6 +143,9 @@ def run(m: int, n: int, f: float, wake: float, antisymmetric: bool,
         rec["antisymmetric"] = _branch(b, stops, cr)
         rec["antisymmetric"]["time_s"] = time.perf_counter() - t_anti
         print(f"{m}x{n} wake {wake:g}, masses {f:g}: antisymmetric {stops} -> {cr}", flush=True)
+    if static:
+        rec["static"] = static_crossing(model_at)
+        print(f"{m}x{n} wake {wake:g}, masses {f:g}: static {rec['static']}", flush=True)
     if previous:
         return rec
     rec["states"] = int(model_at(bff.V_ID)[1].n_states)
@@ -275,6 +307,10 @@ def main(argv: list[str] | None = None) -> dict:
     p.add_argument("--antisymmetric-only", action="store_true",
                    help="with --antisymmetric: only the antisymmetric root, added to the "
                    "lattice's BFF record")
+    p.add_argument("--static", action="store_true",
+                   help="with --antisymmetric-only: instead the real symmetric roots at 42-62 "
+                   "m/s and their zero crossing (a static pitch instability), added to the "
+                   "lattice's BFF records")
     p.add_argument("--figure", action="store_true",
                    help="no runs: recompute the extrapolation from the JSON and redraw")
     args = p.parse_args(argv)
@@ -295,8 +331,9 @@ def main(argv: list[str] | None = None) -> dict:
             prev = next((r for r in results["runs"] if same(r)), None)
             if args.antisymmetric_only and (prev is None or f not in THESIS_ANTI):
                 continue
-            rec = run(m, n, f, args.wake, args.antisymmetric and f in THESIS_ANTI,
-                      prev if args.antisymmetric_only else None)
+            rec = run(m, n, f, args.wake, args.antisymmetric and f in THESIS_ANTI
+                      and not args.static, prev if args.antisymmetric_only else None,
+                      args.static)
             results["runs"] = [r for r in results["runs"] if not same(r)] + [rec]
             results["extrapolation"] = extrapolate(results["runs"], results["wake_chords"])
             OUT.mkdir(exist_ok=True)
