@@ -89,3 +89,55 @@ def test_clamped_dense_part_compiles_no_moving_frame_kernels(tmp_path):
     moving = ("aeroctrl.beam.points.inertial_point", "aeroctrl.beam.elements._lumped",
               "aeroctrl.beam.elements._element")
     assert not set(moving) & set(dense), sorted(set(moving) & set(dense))
+
+
+def test_a_warm_up_holds_the_cache_lock_and_waits_for_another(tmp_path, monkeypatch):
+    """Numba saves a function's cache index without a lock between processes, so two warm-ups
+    at once could pair an index entry with the other's code: a warm-up holds a ``flock`` next
+    to its stamp while its parts run (another process cannot take it then), waits for one held
+    elsewhere (here a short timeout turns the wait into the lock's error), and its children
+    (``CHILD_ENV``) run under their parent's lock instead of waiting for it."""
+    import fcntl
+
+    import numba
+
+    from aeroctrl.errors import SetupError
+    from aeroctrl.io.cache import build_lock, lock_path
+
+    monkeypatch.setattr(numba.config, "CACHE_DIR", str(tmp_path))
+    monkeypatch.delenv(_warmup.CHILD_ENV, raising=False)
+    held = []
+
+    def probe():  # from another open file description, as another process would
+        fd = os.open(lock_path(_warmup.stamp_path()), os.O_RDWR)
+        try:
+            fcntl.flock(fd, fcntl.LOCK_EX | fcntl.LOCK_NB)
+            held.append(False)
+            fcntl.flock(fd, fcntl.LOCK_UN)
+        except BlockingIOError:
+            held.append(True)
+        finally:
+            os.close(fd)
+
+    monkeypatch.setitem(_warmup.PARTS, "rotations", probe)
+    _warmup.warm_up(["rotations"])
+    assert held == [True]
+    monkeypatch.setattr(_warmup, "COMPILE_LOCK_TIMEOUT_S", 0.2)
+    lock = lock_path(_warmup.stamp_path())
+    holder = subprocess.Popen(  # another process's warm-up: holds the flock until told to stop
+        [sys.executable, "-c", "import fcntl, os, sys; "
+         "fd = os.open(sys.argv[1], os.O_RDWR | os.O_CREAT); "
+         "fcntl.flock(fd, fcntl.LOCK_EX); print('held', flush=True); sys.stdin.read()",
+         str(lock)], stdin=subprocess.PIPE, stdout=subprocess.PIPE, text=True)
+    try:
+        assert holder.stdout.readline().strip() == "held"
+        with pytest.raises(SetupError, match="lock"):
+            _warmup.warm_up(["rotations"])
+        monkeypatch.setenv(_warmup.CHILD_ENV, "1")
+        _warmup.warm_up(["rotations"])  # a child: under the lock its parent holds
+    finally:
+        holder.communicate("")
+    assert held == [True, True]
+    monkeypatch.delenv(_warmup.CHILD_ENV)
+    with build_lock(_warmup.stamp_path()):  # released by the holder: taken at once
+        pass

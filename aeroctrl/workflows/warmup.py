@@ -36,7 +36,8 @@ import os
 import subprocess
 import sys
 import time
-from collections.abc import Callable, Iterable, Sequence
+from collections.abc import Callable, Iterable, Iterator, Sequence
+from contextlib import contextmanager
 from pathlib import Path
 from typing import Any
 
@@ -335,12 +336,41 @@ def warm_up(parts: Iterable[str] | None = None, processes: int = 1,
         raise ValueError(f"warm_up: processes = {processes}, must be at least 1")
     t0, c0 = time.perf_counter(), cpu_seconds()
     cpu = {} if cpu is None else cpu
-    out = (_run_here(names, report, cpu) if int(processes) == 1 or len(names) == 1
-           else _run_children(names, int(processes), report, cpu))
+    with _compile_lock():
+        out = (_run_here(names, report, cpu) if int(processes) == 1 or len(names) == 1
+               else _run_children(names, int(processes), report, cpu))
     out["total"] = time.perf_counter() - t0
     out["cpu"] = cpu_seconds() - c0
     _write_stamp(names)
     return out
+
+
+CHILD_ENV = "AEROCTRL_WARM_UP_CHILD"
+"""Set in the environment of a warm-up's child processes: they run under their parent's lock."""
+
+COMPILE_LOCK_TIMEOUT_S = 7200.0
+"""Longest wait for another process's warm-up (s)."""
+
+
+@contextmanager
+def _compile_lock() -> Iterator[None]:
+    """Hold the warm-up lock (a ``flock`` next to :func:`stamp_path`) while compiling.
+
+    Numba writes a function's cache index without a lock between processes: two processes
+    compiling specialisations of the same function at once can each save an index that lacks
+    the other's entry, or number their code files alike and pair an entry with the other's
+    code, which a later process then loads. So a warm-up waits for any other process's (in
+    another terminal or notebook) and then mostly loads what that one compiled. A warm-up's own
+    children (:data:`CHILD_ENV`) run under their parent's lock; where no lock can be created
+    (a read-only installation) the warm-up runs without one."""
+    from ..io.cache import build_lock
+
+    where = stamp_path().parent
+    if os.environ.get(CHILD_ENV) or (where.exists() and not os.access(where, os.W_OK)):
+        yield
+        return
+    with build_lock(stamp_path(), timeout=COMPILE_LOCK_TIMEOUT_S):
+        yield
 
 
 def cpu_seconds() -> float:
@@ -386,7 +416,8 @@ def _run_children(names: Sequence[str], processes: int,
                 pending.remove(name)
                 cmd = [sys.executable, "-m", "aeroctrl.workflows.warmup", "-j", "1", name]
                 running[name] = (subprocess.Popen(cmd, stdout=subprocess.DEVNULL,
-                                                  stderr=subprocess.PIPE, text=True),
+                                                  stderr=subprocess.PIPE, text=True,
+                                                  env={**os.environ, CHILD_ENV: "1"}),
                                  time.perf_counter())
         time.sleep(0.05)
         for name, (proc, start) in list(running.items()):
