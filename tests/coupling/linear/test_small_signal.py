@@ -143,21 +143,27 @@ def test_doublet_difference_scales_with_the_amplitude(linear, model, doublet, do
     assert miss > 4e-3, miss
 
 
+def _wake_states(run, hold, linear, model) -> tuple[np.ndarray, np.ndarray]:
+    """The plant's wake vertices relative to its A origin minus the unforced plant's (chords),
+    and the linear wake-vertex states of the same run: ``(steps, 3 Nw)`` each."""
+    _, x = _relative(run, hold, model)
+    wm = linear.wake_motion()
+    nw3 = wm.n_states
+    s0 = model.E.shape[0] - nw3 - nw3 // 3  # [..., wake vertices (3 Nw), their gust (Nw)]
+    s_pl = np.array([wm.displacement(a, b) for a, b in zip(run["wake"], hold["wake"],
+                                                           strict=True)]) / linear.scaling.chord
+    return s_pl, x[:, s0:s0 + nw3]
+
+
 def test_wake_states_follow_the_plants_wake_in_a_doublet(linear, model, doublet, hold):
     """The 1e-5 rad doublet: the linear wake-vertex states (chords, relative to A) against the
     plant's wake vertices relative to its A origin, minus the unforced plant's, within 1e-4 of
     their peak (measured 9.0e-6: the plant's nonlinearity at this amplitude, as the outputs';
     without the wake shed from the deflected flap's trailing edge 0.21)."""
-    _, x = _relative(doublet, hold, model)
-    wm = linear.wake_motion()
-    nw3 = wm.n_states
-    s0 = model.E.shape[0] - nw3 - nw3 // 3  # [..., wake vertices (3 Nw), their gust (Nw)]
-    c = linear.scaling.chord
-    s_pl = np.array([wm.displacement(a, b) for a, b in zip(doublet["wake"], hold["wake"],
-                                                           strict=True)]) / c
+    s_pl, s_lin = _wake_states(doublet, hold, linear, model)
     peak = np.abs(s_pl).max()
     assert peak > 0
-    err = np.abs(s_pl - x[:, s0:s0 + nw3]).max() / peak
+    err = np.abs(s_pl - s_lin).max() / peak
     assert err < 1e-4, err
 
 
@@ -180,14 +186,7 @@ def test_wake_states_follow_the_plants_wake_in_a_gust(linear, model, gust, hold)
     over the run: within 1 % of their peak (measured 0.31 %).  The peak (3.7e-5 chords) is the
     gust's lift of the wake (``dt w`` per step over up to 24 rows: 6e-5 at the gust's crest);
     without the wake's gust states the linear wake would miss it."""
-    _, x = _relative(gust, hold, model)
-    wm = linear.wake_motion()
-    nw3 = wm.n_states
-    s0 = model.E.shape[0] - nw3 - nw3 // 3  # [..., wake vertices (3 Nw), their gust (Nw)]
-    c = linear.scaling.chord
-    s_pl = np.array([wm.displacement(a, b) for a, b in zip(gust["wake"], hold["wake"],
-                                                           strict=True)]) / c
-    s_lin = x[:, s0:s0 + nw3]
+    s_pl, s_lin = _wake_states(gust, hold, linear, model)
     peak = np.abs(s_pl).max()
     assert peak > 3e-5 * AMP / 1e-5
     assert np.abs(s_pl - s_lin).max() < 1e-2 * peak, np.abs(s_pl - s_lin).max() / peak
