@@ -435,9 +435,14 @@ def build_beam(spec: BeamSpec, gravity: float | None = None, *,
         ids = node_index[lm.member]
         i = int(round(lm.span_fraction * (n_nodes - 1)))
         off = np.asarray(lm.offset, float)
+        jcg = np.diag(np.asarray(lm.inertia, float))
         if lm.offset_frame == "body":  # A -> the member's material frame B at the node
             off = members[lm.member].frames[i].T @ off
-        lumped.append((int(ids[i]), lm.mass, tuple(off), np.diag(lm.inertia)))
+        owner = 0 if ids[i] == 0 else lm.member  # a shared root node has member 0's frame
+        if owner != lm.member:  # this member's B at the node -> the owner's (C_AB of each)
+            rot = members[owner].frames[0].T @ members[lm.member].frames[i]
+            off, jcg = rot @ off, rot @ jcg @ rot.T
+        lumped.append((int(ids[i]), lm.mass, tuple(off), jcg))
     clamped = (0,) if spec.boundary == "clamped" else ()
     return make_model(
         members, npe, clamped_nodes=clamped, free_flying=spec.boundary == "free_flying",
