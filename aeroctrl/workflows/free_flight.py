@@ -467,6 +467,56 @@ def growth_rate(t: np.ndarray, x: np.ndarray, t_start: float) -> float:
     return float(np.polyfit(t[pk], np.log(a[pk]), 1)[0])
 
 
+def window_amplitudes(t: np.ndarray, x: np.ndarray, freqs_hz: Sequence[float],
+                      window: float, start: float = 0.1) -> np.ndarray:
+    """Amplitude of the first of ``freqs_hz`` in ``x`` in consecutive windows: a least-squares
+    fit of ``cos`` and ``sin`` at every one of ``freqs_hz`` plus a quadratic trend (a rigid-body
+    drift) in each window.
+
+    Fitting the nearby roots too matters: a window of length ``T`` resolves frequencies about
+    ``1 / T`` apart, and a root that it does not separate from the one measured leaks into its
+    amplitude, biasing the growth of :func:`window_growth` (the swept flying wing's 35.26 Hz
+    antisymmetric root measured alone in 0.4 s windows grows at +0.98 1/s in the linear
+    model's own response, eigenvalue +0.684: the 38.14 Hz root, 2.9 Hz away, -1.88 1/s, has
+    5.6 times its residue; ``studies/sfw_small_signal_anti.py``).
+
+    Parameters
+    ----------
+    t, x
+        ``(N,)`` times (s) and signal.
+    freqs_hz
+        Frequencies (Hz) fitted together; the amplitude returned is the first one's.
+    window
+        Window length (s).
+    start
+        Start of the first window (s).
+
+    Returns
+    -------
+    numpy.ndarray
+        ``(n_windows, 2)`` rows ``[window centre (s), amplitude (units of x)]``.
+    """
+    out, t0 = [], float(start)
+    while t0 + window <= t[-1] + 1e-9:
+        m = (t >= t0) & (t < t0 + window)
+        tt = t[m] - t0
+        cols = [f(2 * np.pi * fz * tt) for fz in freqs_hz for f in (np.cos, np.sin)]
+        c, *_ = np.linalg.lstsq(np.column_stack(cols + [np.ones_like(tt), tt, tt ** 2]), x[m],
+                                rcond=None)
+        out.append([t0 + window / 2, float(np.hypot(c[0], c[1]))])
+        t0 += window
+    return np.array(out)
+
+
+def window_growth(amplitudes: np.ndarray, t_start: float = 0.5) -> float | None:
+    """Least-squares slope (1/s) of the log of :func:`window_amplitudes` rows centred after
+    ``t_start`` (s); ``None`` with fewer than three."""
+    k = amplitudes[:, 0] > t_start
+    if k.sum() < 3:
+        return None
+    return float(np.polyfit(amplitudes[k, 0], np.log(amplitudes[k, 1]), 1)[0])
+
+
 Q_SCALE = 0.1
 """Pitch-rate scale of the weights and the balancing (rad/s)."""
 STRAIN_SCALE = 1e-4
