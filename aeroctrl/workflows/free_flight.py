@@ -476,7 +476,7 @@ def window_amplitudes(t: np.ndarray, x: np.ndarray, freqs_hz: Sequence[float],
     Fitting the nearby roots too matters: a window of length ``T`` resolves frequencies about
     ``1 / T`` apart, and a root that it does not separate from the one measured leaks into its
     amplitude, biasing the growth of :func:`window_growth` (the swept flying wing's 35.26 Hz
-    antisymmetric root measured alone in 0.4 s windows grows at +0.98 1/s in the linear
+    antisymmetric root measured alone in 0.4 s windows grows at +1.000 1/s in the linear
     model's own response, eigenvalue +0.684: the 38.14 Hz root, 2.9 Hz away, -1.88 1/s, has
     5.6 times its residue; ``studies/sfw_small_signal_anti.py``).
 
@@ -509,8 +509,16 @@ def window_amplitudes(t: np.ndarray, x: np.ndarray, freqs_hz: Sequence[float],
 
 
 def window_growth(amplitudes: np.ndarray, t_start: float = 0.5) -> float | None:
-    """Least-squares slope (1/s) of the log of :func:`window_amplitudes` rows centred after
-    ``t_start`` (s); ``None`` with fewer than three."""
+    """Least-squares slope (1/s) of the log of the window amplitudes centred after
+    ``t_start``; ``None`` with fewer than three.
+
+    Parameters
+    ----------
+    amplitudes
+        ``(n, 2)`` rows ``[window centre (s), amplitude]`` (:func:`window_amplitudes`).
+    t_start
+        Windows centred at or before this time (s) are left out: the disturbance's transient.
+    """
     k = amplitudes[:, 0] > t_start
     if k.sum() < 3:
         return None

@@ -17,9 +17,10 @@ Findings, each a test below:
   symmetric study never showed it because the trim deflects it;
 * the 45 m/s antisymmetric root's growth on the plant (+1.00 1/s) against its eigenvalue
   (+0.684 1/s) was the measure, not the plant: the roll rate's amplitude at the root's
-  frequency in 0.4 s windows grows at +0.98 1/s in the linear model's own response too, a
-  decaying root 2.9 Hz away leaking into the fit; the plant's amplitude over the linear
-  model's has a log slope near zero.
+  frequency in 0.4 s windows grows at +1.000 1/s in the linear model's own response too (a
+  decaying root 2.9 Hz away with 5.6 times its residue leaking into the fit); the plant's and
+  the linear model's roll rates after the same pulse differ by 0.08 % of the peak over 3.8 s,
+  their window amplitudes' log ratio has a slope of 0.001 1/s (the study).
 """
 
 from __future__ import annotations
