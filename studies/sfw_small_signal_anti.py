@@ -31,7 +31,9 @@ velocity) and with 1e-10, below the offsets that the smallest doublet's flap rot
 the lattice columns' collinear chordwise segments (the floor the case's cut-off leaves at 1e-5
 and 1e-6 rad; tests/coupling/linear/test_antisymmetric_small_signal.py).
 
-Then :func:`growth_at_45`: the 45 m/s antisymmetric root of ``sfw_bff_aileron.py`` measured
+The symmetric channels' response is the same in both models and falls with the beam's full
+stiffness quadrature (:func:`quadrature_check`, linear model only).  Then
+:func:`growth_at_45`: the 45 m/s antisymmetric root of ``sfw_bff_aileron.py`` measured
 on the plant and on the linear model in the same way.
 
 Writes ``studies/results/sfw_small_signal_anti.json``.  Run: ``python
@@ -278,6 +280,30 @@ def growth_at_45(steps: int = 600, velocity: float = 45.0) -> dict:
     return out
 
 
+def quadrature_check(steps: int = STEPS) -> dict:
+    """The linear model's symmetric response to the aileron doublet (pitch rate and load factor
+    peaks over the roll rate's) and the trim's mirror asymmetry with the beam's stiffness
+    integrated by the case's reduced quadrature and by the full one
+    (``beam.stiffness_quadrature``): the static solutions of the reduced one are mirror images
+    to ~1e-6 of the deflection only (a symmetric tip load on this beam: 8.3e-8 m, full 7e-11)."""
+    out = {}
+    for quad in ("reduced", "full"):
+        case = load_case(CASE, {**OVERRIDES, "beam.stiffness_quadrature": quad})
+        lin = build_linear(case, LinearSettings(n_modes=4, gust=False))
+        sysd = lin.physical(newmark_damping=0.0, sparse=False)
+        names = list(sysd.output_names)
+        w = np.zeros((steps + 1, sysd.n_inputs))
+        w[1:1 + DOUBLET, AILERON], w[1 + DOUBLET:1 + 2 * DOUBLET, AILERON] = 1.0, -1.0
+        y = np.abs(sysd.simulate(w)[0])
+        roll = y[:, names.index("roll_rate")].max()
+        out[quad] = {"pitch_rate_of_roll_rate": float(y[:, names.index("pitch_rate")].max()
+                                                      / roll),
+                     "load_factor_of_roll_rate": float(y[:, names.index("load_factor_z")].max()
+                                                       / roll),
+                     "trim_mirror_asymmetry": trim_mirror_asymmetry(lin)}
+    return out
+
+
 def main(amplitudes=AMPLITUDES, steps: int = STEPS, out: Path | None = OUT,
          cutoffs=CUTOFFS, growth: bool = True) -> dict:
     """The doublets at each of ``cutoffs`` (None: the case's) and the 45 m/s growth rates;
@@ -295,6 +321,7 @@ def main(amplitudes=AMPLITUDES, steps: int = STEPS, out: Path | None = OUT,
     for c in cutoffs:
         res["case_cutoff" if c is None else f"vortex_cutoff_{c:g}"] = doublets(
             amplitudes, steps, c)
+    res["linear_symmetric_response_by_quadrature"] = quadrature_check(steps)
     if growth:
         res["antisymmetric_root_growth_45ms"] = g = growth_at_45()
         print("45 m/s:", {k: v["growth_1_per_s"] for k, v in g.items()

@@ -28,9 +28,12 @@ import numpy as np
 import pytest
 
 from aeroctrl import load_case
+from aeroctrl.beam.model import Loads
 from aeroctrl.beam.rigid import mass_properties
 from aeroctrl.beam.rotations import crv2rot
+from aeroctrl.beam.static import solve_static
 from aeroctrl.coupling import LinearSettings, build_linear
+from aeroctrl.coupling.model import build_aeroelastic
 from aeroctrl.io import SOURCE_ROOT
 from aeroctrl.workflows import free_flight as ff
 from tests.workflows.test_free_flight_rate import (
@@ -40,10 +43,11 @@ from tests.workflows.test_free_flight_rate import (
 MIRROR = np.array([1.0, -1.0, 1.0])  # y -> -y of a polar vector
 
 
-def _case(panels: tuple[int, int]):
+def _case(panels: tuple[int, int], beam: dict | None = None):
     raw = tomllib.loads((SOURCE_ROOT / "models" / "swept_flying_wing.toml").read_text())
     raw["aero"].update({"chordwise_panels": panels[0], "spanwise_panels": panels[1],
                         "wake_chords": 2.0})
+    raw["beam"].update(beam or {})
     raw["flight"]["velocity"] = 45.0
     return load_case(raw)
 
@@ -98,3 +102,24 @@ def test_aileron_moves_no_symmetric_output_and_elevator_no_antisymmetric(linear)
     tests/workflows/test_free_flight_rate.py, here at 2 x 4 too (measured 9e-9 at 2 x 4 after
     the fix; before it 3.5e-2, aileron -> pitch rate, and 2.9e-3, elevator -> roll rate)."""
     mirror_check((linear.case, ff.full_model(linear.case, cache=False)))
+
+
+def test_reduced_stiffness_quadrature_leaves_the_static_beam_off_its_mirror_image():
+    """Symmetric tip forces (100 N up at both tips, no gravity) on the 4 x 8 model's beam: with
+    the full stiffness quadrature the static solution is its own mirror image to 1e-8 of the
+    deflection (measured 1.1e-9); with the case's reduced quadrature (npe - 1 Gauss points) it
+    is not, by more than 1e-7 of it (measured 1.2e-6; 2-node elements 3.8e-5).  This is the
+    trimmed reference's mirror asymmetry (1.8e-7 m at a 71 mm tip deflection, 7e-9 m with the
+    full quadrature) behind the aileron's symmetric response at trim, 1.3e-5 of the roll rate
+    in the linear model and on the plant alike (studies/sfw_small_signal_anti.py); the
+    solver's tolerance does not change it (1e-12: the same to all digits)."""
+    errs = {}
+    for quad in ("reduced", "full"):
+        model = build_aeroelastic(_case((4, 8), {"stiffness_quadrature": quad})).model
+        s0, s1 = model.member_nodes
+        f = np.zeros((model.n_nodes, 6))
+        f[s0[-1], 2] = f[s1[-1], 2] = 100.0
+        st = solve_static(model, Loads(f, np.zeros_like(f)), gravity=False)
+        p, p0 = np.asarray(st.positions), np.asarray(model.positions)
+        errs[quad] = (np.abs(p[s1] * MIRROR - p[s0]).max() / np.abs(p - p0).max())
+    assert errs["full"] < 1e-8 < 1e-7 < errs["reduced"], errs
