@@ -20,7 +20,9 @@ lattice kinematics and an atmospheric velocity field. One step ``n -> n+1``:
 The wake starts empty (an impulsive start) or fully developed from :meth:`UVLM.steady`.
 Induced velocities are evaluated matrix-free with the Numba kernels of
 :mod:`aeroctrl.aero.kernels`; only the surface AIC ``(K, K)`` is ever formed. A step's
-geometry, right-hand side and Joukowski forces are compiled too (:mod:`.step_kernels`).
+geometry, right-hand side and Joukowski forces are compiled too (:mod:`.step_kernels`); the
+step of a strongly coupled plant's sub-iterations with the far wake evaluated once per step is
+:meth:`UVLM.step_frozen_far_wake` (:mod:`.uvlm_frozen`).
 """
 
 from __future__ import annotations
@@ -34,7 +36,7 @@ import scipy.linalg as sla
 from ..case.load import Case
 from ..lattice import Lattice, SurfaceGrid, build_lattice
 from . import forces as F
-from .far_wake_interp import FarWakePlans, check_interpolation_tolerance
+from .far_wake_interp import FarWakePlans
 from .farfield import check_tolerance, far_field_velocity
 from .gusts import Atmosphere, VelocityField, atmosphere_from_case
 from .kernels import (
@@ -42,7 +44,7 @@ from .kernels import (
     columns,
     induced_velocity,
     induced_velocity_segments,
-    induced_velocity_single,
+    induced_velocity_single,  # noqa: F401  (called through this module: the meter wraps it)
     influence_matrix_soa,
     soa,
 )
@@ -56,6 +58,7 @@ from .step_kernels import (  # noqa: F401  (REFINE_*: re-exported)
     gather_segments,
 )
 from .step_kernels import refined_solve as _refined_solve
+from .uvlm_frozen import FrozenFarWakeStep
 from .wake_tree import WakeForest
 
 
@@ -162,7 +165,7 @@ class UVLMState:
     loads: F.Loads | None = None
 
 
-class UVLM:
+class UVLM(FrozenFarWakeStep):
     """Nonlinear UVLM on a fixed lattice topology.
 
     Holds only what does not change in time: the connectivity of surface and wake, their
@@ -516,90 +519,6 @@ class UVLM:
         """
         new, factor, _ = self._step(state, zeta, zeta_dot, factor, None, None)
         return new, factor
-
-    def step_frozen_far_wake(self, state: UVLMState, zeta: np.ndarray, zeta_dot: np.ndarray,
-                             near_rows: int, far: FarWake | None = None,
-                             factor: tuple | None = None, single: bool = False,
-                             interpolation: float | None = None, interpolation_rows: int = 8
-                             ) -> tuple[UVLMState, tuple, FarWake]:
-        """:meth:`step` with the far wake's induced velocity reused between repeated
-        evaluations of the same step (the FSI sub-iterations of a strongly coupled plant).
-
-        The convected wake of a step depends only on the state at ``t_n`` -- except its
-        first vertex row, attached to the new trailing edge. The segments of rows
-        ``near_rows + 1 ..`` (counted from the trailing edge; a segment's row is the larger
-        vertex row of its ends) are therefore the same in every evaluation of the step: their
-        velocity at the collocation points and segment midpoints is evaluated once, with the
-        first evaluation's lattice, and added as it is in the later ones, while rows
-        ``0 .. near_rows`` are evaluated exactly on every lattice.  The approximation is that
-        the far wake's velocity is not updated for the small motion of the lattice between
-        sub-iterations of one step (of the order of the load correction's displacement, far
-        below the step's own motion); it is exact for the first evaluation and for a lattice
-        that does not move between evaluations.  The later evaluations also reuse the first
-        one's AIC factorisation: their own AIC's system is solved with it by iterative
-        refinement to round-off (:func:`_refined_solve`; a new factorisation if that fails).
-
-        Parameters
-        ----------
-        state, zeta, zeta_dot
-            As :meth:`step`: the state at ``t_n``, the ``(Kz, 3)`` lattice (m) and its
-            velocities (m/s) at ``t_(n+1)``.
-        near_rows
-            Wake vertex rows ``>= 1`` re-evaluated exactly on every call.
-        far
-            The :class:`FarWake` returned by an earlier call for the same ``state`` (and
-            ``near_rows``), or ``None`` (the first evaluation of the step: computed here).
-        factor
-            As :meth:`step`.
-        single
-            Evaluate the far wake's velocity in single precision
-            (:func:`~aeroctrl.aero.kernels.induced_velocity_single`: its error is below
-            ``5e-5`` of the absolute-strength speed ``U_abs``, measured ``7e-8``), unless a
-            ``wake_far_field_tolerance`` is set (the treecode then).
-        interpolation, interpolation_rows
-            ``None``: the far wake at every target.  A relative tolerance in ``(0, 0.1]``:
-            the rows beyond ``max(near_rows, interpolation_rows)`` interpolated from nodes on
-            the lattice (:mod:`aeroctrl.aero.far_wake_interp`, the check's error in
-            :attr:`FarWake.interpolation_error`), those between at every target.
-
-        Returns
-        -------
-        state, factor
-            As :meth:`step`.
-        far
-            The far wake's velocities of this step and its first AIC factorisation (pass it
-            to the next evaluation).
-        """
-        if far is not None and (far.step != state.step + 1 or far.near_rows != near_rows):
-            far = None
-        check_interpolation_tolerance(interpolation, "step_frozen_far_wake: interpolation")
-        return self._step(state, zeta, zeta_dot, factor, int(near_rows), far, single,
-                          None if interpolation is None
-                          else (float(interpolation), int(interpolation_rows)))
-
-    def _far_velocity(self, zeta: np.ndarray, targets: np.ndarray, wake: np.ndarray,
-                      wake_gamma: np.ndarray, rows: int, near_rows: int, single: bool,
-                      interpolation: tuple[float, int] | None
-                      ) -> tuple[np.ndarray, float | None]:
-        """:meth:`FarWakePlans.velocity` of the wake rows beyond ``near_rows`` at ``targets``
-        ``(T, 3)`` (m) of the lattice ``zeta``: ``(T, 3)`` (m/s) and the check's error."""
-        s = self.settings
-        exact = s.wake_far_field_tolerance is None
-
-        built: dict[tuple[int, int], tuple[np.ndarray, ...]] = {}  # each range built once
-
-        def segments(first: int, last: int) -> tuple[np.ndarray, ...]:
-            if (first, last) not in built:
-                built[first, last] = self._wake_segments(wake, wake_gamma, last, first)
-            return built[first, last]
-
-        def evaluate(first: int, last: int, pts: np.ndarray) -> np.ndarray:
-            f1, f2, fg = segments(first, last)
-            return (induced_velocity_single(pts, f1, f2, fg, s.cutoff) if single and exact
-                    else self._wake_velocity(pts, f1, f2, fg, s.cutoff))
-
-        return self.far_plans.velocity(zeta, targets, rows, near_rows,
-                                        interpolation if exact else None, segments, evaluate)
 
     def _step(self, state: UVLMState, zeta: np.ndarray, zeta_dot: np.ndarray,
               factor: tuple | None, near_rows: int | None, far: FarWake | None,
