@@ -100,7 +100,7 @@ from __future__ import annotations
 import math
 import numbers
 from collections.abc import Callable
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, replace
 
 import numpy as np
 import scipy.sparse as sp
@@ -126,6 +126,14 @@ MAX_FAILED_CHECKS = 3
 """Consecutive failed checks after which :class:`FarWakePlans` stops trying until the next
 re-plan."""
 
+SPANWISE_COARSENING = 2.0 / 3.0
+"""A coarser level of :class:`FarWakeInterpolation` has this fraction of the a-priori spanwise
+degree per block, per level (rounded up, at least 2): on the Goland GLA lattice 6 x 18 nodes
+(level 0), 6 x 13 (level 1), 6 x 9 (level 2)."""
+
+MAX_COARSENING = 4
+"""The coarsest level :class:`FarWakePlans` may start from."""
+
 
 def check_interpolation_tolerance(value: object, key: str) -> None:
     """Refuse a far-wake interpolation tolerance outside ``(0, 0.1]`` (``None``: off).
@@ -144,6 +152,38 @@ def check_interpolation_tolerance(value: object, key: str) -> None:
             or not math.isfinite(float(value)) or not 0 < float(value) <= 0.1):
         raise ValueError(f"{key} = {value!r}: allowed values are None (direct evaluation) or "
                          "a relative tolerance 0 < tolerance <= 0.1")
+
+def check_coarsening(value: object, key: str) -> None:
+    """Refuse a coarsening level that is not an integer ``0 .. MAX_COARSENING``.
+
+    Parameters
+    ----------
+    value
+        Spanwise coarsening levels below the a-priori node count tried first.
+    key
+        The setting's name for the message.
+    """
+    if (isinstance(value, bool | np.bool_) or not isinstance(value, numbers.Integral)
+            or not 0 <= int(value) <= MAX_COARSENING):
+        raise ValueError(f"{key} = {value!r}: allowed values are integers 0 .. "
+                         f"{MAX_COARSENING} (0: the a-priori node count only)")
+
+
+def coarser(plan: SurfacePlan, level: int) -> SurfacePlan:
+    """``plan`` with its spanwise degree per block reduced ``level`` times by
+    :data:`SPANWISE_COARSENING` (rounded up; at least 3 points per block), the chordwise count
+    and the block edges kept.
+
+    Parameters
+    ----------
+    plan
+        The a-priori plan.
+    level
+        ``0`` (the plan itself) or more.
+    """
+    q = max(3, 1 + math.ceil((plan.per_block - 1) * SPANWISE_COARSENING ** level - 1e-9))
+    return replace(plan, per_block=min(q, plan.per_block))
+
 
 def lobatto(n: int, a: float, b: float) -> np.ndarray:
     """``n >= 2`` Chebyshev-Lobatto points on ``[a, b]``, ascending.
@@ -262,7 +302,11 @@ class FarWakeCounts:
     interpolated
         Of those, accepted by the check.
     fallbacks
-        Of those, rejected by the check: every target then evaluated as well.
+        Of those, rejected by the check at the a-priori node count: every target then
+        evaluated as well.
+    escalations
+        Of those, rejected by the check at a coarser level (:class:`FarWakePlans`'
+        ``coarsening``): tried again, in the same call, at the next finer level.
     all_direct
         Calls where nodes and direct targets would be no fewer than the targets: every target
         evaluated, no interpolation tried.
@@ -279,6 +323,7 @@ class FarWakeCounts:
     all_direct: int = 0
     skipped: int = 0
     replans: int = 0
+    escalations: int = 0
 
     def as_dict(self) -> dict[str, int]:
         """The counts by name."""
@@ -300,16 +345,21 @@ class FarWakeInterpolation:
         ``d`` (m): the far wake's nearest distance from the lattice.
     counts
         The :class:`FarWakeCounts` to add to (a new one if ``None``).
+    level
+        Spanwise coarsening level (:func:`coarser`): ``0`` the a-priori node counts, ``k``
+        their spanwise degree per block times ``SPANWISE_COARSENING^k``; the check (targets
+        nearest the node grid's cell centres, half the tolerance) is the same at every level.
     """
 
     def __init__(self, lattice: Lattice, tolerance: float, distance: float,
-                 counts: FarWakeCounts | None = None) -> None:
+                 counts: FarWakeCounts | None = None, level: int = 0) -> None:
         check_interpolation_tolerance(tolerance, "far-wake interpolation tolerance")
         if not distance > 0:
             raise ValueError(f"far-wake interpolation: distance = {distance!r}: must be "
                              "positive (m)")
         self.tolerance = float(tolerance)
         self.distance = float(distance)
+        self.level = int(level)
         self.counts = counts if counts is not None else FarWakeCounts()
         self.last_error = 0.0
         self.last_direct = 0
@@ -332,8 +382,8 @@ class FarWakeInterpolation:
             param[v, 0], param[v, 1], param[v, 2] = xi[i.ravel()], eta[j.ravel()], si
             chord = float(np.linalg.norm(grid[-1] - grid[0], axis=1).max())
             span = np.linalg.norm(np.diff(grid[0], axis=0), axis=1)  # (n,) panel widths
-            plans.append(_plan(self.tolerance, self.distance, chord, span, eta,
-                               _kinks(grid)))
+            plans.append(coarser(_plan(self.tolerance, self.distance, chord, span, eta,
+                                       _kinks(grid)), self.level))
         self.plans = tuple(plans)
         ops = lattice.operators
         tp = np.concatenate([ops.centre @ param, ops.midpoint @ param])  # targets' (xi, eta)
@@ -428,8 +478,8 @@ class FarWakeInterpolation:
         return self._weights @ np.asarray(u_nodes, dtype=np.float64)
 
     def velocity(self, zeta: np.ndarray, targets: np.ndarray,
-                 evaluate: Callable[[np.ndarray], np.ndarray]
-                 ) -> tuple[np.ndarray, float | None]:
+                 evaluate: Callable[[np.ndarray], np.ndarray], fallback: bool = True
+                 ) -> tuple[np.ndarray | None, float | None]:
         """The far wake's velocity at the targets, interpolated and checked.
 
         Parameters
@@ -440,12 +490,17 @@ class FarWakeInterpolation:
             ``(K + S, 3)`` ring centres then segment midpoints of that lattice (m).
         evaluate
             ``points (P, 3) -> (P, 3)``: the far wake's velocity (m/s) evaluated directly.
+        fallback
+            On a failed check, evaluate every target (``True``), or return ``None`` for the
+            velocity (counted in :attr:`FarWakeCounts.escalations`: the caller tries more
+            nodes).
 
         Returns
         -------
         velocity
             ``(K + S, 3)`` (m/s): interpolated (accepted when the check's error is at most
-            ``CHECK_MARGIN tolerance``), or direct at every target.
+            ``CHECK_MARGIN tolerance``), or direct at every target (``None`` after a failed
+            check without ``fallback``).
         error
             The check's ``max |u_interp - u| / max |u|`` (``0`` without far-wake velocity), or
             ``None`` when no interpolation was tried (every target direct).
@@ -474,6 +529,9 @@ class FarWakeInterpolation:
         self.last_error = err
         self.last_direct = direct.size
         if err > CHECK_MARGIN * self.tolerance:
+            if not fallback:
+                self.counts.escalations += 1
+                return None, err
             self.counts.fallbacks += 1
             return evaluate(targets), err
         self.counts.interpolated += 1
@@ -483,16 +541,37 @@ class FarWakeInterpolation:
 
 @dataclass
 class _Entry:
-    interpolation: FarWakeInterpolation
+    interpolation: FarWakeInterpolation  # of the current level
     box_distance: float  # the far wake's distance from the targets' bounding box when planned
     failed: int = 0  # consecutive failed checks
     counts: FarWakeCounts = field(default_factory=FarWakeCounts)
+    levels: dict[int, FarWakeInterpolation] = field(default_factory=dict)  # built so far
+
+    def finer(self, lattice: Lattice) -> None:
+        """Move to the next finer level (built on first use, with the same ``d``)."""
+        level = self.interpolation.level - 1
+        if level not in self.levels:
+            fi = self.interpolation
+            self.levels[level] = FarWakeInterpolation(lattice, fi.tolerance, fi.distance,
+                                                      self.counts, level)
+        self.interpolation = self.levels[level]
 
 
 class FarWakePlans:
-    """The far-wake interpolations of one lattice, one per tolerance and first interpolated
-    row (the FSI sub-iterations' far wake, :meth:`aeroctrl.aero.uvlm.UVLM.step_frozen_far_wake`),
-    planned again when the far wake comes closer (module docstring).
+    """The far-wake interpolations of one lattice, one per tolerance, first interpolated
+    row and coarsening (the FSI sub-iterations' far wake,
+    :meth:`aeroctrl.aero.uvlm.UVLM.step_frozen_far_wake`), planned again when the far wake
+    comes closer (module docstring).
+
+    **Adaptive node count** (``coarsening = c > 0`` in :meth:`velocity`): a plan starts at the
+    spanwise coarsening level ``c`` (:func:`coarser`: fewer spanwise nodes, so fewer cells and
+    check targets) and moves to the next finer level when the check fails -- in the same
+    call, on the same lattice, until a level's check passes or the a-priori level 0 fails
+    too (then every target is evaluated, as without coarsening).  The level is kept for the
+    later calls (it only grows) until the plan is made again.  The check and its tolerance are
+    the same at every level, so an accepted velocity is accepted by the same criterion; what
+    a failed coarse check costs is its evaluation (counted in
+    :attr:`FarWakeCounts.escalations`).
 
     Parameters
     ----------
@@ -517,7 +596,7 @@ class FarWakePlans:
         return total
 
     def velocity(self, zeta: np.ndarray, targets: np.ndarray, rows: int, near_rows: int,
-                 interpolation: tuple[float, int] | None,
+                 interpolation: tuple[float, int] | tuple[float, int, int] | None,
                  segments: Callable[[int, int], tuple[np.ndarray, ...]],
                  evaluate: Callable[[int, int, np.ndarray], np.ndarray]
                  ) -> tuple[np.ndarray, float | None]:
@@ -530,10 +609,12 @@ class FarWakePlans:
         rows, near_rows
             The formed wake rows and those excluded.
         interpolation
-            ``(tolerance, beyond)``: the rows beyond ``max(near_rows, beyond)`` interpolated
-            (:class:`FarWakeInterpolation`, planned with their distance from the targets,
-            again when it shrinks by more than :data:`REPLAN_SHRINK`), those between at every
-            target; ``None``: every row at every target.
+            ``(tolerance, beyond)`` or ``(tolerance, beyond, coarsening)``: the rows beyond
+            ``max(near_rows, beyond)`` interpolated (:class:`FarWakeInterpolation`, planned
+            with their distance from the targets, again when it shrinks by more than
+            :data:`REPLAN_SHRINK`; starting ``coarsening`` spanwise levels below the a-priori
+            node count, default 0, class docstring), those between at every target;
+            ``None``: every row at every target.
         segments
             ``(first, last) -> (p1, p2, gamma)``: ``(S, 3)`` ends (m) and ``(S,)`` circulations
             (m^2/s) of the segments of rows ``first..last``.
@@ -549,7 +630,9 @@ class FarWakePlans:
         split = max(near_rows, interpolation[1]) if interpolation else rows
         if split >= rows:
             return evaluate(near_rows + 1, rows, targets), None
-        key = (float(interpolation[0]), split)
+        coarsening = int(interpolation[2]) if len(interpolation) > 2 else 0
+        check_coarsening(coarsening, "far-wake interpolation coarsening")
+        key = (float(interpolation[0]), split, coarsening)
         p1, p2, _ = segments(split + 1, rows)
         # cheap per call: the distance from the targets' bounding box, a lower bound of d that
         # follows it for a wake behind the lattice; the plan's own d is the full one
@@ -560,8 +643,8 @@ class FarWakePlans:
             counts = entry.counts if entry is not None else FarWakeCounts()
             if entry is not None:
                 counts.replans += 1
-            entry = _Entry(FarWakeInterpolation(self.lattice, interpolation[0], d, counts),
-                           box, counts=counts)
+            fi = FarWakeInterpolation(self.lattice, interpolation[0], d, counts, coarsening)
+            entry = _Entry(fi, box, counts=counts, levels={coarsening: fi})
             self._entries[key] = entry
         far = lambda p: evaluate(split + 1, rows, p)  # noqa: E731
         if entry.failed >= MAX_FAILED_CHECKS:
@@ -569,7 +652,12 @@ class FarWakePlans:
             u, err = far(targets), None
         else:
             before = entry.counts.fallbacks
-            u, err = entry.interpolation.velocity(zeta, targets, far)
+            while True:  # from the entry's level to finer ones while the check fails
+                last = entry.interpolation.level == 0
+                u, err = entry.interpolation.velocity(zeta, targets, far, fallback=last)
+                if u is not None:
+                    break
+                entry.finer(self.lattice)
             if entry.counts.fallbacks > before:
                 entry.failed += 1
             elif err is not None:

@@ -15,7 +15,7 @@ from typing import TYPE_CHECKING
 
 import numpy as np
 
-from .far_wake_interp import check_interpolation_tolerance
+from .far_wake_interp import check_coarsening, check_interpolation_tolerance
 from .step_kernels import FarWake
 
 if TYPE_CHECKING:
@@ -30,7 +30,8 @@ class FrozenFarWakeStep:
     def step_frozen_far_wake(self, state: UVLMState, zeta: np.ndarray, zeta_dot: np.ndarray,
                              near_rows: int, far: FarWake | None = None,
                              factor: tuple | None = None, single: bool = False,
-                             interpolation: float | None = None, interpolation_rows: int = 8
+                             interpolation: float | None = None, interpolation_rows: int = 8,
+                             interpolation_coarsening: int = 0
                              ) -> tuple[UVLMState, tuple, FarWake]:
         """:meth:`step` with the far wake's induced velocity reused between repeated
         evaluations of the same step (the FSI sub-iterations of a strongly coupled plant).
@@ -71,6 +72,10 @@ class FrozenFarWakeStep:
             the rows beyond ``max(near_rows, interpolation_rows)`` interpolated from nodes on
             the lattice (:mod:`aeroctrl.aero.far_wake_interp`, the check's error in
             :attr:`FarWake.interpolation_error`), those between at every target.
+        interpolation_coarsening
+            With ``interpolation``: start the node count that many spanwise levels below the
+            a-priori one and grow it on a failed check (``0 .. 4``;
+            :class:`~aeroctrl.aero.far_wake_interp.FarWakePlans`).
 
         Returns
         -------
@@ -83,13 +88,16 @@ class FrozenFarWakeStep:
         if far is not None and (far.step != state.step + 1 or far.near_rows != near_rows):
             far = None
         check_interpolation_tolerance(interpolation, "step_frozen_far_wake: interpolation")
+        check_coarsening(interpolation_coarsening,
+                         "step_frozen_far_wake: interpolation_coarsening")
         return self._step(state, zeta, zeta_dot, factor, int(near_rows), far, single,
                           None if interpolation is None
-                          else (float(interpolation), int(interpolation_rows)))
+                          else (float(interpolation), int(interpolation_rows),
+                                int(interpolation_coarsening)))
 
     def _far_velocity(self, zeta: np.ndarray, targets: np.ndarray, wake: np.ndarray,
                       wake_gamma: np.ndarray, rows: int, near_rows: int, single: bool,
-                      interpolation: tuple[float, int] | None
+                      interpolation: tuple[float, int, int] | None
                       ) -> tuple[np.ndarray, float | None]:
         """:meth:`FarWakePlans.velocity` of the wake rows beyond ``near_rows`` at ``targets``
         ``(T, 3)`` (m) of the lattice ``zeta``: ``(T, 3)`` (m/s) and the check's error."""

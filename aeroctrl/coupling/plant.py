@@ -682,7 +682,8 @@ class NonlinearPlant:
                 aero, factor, far[0] = sysm.uvlm.step_frozen_far_wake(
                     st.aero, zeta, zdot, s.fsi_near_wake_rows, far[0],
                     st.factor if same else None, s.fsi_far_wake_precision == "single",
-                    s.fsi_far_wake_interpolation, s.fsi_far_wake_interpolation_rows)
+                    s.fsi_far_wake_interpolation, s.fsi_far_wake_interpolation_rows,
+                    s.fsi_far_wake_coarsening)
             else:
                 aero, factor = sysm.uvlm.step(st.aero, zeta, zdot, st.factor if same else None)
             t3 = time.perf_counter()

@@ -13,7 +13,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from ..aero.far_wake_interp import check_interpolation_tolerance
+from ..aero.far_wake_interp import check_coarsening, check_interpolation_tolerance
 from .channels import FLIGHT_OUTPUTS, OUTPUTS
 from .fsi import ACCELERATIONS, COUPLINGS, NONCONVERGENCE
 
@@ -128,6 +128,14 @@ class PlantSettings:
         distance from the lattice sets the node counts); the rows between are evaluated at
         every target once per step.  Integer ``>= 1``, default 8 (a chord behind the trailing
         edge on the Goland GLA case).
+    fsi_far_wake_coarsening
+        With ``fsi_far_wake_interpolation``: the interpolation starts with this many spanwise
+        levels fewer nodes than the a-priori count (each ``2/3`` of the spanwise degree:
+        on the Goland GLA case 6 x 18 nodes at level 0, 6 x 13 at 1, 6 x 9 at 2) and moves to
+        the next finer level, in the same call, whenever the check fails; the level is kept
+        until the plan is made again (:class:`aeroctrl.aero.far_wake_interp.FarWakePlans`).
+        The check and the tolerance are unchanged, so an accepted velocity meets the same
+        criterion.  Integers ``0 .. 4``, default 2; ``0``: the a-priori count only.
     fsi_predictor
         First interface loads of a strongly coupled step: ``"extrapolated"`` (default: the
         loads of the last three steps extrapolated quadratically to the new one, linearly
@@ -166,6 +174,7 @@ class PlantSettings:
     fsi_far_wake_precision: str = "single"
     fsi_far_wake_interpolation: float | None = 1e-3
     fsi_far_wake_interpolation_rows: int = 8
+    fsi_far_wake_coarsening: int = 2
     fsi_predictor: str = "extrapolated"
     fsi_beam_tangent: str = "shared"
 
@@ -188,6 +197,7 @@ class PlantSettings:
                              "integers >= 1 or None (every wake row in every sub-iteration)")
         check_interpolation_tolerance(self.fsi_far_wake_interpolation,
                                       "PlantSettings.fsi_far_wake_interpolation")
+        check_coarsening(self.fsi_far_wake_coarsening, "PlantSettings.fsi_far_wake_coarsening")
         for key, low in (("fsi_max_iterations", 1), ("fsi_reuse", 0),
                          ("fsi_far_wake_interpolation_rows", 1)):
             v = getattr(self, key)

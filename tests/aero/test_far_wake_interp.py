@@ -11,7 +11,10 @@ checked to round-off (1e-12) on the flat, uniformly spaced reference lattice, wh
 is affine.  Singular fields (vortex lines and sheets near, above and behind the lattice) on
 the full-size Goland lattice, a two-surface lattice and the swept flying wing check that
 an accepted interpolation is within the tolerance at EVERY target (not only at the check
-targets), and that it falls back to every target when it cannot be.
+targets), and that it falls back to every target when it cannot be.  The adaptive node count
+(coarser spanwise levels tried first, grown on a failed check): the same sweep at the coarser
+levels, and the plans' growth on the coarse plant's far wake compared with the level it ends
+at, built directly (bit-identical: the same nodes and the same kernel calls).
 """
 
 from __future__ import annotations
@@ -22,11 +25,15 @@ import pytest
 from aeroctrl import load_case
 from aeroctrl.aero.far_wake_interp import (
     CHECK_MARGIN,
+    MAX_COARSENING,
     MAX_FAILED_CHECKS,
     FarWakeInterpolation,
     FarWakePlans,
+    SurfacePlan,
     _kinks,
+    check_coarsening,
     check_interpolation_tolerance,
+    coarser,
     lagrange_weights,
     lobatto,
     wake_distance,
@@ -178,9 +185,9 @@ def _lines(zeta, chord):
                             np.full_like(xs, z + h * chord)], axis=1)
 
 
-def _sweep(lat, tols):
-    """Every accepted interpolation within the tolerance at every target; a rejected one gives
-    the direct values.  Returns (accepted, fell back)."""
+def _sweep(lat, tols, level=0):
+    """Every accepted interpolation (at spanwise coarsening ``level``) within the tolerance at
+    every target; a rejected one gives the direct values.  Returns (accepted, fell back)."""
     zeta = lat.vertices
     targets = _targets(lat, zeta)
     chord = float(np.ptp(lat.vertices[:lat.surfaces[0].vertices, 0]))
@@ -192,7 +199,7 @@ def _sweep(lat, tols):
         ev = lambda p: induced_velocity(p, p1, p2, g, 1e-6)  # noqa: B023, E731
         exact = ev(targets)
         for tol in tols:
-            fi = FarWakeInterpolation(lat, tol, d)
+            fi = FarWakeInterpolation(lat, tol, d, level=level)
             u, err = fi.velocity(zeta, targets, ev)
             if err is None:  # every target direct: nothing interpolated
                 assert np.array_equal(u, exact)
@@ -217,6 +224,88 @@ def test_singular_fields_within_tolerance_wherever_accepted():
     lat, _ = build_lattice(load_case(CASE))
     accepted, fell = _sweep(lat, (3e-2, 1e-2, 3e-3, 1e-3))
     assert accepted >= 30, (accepted, fell)  # measured 35 accepted, 17 fell back
+
+
+@pytest.mark.parametrize(("level", "least"), [(1, 20), (2, 12)])
+def test_coarser_levels_within_tolerance_wherever_accepted(level, least):
+    """The same sweep with the spanwise degree per block 2/3 (level 1: 6 x 13 nodes) and 4/9
+    (level 2: 6 x 9) of the a-priori one, the check unchanged: every accepted velocity within
+    its tolerance at every target (measured: at most 0.42 of it at both levels, the true error
+    at most 1.07 times the check's), fewer accepted (measured 24 and 16 of 59-60 tried)."""
+    lat, _ = build_lattice(load_case(CASE))
+    accepted, fell = _sweep(lat, (3e-2, 1e-2, 3e-3, 1e-3), level)
+    assert accepted >= least, (accepted, fell)
+
+
+def test_coarser_plan_reduces_the_spanwise_degree_only():
+    """coarser(): the spanwise degree per block times (2/3)^level rounded up, at least 3
+    points per block; the chordwise count and the block edges kept; level 0 the plan itself."""
+    plan = SurfacePlan(6, 2, 18, (0.0, 10.0, 20.0))
+    assert coarser(plan, 0) == plan
+    assert [coarser(plan, k).per_block for k in range(1, 6)] == [13, 9, 7, 5, 4]
+    assert coarser(SurfacePlan(4, 1, 3, (0.0, 8.0)), 3).per_block == 3
+    c = coarser(plan, 2)
+    assert (c.chordwise, c.blocks, c.edges) == (plan.chordwise, plan.blocks, plan.edges)
+
+
+def test_plans_grow_the_node_count_on_a_failed_check(setup):
+    """FarWakePlans with coarsening 4 on the coarse plant's far wake at tolerance 1e-3: the
+    levels whose check fails are passed in the same call (counted in escalations) and the
+    velocity is the one of the level it stops at, built directly (bit-identical); the next
+    call starts from that level.  A field no level follows (a spanwise ripple): every level
+    fails, then every target is evaluated (one fallback per call)."""
+    plant, uv, wake, wg, rows = setup
+    zeta = plant.state.aero.zeta
+    targets, f1, f2, fg = _far(uv, wake, wg, rows, zeta)
+    cut = uv.settings.cutoff
+    tol = 1e-3
+
+    def segments(first, last):
+        return f1, f2, fg
+
+    def evaluate(first, last, p):
+        return induced_velocity(p, f1, f2, fg, cut)
+
+    plans = FarWakePlans(uv.lattice)
+    u, err = plans.velocity(zeta, targets, rows, NEAR, (tol, NEAR, MAX_COARSENING), segments,
+                            evaluate)
+    (fi,) = plans.values()
+    c = plans.counts()
+    # measured: levels 4 and 3 (5 x 4, 5 x 5 nodes) fail at 15 and 1.25 times the tolerance,
+    # level 2 (5 x 7) passes at 0.21 of it
+    assert fi.level < MAX_COARSENING
+    assert c.escalations == MAX_COARSENING - fi.level and c.interpolated == 1
+    assert c.fallbacks == 0 and err <= CHECK_MARGIN * tol
+    d = fi.distance
+    ref = FarWakeInterpolation(uv.lattice, tol, d, level=fi.level)
+    u_ref, err_ref = ref.velocity(zeta, targets, lambda p: evaluate(0, 0, p))
+    assert np.array_equal(u, u_ref) and err == err_ref
+    coarse = FarWakeInterpolation(uv.lattice, tol, d, level=fi.level + 1)
+    assert coarse.n_nodes < fi.n_nodes
+    _, err_coarse = coarse.velocity(zeta, targets, lambda p: evaluate(0, 0, p))
+    assert err_coarse > CHECK_MARGIN * tol  # the level passed over did fail its check
+    plans.velocity(zeta, targets, rows, NEAR, (tol, NEAR, MAX_COARSENING), segments, evaluate)
+    assert plans.counts().escalations == c.escalations  # started at the level reached
+    scale = np.abs(evaluate(0, 0, targets)).max()
+
+    def rippled(first, last, p):
+        return evaluate(first, last, p) + 0.01 * scale * np.sin(31.4 * p[:, 1:2])
+
+    bad = FarWakePlans(uv.lattice)
+    u, _ = bad.velocity(zeta, targets, rows, NEAR, (1e-3, NEAR, 2), segments, rippled)
+    assert np.array_equal(u, rippled(0, 0, targets))
+    c = bad.counts()
+    assert (c.escalations, c.fallbacks, c.interpolated) == (2, 1, 0)
+    assert bad.values()[0].level == 0
+
+
+@pytest.mark.parametrize("bad", [-1, MAX_COARSENING + 1, 1.0, True, "2", None])
+def test_coarsening_validated(bad):
+    with pytest.raises(ValueError, match="fsi_far_wake_coarsening = .*allowed values are "
+                                         "integers 0 .. 4"):
+        PlantSettings(fsi_far_wake_coarsening=bad)
+    with pytest.raises(ValueError, match="allowed values are integers"):
+        check_coarsening(bad, "coarsening")
 
 
 def test_two_surfaces_within_tolerance_wherever_accepted():

@@ -4,7 +4,8 @@ The fast path (the defaults): ``PlantSettings.fsi_near_wake_rows = 2`` evaluates
 of the wake beyond its first rows once per step instead of on every FSI sub-iteration's
 lattice, ``fsi_far_wake_precision = "single"`` evaluates that far wake in single precision and
 ``fsi_far_wake_interpolation = 1e-3`` interpolates that far wake from a grid of nodes on the
-lattice (aeroctrl.aero.far_wake_interp; tested here on and off), ``fsi_predictor =
+lattice (aeroctrl.aero.far_wake_interp; tested here on and off, with the a-priori node count
+and with the adaptive one, ``fsi_far_wake_coarsening = 2``), ``fsi_predictor =
 "extrapolated"`` starts each step's sub-iterations from the loads of the last
 three steps extrapolated in time, ``fsi_beam_tangent = "shared"`` starts the beam's Newton of
 the later sub-iterations with the first one's matrix.  The exact path (the original
@@ -49,7 +50,10 @@ def _closed_loop(**settings) -> tuple[dict, NonlinearPlant]:
 def runs():
     return {None: _closed_loop(**EXACT),
             8: _closed_loop(fsi_near_wake_rows=8, fsi_far_wake_interpolation=None),
-            "interpolated": _closed_loop(fsi_near_wake_rows=8, fsi_far_wake_interpolation=1e-3),
+            "interpolated": _closed_loop(fsi_near_wake_rows=8, fsi_far_wake_interpolation=1e-3,
+                                         fsi_far_wake_coarsening=0),
+            "adaptive": _closed_loop(fsi_near_wake_rows=8, fsi_far_wake_interpolation=1e-3,
+                                     fsi_far_wake_coarsening=2),
             "default": _closed_loop(),
             # both at a tight FSI tolerance: their difference is then the frozen rows' own,
             # not that of two iterations stopped at fsi_tolerance = 1e-6
@@ -77,6 +81,17 @@ def test_fast_path_closed_loop_equals_exact_path(runs):
     assert np.all(fast["fsi_residual"] <= 1e-6)  # the criterion is unchanged
 
 
+def _assert_within_exact(fast: dict, exact: dict) -> None:
+    """Outputs and flap of a run within 1e-5 of their peaks of the exact run; every step's
+    FSI residual within fsi_tolerance = 1e-6."""
+    peak = np.abs(exact["y"]).max(axis=0)
+    err = np.abs(fast["y"] - exact["y"]).max(axis=0) / peak
+    assert np.all(err < 1e-5), err
+    flap_err = np.abs(fast["flaps"] - exact["flaps"]).max() / np.abs(exact["flaps"]).max()
+    assert flap_err < 1e-5, flap_err
+    assert np.all(fast["fsi_residual"] <= 1e-6)
+
+
 def test_interpolated_far_wake_closed_loop_equals_exact_path(runs):
     """With the far wake interpolated on the lattice at tolerance 1e-3
     (``fsi_far_wake_interpolation``, aeroctrl.aero.far_wake_interp), outputs and flap within
@@ -87,18 +102,38 @@ def test_interpolated_far_wake_closed_loop_equals_exact_path(runs):
     (measured 136 of 138: the check, at half the tolerance, rejected two steps where the
     gust's wake passes the split, 5.1e-4 and 5.9e-4, and every target was evaluated there)."""
     exact, (fast, plant) = runs[None][0], runs["interpolated"]
-    peak = np.abs(exact["y"]).max(axis=0)
-    err = np.abs(fast["y"] - exact["y"]).max(axis=0) / peak
-    assert np.all(err < 1e-5), err
-    flap_err = np.abs(fast["flaps"] - exact["flaps"]).max() / np.abs(exact["flaps"]).max()
-    assert flap_err < 1e-5, flap_err
-    assert np.all(fast["fsi_residual"] <= 1e-6)
+    _assert_within_exact(fast, exact)
     (interp,) = plant.system.uvlm.far_plans.values()
     counts = plant.system.uvlm.far_plans.counts()
     assert counts.evaluations == STEPS and counts.all_direct == 0 and counts.skipped == 0
     assert counts.interpolated + counts.fallbacks == STEPS
     assert counts.interpolated >= 0.9 * STEPS, counts
     assert interp.n_nodes + interp.check.size < interp.n_targets
+
+
+def test_adaptive_node_count_closed_loop_equals_exact_path(runs):
+    """The far wake interpolated at tolerance 1e-3 with the adaptive node count (starting two
+    spanwise levels below the a-priori count, ``fsi_far_wake_coarsening = 2``; grown on a
+    failed check): outputs and flap within 1e-5 of their peaks of the exact path, as with the
+    a-priori count (measured 2.3e-6 torsion, 6.7e-7 bending, 4.9e-7 tip, flap 2.3e-6; the
+    a-priori count 2.6e-6 / 6.4e-7 / 6.6e-7 / 2.6e-6), every step's FSI converged; each step's
+    far wake accepted by the same
+    check; each coarse level passed over once at most (this coarse lattice's wake needs the
+    a-priori count after the gust: the full-size case stays at level 1 after step 84,
+    docs/plant-speed.md)."""
+    exact, (fast, plant) = runs[None][0], runs["adaptive"]
+    (_, fixed) = runs["interpolated"]
+    _assert_within_exact(fast, exact)
+    counts = plant.system.uvlm.far_plans.counts()
+    assert counts.evaluations == STEPS + counts.escalations and counts.skipped == 0
+    assert counts.interpolated + counts.fallbacks == STEPS
+    assert counts.interpolated >= 0.9 * STEPS, counts
+    # the level only grows within a plan: each coarse level failed at most once per plan
+    # (measured: both, at steps 61 and 92 here, as the gust's wake passes the split)
+    assert 0 < counts.escalations <= 2 * (counts.replans + 1)
+    (interp,) = plant.system.uvlm.far_plans.values()
+    (a_priori,) = fixed.system.uvlm.far_plans.values()
+    assert interp.points <= a_priori.points
 
 
 def test_default_near_rows_closed_loop_equals_exact_path(runs):
