@@ -107,7 +107,7 @@ import scipy.sparse as sp
 from scipy.spatial import cKDTree
 
 from ..lattice import Lattice
-from .kernels import csr_apply
+from .kernels import box_point_distance, csr_apply
 
 CHECK_MARGIN = 0.5
 """The check accepts an interpolation when its error at the check targets is at most this
@@ -670,7 +670,7 @@ class FarWakePlans:
 def box_distance(targets: np.ndarray, p1: np.ndarray, p2: np.ndarray) -> float:
     """The smallest distance (m) between the axis-aligned bounding box of the targets and the
     segments' ends: a lower bound (within half a segment) of :func:`wake_distance`, at the cost
-    of one pass over the ends.
+    of one pass over the ends (:func:`~aeroctrl.aero.kernels.box_point_distance`).
 
     Parameters
     ----------
@@ -680,11 +680,8 @@ def box_distance(targets: np.ndarray, p1: np.ndarray, p2: np.ndarray) -> float:
         ``(S, 3)`` segment ends (m).
     """
     lo, hi = targets.min(axis=0), targets.max(axis=0)
-    out = math.inf
-    for p in (p1, p2):
-        gap = np.maximum(np.maximum(lo - p, p - hi), 0.0)
-        out = min(out, float(np.sqrt((gap * gap).sum(axis=1)).min(initial=math.inf)))
-    return out
+    return float(box_point_distance(lo, hi, np.ascontiguousarray(p1, dtype=np.float64),
+                                    np.ascontiguousarray(p2, dtype=np.float64)))
 
 
 def wake_distance(targets: np.ndarray, p1: np.ndarray, p2: np.ndarray) -> float:

@@ -576,6 +576,25 @@ def ring_velocity(targets: np.ndarray, corners: np.ndarray, gamma: float = 1.0,
     return induced_velocity(targets, c, np.roll(c, -1, axis=0), np.full(4, float(gamma)), cutoff)
 
 
+@nb.njit(cache=True)
+def box_point_distance(lo, hi, p1, p2):
+    """The smallest distance (m) between the axis-aligned box ``[lo, hi]`` ``(3,)`` (m) and the
+    points ``p1`` and ``p2`` ``(S, 3)`` (m): ``inf`` without points.  The arithmetic of
+    ``sqrt(sum(max(lo - p, p - hi, 0)^2))`` in numpy's order (bit-identical), in one pass
+    without temporaries."""
+    out = np.inf
+    for p in (p1, p2):
+        for i in range(p.shape[0]):
+            s = 0.0
+            for d in range(3):
+                g = max(max(lo[d] - p[i, d], p[i, d] - hi[d]), 0.0)
+                s = s + g * g if d else g * g
+            r = np.sqrt(s)
+            if r < out:
+                out = r
+    return out
+
+
 def warm_up() -> None:
     """Compile (or load from the on-disk cache) every kernel once in this process."""
     t = np.zeros((2, 3))
@@ -591,3 +610,4 @@ def warm_up() -> None:
     influence_matrix_soa(t, t, *x, ring, ring - 1, 1, 1e-6)
     csr_apply(np.array([0, 1], dtype=np.int32), np.array([0], dtype=np.int32), np.ones(1), t)
     velocity_matrix_soa(t, *x, ring, ring - 1, 1, 1e-6)
+    box_point_distance(t[0], t[1], t, t)

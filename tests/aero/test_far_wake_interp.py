@@ -31,6 +31,7 @@ from aeroctrl.aero.far_wake_interp import (
     FarWakePlans,
     SurfacePlan,
     _kinks,
+    box_distance,
     check_coarsening,
     check_interpolation_tolerance,
     coarser,
@@ -406,3 +407,26 @@ def test_numpy_reals_accepted(good):
 def test_non_real_or_out_of_range_refused(bad):
     with pytest.raises(ValueError, match="tol = .*allowed values are None"):
         check_interpolation_tolerance(bad, "tol")
+
+
+def test_box_distance_is_the_numpy_formula():
+    """box_distance (one compiled pass): bit-identical to the numpy expression it replaced,
+    on points around, beyond and inside a box (distance 0); no points: inf."""
+    rng = np.random.default_rng(3)
+    targets = rng.uniform(-1.0, 1.0, (50, 3)) * [2.0, 10.0, 0.3]
+    p1 = rng.uniform(-4.0, 30.0, (400, 3))
+    p2 = p1 + rng.normal(0.0, 0.5, (400, 3))
+    lo, hi = targets.min(axis=0), targets.max(axis=0)
+
+    def reference(a, b):
+        out = np.inf
+        for p in (a, b):
+            gap = np.maximum(np.maximum(lo - p, p - hi), 0.0)
+            out = min(out, float(np.sqrt((gap * gap).sum(axis=1)).min(initial=np.inf)))
+        return out
+
+    assert box_distance(targets, p1, p2) == reference(p1, p2) > 0
+    assert box_distance(targets, p1[p1[:, 0] > 3.0], p2[p1[:, 0] > 3.0]) == reference(
+        p1[p1[:, 0] > 3.0], p2[p1[:, 0] > 3.0])
+    assert box_distance(targets, targets[:3], targets[3:6]) == 0.0
+    assert box_distance(targets, np.zeros((0, 3)), np.zeros((0, 3))) == np.inf
