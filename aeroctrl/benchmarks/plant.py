@@ -9,8 +9,8 @@ Cases:
   double precision), ``fsi_predictor = "previous"`` (each step's first loads those of the
   step before) and ``fsi_beam_tangent = "own"`` (each beam solve its own Newton matrix) -- as
   the reference of its fast default (near/far wake split at 2 rows, far wake in single
-  precision and beyond 8 rows interpolated on the lattice, its node count adaptive from two
-  spanwise levels below the a-priori one, extrapolated loads, shared beam
+  precision and beyond 8 rows interpolated on the lattice, its node count adaptive from one
+  spanwise level below the a-priori one, extrapolated loads, shared beam
   matrix; ``exact_vs_fast``: ratios of the median and total step
   times, largest output difference relative to peak): models/goland_gla.toml as it is -- M =
   8, N = 20, 10-chord prescribed wake (80 rows), dt = 1.633 ms, its 20 m '1 - cos' design

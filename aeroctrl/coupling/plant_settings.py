@@ -135,7 +135,11 @@ class PlantSettings:
         the next finer level, in the same call, whenever the check fails; the level is kept
         until the plan is made again (:class:`aeroctrl.aero.far_wake_interp.FarWakePlans`).
         The check and the tolerance are unchanged, so an accepted velocity meets the same
-        criterion.  Integers ``0 .. 4``, default 2; ``0``: the a-priori count only.
+        criterion.  Integers ``0 .. 4``, default 1 (on the Goland GLA case 78 nodes and 58
+        check targets instead of 108 and 85, never grown in the 551 steps of the benchmark;
+        open-loop outputs within 4.7e-7 of peak of the exact path, 4.1e-7 at 0; starting at 2
+        it grows once, at step 84, and the outputs are within 2.7e-6); ``0``: the a-priori
+        count only.
     fsi_predictor
         First interface loads of a strongly coupled step: ``"extrapolated"`` (default: the
         loads of the last three steps extrapolated quadratically to the new one, linearly
@@ -174,7 +178,7 @@ class PlantSettings:
     fsi_far_wake_precision: str = "single"
     fsi_far_wake_interpolation: float | None = 1e-3
     fsi_far_wake_interpolation_rows: int = 8
-    fsi_far_wake_coarsening: int = 2
+    fsi_far_wake_coarsening: int = 1
     fsi_predictor: str = "extrapolated"
     fsi_beam_tangent: str = "shared"
 

@@ -5,7 +5,8 @@ of the wake beyond its first rows once per step instead of on every FSI sub-iter
 lattice, ``fsi_far_wake_precision = "single"`` evaluates that far wake in single precision and
 ``fsi_far_wake_interpolation = 1e-3`` interpolates that far wake from a grid of nodes on the
 lattice (aeroctrl.aero.far_wake_interp; tested here on and off, with the a-priori node count
-and with the adaptive one, ``fsi_far_wake_coarsening = 2``), ``fsi_predictor =
+and with the adaptive one from two levels below it, ``fsi_far_wake_coarsening = 2``; the
+default is 1), ``fsi_predictor =
 "extrapolated"`` starts each step's sub-iterations from the loads of the last
 three steps extrapolated in time, ``fsi_beam_tangent = "shared"`` starts the beam's Newton of
 the later sub-iterations with the first one's matrix.  The exact path (the original
