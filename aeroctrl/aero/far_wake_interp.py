@@ -679,8 +679,8 @@ def box_distance(targets: np.ndarray, p1: np.ndarray, p2: np.ndarray) -> float:
     p1, p2
         ``(S, 3)`` segment ends (m).
     """
-    lo, hi = targets.min(axis=0), targets.max(axis=0)
-    return float(box_point_distance(lo, hi, np.ascontiguousarray(p1, dtype=np.float64),
+    return float(box_point_distance(np.ascontiguousarray(targets, dtype=np.float64),
+                                    np.ascontiguousarray(p1, dtype=np.float64),
                                     np.ascontiguousarray(p2, dtype=np.float64)))
 
 

@@ -577,11 +577,17 @@ def ring_velocity(targets: np.ndarray, corners: np.ndarray, gamma: float = 1.0,
 
 
 @nb.njit(cache=True)
-def box_point_distance(lo, hi, p1, p2):
-    """The smallest distance (m) between the axis-aligned box ``[lo, hi]`` ``(3,)`` (m) and the
-    points ``p1`` and ``p2`` ``(S, 3)`` (m): ``inf`` without points.  The arithmetic of
-    ``sqrt(sum(max(lo - p, p - hi, 0)^2))`` in numpy's order (bit-identical), in one pass
-    without temporaries."""
+def box_point_distance(targets, p1, p2):
+    """The smallest distance (m) between the axis-aligned bounding box ``[lo, hi]`` of the
+    ``targets`` ``(T >= 1, 3)`` (m) and the points ``p1`` and ``p2`` ``(S, 3)`` (m): ``inf``
+    without points.  The arithmetic of ``sqrt(sum(max(lo - p, p - hi, 0)^2))`` in numpy's
+    order (bit-identical), in one pass without temporaries."""
+    lo = targets[0].copy()
+    hi = targets[0].copy()
+    for i in range(1, targets.shape[0]):
+        for d in range(3):
+            lo[d] = min(lo[d], targets[i, d])
+            hi[d] = max(hi[d], targets[i, d])
     out = np.inf
     for p in (p1, p2):
         for i in range(p.shape[0]):
@@ -610,4 +616,4 @@ def warm_up() -> None:
     influence_matrix_soa(t, t, *x, ring, ring - 1, 1, 1e-6)
     csr_apply(np.array([0, 1], dtype=np.int32), np.array([0], dtype=np.int32), np.ones(1), t)
     velocity_matrix_soa(t, *x, ring, ring - 1, 1, 1e-6)
-    box_point_distance(t[0], t[1], t, t)
+    box_point_distance(t, t, t)
