@@ -581,7 +581,20 @@ def box_point_distance(targets, p1, p2):
     """The smallest distance (m) between the axis-aligned bounding box ``[lo, hi]`` of the
     ``targets`` ``(T >= 1, 3)`` (m) and the points ``p1`` and ``p2`` ``(S, 3)`` (m): ``inf``
     without points.  The arithmetic of ``sqrt(sum(max(lo - p, p - hi, 0)^2))`` in numpy's
-    order (bit-identical), in one pass without temporaries."""
+    order (bit-identical), in one pass without temporaries.
+
+    Parameters
+    ----------
+    targets
+        ``(T, 3)`` points (m), ``T >= 1``, C-contiguous float64.
+    p1, p2
+        ``(S, 3)`` points (m), C-contiguous float64.
+
+    Returns
+    -------
+    float
+        The distance (m).
+    """
     lo = targets[0].copy()
     hi = targets[0].copy()
     for i in range(1, targets.shape[0]):

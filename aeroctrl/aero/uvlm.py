@@ -44,7 +44,7 @@ from .kernels import (
     columns,
     induced_velocity,
     induced_velocity_segments,
-    induced_velocity_single,  # noqa: F401  (called through this module: the meter wraps it)
+    induced_velocity_single,
     influence_matrix_soa,
     soa,
 )
@@ -280,6 +280,12 @@ class UVLM(FrozenFarWakeStep):
         if birth is not None:
             return self._forest.velocity(targets, p1, p2, gamma, birth, cutoff, tol)
         return far_field_velocity(targets, p1, p2, gamma, cutoff, tol)
+
+    def _single_velocity(self, targets: np.ndarray, p1: np.ndarray, p2: np.ndarray,
+                         gamma: np.ndarray, cutoff: float) -> np.ndarray:
+        """:func:`~aeroctrl.aero.kernels.induced_velocity_single` (``(T, 3)`` m/s), called by
+        its name in this module (which the benchmarks' kernel meter wraps)."""
+        return induced_velocity_single(targets, p1, p2, gamma, cutoff)
 
     def _active_set(self, first: int, rows: int) -> np.ndarray:
         """The indices of the wake segments whose row is in ``first..rows``

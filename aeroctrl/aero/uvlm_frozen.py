@@ -25,7 +25,7 @@ if TYPE_CHECKING:
 class FrozenFarWakeStep:
     """:meth:`step_frozen_far_wake` and the far wake's velocity of the step; mixed into
     :class:`aeroctrl.aero.uvlm.UVLM` (it uses that class's ``_step``, ``_wake_segments``,
-    ``_wake_velocity``, ``settings`` and ``far_plans``)."""
+    ``_wake_velocity``, ``_single_velocity``, ``settings`` and ``far_plans``)."""
 
     def step_frozen_far_wake(self, state: UVLMState, zeta: np.ndarray, zeta_dot: np.ndarray,
                              near_rows: int, far: FarWake | None = None,
@@ -101,8 +101,6 @@ class FrozenFarWakeStep:
                       ) -> tuple[np.ndarray, float | None]:
         """:meth:`FarWakePlans.velocity` of the wake rows beyond ``near_rows`` at ``targets``
         ``(T, 3)`` (m) of the lattice ``zeta``: ``(T, 3)`` (m/s) and the check's error."""
-        from . import uvlm as _uvlm
-
         s = self.settings
         exact = s.wake_far_field_tolerance is None
 
@@ -115,9 +113,7 @@ class FrozenFarWakeStep:
 
         def evaluate(first: int, last: int, pts: np.ndarray) -> np.ndarray:
             f1, f2, fg = segments(first, last)
-            # looked up in aeroctrl.aero.uvlm at the call (the benchmarks' kernel meter wraps
-            # the names of that module)
-            return (_uvlm.induced_velocity_single(pts, f1, f2, fg, s.cutoff) if single and exact
+            return (self._single_velocity(pts, f1, f2, fg, s.cutoff) if single and exact
                     else self._wake_velocity(pts, f1, f2, fg, s.cutoff))
 
         return self.far_plans.velocity(zeta, targets, rows, near_rows,
