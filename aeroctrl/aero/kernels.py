@@ -368,23 +368,59 @@ def induced_velocity_single(targets: np.ndarray, p1: np.ndarray, p2: np.ndarray,
     numpy.ndarray
         ``(T, 3)`` velocities (m/s), float64.
     """
-    t = np.asarray(targets, dtype=np.float64).reshape(-1, 3)
-    g = np.asarray(gamma, dtype=np.float64)
+    t = np.ascontiguousarray(targets, dtype=np.float64).reshape(-1, 3)
+    g = np.ascontiguousarray(gamma, dtype=np.float64)
     if g.size == 0 or t.shape[0] == 0:
         return np.zeros((t.shape[0], 3))
-    o = 0.5 * (t.min(axis=0) + t.max(axis=0))
-    f4 = np.float32
-    tc = tuple(np.ascontiguousarray(t[:, d] - o[d], dtype=f4) for d in range(3))
-    p1 = np.asarray(p1, dtype=np.float64).reshape(-1, 3)
-    p2 = np.asarray(p2, dtype=np.float64).reshape(-1, 3)
+    p1 = np.ascontiguousarray(p1, dtype=np.float64).reshape(-1, 3)
+    p2 = np.ascontiguousarray(p2, dtype=np.float64).reshape(-1, 3)
     if not p1.shape[0] == p2.shape[0] == g.size:
         raise ValueError(f"induced_velocity_single: p1, p2 and gamma must have one row per "
                          f"segment; got {p1.shape[0]}, {p2.shape[0]} and {g.size}")
-    sc = (tuple(np.ascontiguousarray(p1[:, d] - o[d], dtype=f4) for d in range(3))
-          + tuple(np.ascontiguousarray(p2[:, d] - p1[:, d], dtype=f4) for d in range(3)))
     kernel = (induced_velocity_single_soa if t.shape[0] * g.size > PARALLEL_THRESHOLD
               else induced_velocity_single_serial)
-    return kernel(*tc, *sc, np.ascontiguousarray(g, dtype=f4), f4(float(cutoff) ** 2))
+    return kernel(*single_inputs(t, p1, p2, g), np.float32(float(cutoff) ** 2))
+
+
+@nb.njit(cache=True)
+def single_inputs(t, p1, p2, g):
+    """The float32 structure-of-arrays inputs of :func:`induced_velocity_single_soa`, in one
+    pass: the targets ``t`` ``(T >= 1, 3)`` (m) and the segments' first ends ``p1`` ``(S, 3)``
+    (m) relative to the centre ``o`` of the targets' bounding box, the segment vectors ``p2 -
+    p1`` (formed in float64), and the circulations ``g`` ``(S,)`` (m^2/s), each rounded to
+    float32 -- the arithmetic of the numpy expressions ``(t[:, d] - o[d]).astype(float32)``
+    etc. (bit-identical; no fast-math here).
+
+    Parameters
+    ----------
+    t, p1, p2, g
+        C-contiguous float64 arrays as above.
+
+    Returns
+    -------
+    tuple
+        ``(tx, ty, tz, x1, y1, z1, ex, ey, ez, gamma)``, float32 arrays ``(T,)`` and ``(S,)``.
+    """
+    nt, ns = t.shape[0], p1.shape[0]
+    o = np.empty(3)
+    for d in range(3):
+        lo = t[0, d]
+        hi = t[0, d]
+        for i in range(1, nt):
+            lo = min(lo, t[i, d])
+            hi = max(hi, t[i, d])
+        o[d] = 0.5 * (lo + hi)
+    tc = np.empty((3, nt), np.float32)  # rows: the contiguous arrays returned
+    for i in range(nt):
+        for d in range(3):
+            tc[d, i] = np.float32(t[i, d] - o[d])
+    sc = np.empty((7, ns), np.float32)
+    for i in range(ns):
+        for d in range(3):
+            sc[d, i] = np.float32(p1[i, d] - o[d])
+            sc[3 + d, i] = np.float32(p2[i, d] - p1[i, d])
+        sc[6, i] = np.float32(g[i])
+    return tc[0], tc[1], tc[2], sc[0], sc[1], sc[2], sc[3], sc[4], sc[5], sc[6]
 
 
 @nb.njit(cache=True, parallel=True, fastmath=FASTMATH, error_model="numpy")
@@ -630,3 +666,4 @@ def warm_up() -> None:
     csr_apply(np.array([0, 1], dtype=np.int32), np.array([0], dtype=np.int32), np.ones(1), t)
     velocity_matrix_soa(t, *x, ring, ring - 1, 1, 1e-6)
     box_point_distance(t, t, t)
+    single_inputs(t, t, t, np.ones(2))
