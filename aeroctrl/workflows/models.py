@@ -34,8 +34,9 @@ from ..io import CacheInfo, cached
 from ..lti import DiscreteLTI
 
 ROUTES = ("physical", "modal")
-MODEL_VERSION = 5  # 4: channel names of aeroctrl.coupling.channels; 5: the flaps' wake and
-# reference-force terms about a loaded reference
+MODEL_VERSION = 6  # 4: channel names of aeroctrl.coupling.channels; 5: the flaps' wake and
+# reference-force terms about a loaded reference; 6: a lumped mass on a shared root node in its
+# owner's material frame
 """Version of the linear models' construction; part of every model key."""
 
 
