@@ -56,6 +56,8 @@ from .assembly import (
     solve,
     use_band,
 )
+from .band_newton import CONVERGED, SINGULAR, newton_band
+from .data import _frozen as _frozen_copy
 from .inertial_loads import attitude_columns, check_inertial, to_body
 from .linear import newmark_parameters
 from .model import BeamModel, BeamState, Loads
@@ -110,6 +112,12 @@ LINE_SEARCH_CUTS = 10
 
 MAX_HALVINGS = 3
 """Default depth of the sub-stepping fallback of :func:`step` (down to ``dt / 8``)."""
+
+COMPILED_NEWTON = True
+"""Modified-Newton steps of a banded structure on an A frame at rest (a clamped wing) run the
+compiled loop of :func:`aeroctrl.beam.band_newton.newton_band` (the same iterations, criteria
+and results to round-off); ``False``: the Python loop of :func:`_newton_step` for them too (the
+reference of ``tests/beam/test_band_newton.py`` and of the ``beam_step`` benchmark)."""
 
 
 class SharedTangent:
@@ -317,6 +325,14 @@ def _newton_step(model: BeamModel, state: BeamState, dt: float, loads: Loads, al
     full = newton == "full" or ff
     band = use_band(model)
     mode = inertia_mode_of(model, True, np.ones(3))
+    # round-off of elastic forces: eps |S| |R'| per quadrature point, summed over a few points
+    floor = 1e2 * np.finfo(float).eps * float(np.abs(model.stiffness).max(initial=0.0))
+    key = (id(model), float(alpha), bool(gravity), bool(band))
+    if (COMPILED_NEWTON and band and not full and not np.any(state.beta)
+            and not np.any(state.beta_dot)):  # (the band kernel's case: A at rest)
+        return _newton_step_band(model, state, dt, loads, inertial, gravity, mode, t1, t2,
+                                 tolerance, abs_tolerance, floor, max_iterations, offset,
+                                 shared, key)
     # predictor: accelerations kept constant over the step
     acc = np.array(state.accelerations)
     crva = np.array(state.crv_accelerations)
@@ -331,14 +347,11 @@ def _newton_step(model: BeamModel, state: BeamState, dt: float, loads: Loads, al
     g_g = model.gravity if gravity else np.zeros(3)
     attitude_term = ff and bool(np.any(g_g != 0))
     coef = (t2 * dt**2, t1 * dt, 1.0)
-    # round-off of elastic forces: eps |S| |R'| per quadrature point, summed over a few points
-    floor = 1e2 * np.finfo(float).eps * float(np.abs(model.stiffness).max(initial=0.0))
     history: list[float] = []
     rigid_history: list[float] = []
     factors = None
     if shared is not None and (full or offset is not None):
         shared = None
-    key = (id(model), float(alpha), bool(gravity), bool(band))
     if (shared is not None and shared.state is state and shared.dt == dt
             and shared.key == key):
         factors = shared.factors  # the predictor's matrix of an earlier solve of this step
@@ -388,16 +401,12 @@ def _newton_step(model: BeamModel, state: BeamState, dt: float, loads: Loads, al
         if it >= 2 and res > 0.5 * history[-2] and res < 1e-7 * r0 and rigid_done:
             break
         if it == max_iterations or not np.isfinite(res):
-            hist = ", ".join(f"{h:.3e}" for h in history)
             bound = max(tolerance * r0, abs_tolerance, floor)
             what = f"residual {res:.3e} > {bound:.3e}"
             if res <= bound and not rigid_done:
                 what = (f"rigid-body rows' residual {rigid:.3e} > "
                         f"{max(tolerance * r0, abs_tolerance):.3e} (all rows {res:.3e})")
-            raise ConvergenceError(
-                f"dynamic beam step at t = {state.time + dt:.6g} s (dt = {dt:.3g} s): no "
-                f"convergence after {it} Newton iterations, {what} (history: {hist})",
-                history)
+            raise _no_convergence(state, dt, what, history)
         if it > 0 and factors is not None and (full or res > 0.25 * history[-2]):
             # rebuild the iteration matrix at this iterate
             factors = None
@@ -422,9 +431,7 @@ def _newton_step(model: BeamModel, state: BeamState, dt: float, loads: Loads, al
                 a = np.ascontiguousarray(a)
             factors = factorize(model, a, band)
             if factors[2] != 0:
-                raise ConvergenceError(f"dynamic beam step at t = {state.time + dt:.6g} s: "
-                                       f"singular iteration matrix (LAPACK info {factors[2]})",
-                                       history)
+                raise _singular(state, dt, factors[2], history)
             if shared is not None and it == 0:  # the matrix at the predictor
                 shared.state, shared.dt, shared.key, shared.factors = state, dt, key, factors
         da = back_substitute(model, factors[0], factors[1], -r, band)
@@ -468,6 +475,90 @@ def _newton_step(model: BeamModel, state: BeamState, dt: float, loads: Loads, al
                         beta_dot=beta_dot, quaternion=quat, origin=origin,
                         time=state.time + dt)
     return new, history, cuts
+
+
+def _no_convergence(state: BeamState, dt: float, what: str,
+                    history: list[float]) -> ConvergenceError:
+    """The error of a step whose Newton iterations did not converge (``what``: the bound)."""
+    hist = ", ".join(f"{h:.3e}" for h in history)
+    return ConvergenceError(
+        f"dynamic beam step at t = {state.time + dt:.6g} s (dt = {dt:.3g} s): no "
+        f"convergence after {len(history) - 1} Newton iterations, {what} (history: {hist})",
+        history)
+
+
+def _singular(state: BeamState, dt: float, info: int, history: list[float]
+              ) -> ConvergenceError:
+    """The error of a step whose Newton matrix is singular (LAPACK-style ``info``)."""
+    return ConvergenceError(f"dynamic beam step at t = {state.time + dt:.6g} s: singular "
+                            f"iteration matrix (LAPACK info {info})", history)
+
+
+_NO_FACTORS = (np.zeros((1, 1)), np.zeros(1, dtype=np.int32))
+
+
+def _frozen(a: np.ndarray) -> np.ndarray:
+    """``a`` if it is a read-only C-contiguous float64 array (a state's), else such a copy: the
+    arrays of a state, neither copied nor of a second Numba type."""
+    if (isinstance(a, np.ndarray) and a.dtype == np.float64 and not a.flags.writeable
+            and a.flags.c_contiguous):
+        return a
+    return _frozen_copy(a)
+
+
+def _newton_step_band(model: BeamModel, state: BeamState, dt: float, loads: Loads,
+                      inertial: np.ndarray | None, gravity: bool, mode: int, t1: float,
+                      t2: float, tolerance: float, abs_tolerance: float, floor: float,
+                      max_iterations: int, offset: np.ndarray | None,
+                      shared: SharedTangent | None, key: tuple
+                      ) -> tuple[BeamState, list[float], int]:
+    """:func:`_newton_step` of a banded structure on an A frame at rest by modified Newton:
+    the compiled loop :func:`aeroctrl.beam.band_newton.newton_band` (the same predictor,
+    residuals, matrix reuse rule and convergence tests).  ``mode``: the kernels' inertia
+    mode; ``floor``: the round-off floor (N, N m); the rest as :func:`_newton_step`.  Its
+    factors go into ``shared`` under ``key`` + ``("compiled",)`` (LAPACK ``gbtrf`` layout;
+    not mixed with the Python loop's).  Returns the state, the residual history and 0
+    line-search cuts."""
+    key = key + ("compiled",)
+    if offset is not None:
+        shared = None
+    q0 = _frozen(state.quaternion)
+    g = np.ascontiguousarray(quat2rot(q0).T @ (model.gravity if gravity else np.zeros(3)))
+    ld = to_body(loads, inertial, q0)
+    lu, piv = _NO_FACTORS
+    use_shared = False
+    if (shared is not None and shared.state is state and shared.dt == dt
+            and shared.key == key and shared.factors is not None):
+        lu, piv = shared.factors[0], shared.factors[1]
+        use_shared = True
+        shared.reused += 1
+    off = _NO_FACTORS[0][0] if offset is None else np.ascontiguousarray(offset, dtype=float)
+    m = model
+    (status, n_hist, hist, info, pos, crv, vel, crvr, acc, crva, lu0, piv0,
+     built0) = newton_band(
+        m.connectivity, m.node_dof, m.n_dof, m.kl, m.ku, _frozen(state.positions),
+        _frozen(state.crv), _frozen(state.velocities), _frozen(state.crv_rates),
+        _frozen(state.accelerations), _frozen(state.crv_accelerations),
+        g, m.nk, m.dnk, m.wk, m.stiffness, m.gamma0, m.kappa0, m.nm,
+        m.wm, m.mass, m.cg, m.inertia, m.lumped_node, m.lumped_mass, m.lumped_cg,
+        m.lumped_inertia, ld.dead, ld.follower, mode, float(dt), 0.5 * dt**2,
+        t2 * dt**2, t1 * dt, t1 * dt, t2 * dt**2, off, offset is not None, float(tolerance),
+        float(abs_tolerance), float(floor), int(max_iterations), lu, piv, use_shared)
+    history = hist[:n_hist].tolist()
+    if shared is not None and built0:  # the matrix at the predictor
+        shared.state, shared.dt, shared.key, shared.factors = state, dt, key, (lu0, piv0, 0)
+    if status == SINGULAR:
+        raise _singular(state, dt, info, history)
+    if status != CONVERGED:
+        res, r0 = history[-1], history[0]
+        raise _no_convergence(state, dt, f"residual {res:.3e} > "
+                              f"{max(tolerance * r0, abs_tolerance, floor):.3e}", history)
+    for a in (pos, crv, vel, crvr, acc, crva):
+        a.flags.writeable = False
+    new = BeamState(pos, crv, vel, crvr, acc, crva, _frozen(state.beta),
+                    _frozen(state.beta_dot), _frozen(state.quaternion), _frozen(state.origin),
+                    state.time + dt)
+    return new, history, 0
 
 
 def step(model: BeamModel, state: BeamState, dt: float, loads: Loads | None = None, *,

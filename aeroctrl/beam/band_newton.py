@@ -1,0 +1,266 @@
+"""The modified-Newton Newmark step of a clamped structure as one compiled loop (Numba).
+
+:func:`aeroctrl.beam.dynamic.step` on a model without rigid-body DOFs, banded
+(:func:`aeroctrl.beam.assembly.use_band`), on an A frame at rest, with ``newton = "modified"``:
+the predictor, the residual and band Newton matrix of
+:func:`aeroctrl.beam.scatter.system_band`, the band LU factorisation and solves, the Newmark
+corrections and the convergence tests of :mod:`aeroctrl.beam.dynamic` (the same criteria and
+tolerances, in the same order) run in :func:`newton_band`; Python only packs the arguments,
+turns a failure into the :class:`~aeroctrl.errors.ConvergenceError` of the Python loop (the
+same message and residual history) and wraps the arrays in a
+:class:`~aeroctrl.beam.data.BeamState`.
+
+The band LU (:func:`band_lu`, :func:`band_lu_solve`) is LAPACK's unblocked ``dgbtf2`` /
+``dgbtrs`` (partial pivoting by rows within the band, multipliers scaled by the pivot's
+reciprocal, rank-1 updates) on the same ``gbsv`` storage ``A[i, j] = ab[kl + ku + i - j, j]``
+with the 0-based pivots of scipy's wrappers: its factors are interchangeable with
+``scipy.linalg.lapack.dgbtrf``'s (``dgbtrf`` itself calls ``dgbtf2`` when ``kl`` is below its
+block size, 32: the beams' ``kl = 6 npe - 1``).  Free-flying models, full Newton and the
+prescribed-frame-motion path keep the Python loop of :mod:`aeroctrl.beam.dynamic`.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+from numba import njit
+
+from .scatter import newmark_correct, system_band
+
+CONVERGED, NOT_CONVERGED, SINGULAR = 0, 1, 2
+"""Status codes of :func:`newton_band`."""
+
+
+@njit(cache=True)
+def band_lu(ab, kl, ku, piv):
+    """LU factorisation with partial pivoting of a band matrix in place (LAPACK ``dgbtf2``).
+
+    Parameters
+    ----------
+    ab : (2 kl + ku + 1, n) float64
+        The matrix in ``gbsv`` storage (``A[i, j] = ab[kl + ku + i - j, j]``, the first
+        ``kl`` rows free for the fill-in); overwritten by ``U`` (rows ``0 .. kl + ku``) and
+        the multipliers of ``L`` (rows ``kl + ku + 1 ..``), as ``dgbtrf``.
+    kl, ku : int
+        Lower and upper bandwidth.
+    piv : (n,) int32
+        Output: row ``j`` was interchanged with row ``piv[j]`` (0-based, as scipy's
+        ``dgbtrf``).
+
+    Returns
+    -------
+    int
+        0, or ``j + 1`` for the first column ``j`` whose pivot is exactly zero (LAPACK's
+        ``info``; the factorisation stops there).
+    """
+    n = ab.shape[1]
+    kv = ku + kl
+    for j in range(ku + 1, min(kv, n)):  # fill-in of the first columns
+        for i in range(kv - j, kl):
+            ab[i, j] = 0.0
+    ju = 0
+    for j in range(n):
+        if j + kv < n:
+            for i in range(kl):
+                ab[i, j + kv] = 0.0
+        km = min(kl, n - 1 - j)
+        jp = 0
+        big = abs(ab[kv, j])
+        for i in range(1, km + 1):
+            v = abs(ab[kv + i, j])
+            if v > big:
+                big = v
+                jp = i
+        piv[j] = jp + j
+        if ab[kv + jp, j] == 0.0:
+            return j + 1
+        ju = max(ju, min(j + ku + jp, n - 1))
+        if jp != 0:  # rows j and j + jp over columns j .. ju
+            for k in range(ju - j + 1):
+                t = ab[kv + jp - k, j + k]
+                ab[kv + jp - k, j + k] = ab[kv - k, j + k]
+                ab[kv - k, j + k] = t
+        if km > 0:
+            rp = 1.0 / ab[kv, j]
+            for i in range(1, km + 1):
+                ab[kv + i, j] *= rp
+            for q in range(1, ju - j + 1):  # trailing update within the band
+                t = -ab[kv - q, j + q]
+                if t != 0.0:
+                    for p in range(1, km + 1):
+                        ab[kv + p - q, j + q] += ab[kv + p, j] * t
+    return 0
+
+
+@njit(cache=True)
+def band_lu_solve(lu, kl, ku, piv, b):
+    """Solve ``A x = b`` in place with the factors of :func:`band_lu` (LAPACK ``dgbtrs``).
+
+    Parameters
+    ----------
+    lu : (2 kl + ku + 1, n) float64
+        Factors of :func:`band_lu` (or ``dgbtrf``).
+    kl, ku : int
+        Lower and upper bandwidth.
+    piv : (n,) int32
+        0-based pivots.
+    b : (n,) float64
+        Right-hand side, overwritten by the solution.
+    """
+    n = lu.shape[1]
+    kv = kl + ku
+    if kl > 0:  # L: interchanges and eliminations column by column
+        for j in range(n - 1):
+            lm = min(kl, n - 1 - j)
+            p = piv[j]
+            if p != j:
+                t = b[p]
+                b[p] = b[j]
+                b[j] = t
+            t = -b[j]
+            if t != 0.0:
+                for i in range(1, lm + 1):
+                    b[j + i] += lu[kv + i, j] * t
+    for j in range(n - 1, -1, -1):  # U: upper band of width kl + ku
+        if b[j] != 0.0:
+            b[j] /= lu[kv, j]
+            t = b[j]
+            for i in range(j - 1, max(0, j - kv) - 1, -1):
+                b[i] -= t * lu[kv + i - j, j]
+
+
+@njit(cache=True)
+def newton_band(conn, node_dof, ndof, kl, ku, pos0, crv0, vel0, crvr0, acc0, crva0, g,
+                nk, dnk, wk, stiff, gamma0, kappa0, nm, wm, mass, cg, inertia,
+                lumped_node, lumped_mass, lumped_cg, lumped_inertia, dead, follower,
+                inertia_mode, dt, h2, ck, cc, c_vel, c_pos, offset, use_offset, tolerance,
+                abs_tolerance, floor, max_iterations, shared_lu, shared_piv, use_shared):
+    """One modified-Newton Newmark step of a clamped band structure (the loop of
+    :func:`aeroctrl.beam.dynamic.step`).
+
+    Predictor: accelerations kept, ``x_dot+ = x_dot + dt x_ddot``,
+    ``x+ = x + dt x_dot + h2 x_ddot``.  Iteration ``k``: the residual ``r_k`` (plus
+    ``offset``); stop when ``||r_k||_inf <= max(tolerance r_0, abs_tolerance, floor)``, or
+    when ``k >= 2``, ``||r_k|| > ||r_{k-1}|| / 2`` and ``||r_k|| < 1e-7 r_0`` (round-off); fail
+    at ``k = max_iterations`` or a non-finite residual.  The Newton matrix
+    ``ck K + cc C + M`` is built at the predictor (unless ``use_shared``) and rebuilt at an
+    iterate whose residual fell less than 4-fold; the correction ``da`` solves it against
+    ``-r_k`` and moves the accelerations by ``da``, rates by ``c_vel da``, positions/CRVs by
+    ``c_pos da``.
+
+    Parameters
+    ----------
+    conn, node_dof, ndof, kl, ku
+        As :func:`aeroctrl.beam.scatter.system_band`.
+    pos0, crv0, vel0, crvr0, acc0, crva0 : (nn, 3) float64
+        The state at ``t`` (m, rad and their rates and accelerations); not modified.
+    g, nk, dnk, wk, stiff, gamma0, kappa0, nm, wm, mass, cg, inertia, lumped_node,
+    lumped_mass, lumped_cg, lumped_inertia, dead, follower, inertia_mode
+        As :func:`aeroctrl.beam.scatter.system_band`.
+    dt, h2 : float
+        Time step (s) and ``dt^2 / 2`` (s^2).
+    ck, cc : float
+        ``theta2 dt^2`` (s^2) and ``theta1 dt`` (s): the weights of ``K`` and ``C``.
+    c_vel, c_pos : float
+        Newmark factors of the corrections, ``theta1 dt`` and ``theta2 dt^2``.
+    offset : (ndof,) float64
+        Added to every residual when ``use_offset`` (N, N m).
+    tolerance, abs_tolerance, floor : float
+        eps2, the absolute floor and the round-off floor of the elastic forces (N, N m).
+    max_iterations : int
+        Newton iterations allowed.
+    shared_lu, shared_piv
+        Factors of the predictor's matrix from an earlier solve (:func:`band_lu`), used when
+        ``use_shared``.
+
+    Returns
+    -------
+    status : int
+        :data:`CONVERGED`, :data:`NOT_CONVERGED` or :data:`SINGULAR`.
+    n_history : int
+        Residual norms recorded (iterations + 1).
+    history : (max_iterations + 1,) float64
+        ``||r_k||_inf``, the first ``n_history`` entries.
+    info : int
+        :func:`band_lu`'s info of a singular matrix (else 0).
+    pos, crv, vel, crvr, acc, crva : (nn, 3) float64
+        The state at ``t + dt``.
+    lu0, piv0, built0
+        The factors of the matrix built at the predictor and whether it was built there (not
+        shared): what a :class:`~aeroctrl.beam.dynamic.SharedTangent` keeps.
+    """
+    nn = pos0.shape[0]
+    acc = acc0.copy()
+    crva = crva0.copy()
+    vel = np.empty((nn, 3))
+    crvr = np.empty((nn, 3))
+    pos = np.empty((nn, 3))
+    crv = np.empty((nn, 3))
+    for n in range(nn):
+        for i in range(3):
+            vel[n, i] = vel0[n, i] + dt * acc[n, i]
+            crvr[n, i] = crvr0[n, i] + dt * crva[n, i]
+            pos[n, i] = pos0[n, i] + dt * vel0[n, i] + h2 * acc[n, i]
+            crv[n, i] = crv0[n, i] + dt * crvr0[n, i] + h2 * crva[n, i]
+    history = np.zeros(max_iterations + 1)
+    lu0 = np.zeros((1, 1))
+    piv0 = np.zeros(1, dtype=np.int32)
+    built0 = False
+    lu, piv = shared_lu, shared_piv
+    have = use_shared
+    da = np.empty(ndof)
+    r0 = 0.0
+    status = NOT_CONVERGED
+    n_hist = 0
+    info = 0
+    for it in range(max_iterations + 1):
+        r, ab = system_band(conn, node_dof, ndof, kl, ku, pos, crv, vel, crvr, acc, crva, g,
+                            nk, dnk, wk, stiff, gamma0, kappa0, nm, wm, mass, cg, inertia,
+                            lumped_node, lumped_mass, lumped_cg, lumped_inertia, dead,
+                            follower, inertia_mode, ck, cc, 1.0, not have)
+        if use_offset:
+            for i in range(ndof):
+                r[i] = r[i] + offset[i]
+        res = 0.0
+        for i in range(ndof):  # max |r_i|, NaN if any is NaN (as numpy's max)
+            v = abs(r[i])
+            if v > res or v != v:
+                res = v
+        finite = np.isfinite(res)
+        history[it] = res
+        n_hist = it + 1
+        if it == 0:
+            r0 = res
+        bound = max(max(tolerance * r0, abs_tolerance), floor)
+        if res <= bound:
+            status = CONVERGED
+            break
+        if it >= 2 and res > 0.5 * history[it - 1] and res < 1e-7 * r0:
+            status = CONVERGED
+            break
+        if it == max_iterations or not finite:
+            break
+        if it > 0 and have and res > 0.25 * history[it - 1]:
+            have = False  # rebuild the iteration matrix at this iterate
+            r, ab = system_band(conn, node_dof, ndof, kl, ku, pos, crv, vel, crvr, acc, crva,
+                                g, nk, dnk, wk, stiff, gamma0, kappa0, nm, wm, mass, cg,
+                                inertia, lumped_node, lumped_mass, lumped_cg, lumped_inertia,
+                                dead, follower, inertia_mode, ck, cc, 1.0, True)
+            if use_offset:
+                for i in range(ndof):
+                    r[i] = r[i] + offset[i]
+        if not have:
+            lu, piv = ab, np.zeros(ndof, dtype=np.int32)  # factorised in place
+            if it == 0:
+                lu0, piv0 = lu, piv
+            info = band_lu(lu, kl, ku, piv)
+            if info != 0:
+                status = SINGULAR
+                break
+            have = True
+            built0 = built0 or it == 0
+        for i in range(ndof):
+            da[i] = -r[i]
+        band_lu_solve(lu, kl, ku, piv, da)
+        newmark_correct(acc, crva, vel, crvr, pos, crv, node_dof, da, c_vel, c_pos)
+    return (status, n_hist, history, info, pos, crv, vel, crvr, acc, crva, lu0, piv0,
+            built0)
