@@ -208,6 +208,10 @@ def newton_band(conn, node_dof, ndof, kl, ku, pos0, crv0, vel0, crvr0, acc0, crv
     lu, piv = shared_lu, shared_piv
     have = use_shared
     da = np.empty(ndof)
+    # "with the matrix" as a plain bool, not a literal: the argument types of system_band's
+    # calls from Python, one specialisation (a literal True would compile it and its callees
+    # again, ~35 s of CPU)
+    with_matrix = np.bool_(True)
     r0 = 0.0
     status = NOT_CONVERGED
     n_hist = 0
@@ -244,7 +248,7 @@ def newton_band(conn, node_dof, ndof, kl, ku, pos0, crv0, vel0, crvr0, acc0, crv
             r, ab = system_band(conn, node_dof, ndof, kl, ku, pos, crv, vel, crvr, acc, crva,
                                 g, nk, dnk, wk, stiff, gamma0, kappa0, nm, wm, mass, cg,
                                 inertia, lumped_node, lumped_mass, lumped_cg, lumped_inertia,
-                                dead, follower, inertia_mode, ck, cc, 1.0, True)
+                                dead, follower, inertia_mode, ck, cc, 1.0, with_matrix)
             if use_offset:
                 for i in range(ndof):
                     r[i] = r[i] + offset[i]

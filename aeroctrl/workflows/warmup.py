@@ -48,6 +48,7 @@ KERNEL_MODULES = (
     "aeroctrl.aero.rigid", "aeroctrl.aero.step_kernels",
     "aeroctrl.beam.rotations", "aeroctrl.beam.linalg3", "aeroctrl.beam.quaternions",
     "aeroctrl.beam.points", "aeroctrl.beam.elements", "aeroctrl.beam.scatter",
+    "aeroctrl.beam.band_newton",
     "aeroctrl.coupling.kernels", "aeroctrl.control.backends.ldl",
     "aeroctrl.control.backends.fast", "aeroctrl.control.backends.fast_primal",
     "aeroctrl.control.lqr",
@@ -181,7 +182,8 @@ def _beam_free() -> None:
 
 def _beam_band() -> None:
     """Banded beam storage without gravity: static and dynamic steps -- the band system
-    kernel, which the GLA demo's plant beam (10 clamped elements) uses."""
+    kernel, which the GLA demo's plant beam (10 clamped elements) uses (and, the modified
+    Newton step, the compiled Newton loop of :mod:`aeroctrl.beam.band_newton`)."""
     from ..beam import initial_accelerations, solve_static, step
 
     model = _beam_model(_BAND)
