@@ -126,11 +126,15 @@ def run(quick: bool = False, peers: bool = True, progress: bool = False,
         calls["factor"] += 1
         return factorize(*args, **kwargs)
 
+    # counted on the Python loop: the compiled loop of a clamped band structure (the timed
+    # path, aeroctrl.beam.band_newton) takes the same iterations and does not call these
     dyn_mod.band_system, dyn_mod.factorize = counting_system, counting_factor
+    compiled, dyn_mod.COMPILED_NEWTON = dyn_mod.COMPILED_NEWTON, False
     try:
         step(model, eq, dt, gust)
     finally:
         dyn_mod.band_system, dyn_mod.factorize = band_system, factorize
+        dyn_mod.COMPILED_NEWTON = compiled
     tip = model.tip_node()
     shared = {"peer": False, "elements": spec.elements, "nodes_per_element":
               spec.nodes_per_element, "dofs": model.n_dof, "case": "models/hale_wing.toml",

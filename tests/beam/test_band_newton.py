@@ -239,3 +239,23 @@ def test_failure_reports_the_same_history():
     head = "no convergence after 1 Newton iterations, residual"
     assert head in str(new) and head in str(old)
     assert str(new).split(" (history")[0][:60] == str(old).split(" (history")[0][:60]
+
+
+def test_beam_step_benchmark_smoke():
+    """The ``beam_step`` benchmark at its smoke size (10 steps of the coarse GLA plant; the
+    beam barely moves there, so this checks the code path and the record, not the timing):
+    both plants give the same outputs and FSI iterations, the replayed solves the same
+    Newton iterations, and every case has the statistics of the ``bench`` contract."""
+    from aeroctrl.benchmarks import beam_step
+
+    result = beam_step.run(smoke=True)
+    c = result["comparison"]
+    assert c["replay_iterations_equal"]
+    assert c["plant_fsi_iterations"]["compiled"] == c["plant_fsi_iterations"]["python"]
+    assert c["plant_outputs_max_difference_rel_peak"] <= 1e-9
+    names = {case["name"] for case in result["cases"]}
+    assert {"plant_beam_per_step_compiled", "plant_beam_per_step_python",
+            "replay_solve_compiled", "replay_solve_python"} <= names
+    for case in result["cases"]:
+        assert case["min"] <= case["median"] <= case["p99"] <= case["max"]
+        assert case["unit"] == "ms" and case["peer"] is False
