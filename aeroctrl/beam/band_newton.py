@@ -17,6 +17,12 @@ with the 0-based pivots of scipy's wrappers: its factors are interchangeable wit
 ``scipy.linalg.lapack.dgbtrf``'s (``dgbtrf`` itself calls ``dgbtf2`` when ``kl`` is below its
 block size, 32: the beams' ``kl = 6 npe - 1``).  Free-flying models, full Newton and the
 prescribed-frame-motion path keep the Python loop of :mod:`aeroctrl.beam.dynamic`.
+
+Numba's on-disk cache keys a kernel on its own source file only: the code of the kernels it
+calls (``system_band`` and, through it, the element and point kernels) is the one compiled
+with it, so a change of theirs that must reach this loop in an existing cache needs a change
+here too (the loop holds the point kernels without reference counting,
+:data:`aeroctrl.beam.points.NO_REFCOUNT`).
 """
 
 from __future__ import annotations

@@ -41,6 +41,7 @@ import numpy as np
 from numba import njit, prange
 
 from .points import (
+    NO_REFCOUNT,
     elastic_point_into,
     inertial_point,
     inertial_point_fixed_into,
@@ -426,7 +427,7 @@ def _has_load(dead, follower, n):
     return False
 
 
-@njit(cache=True)
+@njit(**NO_REFCOUNT)  # allocation-free (works in ``w``): no reference counting
 def _node_load(n, slot, res, kn, ck, pos, crv, dead, follower, want_jac, rigid, w):
     """Applied loads at node ``n``: residual and load stiffness added into row ``slot``.
 

@@ -105,6 +105,13 @@ Work = namedtuple("Work", ["m", "v", "b", "sb", "p9", "kp", "eps", "p6", "jp", "
 outputs of the point kernels ``p9`` (9,), ``kp`` (9, 9), ``eps`` (6,), ``p6`` (6,), ``jp``
 (6, 12), and ``rows`` (6, 9) for the element loops."""
 
+NO_REFCOUNT = {"cache": True, "_nrt": False}
+"""``njit`` options of the point kernels that work in a :class:`Work` and allocate nothing: Numba's
+reference counting off (their arrays are the caller's, borrowed for the call).  With it on,
+each array taken out of the ``Work`` tuples or passed on is an atomic increment and decrement,
+about 70 % of ``elastic_point_into``'s time (1.23 -> 0.34 us per residual, measured); the
+arithmetic, and so every result, is the same.  (Numba refuses to compile an allocation there.)"""
+
 
 @njit(cache=True)
 def new_work() -> Work:
@@ -122,7 +129,7 @@ def new_work() -> Work:
                 np.zeros(6), np.zeros(6), np.zeros((6, 12)), np.zeros((6, 9)))
 
 
-@njit(cache=True)
+@njit(**NO_REFCOUNT)
 def elastic_point_into(rp, psi, psip, s, gamma0, kappa0, jac, p, kp, eps, w):
     """Gradient and Hessian of the strain-energy density at one point, in place.
 
@@ -336,7 +343,7 @@ def inertial_point(r, psi, rd, psid, rdd, psidd, v, om, vd, omd, g, mass, xi, jm
     return p, jp
 
 
-@njit(cache=True)
+@njit(**NO_REFCOUNT)
 def inertial_point_fixed_into(psi, psid, rdd, psidd, g, mass, xi, jmat, jac, p, jp, w):
     """:func:`inertial_point` for a fixed A frame (``v = omega = 0``), in place.
 

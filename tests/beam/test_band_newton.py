@@ -259,3 +259,35 @@ def test_beam_step_benchmark_smoke():
     for case in result["cases"]:
         assert case["min"] <= case["median"] <= case["p99"] <= case["max"]
         assert case["unit"] == "ms" and case["peer"] is False
+
+
+def test_point_kernels_without_refcounting_give_the_same_bits():
+    """The point kernels compiled without reference counting (``points.NO_REFCOUNT``) against
+    the same source compiled with it: bit-identical gradients, Hessians and Jacobians at random
+    points (the arithmetic is the same; only the increments and decrements of the arrays'
+    reference counts are gone)."""
+    from numba import njit
+
+    from aeroctrl.beam import points
+
+    rng = np.random.default_rng(11)
+    w1, w2 = points.new_work(), points.new_work()
+    el = njit(points.elastic_point_into.py_func)
+    ine = njit(points.inertial_point_fixed_into.py_func)
+    for _ in range(5):
+        rp, psi, psip = rng.standard_normal(3), 0.5 * rng.standard_normal(3), rng.standard_normal(3)
+        s = rng.standard_normal((6, 6))
+        s = s @ s.T + 6.0 * np.eye(6)
+        g0, k0 = rng.standard_normal(3), rng.standard_normal(3)
+        out1 = (np.zeros(9), np.zeros((9, 9)), np.zeros(6))
+        out2 = (np.zeros(9), np.zeros((9, 9)), np.zeros(6))
+        points.elastic_point_into(rp, psi, psip, s, g0, k0, True, *out1, w1)
+        el(rp, psi, psip, s, g0, k0, True, *out2, w2)
+        assert all(np.array_equal(a, b) for a, b in zip(out1, out2, strict=True))
+        psid, rdd, psidd, g = (rng.standard_normal(3) for _ in range(4))
+        xi, jm = rng.standard_normal(3), np.diag(rng.uniform(0.1, 1.0, 3))
+        o1 = (np.zeros(6), np.zeros((6, 12)))
+        o2 = (np.zeros(6), np.zeros((6, 12)))
+        points.inertial_point_fixed_into(psi, psid, rdd, psidd, g, 2.0, xi, jm, True, *o1, w1)
+        ine(psi, psid, rdd, psidd, g, 2.0, xi, jm, True, *o2, w2)
+        assert all(np.array_equal(a, b) for a, b in zip(o1, o2, strict=True))
