@@ -38,6 +38,7 @@ Newton matrix as functions of the acceleration correction for such checks.
 
 from __future__ import annotations
 
+import weakref
 from collections.abc import Callable
 from dataclasses import dataclass
 
@@ -323,16 +324,13 @@ def _newton_step(model: BeamModel, state: BeamState, dt: float, loads: Loads, al
     nd = model.n_dof
     ff = model.free_flying
     full = newton == "full" or ff
-    band = use_band(model)
-    mode = inertia_mode_of(model, True, np.ones(3))
-    # round-off of elastic forces: eps |S| |R'| per quadrature point, summed over a few points
-    floor = 1e2 * np.finfo(float).eps * float(np.abs(model.stiffness).max(initial=0.0))
+    floor, mode, band, no_gravity = _model_constants(model)
     key = (id(model), float(alpha), bool(gravity), bool(band))
-    if (COMPILED_NEWTON and band and not full and not np.any(state.beta)
-            and not np.any(state.beta_dot)):  # (the band kernel's case: A at rest)
-        return _newton_step_band(model, state, dt, loads, inertial, gravity, mode, t1, t2,
-                                 tolerance, abs_tolerance, floor, max_iterations, offset,
-                                 shared, key)
+    if (COMPILED_NEWTON and band and not full and not state.beta.any()
+            and not state.beta_dot.any()):  # (the band kernel's case: A at rest)
+        return _newton_step_band(model, state, dt, loads, inertial, gravity and not no_gravity,
+                                 mode, t1, t2, tolerance, abs_tolerance, floor, max_iterations,
+                                 offset, shared, key)
     # predictor: accelerations kept constant over the step
     acc = np.array(state.accelerations)
     crva = np.array(state.crv_accelerations)
@@ -496,6 +494,26 @@ def _singular(state: BeamState, dt: float, info: int, history: list[float]
 
 _NO_FACTORS = (np.zeros((1, 1)), np.zeros(1, dtype=np.int32))
 
+_MODEL_CONSTANTS: dict[int, tuple[weakref.ref, tuple[float, int, bool, bool]]] = {}
+
+
+def _model_constants(model: BeamModel) -> tuple[float, int, bool, bool]:
+    """What every step of ``model`` needs from its (read-only) arrays, computed once per model:
+    the round-off floor of the elastic forces ``1e2 eps max|S|`` (eps |S| |R'| per quadrature
+    point, summed over a few points; N, N m), the kernels' inertia mode, band storage or not
+    (:func:`~aeroctrl.beam.assembly.use_band`) and whether its gravity vector is zero.  Cached
+    by identity; the entry goes with the model (a weak reference)."""
+    key = id(model)
+    hit = _MODEL_CONSTANTS.get(key)
+    if hit is not None and hit[0]() is model:
+        return hit[1]
+    floor = 1e2 * np.finfo(float).eps * float(np.abs(model.stiffness).max(initial=0.0))
+    values = (floor, inertia_mode_of(model, True, np.ones(3)), use_band(model),
+              not bool(np.any(model.gravity)))
+    _MODEL_CONSTANTS[key] = (weakref.ref(model, lambda _, k=key: _MODEL_CONSTANTS.pop(k, None)),
+                             values)
+    return values
+
 
 def _frozen(a: np.ndarray) -> np.ndarray:
     """``a`` if it is a read-only C-contiguous float64 array (a state's), else such a copy: the
@@ -514,16 +532,17 @@ def _newton_step_band(model: BeamModel, state: BeamState, dt: float, loads: Load
                       ) -> tuple[BeamState, list[float], int]:
     """:func:`_newton_step` of a banded structure on an A frame at rest by modified Newton:
     the compiled loop :func:`aeroctrl.beam.band_newton.newton_band` (the same predictor,
-    residuals, matrix reuse rule and convergence tests).  ``mode``: the kernels' inertia
-    mode; ``floor``: the round-off floor (N, N m); the rest as :func:`_newton_step`.  Its
-    factors go into ``shared`` under ``key`` + ``("compiled",)`` (LAPACK ``gbtrf`` layout;
-    not mixed with the Python loop's).  Returns the state, the residual history and 0
-    line-search cuts."""
+    residuals, matrix reuse rule and convergence tests).  ``gravity``: a non-zero gravity
+    vector is on; ``mode``: the kernels' inertia mode; ``floor``: the round-off floor (N, N m);
+    the rest as :func:`_newton_step`.  Its factors go into ``shared`` under ``key`` +
+    ``("compiled",)`` (LAPACK ``gbtrf`` layout; not mixed with the Python loop's).  Returns
+    the state, the residual history and 0 line-search cuts."""
     key = key + ("compiled",)
     if offset is not None:
         shared = None
     q0 = _frozen(state.quaternion)
-    g = np.ascontiguousarray(quat2rot(q0).T @ (model.gravity if gravity else np.zeros(3)))
+    # gravity in A (zero without gravity: then the attitude is not needed)
+    g = np.ascontiguousarray(quat2rot(q0).T @ model.gravity) if gravity else np.zeros(3)
     ld = to_body(loads, inertial, q0)
     lu, piv = _NO_FACTORS
     use_shared = False
