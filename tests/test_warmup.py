@@ -106,6 +106,9 @@ def test_a_warm_up_holds_the_cache_lock_and_waits_for_another(tmp_path, monkeypa
 
     monkeypatch.setattr(numba.config, "CACHE_DIR", str(tmp_path))
     monkeypatch.delenv(_warmup.CHILD_ENV, raising=False)
+    # the kernels' caches were located when they were defined, not in tmp_path: a stamp-less
+    # warm-up here would empty the suite's real indices
+    monkeypatch.setattr(_warmup, "flush_stale_kernels", lambda modules=None: False)
     held = []
 
     def probe():  # from another open file description, as another process would
@@ -141,3 +144,36 @@ def test_a_warm_up_holds_the_cache_lock_and_waits_for_another(tmp_path, monkeypa
     monkeypatch.delenv(_warmup.CHILD_ENV)
     with build_lock(_warmup.stamp_path()):  # released by the holder: taken at once
         pass
+
+
+def test_a_changed_kernel_source_empties_the_cached_indices(tmp_path, monkeypatch):
+    """A kernel cached on disk that calls a kernel of another file keeps the callee's old code
+    when only the callee's file changes (Numba checks a kernel's own file): the warm-up empties
+    the indices of every kernel module when any kernel source differs from its stamp's, and
+    leaves them alone when none does. Two throwaway modules in a temporary directory: the
+    callee's edit changes the caller's result only after the flush."""
+    (tmp_path / "wu_callee.py").write_text(
+        "import numba\n@numba.njit(cache=True)\ndef value():\n    return 1.0\n")
+    (tmp_path / "wu_caller.py").write_text(
+        "import numba\nfrom wu_callee import value\n"
+        "@numba.njit(cache=True)\ndef twice():\n    return 2.0 * value()\n")
+    monkeypatch.setattr(_warmup, "stamp_path", lambda: tmp_path / "stamp.json")
+    mods = ["wu_callee", "wu_caller"]
+    code = ("import sys; sys.path.insert(0, sys.argv[1]); import wu_caller; "
+            "print(wu_caller.twice())")
+
+    def run() -> float:
+        out = subprocess.run([sys.executable, "-c", code, str(tmp_path)], capture_output=True,
+                             text=True, check=True)
+        return float(out.stdout.split()[-1])
+
+    assert run() == 2.0  # compiled and cached
+    monkeypatch.syspath_prepend(str(tmp_path))
+    (tmp_path / "stamp.json").write_text(json.dumps(
+        {"kernels": _warmup._kernel_fingerprint(mods)}))
+    assert not _warmup.flush_stale_kernels(mods)  # sources as stamped: nothing flushed
+    (tmp_path / "wu_callee.py").write_text(
+        "import numba\n@numba.njit(cache=True)\ndef value():\n    return 5.0\n")
+    assert run() == 2.0  # the caller's cached code still has the old callee
+    assert _warmup.flush_stale_kernels(mods)
+    assert run() == 10.0

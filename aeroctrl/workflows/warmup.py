@@ -339,6 +339,7 @@ def warm_up(parts: Iterable[str] | None = None, processes: int = 1,
     t0, c0 = time.perf_counter(), cpu_seconds()
     cpu = {} if cpu is None else cpu
     with _compile_lock():
+        flush_stale_kernels()
         out = (_run_here(names, report, cpu) if int(processes) == 1 or len(names) == 1
                else _run_children(names, int(processes), report, cpu))
     out["total"] = time.perf_counter() - t0
@@ -459,6 +460,60 @@ def _fingerprint() -> str:
     return h.hexdigest()
 
 
+def _kernel_fingerprint(modules: Sequence[str] = KERNEL_MODULES) -> str:
+    """Hash of the kernel modules' sources and the Numba version (the files are found without
+    importing the modules)."""
+    import importlib.util
+
+    import numba
+
+    h = hashlib.sha256(numba.__version__.encode())
+    for name in modules:
+        spec = importlib.util.find_spec(name)
+        origin = None if spec is None else spec.origin
+        h.update(name.encode())
+        if origin:
+            h.update(Path(origin).read_bytes())
+    return h.hexdigest()
+
+
+def flush_stale_kernels(modules: Sequence[str] | None = None) -> bool:
+    """Empty the on-disk cache index of every kernel of ``modules`` when any of their sources
+    changed since the last warm-up's stamp.
+
+    Numba checks a cached kernel against its own file only: a kernel that calls (and inlines)
+    a kernel of another file keeps the callee's old code after only the callee's file changed
+    (an update of the package, an edit), silently.  A warm-up therefore starts from empty
+    indices whenever any kernel source differs from the stamp's, and recompiles everything.
+
+    Parameters
+    ----------
+    modules
+        Module names (default :data:`KERNEL_MODULES`).
+
+    Returns
+    -------
+    bool
+        Whether the indices were emptied (``False``: the stamp's kernel sources are current).
+    """
+    from numba.core.registry import CPUDispatcher
+
+    names = KERNEL_MODULES if modules is None else tuple(modules)
+    current = _kernel_fingerprint(names)
+    try:
+        recorded = json.loads(stamp_path().read_text()).get("kernels")
+    except (OSError, ValueError, AttributeError):
+        recorded = None
+    if recorded == current:
+        return False
+    for name in names:
+        mod = importlib.import_module(name)
+        for obj in vars(mod).values():
+            if isinstance(obj, CPUDispatcher) and obj.__module__ == name:
+                obj._cache.flush()  # a NullCache (cache=False) ignores it
+    return True
+
+
 def stamp_path() -> Path:
     """Where the stamp of a complete warm-up is kept: Numba's cache directory when one is set
     (``NUMBA_CACHE_DIR``), else the package's ``__pycache__``, next to the kernels' caches."""
@@ -484,7 +539,7 @@ def _write_stamp(parts: Iterable[str] | None = None) -> None:
             done |= set(old.get("parts", PARTS))
         path.parent.mkdir(parents=True, exist_ok=True)
         tmp = path.with_name(f"{path.name}.{os.getpid()}.tmp")
-        tmp.write_text(json.dumps({"fingerprint": fingerprint,
+        tmp.write_text(json.dumps({"fingerprint": fingerprint, "kernels": _kernel_fingerprint(),
                                    "parts": [p for p in PARTS if p in done]}))
         os.replace(tmp, path)
     except OSError:  # a read-only installation: the warm-up simply runs again next time
@@ -650,4 +705,4 @@ if __name__ == "__main__":  # pragma: no cover - command line
 
 
 __all__ = ["AFTER", "KERNEL_MODULES", "CompileMeter", "PARTS", "cpu_seconds", "is_warm",
-           "kernel_signatures", "stamp_path", "warm_up"]
+           "flush_stale_kernels", "kernel_signatures", "stamp_path", "warm_up"]
