@@ -243,6 +243,8 @@ class MPC(ControlLaw):
                       and self.estimator is None and self.target is None)
         self._sx = lay.x
         self._has_w = cm.nw > 0
+        # the plain lean step (no preview buffer to fill): see step
+        self._plain = self._lean and not self.preview
         if isinstance(self.backend, FastBackend):
             # the parameter vector lives in the backend's packed storage (one call, two arrays)
             own = self.backend.theta
@@ -294,42 +296,45 @@ class MPC(ControlLaw):
             As :meth:`~aeroctrl.control.law.ControlLaw.step`; ``preview`` ``(k, nw)`` is the
             gust from this step on, zero-padded (or cut) to the horizon.
         """
-        if self.preview and preview is None:
-            self.counters.missing_preview += 1
-        if not self._lean or x_ref is not None or u_ref is not None or y_ref is not None:
-            return super().step(measurement, preview, x_ref=x_ref, u_ref=u_ref, y_ref=y_ref)
-        # lean path of the fast backend: one Numba call solves, limits and stores u_prev
         t0 = perf_counter()
         meas = measurement
-        # a float64 state vector as it is (no NumPy call); anything else through asarray
-        if type(meas) is not _NDARRAY or meas.dtype is not _F64 or meas.shape != self._xshape:
-            try:
-                meas = np.asarray(measurement, dtype=float)
-            except (TypeError, ValueError):  # the general path says what was expected
-                return super().step(measurement, preview)
-            if meas.shape != self._xshape:
-                raise ValueError(self._measurement_error(meas))
-        if preview is not None and self._has_w:
-            preview = self.check_preview(preview)
-        if self.preview:
-            self._fill_preview(self._theta, preview)
+        w_prev = self._w_zero
+        # the plain lean step (fast backend, state feedback, no preview or reference, a
+        # float64 state vector as it is: no NumPy call) goes straight to the compiled call
+        if not (self._plain and preview is None and x_ref is None and u_ref is None
+                and y_ref is None and type(meas) is _NDARRAY and meas.dtype is _F64
+                and meas.shape == self._xshape):
+            if self.preview and preview is None:
+                self.counters.missing_preview += 1
+            if not self._lean or x_ref is not None or u_ref is not None or y_ref is not None:
+                return super().step(measurement, preview, x_ref=x_ref, u_ref=u_ref,
+                                    y_ref=y_ref)
+            # lean path of the fast backend: one Numba call solves, limits and stores u_prev
+            if type(meas) is not _NDARRAY or meas.dtype is not _F64 \
+                    or meas.shape != self._xshape:
+                try:
+                    meas = np.asarray(measurement, dtype=float)
+                except (TypeError, ValueError):  # the general path says what was expected
+                    return super().step(measurement, preview)
+                if meas.shape != self._xshape:
+                    raise ValueError(self._measurement_error(meas))
+            if preview is not None and self._has_w:
+                preview = self.check_preview(preview)
+                if len(preview):
+                    w_prev = preview[0]
+            if self.preview:
+                self._fill_preview(self._theta, preview)
         # one compiled call sets theta's state block, solves, limits the command, stores it
         # as u_prev (which it leaves untouched unless it solved) and writes it to u: a row of
         # a block allocated beforehand (no allocation per step; each step its own memory)
         outs = self._outs
-        if not outs:
-            outs = self._outs = self._new_outputs()
-        u = outs.pop()
+        u = outs.pop() if outs else self._next_output()
         code = self._kernel(self._kF, self._kI, meas, u)
         if code & 15:
             return super().step(measurement, preview)
-        c = self.counters
-        c.steps += 1
+        self.counters.steps += 1
         if code & 48:  # the limited command on a magnitude (16) or rate (32) limit
-            self.saturated = True
-            c.saturated += 1
-            c.on_input_limit += (code >> 4) & 1
-            c.on_rate_limit += (code >> 5) & 1
+            self._count_code(code)
         else:
             self.saturated = False
         info = self.info
@@ -337,13 +342,23 @@ class MPC(ControlLaw):
         info.iterations = code >> 6
         info.fallback = None
         self._plan_age = 0
-        if self._has_w:
-            if preview is not None and len(preview):
-                self._w_prev = preview[0]  # checked above
-            else:
-                self._w_prev = self._w_zero
+        self._w_prev = w_prev
         self.last_time = info.solve_time = perf_counter() - t0
         return u
+
+    def _count_code(self, code: int) -> None:
+        """Record a lean step's limited command on a magnitude (code bit 16) or a rate (32)
+        limit."""
+        c = self.counters
+        self.saturated = True
+        c.saturated += 1
+        c.on_input_limit += (code >> 4) & 1
+        c.on_rate_limit += (code >> 5) & 1
+
+    def _next_output(self) -> np.ndarray:
+        """The first command of a new output block (the previous one is used up)."""
+        self._outs = self._new_outputs()
+        return self._outs.pop()
 
     def _new_outputs(self) -> list[np.ndarray]:
         """The lean step's next :data:`_OUTPUT_BLOCK` commands: rows of one new block, in the
