@@ -246,7 +246,7 @@ class MPC(ControlLaw):
         # the plain lean step (no preview buffer to fill): see step
         self._plain = self._lean and not self.preview
         if isinstance(self.backend, FastBackend):
-            # the parameter vector lives in the backend's packed storage (one call, two arrays)
+            # the parameter vector lives in the backend's packed buffer (one call, one array)
             own = self.backend.theta
             own[:] = self._theta
             self._theta = own
@@ -257,7 +257,7 @@ class MPC(ControlLaw):
             from .._progress import compile_notice
 
             with compile_notice("MPC"):
-                self._kernel, (self._kF, self._kI) = self.backend.step_entry_point()
+                self._kernel, (self._kF,) = self.backend.step_entry_point()
                 # the general path (estimators, references) calls fast_qp_solve itself: a
                 # cache load of fast_qp_step does not give its callee a signature
                 self.backend.entry_point()
@@ -329,7 +329,7 @@ class MPC(ControlLaw):
         # a block allocated beforehand (no allocation per step; each step its own memory)
         outs = self._outs
         u = outs.pop() if outs else self._next_output()
-        code = self._kernel(self._kF, self._kI, meas, u)
+        code = self._kernel(self._kF, meas, u)
         if code & 15:
             return super().step(measurement, preview)
         self.counters.steps += 1

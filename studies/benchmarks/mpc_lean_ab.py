@@ -73,6 +73,10 @@ def profile(steps: int = 551, repeats: int = 3) -> dict:
     def trivial4(f, i, x, out):
         return i[0]
 
+    @njit
+    def trivial3p(f, x, out):
+        return f.size
+
     model = bench.case_model()
     gust = bench._gust(model, steps)
     out = {}
@@ -89,17 +93,19 @@ def profile(steps: int = 551, repeats: int = 3) -> dict:
             plant.step(mpc.step(x))
         one_call = hasattr(mpc, "_kF")  # after: fast_qp_step(F, I, x)
         four = hasattr(mpc, "_outs")  # later: fast_qp_step(F, I, x, out), out the command
+        packed = one_call and not hasattr(mpc, "_kI")  # latest: fast_qp_step(F, x, out)
         tail = (np.zeros(model.m),) if four else ()
         fn = mpc._kernel
-        args = (mpc._kF, mpc._kI) if one_call else mpc._kernel_args
+        args = ((mpc._kF,) if packed else (mpc._kF, mpc._kI)) if one_call else mpc._kernel_args
         th, sx = mpc.backend.theta, mpc._lay.x
         extra = (xs[0],) if one_call else ()
         sig = tuple(typeof(a) for a in args + extra)
         if one_call:  # as step_entry_point types it: a 1-D float64 state of any stride
             from numba import types
 
-            sig = sig[:2] + (types.Array(types.float64, 1, "A"),) * (2 if four else 1)
-        trivial = trivial4 if four else trivial3 if one_call else trivial2
+            sig = sig[:len(args)] + (types.Array(types.float64, 1, "A"),) * (2 if four else 1)
+        trivial = (trivial3p if packed else trivial4 if four else trivial3 if one_call
+                   else trivial2)
         trivial.compile(sig)
         triv = trivial.overloads[sig].entry_point
         res = {k: [] for k in KINDS}
@@ -114,6 +120,9 @@ def profile(steps: int = 551, repeats: int = 3) -> dict:
                         if kind == "step":
                             t0 = pc()
                             mpc.step(x)
+                        elif kind == "kernel" and packed:
+                            t0 = pc()
+                            fn(args[0], x, *tail)
                         elif kind == "kernel" and one_call:
                             t0 = pc()
                             fn(args[0], args[1], x, *tail)

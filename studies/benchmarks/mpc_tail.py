@@ -18,8 +18,9 @@ round so that all see the same machine load (garbage collector off in the timed 
   runs little other code);
 * ``replay + 1024 pages touched``: one cache line written in each of 1024 pages (4 MB):
   the address translations evicted, hardly any data;
-* the first three again with the compiled call ``fn(F, I, x)`` alone timed (``[compiled call
-  only]``): what of the difference is the kernel's and what the Python wrapper's;
+* the first three again with the compiled call alone timed (``[compiled call only]``; ``fn(F,
+  x, out)``, earlier implementations ``fn(F, I, x[, out])``): what of the difference is the
+  kernel's and what the Python wrapper's;
 * ``closed loop``: :func:`aeroctrl.benchmarks.mpc.closed_loop` itself.
 
 Per step (from an untimed pass) it records the solver's iterations, whether the warm start was
@@ -107,7 +108,7 @@ def _variants(bench, model, gust, mpc, exact, u_max, xs, ups):
 
     pc = time.perf_counter
     steps = len(xs)
-    fn, f_arr, i_arr = mpc._kernel, mpc._kF, mpc._kI
+    fn, f_arr, i_arr = mpc._kernel, mpc._kF, getattr(mpc, "_kI", None)
     u_out = mpc.backend.u_out
     cmd = np.zeros(u_out.size) if hasattr(mpc, "_outs") else None  # the kernel writes u too
     plant = LinearPlant(model, disturbance=gust[:, None], disturbance_inputs=[1])
@@ -128,9 +129,14 @@ def _variants(bench, model, gust, mpc, exact, u_max, xs, ups):
                     fn(f_arr, i_arr, x)
                     ts[k] = pc() - t0
                     u = u_out.copy()
-                else:
+                elif i_arr is not None:  # fn(F, I, x, out)
                     t0 = pc()
                     fn(f_arr, i_arr, x, cmd)
+                    ts[k] = pc() - t0
+                    u = u_out.copy()
+                else:  # fn(F, x, out): one packed buffer
+                    t0 = pc()
+                    fn(f_arr, x, cmd)
                     ts[k] = pc() - t0
                     u = u_out.copy()
                 if between is not None:
@@ -173,7 +179,7 @@ def pieces(mpc, x: np.ndarray, number: int = 20000) -> dict[str, float]:
     """Per-call cost (us, best of 5 loops of ``number``) of the Python parts of the lean step
     (the solve itself is timed in the replays: repeated at one state it would shift the
     working set every call)."""
-    fn, f_arr, i_arr = mpc._kernel, mpc._kF, mpc._kI
+    fn, f_arr, i_arr = mpc._kernel, mpc._kF, getattr(mpc, "_kI", None)
     u_out = mpc.backend.u_out
     rows = list(np.zeros((6 * number, u_out.size)))  # enough for every pop below
     env = {"mpc": mpc, "x": x, "fn": fn, "F": f_arr, "I": i_arr, "np": np, "u_out": u_out,
@@ -189,7 +195,7 @@ def pieces(mpc, x: np.ndarray, number: int = 20000) -> dict[str, float]:
             "c.steps += 1; mpc.saturated = False; info.status = 0; info.iterations = 1; "
             "info.fallback = None; mpc._plan_age = 0"),
         "attribute reads of the lean path (12)": (
-            "mpc.preview; mpc._lean; mpc._xshape; mpc._has_w; mpc._kernel; mpc._kF; mpc._kI; "
+            "mpc.preview; mpc._lean; mpc._xshape; mpc._has_w; mpc._kernel; mpc._kF; mpc._kF; "
             "mpc.counters; mpc.info; mpc._plan_age; mpc._has_w; mpc._w_zero"),
     }
     out = {}

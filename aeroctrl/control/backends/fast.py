@@ -45,9 +45,10 @@ structured warm start in :mod:`~aeroctrl.control.backends.fast_primal`.
 Inner loops index row views from zero so that LLVM can drop Numba's negative-index checks and
 vectorise the dot products.
 
-All arrays -- constants, work space and the parameter vector -- are packed in one float and one
-integer array, and the MPC calls the compiled entry point directly, so that one call from
-Python costs well under a microsecond of overhead.
+All arrays -- constants, work space and the parameter vector -- are packed in one buffer (the
+integers first, read through its int64 view, then the floats), and the MPC calls the compiled
+entry point :func:`fast_qp_step` directly with that buffer, the state and the command's
+array: each array argument is unboxed on every call from Python, so the fewer the cheaper.
 """
 
 from __future__ import annotations
@@ -122,8 +123,8 @@ from .fast_layout import (
 
 @njit(cache=True)
 def fast_qp_solve(F, I):  # noqa: E741, N803
-    """Solve the packed LDP; ``F`` holds the float constants, work and ``theta``, ``I`` the
-    header, integer constants and integer work (two arrays: the cheapest call). The plan is
+    """Solve the packed LDP; ``F`` holds the float constants, work and ``theta``, ``I`` (the
+    same buffer's int64 view) the header, integer constants and integer work. The plan is
     written to the ``v`` work slot (only on success, so that it keeps the last optimal plan
     otherwise).
 
@@ -142,9 +143,10 @@ def fast_qp_solve(F, I):  # noqa: E741, N803
     ----------
     F : (NF,) float64
         Packed float constants, float work space and, last, ``theta`` (as built by
-        :class:`FastBackend`).
-    I : (NI,) int64
-        Packed header (sizes and offsets), integer constants and integer work with the flags.
+        :class:`FastBackend`: one buffer whose first entries hold the integers).
+    I : (NF,) int64
+        The same buffer viewed as int64: the header (sizes and offsets, float offsets counted
+        from the buffer's start), integer constants and integer work with the flags.
     """
     fd, idd = F, I
     fw = F[I[_F_WORK]:]
@@ -305,16 +307,21 @@ def fast_qp_solve(F, I):  # noqa: E741, N803
 
 
 @njit(cache=True)
-def fast_qp_step(F, I, x, out):  # noqa: E741, N803
+def fast_qp_step(F, x, out):  # noqa: N803
     """One closed-loop step of the lean path: copy the state ``x`` into ``theta``'s state
     block, then :func:`fast_qp_solve` (with the flags of :meth:`FastBackend.step`), and, when
     it solved, write the limited command to ``out`` as well (so that the caller returns it
     without allocating).
 
+    Three arguments, the fewest a step needs: each array argument costs its unboxing on every
+    call from Python (about 0.12 us here), so the integers are read through an int64 view of
+    the one packed buffer.
+
     Parameters
     ----------
-    F, I
-        As :func:`fast_qp_solve`.
+    F : (NF,) float64
+        The backend's packed buffer (:class:`FastBackend`: integers first, then floats); its
+        int64 view is ``I`` of :func:`fast_qp_solve`.
     x : (n,) float64
         The state (any stride; its size is checked by the caller).
     out : (m,) float64
@@ -325,6 +332,7 @@ def fast_qp_step(F, I, x, out):  # noqa: E741, N803
     int
         As :func:`fast_qp_solve`.
     """
+    I = F.view(np.int64)  # noqa: E741, N806
     th = F[I[_F_THETA] + I[_X0]:I[_F_THETA] + I[_X0] + I[_NX]]
     for i in range(th.size):
         th[i] = x[i]
@@ -516,10 +524,18 @@ class FastBackend(Backend):
         header[_F_THETA] = off + woff
         header[_I_WORK] = ioff + 1
         n_iw = _IW_W + 4 * (nv + 1) + nc + 4 * nv + 1
-        self._F = np.concatenate(fd + [np.zeros(woff + nt)])
-        self._I = np.concatenate([header] + iparts + [np.zeros(1 + n_iw, np.int64)])
+        # one buffer: the integers first (read through an int64 view of the whole buffer),
+        # then the floats, so every float offset of the header is shifted by their count
+        ni = ioff + 1 + n_iw
+        header[list(range(_F_UU0, _F_TOL + 1)) + [_F_LIM, _F_WORK, _F_THETA, _F_H, _F_AM,
+                                                  _F_BC]] += ni
+        self._F = np.zeros(ni + off + woff + nt)
+        self._I = self._F.view(np.int64)
+        self._I[:ni] = np.concatenate([header] + iparts + [np.zeros(1 + n_iw, np.int64)])
+        self._F[ni:ni + off] = np.concatenate(fd)
+        off += ni
         self._fw = self._F[off:off + woff]
-        self._iw = self._I[ioff + 1:]
+        self._iw = self._I[ioff + 1:ni]
         self.theta = self._F[off + woff:off + woff + nt]
         self.x = self._fw[header[_W_V]:header[_W_V] + nv]
         self.u_out = self._fw[header[_W_UOUT]:header[_W_UOUT] + m]
@@ -571,29 +587,29 @@ class FastBackend(Backend):
         return self._call(theta)
 
     def entry_point(self):
-        """The compiled ``fast_qp_solve`` for exactly the types of this backend's two arrays,
+        """The compiled ``fast_qp_solve`` for exactly the types of this backend's ``(F, I)``,
         bypassing Numba's type dispatch (about a microsecond per call), with the flags of
         :meth:`step` set: ``function(*args)`` solves at :attr:`theta` (the backend's own
         parameter vector, which the caller fills in place)."""
         return self._typed(fast_qp_solve, ())
 
     def step_entry_point(self):
-        """The compiled :func:`fast_qp_step` for this backend's two arrays, a 1-D float64
+        """The compiled :func:`fast_qp_step` for this backend's packed buffer, a 1-D float64
         state and a 1-D float64 command of any stride, bypassing Numba's type dispatch, with
-        the flags of :meth:`step` set: ``function(F, I, x, out)`` with ``(F, I)`` the returned
-        arrays sets the state block of :attr:`theta` to ``x``, solves and writes the command
-        to ``out`` (also to :attr:`u_out`). The caller must pass float64 ``(n,)`` and ``(m,)``
-        arrays (the entry point does not check types)."""
+        the flags of :meth:`step` set: ``function(F, x, out)`` with ``(F,)`` the returned
+        arguments sets the state block of :attr:`theta` to ``x``, solves and writes the
+        command to ``out`` (also to :attr:`u_out`). The caller must pass float64 ``(n,)`` and
+        ``(m,)`` arrays (the entry point does not check types)."""
         from numba import types
 
         vec = types.Array(types.float64, 1, "A")
-        return self._typed(fast_qp_step, (vec, vec))
+        return self._typed(fast_qp_step, (vec, vec), (self._F,))
 
-    def _typed(self, kernel, extra: tuple):
+    def _typed(self, kernel, extra: tuple, args: tuple | None = None):
         from numba import typeof
 
         self._iw[_IW_WARM], self._iw[_IW_ADV], self._iw[_IW_FIN] = self.warm_start, 1, 1
-        args = (self._F, self._I)
+        args = (self._F, self._I) if args is None else args
         sig = tuple(typeof(a) for a in args) + extra
         try:
             kernel.compile(sig)
