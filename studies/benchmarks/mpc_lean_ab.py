@@ -94,7 +94,7 @@ def profile(steps: int = 551, repeats: int = 3) -> dict:
         one_call = hasattr(mpc, "_kF")  # after: fast_qp_step(F, I, x)
         four = hasattr(mpc, "_outs")  # later: fast_qp_step(F, I, x, out), out the command
         packed = one_call and not hasattr(mpc, "_kI")  # latest: fast_qp_step(F, x, out)
-        tail = (np.zeros(model.m),) if four else ()
+        tail = (np.zeros(mpc.model.m),) if four else ()
         fn = mpc._kernel
         args = ((mpc._kF,) if packed else (mpc._kF, mpc._kI)) if one_call else mpc._kernel_args
         th, sx = mpc.backend.theta, mpc._lay.x
