@@ -1,4 +1,4 @@
-"""The fast backend's last check of a plan against the hard input and rate bounds, per channel.
+"""The fast backend's plan check against the hard input and rate bounds, and its factor updates.
 
 The kernel accepts a plan only if every entry ``u`` of every input channel meets ``u_min - tol
 <= u <= u_max + tol`` and ``|u - u_prev| <= du_max + tol`` about the same channel's previous
@@ -8,6 +8,10 @@ Here a two-input MPC's QP is given no constraint rows at all (every row's bounds
 the backend's plan is the unconstrained minimiser ``-P^-1 (q0 + Q theta)`` and the bound
 check alone decides the status: it must be 5 exactly when the closed-form plan breaks a bound
 by more than the tolerance, and the plan must equal the closed form to round-off otherwise.
+
+The primal check of a structured warm start updates the Cholesky factor of its reduced Hessian
+between attempts (a row and column deleted when a tree is pinned, inserted when one is freed):
+checked against NumPy's factor of the changed matrix.
 """
 
 from __future__ import annotations
@@ -69,3 +73,38 @@ def test_plan_check_flags_exactly_the_plans_that_break_a_channel_bound(seed):
                 np.testing.assert_allclose(b.x, v, rtol=1e-12, atol=1e-12 * np.abs(v).max())
             seen[bad] += 1
     assert seen[True] >= 5 and seen[False] >= 5  # both outcomes exercised
+
+
+@pytest.mark.parametrize("n", [1, 2, 7, 26])
+def test_cholesky_row_updates_match_a_fresh_factor(n):
+    """The primal check's factor updates between attempts: deleting row and column ``a`` of a
+    factored SPD matrix (a tree pinned) and inserting one at ``a`` (a tree freed), at every
+    position, give the Cholesky factor of the changed matrix to 1e-12 relative (round-off of
+    ``O(n)`` rotations on a matrix of condition number about 1e2)."""
+    from aeroctrl.control.backends.fast_primal import _cholesky_delete, _cholesky_insert
+
+    rng = np.random.default_rng(n)
+    g = rng.standard_normal((n + 1, n + 1))
+    big = g @ g.T + (n + 1) * np.eye(n + 1)
+    for a in range(n + 1):
+        keep = [i for i in range(n + 1) if i != a]
+        # delete: factor of big (n + 1), then without row/column a
+        lf = np.zeros((n + 2) ** 2)
+        lf[:(n + 1) ** 2] = np.linalg.cholesky(big).ravel()
+        _cholesky_delete(lf, n + 1, a)
+        ref = np.linalg.cholesky(big[np.ix_(keep, keep)])
+        got = np.tril(lf[:n * n].reshape(n, n))
+        np.testing.assert_allclose(got, ref, rtol=0, atol=1e-12 * np.abs(ref).max())
+        # insert: factor of the small matrix, then row/column a of big inserted
+        lf = np.zeros((n + 1) ** 2 + 2 * (n + 1))
+        lf[:n * n] = np.linalg.cholesky(big[np.ix_(keep, keep)]).ravel()
+        assert _cholesky_insert(lf, n, a, big[a].copy())
+        ref = np.linalg.cholesky(big)
+        got = np.tril(lf[:(n + 1) ** 2].reshape(n + 1, n + 1))
+        np.testing.assert_allclose(got, ref, rtol=0, atol=1e-12 * np.abs(ref).max())
+    # an inserted row that makes the matrix indefinite is refused
+    lf = np.zeros((n + 1) ** 2 + 2 * (n + 1))
+    lf[:n * n] = np.linalg.cholesky(big[:n, :n]).ravel()
+    bad = big[n].copy()
+    bad[n] = -1.0
+    assert not _cholesky_insert(lf, n, n, bad)

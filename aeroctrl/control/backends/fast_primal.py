@@ -6,7 +6,10 @@ A shifted working set of *structured* rows only -- simple bounds ``v_i`` and pai
 variables whose pinned trees are fixed by propagation along the rate rows, the free trees'
 values take one Cholesky factor of the reduced Hessian, and the multipliers a back
 substitution along each tree; a few primal-dual active-set corrections follow, and the set is
-accepted only with the full KKT certificate.
+accepted only with the full KKT certificate. A correction that pins a free tree (a simple bound
+added) or frees a pinned one (its pin dropped) changes the reduced Hessian by one row and
+column: the next attempt updates the factor (:func:`_cholesky_delete`,
+:func:`_cholesky_insert`, ``O(f^2)``) instead of factoring again (``O(f^3)``).
 """
 
 from __future__ import annotations
@@ -34,6 +37,99 @@ from .fast_layout import (
     _W_Z,
 )
 from .ldl import _FM
+
+
+@njit(cache=True, fastmath=_FM)
+def _cholesky_delete(lf, n, a):
+    """Turn the lower Cholesky factor ``L`` (row-major, ``n x n``, stride ``n``, in ``lf``) of
+    ``M`` into that of ``M`` without row and column ``a`` (stride ``n - 1``, in place).
+
+    Rows above ``a`` are unchanged; the trailing block ``L22`` takes the rank-one update
+    ``L22 L22' + l l'`` with ``l`` the deleted column below the diagonal (``O((n - a)^2)``
+    rotations), then the rows and columns are packed to the smaller stride (every element
+    moves to a lower address, so a forward copy is safe). ``lf`` needs ``n (n + 1)`` entries
+    (the column ``l`` is kept past the factor)."""
+    m = n - a - 1
+    x = lf[n * n:n * n + m]
+    for t in range(m):
+        x[t] = lf[(a + 1 + t) * n + a]
+    base = (a + 1) * n + a + 1  # L22[k, l] = lf[base + k n + l]
+    for k in range(m):
+        lkk = lf[base + k * n + k]
+        r = np.sqrt(lkk * lkk + x[k] * x[k])
+        c = r / lkk
+        s = x[k] / lkk
+        lf[base + k * n + k] = r
+        for i in range(k + 1, m):
+            lik = (lf[base + i * n + k] + s * x[i]) / c
+            lf[base + i * n + k] = lik
+            x[i] = c * x[i] - s * lik
+    for i in range(n - 1):  # pack: new (i, j) <- old (i + (i >= a), j + (j >= a))
+        io = i + 1 if i >= a else i
+        for j in range(i + 1):
+            jo = j + 1 if j >= a else j
+            lf[i * (n - 1) + j] = lf[io * n + jo]
+
+
+@njit(cache=True, fastmath=_FM)
+def _cholesky_insert(lf, n, a, b):
+    """Turn the lower Cholesky factor ``L`` (row-major, ``n x n``, stride ``n``, in ``lf``) of
+    ``M`` into that of ``M'``, ``M`` with a row and column inserted at ``a`` (``b``, ``n + 1``
+    entries, is that column of ``M'``; stride ``n + 1``, in place). Returns ``False`` if the new
+    pivot or a downdated one is not positive (``M'`` not numerically positive definite).
+
+    The rows and columns move to their new places (every element to a higher address, so a
+    backward copy is safe); rows above ``a`` are unchanged; the new row is a forward
+    substitution ``L11 l = b_1``, its pivot ``sqrt(b_a - l'l)``, the new column below it
+    ``(b_2 - L21 l) / pivot``, and the trailing block ``L22`` takes the rank-one downdate
+    ``L22 L22' - c c'`` with ``c`` that column: ``O(n^2)``. ``lf`` needs ``(n + 1)^2 + n``
+    entries (the column ``c`` is kept past the factor)."""
+    m = n + 1
+    for i in range(n - 1, -1, -1):  # unpack: new (i + (i >= a), j + (j >= a)) <- old (i, j)
+        inew = i + 1 if i >= a else i
+        for j in range(i, -1, -1):
+            jnew = j + 1 if j >= a else j
+            lf[inew * m + jnew] = lf[i * n + j]
+    ra = lf[a * m:a * m + m]
+    piv = b[a]
+    for j in range(a):
+        rj = lf[j * m:j * m + m]
+        v = b[j]
+        for e in range(j):
+            v -= ra[e] * rj[e]
+        v /= rj[j]
+        ra[j] = v
+        piv -= v * v
+    if piv <= 0.0:
+        return False
+    piv = np.sqrt(piv)
+    ra[a] = piv
+    t = m - a - 1
+    x = lf[m * m:m * m + t]
+    for q in range(t):
+        i = a + 1 + q
+        ri = lf[i * m:i * m + m]
+        v = b[i]
+        for e in range(a):
+            v -= ri[e] * ra[e]
+        v /= piv
+        ri[a] = v
+        x[q] = v
+    base = (a + 1) * m + a + 1  # L22[k, l] = lf[base + k m + l]
+    for k in range(t):
+        lkk = lf[base + k * m + k]
+        r2 = lkk * lkk - x[k] * x[k]
+        if r2 <= 0.0:
+            return False
+        r = np.sqrt(r2)
+        c = r / lkk
+        s = x[k] / lkk
+        lf[base + k * m + k] = r
+        for i in range(k + 1, t):
+            lik = (lf[base + i * m + k] - s * x[i]) / c
+            lf[base + i * m + k] = lik
+            x[i] = c * x[i] - s * lik
+    return True
 
 
 @njit(cache=True, fastmath=_FM)
@@ -86,6 +182,13 @@ def _primal_check(fd, idd, fw, iw, nv, nc, ncand, primal_tol, dual_tol):
     par = iw[base + nv:base + 2 * nv]
     order = iw[base + 2 * nv:base + 3 * nv]
     fst = iw[base + 3 * nv:base + 4 * nv + 1]
+    # the previous attempt's change to the free trees, when its factor can be updated: a
+    # simple bound added on a free tree (mode 1, that tree pinned: ``drop`` its index) or a
+    # pin dropped (mode 2, its tree freed: ``freed`` a variable of it)
+    mode = 0
+    drop = -1
+    freed = -1
+    nf_prev = -1
     for _attempt in range(_PRIMAL_TRIES):
         for k in range(nc):
             pos[k] = -1
@@ -159,13 +262,27 @@ def _primal_check(fd, idd, fw, iw, nv, nc, ncand, primal_tol, dual_tol):
         fst[nfree] = nord
         if nset == 0 or nfree >= nset:
             return -1, ncand
+        # after a simple bound added on a free tree (the previous attempt), the free trees are
+        # the previous ones without that tree, in the same order with the same patterns: the
+        # reduced Hessian is the previous one without its row and column, whose factor is
+        # the previous factor's, updated (O(f^2)) instead of factored again (O(f^3))
+        # (mode 2) the freed tree's place among the free trees, numbered after the pinned ones
+        ins = comp[freed] - (ncomp - nfree) if mode == 2 else -1
+        update = ((mode == 1 and nfree == nf_prev - 1)
+                  or (mode == 2 and nfree == nf_prev + 1 and 0 <= ins < nfree))
+        col = hff[(nfree + 1) * nfree:(nfree + 1) * nfree + nfree]  # (mode 2) its column
         # reduced system (N'HN) r = -N'H d0 of the free trees: rows of H only at free
         # variables (row views from zero let LLVM vectorise the dots)
         for a in range(nfree):
             ra = hff[a * nfree:a * nfree + nfree]
-            for c in range(a + 1):
-                ra[c] = 0.0
+            if not update:
+                for c in range(a + 1):
+                    ra[c] = 0.0
             r = 0.0
+            gather = not update or (mode == 2 and a == ins)
+            if gather and update:  # the freed tree's row of N'HN, in the column vector
+                for c in range(nfree):
+                    col[c] = 0.0
             for p in range(fst[a], fst[a + 1]):
                 i = order[p]
                 si = sc[i]
@@ -174,6 +291,16 @@ def _primal_check(fd, idd, fw, iw, nv, nc, ncand, primal_tol, dual_tol):
                 for j in range(nv):
                     s += hrow[j] * d[j]
                 r -= si * s
+                if not gather:
+                    continue
+                if update:
+                    for c in range(nfree):
+                        s = 0.0
+                        for pp in range(fst[c], fst[c + 1]):
+                            jj = order[pp]
+                            s += hrow[jj] * sc[jj]
+                        col[c] += si * s
+                    continue
                 for c in range(a + 1):
                     s = 0.0
                     for pp in range(fst[c], fst[c + 1]):
@@ -181,7 +308,13 @@ def _primal_check(fd, idd, fw, iw, nv, nc, ncand, primal_tol, dual_tol):
                         s += hrow[jj] * sc[jj]
                     ra[c] += si * s
             z[a] = r
+        if update and mode == 1:
+            _cholesky_delete(hff, nf_prev, drop)
+        elif update and not _cholesky_insert(hff, nf_prev, ins, col):
+            return -1, ncand  # not positive definite to round-off: the dual decides
         for a in range(nfree):  # Cholesky (row-major lower, in place)
+            if update:
+                break
             ra = hff[a * nfree:a * nfree + nfree]
             for c in range(a + 1):
                 rc = hff[c * nfree:c * nfree + nfree]
@@ -242,6 +375,13 @@ def _primal_check(fd, idd, fw, iw, nv, nc, ncand, primal_tol, dual_tol):
             oldw[ncand] = kadd
             olds[ncand] = sadd
             ncand += 1
+            # a simple bound on a variable of a free tree pins that tree (free trees are
+            # numbered after the pinned ones): the next attempt updates this factor
+            mode = 0
+            if bvar2[kadd] < 0 and comp[bvar[kadd]] >= ncomp - nfree:
+                mode = 1
+                drop = comp[bvar[kadd]] - (ncomp - nfree)
+                nf_prev = nfree
             continue
         # multipliers: A_W' mu = -H d (mu = S lambda), leaves first (reverse breadth-first
         # order), the residual of a free tree's root is zero by construction
@@ -280,6 +420,14 @@ def _primal_check(fd, idd, fw, iw, nv, nc, ncand, primal_tol, dual_tol):
                 most = lam[t]
                 tdrop = t
         if tdrop >= 0:
+            # a dropped pin frees its tree whole (the next attempt updates this factor); a
+            # dropped pair row splits a tree (factor again)
+            kd = oldw[tdrop]
+            mode = 0
+            if bvar2[kd] < 0:
+                mode = 2
+                freed = bvar[kd]
+                nf_prev = nfree
             for t in range(tdrop, ncand - 1):
                 oldw[t] = oldw[t + 1]
                 olds[t] = olds[t + 1]
