@@ -49,7 +49,8 @@ KERNEL_MODULES = (
     "aeroctrl.beam.rotations", "aeroctrl.beam.linalg3", "aeroctrl.beam.quaternions",
     "aeroctrl.beam.points", "aeroctrl.beam.elements", "aeroctrl.beam.scatter",
     "aeroctrl.coupling.kernels", "aeroctrl.control.backends.ldl",
-    "aeroctrl.control.backends.fast", "aeroctrl.control.backends.fast_primal",
+    "aeroctrl.control.backends.fast", "aeroctrl.control.backends.fast_dual",
+    "aeroctrl.control.backends.fast_primal",
     "aeroctrl.control.lqr",
 )
 """The modules that define ``njit`` kernels."""
