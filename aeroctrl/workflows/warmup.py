@@ -50,7 +50,8 @@ KERNEL_MODULES = (
     "aeroctrl.beam.points", "aeroctrl.beam.elements", "aeroctrl.beam.scatter",
     "aeroctrl.beam.band_newton",
     "aeroctrl.coupling.kernels", "aeroctrl.control.backends.ldl",
-    "aeroctrl.control.backends.fast", "aeroctrl.control.backends.fast_primal",
+    "aeroctrl.control.backends.fast", "aeroctrl.control.backends.fast_dual",
+    "aeroctrl.control.backends.fast_primal",
     "aeroctrl.control.lqr",
 )
 """The modules that define ``njit`` kernels."""
