@@ -151,6 +151,11 @@ class UVLMState:
         Number of formed wake rows (``<= Mw``).
     loads
         Forces at this time, or ``None`` before the first solution.
+    relative_velocity
+        ``(Kz, 3)`` atmosphere minus vertex velocity ``nu - zeta_dot`` at the vertices at this
+        time (m/s), as the step that made the state evaluated it (gusts included), or
+        ``None``; valid for this state's ``zeta``, ``zeta_dot`` and ``time`` only (a state
+        made from another by changing them must drop it).
     """
 
     step: int
@@ -163,6 +168,7 @@ class UVLMState:
     wake_gamma: np.ndarray
     wake_rows: int
     loads: F.Loads | None = None
+    relative_velocity: np.ndarray | None = None
 
 
 class UVLM(FrozenFarWakeStep):
@@ -573,8 +579,9 @@ class UVLM(FrozenFarWakeStep):
         if far is not None and far.factor is None:
             far = replace(far, factor=factor)
         gamma_dot = (gamma - state.gamma) / s.time_step
-        new = UVLMState(state.step + 1, t_new, zeta, zeta_dot, gamma, gamma_dot, wake,
-                        wake_gamma, rows)
+        args = (state.step + 1, t_new, zeta, zeta_dot, gamma, gamma_dot, wake, wake_gamma,
+                rows)
+        new = UVLMState(*args)
         joukowski = s.force_method == "joukowski"
         u_surf = (match.surface_velocity(gamma, self._surface_matrix)
                   if self._surface_matrix_fits and joukowski else None)
@@ -583,7 +590,8 @@ class UVLM(FrozenFarWakeStep):
         else:
             loads = self._loads(new, self.lattice.with_vertices(zeta), normals, areas, colloc,
                                 mid, rel, rel_c, u_wake, u_surf)
-        return replace(new, loads=loads), factor, far
+        # made directly, not by dataclasses.replace (a tenth of a millisecond per call)
+        return UVLMState(*args, loads, rel), factor, far
 
     def loads(self, state: UVLMState) -> F.Loads:
         """Forces of a state (recomputing the wake-induced velocities).

@@ -558,13 +558,19 @@ class NonlinearPlant:
                                          self._floor, self._accelerator, s.fsi_tolerance,
                                          s.fsi_max_iterations, s.fsi_nonconvergence,
                                          where + ", retried from the previous loads")
-        # the state and outputs of the accepted evaluation only
+        # the state and outputs of the accepted evaluation only; its local incidence from the
+        # relative velocity the UVLM step evaluated on the same lattice at the same time
+        aero = new[1]
+        peak = (self._incidence_peak(_runs.local_incidence_deg(
+            self.system, aero, aero.time, aero.relative_velocity))
+            if s.aerodynamics and aero.relative_velocity is not None else None)
         t0 = time.perf_counter()
-        new = self._make_state(*new)
+        new = self._make_state(*new, fsi=record, incidence_deg=peak)
         self.timing["interface"] += time.perf_counter() - t0
         self.timing["steps"] += 1
         self.fsi_history.append(record)
-        new = self._with_incidence(replace(new, fsi=record))
+        if peak is None:
+            new = self._with_incidence(new)
         self._check_range(new)
         return new
 
@@ -621,9 +627,13 @@ class NonlinearPlant:
             return np.zeros(0)
         return _runs.local_incidence_deg(self.system, st.aero, st.time)
 
+    @staticmethod
+    def _incidence_peak(inc: np.ndarray) -> float:
+        """The largest ``|local incidence|`` (deg) of a :meth:`local_incidence_deg` array."""
+        return float(np.max(np.abs(inc))) if inc.size else 0.0
+
     def _with_incidence(self, st: PlantState) -> PlantState:
-        inc = self.local_incidence_deg(st)
-        peak = float(np.max(np.abs(inc))) if inc.size else 0.0
+        peak = self._incidence_peak(self.local_incidence_deg(st))
         return replace(st, output=replace(st.output, incidence_deg=peak))
 
     def _check_range(self, st: PlantState) -> None:
@@ -706,7 +716,10 @@ class NonlinearPlant:
 
     def _make_state(self, beam: BeamState, aero: UVLMState, flaps: np.ndarray,
                     flap_rates: np.ndarray, step: int, factor: tuple | None = None,
-                    aero_loads: Loads | None = None) -> PlantState:
+                    aero_loads: Loads | None = None, fsi: FSIRecord | None = None,
+                    incidence_deg: float | None = None) -> PlantState:
+        """The plant state of a beam and UVLM state, with its outputs (``incidence_deg``, if
+        known, their peak local incidence, deg; else 0) and ``fsi`` record."""
         sysm = self.system
         m = sysm.model
         if aero_loads is None:
@@ -736,9 +749,10 @@ class NonlinearPlant:
                                            @ crv2rot(np.ascontiguousarray(beam.crv[n]))))
         out = PlantOutput(beam.time, eps, tip, tip_d, float(np.degrees(rel[0])),
                           np.asarray(force, float), np.asarray(moment, float),
-                          np.array(flaps, float), np.array(flap_rates, float), flight=flight)
+                          np.array(flaps, float), np.array(flap_rates, float),
+                          0.0 if incidence_deg is None else incidence_deg, flight=flight)
         return PlantState(step, beam.time, beam, aero, np.array(flaps, float),
-                          np.array(flap_rates, float), loads, out, factor, aero_loads)
+                          np.array(flap_rates, float), loads, out, factor, aero_loads, fsi)
 
     # --- linear coordinates -------------------------------------------------------------------
     def linear_state(self, layout: StateLayout | None = None,

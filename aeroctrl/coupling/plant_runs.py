@@ -74,7 +74,8 @@ def run(plant: NonlinearPlant, steps: int,
     return out
 
 
-def local_incidence_deg(system: Aeroelastic, aero: UVLMState, time: float) -> np.ndarray:
+def local_incidence_deg(system: Aeroelastic, aero: UVLMState, time: float,
+                        relative: np.ndarray | None = None) -> np.ndarray:
     """The local incidence (deg) of every spanwise station of every surface of a UVLM state.
 
     The angle between the relative flow (atmosphere at ``time``, gusts included, minus the
@@ -89,6 +90,10 @@ def local_incidence_deg(system: Aeroelastic, aero: UVLMState, time: float) -> np
         UVLM state: its lattice ``zeta`` (Kz, 3) (m) and velocities ``zeta_dot`` (m/s), G.
     time
         Time at which the atmosphere is evaluated (s).
+    relative
+        ``(Kz, 3)`` the relative velocity ``atmosphere(zeta, time) - zeta_dot`` (m/s) if
+        already evaluated (:attr:`~aeroctrl.aero.uvlm.UVLMState.relative_velocity` of a state
+        just stepped to ``time``): used as it is, the atmosphere not evaluated again.
 
     Returns
     -------
@@ -96,7 +101,7 @@ def local_incidence_deg(system: Aeroelastic, aero: UVLMState, time: float) -> np
         ``(n_stations,)`` (deg), surfaces in lattice order.
     """
     zeta, zdot = aero.zeta, aero.zeta_dot
-    rel = system.uvlm.atmosphere(zeta, time) - zdot
+    rel = system.uvlm.atmosphere(zeta, time) - zdot if relative is None else relative
     out = []
     for sf in system.lattice.surfaces:
         sl = slice(sf.vertex_offset, sf.vertex_offset + sf.vertices)
