@@ -56,6 +56,7 @@ from .step_kernels import (  # noqa: F401  (REFINE_*: re-exported)
     StepGlue,
     WakeShift,
     gather_segments,
+    net_circulation,
 )
 from .step_kernels import refined_solve as _refined_solve
 from .uvlm_frozen import FrozenFarWakeStep
@@ -250,8 +251,10 @@ class UVLM(FrozenFarWakeStep):
 
     # --- building blocks ----------------------------------------------------------------------
     def _net(self, gamma: np.ndarray, rings: np.ndarray) -> np.ndarray:
-        g = np.concatenate([gamma, [0.0]])  # index -1 -> 0
-        return g[rings[:, 0]] - g[rings[:, 1]]
+        """Net circulation ``(S,)`` of segments between rings ``(S, 2)`` (index -1: none)
+        (:func:`~aeroctrl.aero.step_kernels.net_circulation`, one compiled pass)."""
+        return net_circulation(np.ascontiguousarray(gamma, dtype=np.float64),
+                               np.ascontiguousarray(rings, dtype=np.int64))
 
     def _wake_segments(self, wake: np.ndarray, wake_gamma: np.ndarray, rows: int,
                        first: int = 0):

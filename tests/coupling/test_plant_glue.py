@@ -60,3 +60,28 @@ def test_step_incidence_equals_the_reevaluated_incidence_bit_for_bit(gust_run):
         peaks.append(float(np.max(np.abs(inc))))
         assert st.output.incidence_deg == peaks[-1]
     assert max(peaks) - min(peaks) > 0.1  # deg: the gust moves the incidence
+
+
+@pytest.mark.parametrize("n", [2, 3, 21])
+def test_incidence_helpers_are_numpys_expressions(n):
+    """The local incidence's gradient, norm and cross product equal numpy's generic
+    functions bit for bit (the same operations in the same order)."""
+    from aeroctrl.coupling.plant_runs import _cross, _gradient, _norm
+
+    rng = np.random.default_rng(n)
+    a, b = rng.normal(size=(2, n, 3)) * 10.0 ** rng.uniform(-3, 3, size=(2, n, 1))
+    assert np.array_equal(_gradient(a), np.gradient(a, axis=0))
+    assert np.array_equal(_norm(a), np.linalg.norm(a, axis=1, keepdims=True))
+    assert np.array_equal(_cross(a, b), np.cross(a, b))
+
+
+def test_net_circulation_is_the_gathered_difference(gust_run):
+    """The UVLM's net segment circulation (one compiled pass) equals the numpy expression
+    it replaced (ring -1: no ring, circulation 0), surface and wake segments."""
+    plant, states = gust_run
+    uv = plant.system.uvlm
+    a = states[-1].aero
+    for gamma, rings in ((a.gamma, uv.seg_rings), (a.wake_gamma, uv.wake_seg_rings)):
+        g = np.concatenate([gamma, [0.0]])
+        assert (rings < 0).any() and np.abs(gamma).max() > 0.0
+        assert np.array_equal(uv._net(gamma, rings), g[rings[:, 0]] - g[rings[:, 1]])
