@@ -511,6 +511,61 @@ def root_strains(conn, pos, crv, dn, gamma0, kappa0, k):
     return out
 
 
+@njit(cache=True, error_model="numpy")  # a degenerate chord: NaN as numpy, no exception
+def incidence_axes(g, rel):
+    """The chord-averaged relative flow and the chord and normal directions of every spanwise
+    station of one surface (the local incidence's geometry, thesis lattice conventions).
+
+    The operations of the numpy expressions ``rel.mean(axis=0)``, ``chord / |chord|`` with
+    ``chord = g[-1] - g[0]``, ``span = np.gradient(g[0], axis=0)`` and ``up = c x span``,
+    ``up / |up|``, in numpy's order (sequential sums), so bit-identical to them.
+
+    Parameters
+    ----------
+    g : (m + 1, n + 1, 3) float64, m
+        The surface's vertices, chordwise rows leading edge first; ``n >= 1``.
+    rel : (m + 1, n + 1, 3) float64, m/s
+        Atmosphere minus vertex velocity at them.
+
+    Returns
+    -------
+    v, c_hat, up : (n + 1, 3) float64
+        Mean relative flow (m/s), unit chord (leading to trailing edge) and unit normal.
+    """
+    mr, ns = g.shape[0], g.shape[1]
+    v = np.empty((ns, 3))
+    c_hat = np.empty((ns, 3))
+    up = np.empty((ns, 3))
+    for j in range(ns):
+        for d in range(3):
+            acc = rel[0, j, d]
+            for i in range(1, mr):
+                acc += rel[i, j, d]
+            v[j, d] = acc / mr
+        c0 = g[mr - 1, j, 0] - g[0, j, 0]
+        c1 = g[mr - 1, j, 1] - g[0, j, 1]
+        c2 = g[mr - 1, j, 2] - g[0, j, 2]
+        nc = np.sqrt(c0 * c0 + c1 * c1 + c2 * c2)
+        c0, c1, c2 = c0 / nc, c1 / nc, c2 / nc
+        if j == 0:
+            s0, s1, s2 = g[0, 1, 0] - g[0, 0, 0], g[0, 1, 1] - g[0, 0, 1], g[0, 1, 2] - g[0, 0, 2]
+        elif j == ns - 1:
+            s0 = g[0, j, 0] - g[0, j - 1, 0]
+            s1 = g[0, j, 1] - g[0, j - 1, 1]
+            s2 = g[0, j, 2] - g[0, j - 1, 2]
+        else:
+            s0 = (g[0, j + 1, 0] - g[0, j - 1, 0]) / 2.0
+            s1 = (g[0, j + 1, 1] - g[0, j - 1, 1]) / 2.0
+            s2 = (g[0, j + 1, 2] - g[0, j - 1, 2]) / 2.0
+        u0 = c1 * s2 - c2 * s1
+        u1 = c2 * s0 - c0 * s2
+        u2 = c0 * s1 - c1 * s0
+        nu = np.sqrt(u0 * u0 + u1 * u1 + u2 * u2)
+        c_hat[j, 0], c_hat[j, 1], c_hat[j, 2] = c0, c1, c2
+        up[j, 0], up[j, 1], up[j, 2] = u0 / nu, u1 / nu, u2 / nu
+    return v, c_hat, up
+
+
 def _frozen(a: np.ndarray) -> np.ndarray:
     out = np.array(a)
     out.flags.writeable = False
@@ -540,3 +595,5 @@ def warm_up() -> None:
                      eye, ro3, ro3)
     force_blocks(i1, x, e, ro13, ro13, cab, tan, eye, z13)
     root_strains(i1, ro13, ro13, _frozen(np.zeros((1, 1))), ro13, ro13, 0)
+    square = np.array([[[0.0, 0.0, 0.0], [0.0, 1.0, 0.0]], [[1.0, 0.0, 0.0], [1.0, 1.0, 0.0]]])
+    incidence_axes(square, np.zeros((2, 2, 3)))

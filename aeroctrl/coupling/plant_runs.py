@@ -16,6 +16,7 @@ from typing import TYPE_CHECKING, Any
 import numpy as np
 
 from ..aero.uvlm import UVLMState
+from . import kernels as K
 from .channels import FLIGHT_OUTPUTS, OUTPUTS
 from .model import Aeroelastic
 
@@ -103,41 +104,22 @@ def local_incidence_deg(system: Aeroelastic, aero: UVLMState, time: float,
     zeta, zdot = aero.zeta, aero.zeta_dot
     rel = system.uvlm.atmosphere(zeta, time) - zdot if relative is None else relative
     out = []
+    f8 = np.float64
     for sf in system.lattice.surfaces:
         sl = slice(sf.vertex_offset, sf.vertex_offset + sf.vertices)
-        g = zeta[sl].reshape(sf.m + 1, sf.n + 1, 3)
-        v = rel[sl].reshape(sf.m + 1, sf.n + 1, 3).mean(axis=0)
-        chord = g[-1] - g[0]
-        span = _gradient(g[0]) if sf.n > 0 else np.tile([0.0, 1.0, 0.0], (sf.n + 1, 1))
-        c_hat = chord / _norm(chord)
-        up = _cross(c_hat, span)
-        up /= _norm(up)
+        shape = (sf.m + 1, sf.n + 1, 3)
+        g = zeta[sl].reshape(shape)
+        if sf.n > 0:  # one compiled pass, numpy's operations (coupling.kernels)
+            v, c_hat, up = K.incidence_axes(np.ascontiguousarray(g, dtype=f8),
+                                            np.ascontiguousarray(rel[sl].reshape(shape),
+                                                                 dtype=f8))
+        else:
+            v = rel[sl].reshape(shape).mean(axis=0)
+            chord = g[-1] - g[0]
+            c_hat = chord / np.linalg.norm(chord, axis=1, keepdims=True)
+            up = np.cross(c_hat, np.tile([0.0, 1.0, 0.0], (sf.n + 1, 1)))
+            up /= np.linalg.norm(up, axis=1, keepdims=True)
         out.append(np.degrees(np.arctan2(np.einsum("ij,ij->i", v, up),
                                          np.einsum("ij,ij->i", v, c_hat))))
     return np.concatenate(out)
 
-
-# numpy's own expressions of np.gradient(x, axis=0) (unit spacing, first-order edges),
-# np.linalg.norm(x, axis=1, keepdims=True) and np.cross(a, b) for (n, 3) arrays, without
-# their generic argument handling (the same operations in the same order: bit-identical)
-def _gradient(x: np.ndarray) -> np.ndarray:
-    """``np.gradient(x, axis=0)`` of ``(n, 3)`` points, ``n >= 2`` (m)."""
-    out = np.empty_like(x)
-    out[1:-1] = (x[2:] - x[:-2]) / 2.0
-    out[0] = x[1] - x[0]
-    out[-1] = x[-1] - x[-2]
-    return out
-
-
-def _norm(x: np.ndarray) -> np.ndarray:
-    """``np.linalg.norm(x, axis=1, keepdims=True)`` of ``(n, 3)`` vectors."""
-    return np.sqrt(np.add.reduce(x * x, axis=1, keepdims=True))
-
-
-def _cross(a: np.ndarray, b: np.ndarray) -> np.ndarray:
-    """``np.cross(a, b)`` of ``(n, 3)`` vectors."""
-    out = np.empty_like(a)
-    out[:, 0] = a[:, 1] * b[:, 2] - a[:, 2] * b[:, 1]
-    out[:, 1] = a[:, 2] * b[:, 0] - a[:, 0] * b[:, 2]
-    out[:, 2] = a[:, 0] * b[:, 1] - a[:, 1] * b[:, 0]
-    return out

@@ -62,17 +62,24 @@ def test_step_incidence_equals_the_reevaluated_incidence_bit_for_bit(gust_run):
     assert max(peaks) - min(peaks) > 0.1  # deg: the gust moves the incidence
 
 
-@pytest.mark.parametrize("n", [2, 3, 21])
-def test_incidence_helpers_are_numpys_expressions(n):
-    """The local incidence's gradient, norm and cross product equal numpy's generic
-    functions bit for bit (the same operations in the same order)."""
-    from aeroctrl.coupling.plant_runs import _cross, _gradient, _norm
+@pytest.mark.parametrize("m, n", [(1, 1), (2, 2), (8, 20)])
+def test_incidence_axes_are_numpys_expressions(m, n):
+    """The local incidence's compiled geometry (chord-mean flow, unit chord, unit normal)
+    equals the numpy expressions it replaced bit for bit (the same operations in numpy's
+    order), on random lattices and flows spanning six decades."""
+    from aeroctrl.coupling.kernels import incidence_axes
 
-    rng = np.random.default_rng(n)
-    a, b = rng.normal(size=(2, n, 3)) * 10.0 ** rng.uniform(-3, 3, size=(2, n, 1))
-    assert np.array_equal(_gradient(a), np.gradient(a, axis=0))
-    assert np.array_equal(_norm(a), np.linalg.norm(a, axis=1, keepdims=True))
-    assert np.array_equal(_cross(a, b), np.cross(a, b))
+    rng = np.random.default_rng(10 * m + n)
+    g, rel = rng.normal(size=(2, m + 1, n + 1, 3)) * 10.0 ** rng.uniform(
+        -3, 3, size=(2, 1, n + 1, 1))
+    v, c_hat, up = incidence_axes(g, rel)
+    chord = g[-1] - g[0]
+    c_ref = chord / np.linalg.norm(chord, axis=1, keepdims=True)
+    up_ref = np.cross(c_ref, np.gradient(g[0], axis=0))
+    up_ref /= np.linalg.norm(up_ref, axis=1, keepdims=True)
+    assert np.array_equal(v, rel.mean(axis=0))
+    assert np.array_equal(c_hat, c_ref)
+    assert np.array_equal(up, up_ref)
 
 
 def test_net_circulation_is_the_gathered_difference(gust_run):
