@@ -346,6 +346,32 @@ def gather_segments(vertices, first, second, gamma, rings):
 
 
 @nb.njit(cache=True)
+def gather_ends(vertices, first, second):
+    """The end points of an index set of segments, ``vertices[first]`` and
+    ``vertices[second]`` (copies, in one pass).
+
+    Parameters
+    ----------
+    vertices : (Kzw, 3) float64, m
+        Vertices.
+    first, second : (S,) int64
+        Start and end vertex of each segment.
+
+    Returns
+    -------
+    p1, p2 : (S, 3) float64, m
+    """
+    ns = first.shape[0]
+    p1 = np.empty((ns, 3))
+    p2 = np.empty((ns, 3))
+    for s in range(ns):
+        for d in range(3):
+            p1[s, d] = vertices[first[s], d]
+            p2[s, d] = vertices[second[s], d]
+    return p1, p2
+
+
+@nb.njit(cache=True)
 def shift_wake(wake, vel, dt, dst, src, wake_gamma, ring_dst, ring_src, first_rings, te_gamma):
     """The wake's convection and circulation shift (eqs 2.4-2.5) in one loop.
 
@@ -610,6 +636,7 @@ def warm_up() -> None:
     rel, _, _ = boundary_rhs(zeta, zeta, *c, targets, normals)
     g = net_circulation(np.ones(1), rings)
     gather_segments(zeta, ends[:, 0].copy(), ends[:, 1].copy(), np.ones(1), rings)
+    gather_ends(zeta, ends[:, 0].copy(), ends[:, 1].copy())
     pair = np.zeros(1, dtype=np.int64)
     shift_wake(zeta, zeta, 1.0, pair, pair, np.ones(1), pair, pair, pair, np.ones(1))
     joukowski_loads(zeta, ends, g, np.zeros(1, dtype=np.int64), np.zeros(1), targets[1:],

@@ -55,6 +55,7 @@ from .step_kernels import (  # noqa: F401  (REFINE_*: re-exported)
     FarWake,
     StepGlue,
     WakeShift,
+    gather_ends,
     gather_segments,
     net_circulation,
 )
@@ -274,7 +275,8 @@ class UVLM(FrozenFarWakeStep):
                         self.wake_seg_rings[active])
             self._gathered[key] = gathered
         e1, e2, rings = gathered
-        return wake[e1], wake[e2], self._net(wake_gamma, rings)
+        return (*gather_ends(np.ascontiguousarray(wake, dtype=np.float64), e1, e2),
+                self._net(wake_gamma, rings))
 
     def _wake_velocity(self, targets: np.ndarray, p1: np.ndarray, p2: np.ndarray,
                        gamma: np.ndarray, cutoff: float, birth: np.ndarray | None = None

@@ -92,3 +92,19 @@ def test_net_circulation_is_the_gathered_difference(gust_run):
         g = np.concatenate([gamma, [0.0]])
         assert (rings < 0).any() and np.abs(gamma).max() > 0.0
         assert np.array_equal(uv._net(gamma, rings), g[rings[:, 0]] - g[rings[:, 1]])
+
+
+def test_wake_segment_ends_are_the_gathered_vertices(gust_run):
+    """The wake segments' ends (one compiled pass) are the fancy-indexed vertices they
+    replaced, for the near rows, the far rows and the whole formed wake."""
+    plant, states = gust_run
+    uv = plant.system.uvlm
+    a = states[-1].aero
+    ends = uv.wake_seg_ends
+    for first, rows in ((0, 2), (3, a.wake_rows), (0, a.wake_rows)):
+        p1, p2, g = uv._wake_segments(a.wake, a.wake_gamma, rows, first)
+        active = uv._active[(first, rows)]
+        assert active.size > 0
+        assert np.array_equal(p1, a.wake[ends[active, 0]])
+        assert np.array_equal(p2, a.wake[ends[active, 1]])
+        assert np.array_equal(g, uv._net(a.wake_gamma, uv.wake_seg_rings[active]))
