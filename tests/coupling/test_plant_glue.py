@@ -8,6 +8,9 @@ same numbers, so equality is the tolerance -- against the path that evaluates th
 again (:meth:`NonlinearPlant.local_incidence_deg` of a state), on the coarse Goland GLA wing
 of tests/coupling/test_plant_speed.py (M = 6, N = 8, 5-chord wake) in the 20 m design gust
 (17.07 m/s), strongly coupled on the fast path, until the gust has reached the lattice.
+The compiled passes that replaced numpy expressions in the step (the incidence's geometry,
+the net segment circulation, the wake segments' ends) are checked equal to those expressions
+bit for bit.
 """
 
 from __future__ import annotations
