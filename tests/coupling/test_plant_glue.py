@@ -111,3 +111,26 @@ def test_wake_segment_ends_are_the_gathered_vertices(gust_run):
         assert np.array_equal(p1, a.wake[ends[active, 0]])
         assert np.array_equal(p2, a.wake[ends[active, 1]])
         assert np.array_equal(g, uv._net(a.wake_gamma, uv.wake_seg_rings[active]))
+
+
+def test_free_flying_step_incidence_equals_the_reevaluated_incidence():
+    """The same in free flight (the coarse SFW of tests/coupling/test_free_flying_plant.py in
+    a 10 m, 1 m/s gust: the lattice moves with the A frame, the gust acts at its inertial
+    positions): each step's peak incidence is the re-evaluated one, bit for bit."""
+    import tomllib
+
+    from aeroctrl.io import SOURCE_ROOT
+
+    raw = tomllib.loads((SOURCE_ROOT / "models" / "swept_flying_wing.toml").read_text())
+    raw["aero"].update({"chordwise_panels": 4, "spanwise_panels": 8, "wake_chords": 6.0})
+    case = load_case(raw)
+    gust = one_minus_cos(1.0, 10.0, lattice=build_aeroelastic(case).lattice)
+    plant = NonlinearPlant.from_case(case, PlantSettings(), gust=gust)
+    assert plant.system.model.free_flying
+    peaks = []
+    for _ in range(8):
+        plant.step(np.zeros(plant.n_inputs))
+        st = plant.state
+        peaks.append(float(np.max(np.abs(plant.local_incidence_deg(st)))))
+        assert st.output.incidence_deg == peaks[-1]
+    assert max(peaks) - min(peaks) > 1e-3  # deg: the gust and the motion move it
