@@ -55,7 +55,9 @@ from .step_kernels import (  # noqa: F401  (REFINE_*: re-exported)
     FarWake,
     StepGlue,
     WakeShift,
+    gather_ends,
     gather_segments,
+    net_circulation,
 )
 from .step_kernels import refined_solve as _refined_solve
 from .uvlm_frozen import FrozenFarWakeStep
@@ -151,6 +153,11 @@ class UVLMState:
         Number of formed wake rows (``<= Mw``).
     loads
         Forces at this time, or ``None`` before the first solution.
+    relative_velocity
+        ``(Kz, 3)`` atmosphere minus vertex velocity ``nu - zeta_dot`` at the vertices at this
+        time (m/s), as the step that made the state evaluated it (gusts included), or
+        ``None``; valid for this state's ``zeta``, ``zeta_dot`` and ``time`` only (a state
+        made from another by changing them must drop it).
     """
 
     step: int
@@ -163,6 +170,7 @@ class UVLMState:
     wake_gamma: np.ndarray
     wake_rows: int
     loads: F.Loads | None = None
+    relative_velocity: np.ndarray | None = None
 
 
 class UVLM(FrozenFarWakeStep):
@@ -244,8 +252,10 @@ class UVLM(FrozenFarWakeStep):
 
     # --- building blocks ----------------------------------------------------------------------
     def _net(self, gamma: np.ndarray, rings: np.ndarray) -> np.ndarray:
-        g = np.concatenate([gamma, [0.0]])  # index -1 -> 0
-        return g[rings[:, 0]] - g[rings[:, 1]]
+        """Net circulation ``(S,)`` of segments between rings ``(S, 2)`` (index -1: none)
+        (:func:`~aeroctrl.aero.step_kernels.net_circulation`, one compiled pass)."""
+        return net_circulation(np.ascontiguousarray(gamma, dtype=np.float64),
+                               np.ascontiguousarray(rings, dtype=np.int64))
 
     def _wake_segments(self, wake: np.ndarray, wake_gamma: np.ndarray, rows: int,
                        first: int = 0):
@@ -265,7 +275,8 @@ class UVLM(FrozenFarWakeStep):
                         self.wake_seg_rings[active])
             self._gathered[key] = gathered
         e1, e2, rings = gathered
-        return wake[e1], wake[e2], self._net(wake_gamma, rings)
+        return (*gather_ends(np.ascontiguousarray(wake, dtype=np.float64), e1, e2),
+                self._net(wake_gamma, rings))
 
     def _wake_velocity(self, targets: np.ndarray, p1: np.ndarray, p2: np.ndarray,
                        gamma: np.ndarray, cutoff: float, birth: np.ndarray | None = None
@@ -573,8 +584,9 @@ class UVLM(FrozenFarWakeStep):
         if far is not None and far.factor is None:
             far = replace(far, factor=factor)
         gamma_dot = (gamma - state.gamma) / s.time_step
-        new = UVLMState(state.step + 1, t_new, zeta, zeta_dot, gamma, gamma_dot, wake,
-                        wake_gamma, rows)
+        args = (state.step + 1, t_new, zeta, zeta_dot, gamma, gamma_dot, wake, wake_gamma,
+                rows)
+        new = UVLMState(*args)
         joukowski = s.force_method == "joukowski"
         u_surf = (match.surface_velocity(gamma, self._surface_matrix)
                   if self._surface_matrix_fits and joukowski else None)
@@ -583,7 +595,8 @@ class UVLM(FrozenFarWakeStep):
         else:
             loads = self._loads(new, self.lattice.with_vertices(zeta), normals, areas, colloc,
                                 mid, rel, rel_c, u_wake, u_surf)
-        return replace(new, loads=loads), factor, far
+        # made directly, not by dataclasses.replace (a tenth of a millisecond per call)
+        return UVLMState(*args, loads, rel), factor, far
 
     def loads(self, state: UVLMState) -> F.Loads:
         """Forces of a state (recomputing the wake-induced velocities).

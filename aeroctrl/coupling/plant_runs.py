@@ -16,6 +16,7 @@ from typing import TYPE_CHECKING, Any
 import numpy as np
 
 from ..aero.uvlm import UVLMState
+from . import kernels as K
 from .channels import FLIGHT_OUTPUTS, OUTPUTS
 from .model import Aeroelastic
 
@@ -74,7 +75,8 @@ def run(plant: NonlinearPlant, steps: int,
     return out
 
 
-def local_incidence_deg(system: Aeroelastic, aero: UVLMState, time: float) -> np.ndarray:
+def local_incidence_deg(system: Aeroelastic, aero: UVLMState, time: float,
+                        relative: np.ndarray | None = None) -> np.ndarray:
     """The local incidence (deg) of every spanwise station of every surface of a UVLM state.
 
     The angle between the relative flow (atmosphere at ``time``, gusts included, minus the
@@ -89,6 +91,10 @@ def local_incidence_deg(system: Aeroelastic, aero: UVLMState, time: float) -> np
         UVLM state: its lattice ``zeta`` (Kz, 3) (m) and velocities ``zeta_dot`` (m/s), G.
     time
         Time at which the atmosphere is evaluated (s).
+    relative
+        ``(Kz, 3)`` the relative velocity ``atmosphere(zeta, time) - zeta_dot`` (m/s) if
+        already evaluated (:attr:`~aeroctrl.aero.uvlm.UVLMState.relative_velocity` of a state
+        just stepped to ``time``): used as it is, the atmosphere not evaluated again.
 
     Returns
     -------
@@ -96,18 +102,24 @@ def local_incidence_deg(system: Aeroelastic, aero: UVLMState, time: float) -> np
         ``(n_stations,)`` (deg), surfaces in lattice order.
     """
     zeta, zdot = aero.zeta, aero.zeta_dot
-    rel = system.uvlm.atmosphere(zeta, time) - zdot
+    rel = system.uvlm.atmosphere(zeta, time) - zdot if relative is None else relative
     out = []
+    f8 = np.float64
     for sf in system.lattice.surfaces:
         sl = slice(sf.vertex_offset, sf.vertex_offset + sf.vertices)
-        g = zeta[sl].reshape(sf.m + 1, sf.n + 1, 3)
-        v = rel[sl].reshape(sf.m + 1, sf.n + 1, 3).mean(axis=0)
-        chord = g[-1] - g[0]
-        span = np.gradient(g[0], axis=0) if sf.n > 0 else np.tile([0.0, 1.0, 0.0],
-                                                                  (sf.n + 1, 1))
-        c_hat = chord / np.linalg.norm(chord, axis=1, keepdims=True)
-        up = np.cross(c_hat, span)
-        up /= np.linalg.norm(up, axis=1, keepdims=True)
+        shape = (sf.m + 1, sf.n + 1, 3)
+        g = zeta[sl].reshape(shape)
+        if sf.n > 0:  # one compiled pass, numpy's operations (coupling.kernels)
+            v, c_hat, up = K.incidence_axes(np.ascontiguousarray(g, dtype=f8),
+                                            np.ascontiguousarray(rel[sl].reshape(shape),
+                                                                 dtype=f8))
+        else:
+            v = rel[sl].reshape(shape).mean(axis=0)
+            chord = g[-1] - g[0]
+            c_hat = chord / np.linalg.norm(chord, axis=1, keepdims=True)
+            up = np.cross(c_hat, np.tile([0.0, 1.0, 0.0], (sf.n + 1, 1)))
+            up /= np.linalg.norm(up, axis=1, keepdims=True)
         out.append(np.degrees(np.arctan2(np.einsum("ij,ij->i", v, up),
                                          np.einsum("ij,ij->i", v, c_hat))))
     return np.concatenate(out)
+
