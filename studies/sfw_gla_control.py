@@ -130,6 +130,7 @@ def main() -> None:
     case = fg.gla_case(v, PANELS, a.wake)
     full = fg.full_model(case)
     dm = fg.design_model(full)
+    t_model = time.perf_counter() - t0
     dt = dm.time_step_seconds
     t1 = time.perf_counter()
     hid = fg.design_reduction_input(dm)
@@ -140,16 +141,19 @@ def main() -> None:
         design = fg.GlaDesign.of(hid.model, a.order, FLAP_MAX, horizon=a.horizon)
     t_design = time.perf_counter() - t1
     tight = design.with_limit(np.radians(a.tight))
-    rigid_full = fg.rigid_poles(dm.A, dt)
+    t1 = time.perf_counter()
+    z_full = fg.design_poles(hid)  # the full model's poles from the Schur forms, no eigvals
+    rigid_full = fg.rigid_poles(None, dt, poles=z_full)
     rigid_rom = fg.rigid_poles(design.rom.A, dt)
     kept = [x for x in rigid_full if np.min(np.abs(rigid_rom - x)) < 1e-6] if rigid_rom.size \
         else []
     rigid_err = (float(max(np.min(np.abs(rigid_full - x)) for x in rigid_rom))
                  if rigid_rom.size else None)
     roots = fg.closed_loop_roots(dm, hid, design)
+    t_roots = time.perf_counter() - t1
     rest = roots["rest"]
     low = np.abs(rest.imag) < 2 * np.pi * 30
-    s_op = ff.continuous_roots(np.asarray(dm.A), dt)
+    s_op = np.log(z_full[np.abs(z_full) > 1e-12]) / dt
     bff_open = ff.bff_root(s_op, (1.0, 12.0))
     bff_cl = ff.bff_root(rest, (1.0, 12.0))
 
@@ -170,11 +174,13 @@ def main() -> None:
                 laws[k] = (getattr(limited, law.lower()), lim)
                 rates[k] = rate
     nl, lin = {}, {}
+    t_fly0 = time.perf_counter()
     for k, (law, lim) in laws.items():
         lin[k] = fg.fly_linear(dm, g, a.steps, law, k, lim)
         t1 = time.perf_counter()
         nl[k] = fg.fly_gust(case, trim, gust, a.steps, x_ref, law, k, lim)
         print(f"{k}: {time.perf_counter() - t1:.1f} s, failure {nl[k].failure}", flush=True)
+    t_fly = time.perf_counter() - t_fly0
     rom_open = fg.fly_linear(design.rom, g, a.steps)
 
     res = {
@@ -220,7 +226,8 @@ def main() -> None:
         "linear_full_order": {k: summary(r, lin["open loop"], rates.get(k))
                               for k, r in lin.items()},
         "nonlinear_minus_linear_of_linear_peak": {k: agreement(nl[k], lin[k]) for k in nl},
-        "time_s": {"drop_hidden": t_hidden, "design": t_design,
+        "time_s": {"model": t_model, "drop_hidden": t_hidden, "design": t_design,
+                   "poles_and_closed_loop_roots": t_roots, "flights": t_fly,
                    "total": time.perf_counter() - t0},
     }
     OUT.mkdir(exist_ok=True)

@@ -25,6 +25,7 @@ from typing import Any
 
 import numpy as np
 import scipy.linalg as sla
+from scipy.linalg import lapack
 
 from ..case.load import Case
 from ..coupling.linear.build import LinearSettings
@@ -213,7 +214,13 @@ def drop_hidden(model: DiscreteLTI, margin: float = 1e-8, tol: float = 1e-8,
 
     t, q, k = sla.schur(a, output="real", sort=first)
     t11, t12, t22 = t[:k, :k], t[:k, k:], t[k:, k:]
-    x = sla.solve_sylvester(t11, -t22, -t12)
+    # T11 X - X T22 = -T12 on the quasi-triangular blocks (LAPACK trsyl): no second Schur
+    # decomposition of T22 (solve_sylvester's; 55 s of 210 at 2359 states)
+    x, scale, info = lapack.dtrsyl(t11, t22, -t12, isgn=-1)
+    if info < 0:
+        raise ValueError(f"drop_hidden: decoupling Sylvester equation failed (trsyl info = "
+                         f"{info})")
+    x = x / scale
     q1, q2 = q[:, :k], q[:, k:]
     kept = replace(model, A=t22, B=q2.T @ b, C=c @ (q1 @ x + q2), D=np.asarray(model.D, float),
                    E=None)

@@ -193,28 +193,64 @@ def closed_loop_roots(model: DiscreteLTI, hidden: Any, design: GlaDesign
     return {"removed": s[same], "rest": s[~same]}
 
 
-def rigid_poles(a: np.ndarray, dt: float, margin: float = RIGID_MARGIN,
-                below_hz: float = 1.0) -> np.ndarray:
+def design_poles(hidden: Any) -> np.ndarray:
+    """The eigenvalues ``z`` of the design model read off the Schur forms that
+    :func:`design_reduction_input` computed: its removed poles and the diagonal blocks of the
+    kept model's quasi-triangular ``A`` -- no further ``O(n^3)`` eigenvalue computation of the
+    full model (two of them, some 45 s each at 2359 states on the loaded 2-core machine).
+
+    Parameters
+    ----------
+    hidden
+        :func:`design_reduction_input` of :func:`design_model`.
+
+    Returns
+    -------
+    np.ndarray
+        ``(n,)`` complex: the removed poles, then the kept ones in their Schur order.  Equal to
+        ``scipy.linalg.eigvals`` of the design model's ``A`` to round-off (of the Schur
+        reordering: at a defective pole, such as a rigid-body double pole at ``z = 1``, to
+        the square root of it).
+    """
+    from ..rom.dense import _schur_eigenvalues
+
+    a = np.asarray(hidden.model.A, float)
+    if hidden.removed.size == 0 or np.any(np.tril(a, -2)) or np.any(
+            (np.diagonal(a, -1)[:-1] != 0) & (np.diagonal(a, -1)[1:] != 0)):
+        # nothing removed: drop_hidden returns the model itself, not its Schur form
+        kept = sla.eigvals(a)
+    else:
+        kept = _schur_eigenvalues(a)
+    return np.concatenate([np.asarray(hidden.removed, complex), kept])
+
+
+def rigid_poles(a: np.ndarray | None, dt: float, margin: float = RIGID_MARGIN,
+                below_hz: float = 1.0, *, poles: np.ndarray | None = None) -> np.ndarray:
     """The eigenvalues ``z`` of ``a`` with ``|z| >= 1 - margin`` and a continuous-time
     frequency below ``below_hz``: the rigid-body poles the ROM keeps exactly.
 
     Parameters
     ----------
     a
-        ``(n, n)`` state matrix.
+        ``(n, n)`` state matrix; ``None`` with ``poles``.
     dt
         Sample time (s).
     margin
         As :data:`RIGID_MARGIN`.
     below_hz
         Frequency bound (Hz): the beam modes near the unit circle are above it.
+    poles
+        ``(n,)`` the eigenvalues of ``a`` if already known (e.g. :func:`design_poles`), in
+        place of computing them.
 
     Returns
     -------
     np.ndarray
         ``(k,)`` complex, sorted by imaginary part.
     """
-    z = sla.eigvals(np.asarray(a, float))
+    if poles is None and a is None:
+        raise ValueError("rigid_poles: give the state matrix a or its eigenvalues poles")
+    z = np.asarray(poles, complex) if poles is not None else sla.eigvals(np.asarray(a, float))
     z = z[(np.abs(z) >= 1.0 - margin)]
     s = np.log(z.astype(complex)) / dt
     z = z[np.abs(s.imag) < 2 * np.pi * below_hz]
