@@ -3,10 +3,10 @@ level flight with gravity: LQR and MPC on a balanced ROM of the trimmed free-fly
 flown through a '1 - cos' gust on the nonlinear free-flying plant started at the trim and on
 the linear full-order model.
 
-Case: ``models/swept_flying_wing.toml`` at 4 x 8 panels per side, 2-chord wake (879 states; the
-6-chord wake's 1951-state model gave open-loop gust peaks within 1.5 % of these on the earlier
-geometry but its eigen- and Schur decompositions take some 40 minutes on the loaded 2-core
-machine: ``--wake 6``), gravity, 30 m/s (below the open-loop BFF speed, 38.96 m/s at 4 x 8
+Case: ``models/swept_flying_wing.toml`` at 4 x 8 panels per side, 2-chord wake (1015 states; with
+``--wake 6``, 2359 states, the peaks and reliefs move by 0.1-3.6 %, the trim thrust by 19 %:
+``results/sfw_gla_control_wake6.json``, some 9 minutes of eigen- and Schur decompositions on the
+loaded 2-core machine), gravity, 30 m/s (below the open-loop BFF speed, 38.96 m/s at 4 x 8
 untrimmed, ``studies/sfw_bff_control.py``), trimmed with thrust (elevator = the outer pair),
 its inner pair ganged symmetrically here
 (:data:`aeroctrl.workflows.free_flight_gla.GLA_OVERRIDES`; the case gangs it as an aileron), no
@@ -33,7 +33,7 @@ dt`` in the LQR's saturation and the MPC's constraints (:mod:`aeroctrl.control.l
 deg/s" and "MPC, 0.5 deg, R deg/s", written to ``..._rate<R>.json``.  Every run records its
 largest flap rate and, rate-limited, the fraction of steps on the rate limit.
 
-Writes ``studies/results/sfw_gla_control[_<V>ms].json`` and ``.png``.  Run:
+Writes ``studies/results/sfw_gla_control[_<V>ms][_wake<W>][_rate<R>].json`` and ``.png``.  Run:
 ``python studies/sfw_gla_control.py [--velocity 30] [--wake 2] [--order 60] [--steps 400]
 [--rate 60]``
 (2-3 minutes each on the loaded 2-core machine).

@@ -207,10 +207,12 @@ def design_poles(hidden: Any) -> np.ndarray:
     Returns
     -------
     np.ndarray
-        ``(n,)`` complex: the removed poles, then the kept ones in their Schur order.  Equal to
-        ``scipy.linalg.eigvals`` of the design model's ``A`` to round-off (of the Schur
-        reordering: at a defective pole, such as a rigid-body double pole at ``z = 1``, to
-        the square root of it).
+        ``(n,)`` complex: the removed poles, then the kept ones in their Schur order.  The
+        well-conditioned ones equal ``scipy.linalg.eigvals`` of the design model's ``A`` to
+        round-off (``|z| >= 0.5``: 1.1e-9 at 2 chords, the rigid-body poles 1.3e-13); the
+        wake's ill-conditioned cluster near ``z = 0`` (a nearly nilpotent convection chain)
+        differs between the two by up to 0.02 at 2 chords -- any two eigen-solvers' images of
+        it do (``studies/benchmarks/sfw_gla_design_stages.py``).
     """
     from ..rom.dense import _schur_eigenvalues
 
