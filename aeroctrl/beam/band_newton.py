@@ -22,7 +22,8 @@ Numba's on-disk cache keys a kernel on its own source file only: the code of the
 calls (``system_band`` and, through it, the element and point kernels) is the one compiled
 with it, so a change of theirs that must reach this loop in an existing cache needs a change
 here too (the loop holds the point kernels without reference counting,
-:data:`aeroctrl.beam.points.NO_REFCOUNT`).
+:data:`aeroctrl.beam.points.NO_REFCOUNT`, which allocate nothing: an array created in a callee
+of theirs would never be freed).
 """
 
 from __future__ import annotations

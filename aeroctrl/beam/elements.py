@@ -57,7 +57,7 @@ from .rotations import (
     mtm3_into,
     mtv3_into,
     mv3_into,
-    skew,
+    skew_into,
     xmat,
     xmat_into,
 )
@@ -494,8 +494,9 @@ def _node_load(n, slot, res, kn, ck, pos, crv, dead, follower, want_jac, rigid, 
         dxv_into(dmb, psi, mb, ca, ca1, cb, cb1)
     else:
         dmb.fill(0.0)
-    sr = skew(r)
-    sf = skew(ftot)
+    sr, sf = w.m[6], w.m[7]  # not used above: free scratch
+    skew_into(sr, r)
+    skew_into(sf, ftot)
     for i in range(3):
         for j in range(3):
             kn[slot, 6 + i, 3 + j] -= ck * dfb[i, j]

@@ -110,7 +110,12 @@ NO_REFCOUNT = {"cache": True, "_nrt": False}
 reference counting off (their arrays are the caller's, borrowed for the call).  With it on,
 each array taken out of the ``Work`` tuples or passed on is an atomic increment and decrement,
 about 70 % of ``elastic_point_into``'s time (1.23 -> 0.34 us per residual, measured); the
-arithmetic, and so every result, is the same.  (Numba refuses to compile an allocation there.)"""
+arithmetic, and so every result, is the same.  Numba refuses an allocation written in such a
+kernel itself, but not one inside a function it calls: an array a callee returns (``skew``,
+``cross``, ``xmat``, ``.copy()``, fancy indexing) is then never freed (a leak per call), and
+typing fails when the callee is first compiled there (an empty cache).  So these kernels, and
+everything they call, only write into arrays they are given (the ``*_into`` helpers); a test
+counts the runtime's allocations and frees around them."""
 
 
 @njit(cache=True)

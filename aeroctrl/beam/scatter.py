@@ -147,7 +147,8 @@ def system_band(conn, node_dof, ndof, kl, ku, pos, crv, vel, crv_rate, acc, crv_
     of the static and dynamic solvers of clamped/free structures need, without the element
     arrays of :func:`~aeroctrl.beam.elements.element_terms`.  Without ``want_jac`` only the
     residual is computed (``ab`` is returned empty, shape (1, 1)).  The point and nodal-load
-    kernels it calls run without reference counting (:data:`aeroctrl.beam.points.NO_REFCOUNT`).
+    kernels it calls run without reference counting (:data:`aeroctrl.beam.points.NO_REFCOUNT`)
+    and allocate nothing (they write into the :class:`~aeroctrl.beam.points.Work` it passes).
 
     Parameters
     ----------
