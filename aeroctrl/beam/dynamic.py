@@ -38,9 +38,11 @@ Newton matrix as functions of the acceleration correction for such checks.
 
 from __future__ import annotations
 
+import math
 import weakref
 from collections.abc import Callable
 from dataclasses import dataclass
+from numbers import Integral, Real
 
 import numpy as np
 
@@ -552,6 +554,9 @@ def _newton_step_band(model: BeamModel, state: BeamState, dt: float, loads: Load
         use_shared = True
         shared.reused += 1
     off = _NO_FACTORS[0][0] if offset is None else np.ascontiguousarray(offset, dtype=float)
+    if offset is not None and off.shape != (model.n_dof,):
+        raise ValueError(f"offset of shape {off.shape}: allowed shape is ({model.n_dof},), the "
+                         "number of DOFs")
     m = model
     (status, n_hist, hist, info, pos, crv, vel, crvr, acc, crva, lu0, piv0,
      built0) = newton_band(
@@ -696,6 +701,11 @@ def step_with_report(model: BeamModel, state: BeamState, dt: float, loads: Loads
         raise ValueError(f"newton = {newton!r}: allowed values are full, modified")
     if not (isinstance(max_halvings, int) and max_halvings >= 0):
         raise ValueError(f"max_halvings = {max_halvings!r}: allowed values are integers >= 0")
+    if not (isinstance(max_iterations, Integral) and not isinstance(max_iterations, bool)
+            and max_iterations >= 0):
+        raise ValueError(f"max_iterations = {max_iterations!r}: allowed values are integers >= 0")
+    if not (isinstance(dt, Real) and math.isfinite(dt) and dt > 0.0):
+        raise ValueError(f"dt = {dt!r}: allowed values are finite numbers > 0 (s)")
     loads = model.loads if loads is None else loads
     inertial = check_inertial(model, inertial)
     start_inertial = check_inertial(model, start_inertial)

@@ -145,3 +145,53 @@ def test_modified_and_full_newton_agree():
     b = step(model, s0, 0.01, loads, newton="modified", tolerance=1e-10)
     assert np.abs(a.positions - b.positions).max() < 1e-9
     assert np.abs(a.crv - b.crv).max() < 1e-9
+
+
+@pytest.mark.parametrize("kw, name", [({"max_iterations": -1}, "max_iterations"),
+                                      ({"max_iterations": 2.5}, "max_iterations"),
+                                      ({"max_iterations": True}, "max_iterations"),
+                                      ({"dt": 0.0}, "dt"), ({"dt": -1e-3}, "dt"),
+                                      ({"dt": float("nan")}, "dt")])
+@pytest.mark.parametrize("compiled", [True, False])
+def test_step_arguments_are_checked(kw, name, compiled, monkeypatch):
+    # the compiled band loop and the Python loop (same model: clamped, banded, modified Newton)
+    # reject the same bad values with one line naming the argument and the allowed values
+    from aeroctrl.beam import dynamic as D
+
+    monkeypatch.setattr(D, "COMPILED_NEWTON", compiled)
+    model = build_beam(parse_beam(dict(BASE, elements=8), "v"))
+    assert D.use_band(model)
+    args = {"dt": 1e-3, **kw}
+    dt = args.pop("dt")
+    with pytest.raises(ValueError, match=rf"^{name} = .*allowed values are") as err:
+        step(model, BeamStateRef(model), dt, Loads.zeros(model.n_nodes), **args)
+    assert "\n" not in str(err.value)
+
+
+@pytest.mark.parametrize("compiled", [True, False])
+def test_zero_iterations_is_a_reported_non_convergence(compiled, monkeypatch):
+    # max_iterations = 0 is allowed: a suddenly applied load leaves the predictor's residual,
+    # which no iteration reduces -> ConvergenceError with the one-entry history, on both paths
+    from aeroctrl.beam import dynamic as D
+
+    monkeypatch.setattr(D, "COMPILED_NEWTON", compiled)
+    model = build_beam(parse_beam(dict(BASE, elements=8), "z"))
+    nn = model.n_nodes
+    dead = np.zeros((nn, 6))
+    dead[model.tip_node(), 2] = -2000.0
+    with pytest.raises(ConvergenceError) as err:
+        step(model, BeamStateRef(model), 1e-3, Loads(dead, np.zeros((nn, 6))), max_iterations=0,
+             max_halvings=0)
+    assert len(err.value.history) == 1
+
+
+def test_compiled_loop_checks_the_offset_length():
+    # the load-interpolation offset of a sub-step must have one entry per DOF before it reaches
+    # the compiled loop (which would read past it)
+    from aeroctrl.beam import dynamic as D
+
+    model = build_beam(parse_beam(dict(BASE, elements=8), "o"))
+    with pytest.raises(ValueError, match=rf"^offset of shape \(3,\): allowed shape is "
+                                         rf"\({model.n_dof},\)"):
+        D._newton_step(model, BeamStateRef(model), 1e-3, Loads.zeros(model.n_nodes), 0.0, 1e-5,
+                       1e-9, 30, True, "modified", offset=np.zeros(3))
