@@ -494,18 +494,49 @@ def window_amplitudes(t: np.ndarray, x: np.ndarray, freqs_hz: Sequence[float],
     Returns
     -------
     numpy.ndarray
-        ``(n_windows, 2)`` rows ``[window centre (s), amplitude (units of x)]``.
+        ``(n_windows, 2)`` rows ``[window centre (s), amplitude (units of x)]``; ``(0, 2)`` when
+        no full window fits between ``start`` and ``t[-1]``.
+
+    Raises
+    ------
+    ValueError
+        ``window`` not a finite number > 0, no frequency, ``t`` and ``x`` not of one length,
+        or a window with fewer samples than the ``2 len(freqs_hz) + 3`` fitted columns or
+        whose columns are not independent (a frequency at 0 or the Nyquist frequency, two
+        equal): its fit would not be a least-squares one.
     """
+    window = float(window)
+    if not (np.isfinite(window) and window > 0.0):
+        raise ValueError(f"window_amplitudes: window = {window!r}: allowed values are finite "
+                         "numbers > 0 (s)")
+    freqs = [float(f) for f in freqs_hz]
+    if not freqs:
+        raise ValueError("window_amplitudes: freqs_hz is empty: allowed values are one or more "
+                         "frequencies (Hz)")
+    t = np.asarray(t, dtype=float)
+    x = np.asarray(x, dtype=float)
+    if t.ndim != 1 or x.shape != t.shape or t.size == 0:
+        raise ValueError(f"window_amplitudes: t {t.shape} and x {x.shape}: allowed are two "
+                         "(N,) arrays, N >= 1")
+    n_cols = 2 * len(freqs) + 3
     out, t0 = [], float(start)
     while t0 + window <= t[-1] + 1e-9:
         m = (t >= t0) & (t < t0 + window)
         tt = t[m] - t0
-        cols = [f(2 * np.pi * fz * tt) for fz in freqs_hz for f in (np.cos, np.sin)]
-        c, *_ = np.linalg.lstsq(np.column_stack(cols + [np.ones_like(tt), tt, tt ** 2]), x[m],
-                                rcond=None)
+        cols = [f(2 * np.pi * fz * tt) for fz in freqs for f in (np.cos, np.sin)]
+        a = np.column_stack(cols + [np.ones_like(tt), tt, tt ** 2])
+        if tt.size < n_cols:
+            raise ValueError(f"window_amplitudes: the window at t = {t0:.6g} s holds {tt.size} "
+                             f"samples: allowed are windows of at least {n_cols} "
+                             f"(2 x {len(freqs)} frequencies + 3 trend columns)")
+        c, _, rank, _ = np.linalg.lstsq(a, x[m], rcond=None)
+        if rank < n_cols:
+            raise ValueError(f"window_amplitudes: the {n_cols} columns fitted in the window at "
+                             f"t = {t0:.6g} s have rank {rank}: allowed are distinct "
+                             "frequencies strictly between 0 and the Nyquist frequency")
         out.append([t0 + window / 2, float(np.hypot(c[0], c[1]))])
         t0 += window
-    return np.array(out)
+    return np.array(out, dtype=float).reshape(-1, 2)
 
 
 def window_growth(amplitudes: np.ndarray, t_start: float = 0.5) -> float | None:
@@ -518,11 +549,27 @@ def window_growth(amplitudes: np.ndarray, t_start: float = 0.5) -> float | None:
         ``(n, 2)`` rows ``[window centre (s), amplitude]`` (:func:`window_amplitudes`).
     t_start
         Windows centred at or before this time (s) are left out: the disturbance's transient.
+
+    Raises
+    ------
+    ValueError
+        ``amplitudes`` not of shape ``(n, 2)``, or an amplitude used that is not a finite
+        number > 0 (its log is not).
     """
+    amplitudes = np.asarray(amplitudes, dtype=float)
+    if amplitudes.ndim != 2 or amplitudes.shape[1] != 2:
+        raise ValueError(f"window_growth: amplitudes of shape {amplitudes.shape}: allowed shape "
+                         "is (n, 2), rows [window centre (s), amplitude]")
     k = amplitudes[:, 0] > t_start
     if k.sum() < 3:
         return None
-    return float(np.polyfit(amplitudes[k, 0], np.log(amplitudes[k, 1]), 1)[0])
+    amp = amplitudes[k, 1]
+    bad = ~(np.isfinite(amp) & (amp > 0.0))
+    if bad.any():
+        i = int(np.argmax(bad))
+        raise ValueError(f"window_growth: amplitude {float(amp[i])!r} in the window centred at "
+                         f"t = {amplitudes[k, 0][i]:.6g} s: allowed values are finite numbers > 0")
+    return float(np.polyfit(amplitudes[k, 0], np.log(amp), 1)[0])
 
 
 Q_SCALE = 0.1
