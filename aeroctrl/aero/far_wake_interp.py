@@ -678,10 +678,23 @@ def box_distance(targets: np.ndarray, p1: np.ndarray, p2: np.ndarray) -> float:
         ``(T, 3)`` points (m).
     p1, p2
         ``(S, 3)`` segment ends (m).
+
+    Raises
+    ------
+    ValueError
+        No target (the box is undefined; the compiled pass would read past the array, numpy's
+        ``min`` raised) or arrays not of ``(n, 3)``.
     """
-    return float(box_point_distance(np.ascontiguousarray(targets, dtype=np.float64),
-                                    np.ascontiguousarray(p1, dtype=np.float64),
-                                    np.ascontiguousarray(p2, dtype=np.float64)))
+    t = np.ascontiguousarray(targets, dtype=np.float64)
+    a = np.ascontiguousarray(p1, dtype=np.float64)
+    b = np.ascontiguousarray(p2, dtype=np.float64)
+    if t.ndim != 2 or t.shape[1] != 3 or t.shape[0] == 0:
+        raise ValueError(f"box_distance: targets of shape {t.shape}: allowed shape is (T, 3), "
+                         "T >= 1")
+    if a.ndim != 2 or a.shape[1] != 3 or b.shape != a.shape:
+        raise ValueError(f"box_distance: p1 {a.shape} and p2 {b.shape}: allowed are two (S, 3) "
+                         "arrays")
+    return float(box_point_distance(t, a, b))
 
 
 def wake_distance(targets: np.ndarray, p1: np.ndarray, p2: np.ndarray) -> float:

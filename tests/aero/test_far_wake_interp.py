@@ -430,3 +430,9 @@ def test_box_distance_is_the_numpy_formula():
         p1[p1[:, 0] > 3.0], p2[p1[:, 0] > 3.0])
     assert box_distance(targets, targets[:3], targets[3:6]) == 0.0
     assert box_distance(targets, np.zeros((0, 3)), np.zeros((0, 3))) == np.inf
+    # no target: no box (numpy's min raised; the compiled pass would read past the array)
+    with pytest.raises(ValueError, match=r"^box_distance: targets of shape \(0, 3\): allowed "
+                                         r"shape is \(T, 3\), T >= 1$"):
+        box_distance(np.zeros((0, 3)), p1, p2)
+    with pytest.raises(ValueError, match=r"^box_distance: p1 \(400, 3\) and p2 \(400, 2\)"):
+        box_distance(targets, p1, p2[:, :2])
