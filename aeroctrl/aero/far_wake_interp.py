@@ -128,8 +128,9 @@ re-plan."""
 
 SPANWISE_COARSENING = 2.0 / 3.0
 """A coarser level of :class:`FarWakeInterpolation` has this fraction of the a-priori spanwise
-degree per block, per level (rounded up, at least 2): on the Goland GLA lattice 6 x 18 nodes
-(level 0), 6 x 13 (level 1), 6 x 9 (level 2)."""
+degree per block, per level (rounded up; at least degree 2, i.e. 3 points per block, as
+:func:`coarser` keeps): on the Goland GLA lattice 6 x 18 nodes (level 0), 6 x 13 (level 1),
+6 x 9 (level 2), 6 x 7 (level 3), 6 x 5 (level 4)."""
 
 MAX_COARSENING = 4
 """The coarsest level :class:`FarWakePlans` may start from."""
@@ -572,6 +573,15 @@ class FarWakePlans:
     the same at every level, so an accepted velocity is accepted by the same criterion; what
     a failed coarse check costs is its evaluation (counted in
     :attr:`FarWakeCounts.escalations`).
+
+    **Shared state.**  One instance lives on each :class:`~aeroctrl.aero.uvlm.UVLM`
+    (``UVLM.far_plans``), so plants built on one aeroelastic system (one UVLM) share its
+    plans: the level reached, the planned distance, the failed-check count and the counters
+    of one tolerance, split and starting level are those of every plant's calls together (a
+    plant whose check fails moves the others to the finer level too, and a re-plan made for
+    one is used by all).  Every accepted velocity still meets the same check, but a plant's
+    bits then depend on the other plants' history; plants that must be reproducible one by
+    one need a UVLM each.
 
     Parameters
     ----------

@@ -227,12 +227,15 @@ def test_singular_fields_within_tolerance_wherever_accepted():
     assert accepted >= 30, (accepted, fell)  # measured 35 accepted, 17 fell back
 
 
-@pytest.mark.parametrize(("level", "least"), [(1, 20), (2, 12)])
+@pytest.mark.parametrize(("level", "least"), [(1, 20), (2, 12), (3, 10), (4, 5)])
 def test_coarser_levels_within_tolerance_wherever_accepted(level, least):
-    """The same sweep with the spanwise degree per block 2/3 (level 1: 6 x 13 nodes) and 4/9
-    (level 2: 6 x 9) of the a-priori one, the check unchanged: every accepted velocity within
-    its tolerance at every target (measured: at most 0.42 of it at both levels, the true error
-    at most 1.07 times the check's), fewer accepted (measured 24 and 16 of 59-60 tried)."""
+    """The same sweep with the spanwise degree per block (2/3)^level of the a-priori one
+    (levels 1-4, every level PlantSettings accepts; at d = 2 m 6 x 16 nodes at level 0, then
+    6 x 11, 6 x 8, 6 x 6, 6 x 4),
+    the check unchanged: every accepted velocity within its tolerance at every target
+    (measured: at most 0.42, 0.42, 0.44, 0.31 of it; the true error at most 1.03, 1.07, 1.19,
+    1.19 times the check's, under the 1 / CHECK_MARGIN = 2 the margin covers), fewer accepted
+    (measured 24, 16, 12 and 6 of 59-66 tried)."""
     lat, _ = build_lattice(load_case(CASE))
     accepted, fell = _sweep(lat, (3e-2, 1e-2, 3e-3, 1e-3), level)
     assert accepted >= least, (accepted, fell)
