@@ -74,35 +74,51 @@ def _doublet_difference(cutoff: float | None, amp: float) -> np.ndarray:
     sysd = lin.physical(newmark_damping=0.0, sparse=False)
     cols = [list(sysd.output_names).index(o) for o in OUTS]
     settings = PlantSettings(outputs=OUTS, **TIGHT)
-    hold = NonlinearPlant(lin.system, settings, reference=lin.trim).run(STEPS)["y"]
+    held = NonlinearPlant(lin.system, settings, reference=lin.trim).run(STEPS)
+    _assert_fsi_converged(held, settings)
     u = np.zeros((STEPS, 2))
     u[:10, AILERON], u[10:20, AILERON] = amp, -amp
     w = np.zeros((STEPS + 1, sysd.n_inputs))
     w[1:, :2] = u  # the command at sample n is the linear model's input w[n+1]
     y_lin = sysd.simulate(w)[0][:, cols]
-    y = NonlinearPlant(lin.system, settings, reference=lin.trim).run(STEPS, u)["y"] - hold
+    run = NonlinearPlant(lin.system, settings, reference=lin.trim).run(STEPS, u)
+    _assert_fsi_converged(run, settings)
+    y = run["y"] - held["y"]
     return np.abs(y - y_lin).max(axis=0) / np.abs(y_lin).max(axis=0)
 
 
-@pytest.mark.filterwarnings("ignore::aeroctrl.coupling.fsi.FSIConvergenceWarning")
+def _assert_fsi_converged(run: dict, settings: PlantSettings) -> None:
+    """Every step's interface loads converged: the final relative residual of each step at or
+    below ``fsi_tolerance`` (``fsi_nonconvergence = "warn"`` only lets an unconverged run
+    finish, so that this names its residual instead of a bare ConvergenceError)."""
+    res = run["fsi_residual"]
+    assert res.shape == (STEPS,)
+    assert res.max() <= settings.fsi_tolerance, (res.max(), int(res.argmax()))
+
+
 def test_aileron_small_signal_floor_is_the_vortex_cut_off():
-    """Aileron doublet of 1e-6 rad at 4 x 4 panels: with the case's cut-off (1e-6 of the
-    chord) the roll rate and bank angle differ from the linear model's by more than 3e-4 of
-    their peaks (measured 1.0e-3 / 6.4e-4: a flap offset of ~1e-7 m is under the cut-off); with
-    a 1e-10 cut-off by less than 1e-4 (measured 1.1e-5 / 2.6e-6; at 1e-4 rad both are 1.3e-6 /
-    2.2e-7: the cut-off does not act there)."""
-    assert _doublet_difference(None, 1e-6).min() > 3e-4
+    """Aileron doublet of 1e-6 rad at 4 x 4 panels, every step's FSI converged to its
+    tolerance: with a 1e-10 cut-off the roll rate and bank angle differ from the linear
+    model's by less than 1e-4 of their peaks (measured 1.1e-5 / 2.6e-6; at 1e-4 rad both are
+    1.3e-6 / 2.2e-7); with the case's cut-off (1e-6 of the chord) by less than 3e-3
+    (measured 1.0e-3 / 6.4e-4, a characterisation of the cut-off's floor: a flap offset of
+    ~1e-7 m is under the cut-off, the kernel flat there as the test above shows; the bound is
+    on what matters, the small signal's agreement, and holds if the floor goes)."""
+    assert _doublet_difference(None, 1e-6).max() < 3e-3
     assert _doublet_difference(1e-10, 1e-6).max() < 1e-4
 
 
 def test_window_fit_bias_is_common_to_plant_and_linear():
     """Two signals with the 45 m/s root pair of the 4 x 8 model (35.26 Hz growing, 38.14 Hz at
-    -1.878 1/s, 40x larger at the start), the growing root's rate 0.684 and 0.704 1/s: the
+    -1.878 1/s, 40x larger at the start), the growing root's rate 0.684 and 0.704 1/s.  The
     window fit at the root's frequency alone (0.4 s windows, the measure of
-    ``sfw_bff_aileron.py``) is off by more than 0.05 1/s (measured -0.18), but the log slope
-    of the ratio of the two signals' window amplitudes is their rates' difference, 0.02 1/s,
-    to 5e-3 1/s (the leakage of the decaying root nearly the same in both; measured error
-    2.7e-3): a rate difference of 0.3 1/s cannot hide in it."""
+    ``sfw_bff_aileron.py``) is biased by the decaying root's leakage (characterisation, not
+    asserted: measured -0.18 1/s; 0.6 s windows +0.24, 0.8 s -0.13), but the log slope of the
+    ratio of the two signals' window amplitudes is their rates' difference, 0.02 1/s, to
+    5e-3 1/s (the leakage nearly the same in both; measured error 2.7e-3): a rate difference
+    of 0.3 1/s cannot hide in it.  Fitting the decaying root too in 0.8 s windows (the study's
+    second measure) recovers the rate itself within 0.05 1/s (measured -0.025; the rest is the
+    amplitudes' change within a window, which the constant-amplitude columns do not model)."""
     dt = 1.15 / (4 * 45.0)  # the 4 x 8 lattice's sample time at 45 m/s (s)
     t = np.arange(601) * dt
     decaying = 40.0 * np.exp(-1.878 * t) * np.cos(2 * np.pi * 38.144 * t + 1.5)
@@ -112,6 +128,7 @@ def test_window_fit_bias_is_common_to_plant_and_linear():
 
     w_a = ff.window_amplitudes(t, signal(0.684), [35.26], 0.4)
     w_b = ff.window_amplitudes(t, signal(0.704), [35.26], 0.4)
-    assert abs(ff.window_growth(w_a) - 0.684) > 0.05
     ratio = np.column_stack([w_a[:, 0], w_b[:, 1] / w_a[:, 1]])
     assert ff.window_growth(ratio) == pytest.approx(0.02, abs=5e-3)
+    both = ff.window_amplitudes(t, signal(0.684), [35.26, 38.144], 0.8)
+    assert ff.window_growth(both) == pytest.approx(0.684, abs=0.05)

@@ -104,11 +104,12 @@ def test_aileron_moves_no_symmetric_output_and_elevator_no_antisymmetric(linear)
     mirror_check((linear.case, ff.full_model(linear.case, cache=False)))
 
 
-def test_reduced_stiffness_quadrature_leaves_the_static_beam_off_its_mirror_image():
+def test_static_beam_mirror_asymmetry_of_each_stiffness_quadrature_is_bounded():
     """Symmetric tip forces (100 N up at both tips, no gravity) on the 4 x 8 model's beam: with
     the full stiffness quadrature the static solution is its own mirror image to 1e-8 of the
-    deflection (measured 1.1e-9); with the case's reduced quadrature (npe - 1 Gauss points) it
-    is not, by more than 1e-7 of it (measured 1.2e-6; 2-node elements 3.8e-5).  This is the
+    deflection (measured 1.1e-9); with the case's reduced quadrature (npe - 1 Gauss points)
+    within 1e-5 of it (measured 1.2e-6, a characterisation of the reduced quadrature, not
+    asserted as a lower bound; 2-node elements 3.8e-5).  This is the
     trimmed reference's mirror asymmetry (1.8e-7 m at a 71 mm tip deflection, 7e-9 m with the
     full quadrature) behind the aileron's symmetric response at trim, 1.3e-5 of the roll rate
     in the linear model and on the plant alike (studies/sfw_small_signal_anti.py); the
@@ -122,4 +123,4 @@ def test_reduced_stiffness_quadrature_leaves_the_static_beam_off_its_mirror_imag
         st = solve_static(model, Loads(f, np.zeros_like(f)), gravity=False)
         p, p0 = np.asarray(st.positions), np.asarray(model.positions)
         errs[quad] = (np.abs(p[s1] * MIRROR - p[s0]).max() / np.abs(p - p0).max())
-    assert errs["full"] < 1e-8 < 1e-7 < errs["reduced"], errs
+    assert errs["full"] < 1e-8 and errs["reduced"] < 1e-5, errs
