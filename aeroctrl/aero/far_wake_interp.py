@@ -128,8 +128,9 @@ re-plan."""
 
 SPANWISE_COARSENING = 2.0 / 3.0
 """A coarser level of :class:`FarWakeInterpolation` has this fraction of the a-priori spanwise
-degree per block, per level (rounded up, at least 2): on the Goland GLA lattice 6 x 18 nodes
-(level 0), 6 x 13 (level 1), 6 x 9 (level 2)."""
+degree per block, per level (rounded up; at least degree 2, i.e. 3 points per block, as
+:func:`coarser` keeps): on the Goland GLA lattice 6 x 18 nodes (level 0), 6 x 13 (level 1),
+6 x 9 (level 2), 6 x 7 (level 3), 6 x 5 (level 4)."""
 
 MAX_COARSENING = 4
 """The coarsest level :class:`FarWakePlans` may start from."""
@@ -573,6 +574,15 @@ class FarWakePlans:
     a failed coarse check costs is its evaluation (counted in
     :attr:`FarWakeCounts.escalations`).
 
+    **Shared state.**  One instance lives on each :class:`~aeroctrl.aero.uvlm.UVLM`
+    (``UVLM.far_plans``), so plants built on one aeroelastic system (one UVLM) share its
+    plans: the level reached, the planned distance, the failed-check count and the counters
+    of one tolerance, split and starting level are those of every plant's calls together (a
+    plant whose check fails moves the others to the finer level too, and a re-plan made for
+    one is used by all).  Every accepted velocity still meets the same check, but a plant's
+    bits then depend on the other plants' history; plants that must be reproducible one by
+    one need a UVLM each.
+
     Parameters
     ----------
     lattice
@@ -678,10 +688,23 @@ def box_distance(targets: np.ndarray, p1: np.ndarray, p2: np.ndarray) -> float:
         ``(T, 3)`` points (m).
     p1, p2
         ``(S, 3)`` segment ends (m).
+
+    Raises
+    ------
+    ValueError
+        No target (the box is undefined; the compiled pass would read past the array, numpy's
+        ``min`` raised) or arrays not of ``(n, 3)``.
     """
-    return float(box_point_distance(np.ascontiguousarray(targets, dtype=np.float64),
-                                    np.ascontiguousarray(p1, dtype=np.float64),
-                                    np.ascontiguousarray(p2, dtype=np.float64)))
+    t = np.ascontiguousarray(targets, dtype=np.float64)
+    a = np.ascontiguousarray(p1, dtype=np.float64)
+    b = np.ascontiguousarray(p2, dtype=np.float64)
+    if t.ndim != 2 or t.shape[1] != 3 or t.shape[0] == 0:
+        raise ValueError(f"box_distance: targets of shape {t.shape}: allowed shape is (T, 3), "
+                         "T >= 1")
+    if a.ndim != 2 or a.shape[1] != 3 or b.shape != a.shape:
+        raise ValueError(f"box_distance: p1 {a.shape} and p2 {b.shape}: allowed are two (S, 3) "
+                         "arrays")
+    return float(box_point_distance(t, a, b))
 
 
 def wake_distance(targets: np.ndarray, p1: np.ndarray, p2: np.ndarray) -> float:
