@@ -574,14 +574,12 @@ class FarWakePlans:
     a failed coarse check costs is its evaluation (counted in
     :attr:`FarWakeCounts.escalations`).
 
-    **Shared state.**  One instance lives on each :class:`~aeroctrl.aero.uvlm.UVLM`
-    (``UVLM.far_plans``), so plants built on one aeroelastic system (one UVLM) share its
-    plans: the level reached, the planned distance, the failed-check count and the counters
-    of one tolerance, split and starting level are those of every plant's calls together (a
-    plant whose check fails moves the others to the finer level too, and a re-plan made for
-    one is used by all).  Every accepted velocity still meets the same check, but a plant's
-    bits then depend on the other plants' history; plants that must be reproducible one by
-    one need a UVLM each.
+    **Whose state.**  The level reached, the planned distance, the failed-check count and
+    the counters are the history of the calls made with one instance: each
+    :class:`~aeroctrl.coupling.plant.NonlinearPlant` has its own (``plant.far_plans``, new on
+    ``reset``), so a plant's bits do not depend on another plant built on the same UVLM;
+    :meth:`aeroctrl.aero.uvlm.UVLM.step_frozen_far_wake` without ``plans`` uses the UVLM's
+    own (``UVLM.far_plans``).
 
     Parameters
     ----------

@@ -539,7 +539,7 @@ class UVLM(FrozenFarWakeStep):
 
     def _step(self, state: UVLMState, zeta: np.ndarray, zeta_dot: np.ndarray,
               factor: tuple | None, near_rows: int | None, far: FarWake | None,
-              single: bool = False, interpolation: tuple[float, int, int] | None = None
+              single: bool = False, interpolation: tuple | None = None
               ) -> tuple[UVLMState, tuple, FarWake | None]:
         """The step of :meth:`step`; with ``near_rows`` the far wake of
         :meth:`step_frozen_far_wake`."""

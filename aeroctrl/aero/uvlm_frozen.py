@@ -15,7 +15,7 @@ from typing import TYPE_CHECKING
 
 import numpy as np
 
-from .far_wake_interp import check_coarsening, check_interpolation_tolerance
+from .far_wake_interp import FarWakePlans, check_coarsening, check_interpolation_tolerance
 from .step_kernels import FarWake
 
 if TYPE_CHECKING:
@@ -31,7 +31,8 @@ class FrozenFarWakeStep:
                              near_rows: int, far: FarWake | None = None,
                              factor: tuple | None = None, single: bool = False,
                              interpolation: float | None = None, interpolation_rows: int = 8,
-                             interpolation_coarsening: int = 0
+                             interpolation_coarsening: int = 0,
+                             plans: FarWakePlans | None = None
                              ) -> tuple[UVLMState, tuple, FarWake]:
         """:meth:`step` with the far wake's induced velocity reused between repeated
         evaluations of the same step (the FSI sub-iterations of a strongly coupled plant).
@@ -76,6 +77,10 @@ class FrozenFarWakeStep:
             With ``interpolation``: start the node count that many spanwise levels below the
             a-priori one and grow it on a failed check (``0 .. 4``;
             :class:`~aeroctrl.aero.far_wake_interp.FarWakePlans`).
+        plans
+            The :class:`~aeroctrl.aero.far_wake_interp.FarWakePlans` that keep the
+            interpolations between calls (a plant's own, so that its results do not depend on
+            another plant's history); default this UVLM's ``far_plans``.
 
         Returns
         -------
@@ -93,11 +98,12 @@ class FrozenFarWakeStep:
         return self._step(state, zeta, zeta_dot, factor, int(near_rows), far, single,
                           None if interpolation is None
                           else (float(interpolation), int(interpolation_rows),
-                                int(interpolation_coarsening)))
+                                int(interpolation_coarsening),
+                                self.far_plans if plans is None else plans))
 
     def _far_velocity(self, zeta: np.ndarray, targets: np.ndarray, wake: np.ndarray,
                       wake_gamma: np.ndarray, rows: int, near_rows: int, single: bool,
-                      interpolation: tuple[float, int, int] | None
+                      interpolation: tuple[float, int, int, FarWakePlans] | None
                       ) -> tuple[np.ndarray, float | None]:
         """:meth:`FarWakePlans.velocity` of the wake rows beyond ``near_rows`` at ``targets``
         ``(T, 3)`` (m) of the lattice ``zeta``: ``(T, 3)`` (m/s) and the check's error."""
@@ -116,6 +122,8 @@ class FrozenFarWakeStep:
             return (self._single_velocity(pts, f1, f2, fg, s.cutoff) if single and exact
                     else self._wake_velocity(pts, f1, f2, fg, s.cutoff))
 
-        return self.far_plans.velocity(zeta, targets, rows, near_rows,
-                                        interpolation if exact else None, segments, evaluate)
+        plans = self.far_plans if interpolation is None else interpolation[3]
+        return plans.velocity(zeta, targets, rows, near_rows,
+                              interpolation[:3] if exact and interpolation else None,
+                              segments, evaluate)
 

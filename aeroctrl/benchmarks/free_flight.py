@@ -141,7 +141,7 @@ def _far_wake_counts(plant, steps: int) -> dict[str, Any]:
     FarWakeCounts`, over the ``steps`` and the plant's first step), and the fraction of its far
     wakes evaluated at every target instead of interpolated (a failed check, the shortcut or
     after failed checks)."""
-    c = plant.system.uvlm.far_plans.counts()
+    c = plant.far_plans.counts()
     direct = c.fallbacks + c.all_direct + c.skipped
     calls = c.evaluations + c.all_direct + c.skipped
     return {**c.as_dict(), "fallback_fraction": direct / calls if calls else 0.0}

@@ -268,7 +268,7 @@ def run_coupling(quick: bool, progress: bool, smoke: bool = False
                             - tm["aerodynamics"]},
             "interactions_per_step": m.interactions / steps,
             "interface_evaluations": tm["evaluations"],
-            "far_wake_interpolation": plant.system.uvlm.far_plans.counts().as_dict()})
+            "far_wake_interpolation": plant.far_plans.counts().as_dict()})
     s, x, g = cases
     y_fast, y_exact = np.array(ys["strong"]), np.array(ys["strong_exact"])
     peak_exact = np.abs(y_exact).max(axis=0)

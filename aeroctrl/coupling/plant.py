@@ -125,6 +125,7 @@ from typing import Any
 
 import numpy as np
 
+from ..aero.far_wake_interp import FarWakePlans
 from ..aero.gusts import SampledGust, VerticalGust, atmosphere_from_case, gust_series
 from ..aero.uvlm import UVLMState
 from ..beam.dynamic import SharedTangent, initial_accelerations
@@ -267,6 +268,9 @@ class NonlinearPlant:
         self._tip0 = c_tip @ m.positions[system.tip_node]
         self.timing = {"structure": 0.0, "interface": 0.0, "aerodynamics": 0.0, "steps": 0,
                        "evaluations": 0}
+        self.far_plans = FarWakePlans(system.uvlm.lattice)
+        """This plant's far-wake interpolations (their node levels and re-plans follow its own
+        history only; new ones on :meth:`reset`)."""
         self._initial = self._with_incidence(
             self._make_state(ref.beam, aero0, ref.flaps, np.zeros_like(ref.flaps), 0))
         self.reference_output = self._initial.output
@@ -408,6 +412,7 @@ class NonlinearPlant:
         self.fsi_history = []
         self._accelerator.reset()
         self._recent.clear()
+        self.far_plans = FarWakePlans(self.system.uvlm.lattice)
         self._range_first = None
         self._range_peak = 0.0
         if state is None:
@@ -693,7 +698,7 @@ class NonlinearPlant:
                     st.aero, zeta, zdot, s.fsi_near_wake_rows, far[0],
                     st.factor if same else None, s.fsi_far_wake_precision == "single",
                     s.fsi_far_wake_interpolation, s.fsi_far_wake_interpolation_rows,
-                    s.fsi_far_wake_coarsening)
+                    s.fsi_far_wake_coarsening, plans=self.far_plans)
             else:
                 aero, factor = sysm.uvlm.step(st.aero, zeta, zdot, st.factor if same else None)
             t3 = time.perf_counter()
@@ -796,9 +801,10 @@ class NonlinearPlant:
         t0 = time.perf_counter()
         saved, timing = self._state, dict(self.timing)
         history, acc = list(self.fsi_history), copy.deepcopy(self._accelerator)
-        recent = copy.copy(self._recent)
+        recent, plans = copy.copy(self._recent), self.far_plans
+        self.far_plans = FarWakePlans(self.system.uvlm.lattice)
         self.step()
-        self._state, self.timing = saved, timing
+        self._state, self.timing, self.far_plans = saved, timing, plans
         self.fsi_history, self._accelerator, self._recent = history, acc, recent
         return time.perf_counter() - t0
 

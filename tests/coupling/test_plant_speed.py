@@ -104,8 +104,8 @@ def test_interpolated_far_wake_closed_loop_equals_exact_path(runs):
     gust's wake passes the split, 5.1e-4 and 5.9e-4, and every target was evaluated there)."""
     exact, (fast, plant) = runs[None][0], runs["interpolated"]
     _assert_within_exact(fast, exact)
-    (interp,) = plant.system.uvlm.far_plans.values()
-    counts = plant.system.uvlm.far_plans.counts()
+    (interp,) = plant.far_plans.values()
+    counts = plant.far_plans.counts()
     assert counts.evaluations == STEPS and counts.all_direct == 0 and counts.skipped == 0
     assert counts.interpolated + counts.fallbacks == STEPS
     assert counts.interpolated >= 0.9 * STEPS, counts
@@ -125,15 +125,15 @@ def test_adaptive_node_count_closed_loop_equals_exact_path(runs):
     exact, (fast, plant) = runs[None][0], runs["adaptive"]
     (_, fixed) = runs["interpolated"]
     _assert_within_exact(fast, exact)
-    counts = plant.system.uvlm.far_plans.counts()
+    counts = plant.far_plans.counts()
     assert counts.evaluations == STEPS + counts.escalations and counts.skipped == 0
     assert counts.interpolated + counts.fallbacks == STEPS
     assert counts.interpolated >= 0.9 * STEPS, counts
     # the level only grows within a plan: each coarse level failed at most once per plan
     # (measured: both, at steps 61 and 92 here, as the gust's wake passes the split)
     assert 0 < counts.escalations <= 2 * (counts.replans + 1)
-    (interp,) = plant.system.uvlm.far_plans.values()
-    (a_priori,) = fixed.system.uvlm.far_plans.values()
+    (interp,) = plant.far_plans.values()
+    (a_priori,) = fixed.far_plans.values()
     assert interp.points <= a_priori.points
 
 
