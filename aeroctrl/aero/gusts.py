@@ -42,6 +42,7 @@ import numpy as np
 
 from ..case.load import Case
 from ..lattice import Lattice
+from .step_kernels import GUST_SHAPES, gust_field
 
 VelocityField = Callable[[np.ndarray, float], np.ndarray]
 
@@ -144,9 +145,29 @@ class Atmosphere:
     gusts: tuple[VerticalGust, ...] = ()
     fields: tuple[VelocityField, ...] = field(default=(), compare=False)
 
+    def __post_init__(self) -> None:
+        # all gusts VerticalGust: the field is one compiled pass (step_kernels.gust_field,
+        # this numpy code bit for bit); the codes and parameters are kept for it
+        compiled = None
+        if all(type(g) is VerticalGust for g in self.gusts):
+            compiled = (np.array([GUST_SHAPES.index(g.shape) for g in self.gusts], np.int64),
+                        *(np.array([getattr(g, k) for g in self.gusts], np.float64)
+                          for k in ("front", "amplitude", "length")))
+        object.__setattr__(self, "_compiled", compiled)
+
     def __call__(self, points: np.ndarray, t: float) -> np.ndarray:
         """Velocity ``(P, 3)`` (m/s) at ``points`` ``(P, 3)`` (m) and time ``t`` (s)."""
         p = np.asarray(points, dtype=float).reshape(-1, 3)
+        if self._compiled is not None:
+            v = gust_field(np.ascontiguousarray(p), float(self.speed), float(t),
+                           *self._compiled)
+            for f in self.fields:
+                v += np.asarray(f(p, t), dtype=float).reshape(p.shape)
+            return v
+        return self._numpy(p, t)
+
+    def _numpy(self, p: np.ndarray, t: float) -> np.ndarray:
+        """The field by numpy (any gusts): ``p`` ``(P, 3)`` float (m), ``t`` (s)."""
         v = np.zeros_like(p)
         v[:, 0] = self.speed
         for g in self.gusts:

@@ -35,6 +35,68 @@ SURFACE_MATRIX_BYTES = 1 << 26
 segments and ``K`` rings; 32 MB at 16 x 50); larger lattices use the kernel every step."""
 
 
+@nb.njit(cache=True)
+def centred_spread(ref, cur):
+    """The centred points and the early rejection's numbers of :func:`rigid_rotation`, one pass.
+
+    numpy's ``ref - ref.mean(axis=0)`` (rows summed in order, divided by ``P``), the row
+    norms ``sqrt((a * a).sum(axis=1))`` (``(x^2 + y^2) + z^2``) and their maxima, bit for bit.
+
+    Parameters
+    ----------
+    ref, cur
+        ``(P, 3)`` C-contiguous points (m), ``P >= 1``.
+
+    Returns
+    -------
+    a, b
+        ``(P, 3)`` the points minus their centroids (m).
+    extent
+        Largest distance of ``ref`` from its centroid (m); NaN when a distance is NaN.
+    finite
+        Whether every entry of ``b`` is finite.
+    spread
+        Largest change of a point's distance from the centroid, ``max |  |b_i| - |a_i|  |``
+        (m); meaningful when ``extent`` is finite and ``finite``.
+    """
+    n = ref.shape[0]
+    ma = np.empty(3)
+    mb = np.empty(3)
+    for j in range(3):
+        ma[j] = ref[0, j]
+        mb[j] = cur[0, j]
+    for i in range(1, n):
+        for j in range(3):
+            ma[j] += ref[i, j]
+            mb[j] += cur[i, j]
+    for j in range(3):
+        ma[j] = ma[j] / n
+        mb[j] = mb[j] / n
+    a = np.empty((n, 3))
+    b = np.empty((n, 3))
+    top = 0.0
+    nan = False
+    finite = True
+    spread = 0.0
+    for i in range(n):
+        for j in range(3):
+            a[i, j] = ref[i, j] - ma[j]
+            b[i, j] = cur[i, j] - mb[j]
+            if not np.isfinite(b[i, j]):
+                finite = False
+        sa = (a[i, 0] * a[i, 0] + a[i, 1] * a[i, 1]) + a[i, 2] * a[i, 2]
+        sb = (b[i, 0] * b[i, 0] + b[i, 1] * b[i, 1]) + b[i, 2] * b[i, 2]
+        if sa != sa:
+            nan = True
+        elif sa > top:
+            top = sa
+        d = abs(np.sqrt(sb) - np.sqrt(sa))
+        if d > spread:
+            spread = d
+    extent = np.nan if nan else np.sqrt(top)
+    return a, b, extent, finite, spread
+
+
 def rigid_rotation(reference: np.ndarray, current: np.ndarray,
                    tolerance: float = RIGID_TOLERANCE) -> np.ndarray | None:
     """The rotation ``R`` with ``current = reference R^T + t`` to round-off, or ``None``.
@@ -54,19 +116,16 @@ def rigid_rotation(reference: np.ndarray, current: np.ndarray,
     """
     ref = np.asarray(reference, float)
     cur = np.asarray(current, float)
-    if ref.shape != cur.shape or ref.shape[0] < 3:
+    if ref.shape != cur.shape or ref.ndim != 2 or ref.shape[1] != 3 or ref.shape[0] < 3:
         return None
-    a = ref - ref.mean(axis=0)
-    b = cur - cur.mean(axis=0)
-    extent = np.sqrt((a * a).sum(axis=1).max())
-    if not extent > 0.0 or not np.isfinite(b).all():
+    a, b, extent, finite, spread = centred_spread(np.ascontiguousarray(ref),
+                                                  np.ascontiguousarray(cur))
+    if not extent > 0.0 or not finite:
         return None
     # A necessary condition, cheaper than the SVD (a deforming lattice fails it): an accepted
     # motion moves each centred point by at most sqrt(3) tolerance extent from a rotation of
     # it, which keeps its distance from the centroid; 2 (> sqrt(3)) leaves room for round-off.
-    na = np.sqrt((a * a).sum(axis=1))
-    nb_ = np.sqrt((b * b).sum(axis=1))
-    if np.abs(nb_ - na).max() > 2.0 * tolerance * extent:
+    if spread > 2.0 * tolerance * extent:
         return None
     u, s, vt = np.linalg.svd(a.T @ b)
     if s[1] <= 1e-6 * s[0]:  # collinear: the rotation about the line is not determined

@@ -23,7 +23,9 @@ agree with it to round-off:
   their net circulation;
 * :func:`shift_wake` -- the wake's convection and circulation shift (eqs 2.4-2.5) of
   :meth:`aeroctrl.aero.uvlm.UVLM.convect_wake`, bit-identical to the numpy code it replaced
-  (the same ``wake + dt vel`` per element).
+  (the same ``wake + dt vel`` per element);
+* :func:`gust_field` -- the free stream plus vertical gusts (uniform, '1 - cos', sinusoidal)
+  at many points, :class:`~aeroctrl.aero.gusts.Atmosphere`'s numpy expression bit for bit.
 
 Also here, for the FSI sub-iterations of one step (:meth:`aeroctrl.aero.uvlm.UVLM.
 step_frozen_far_wake`): :class:`FarWake`, what they share, and :func:`refined_solve`, the AIC
@@ -466,6 +468,60 @@ class WakeShift:
                           np.ascontiguousarray(te_gamma, dtype=f8))
 
 
+GUST_SHAPES = ("uniform", "one_minus_cos", "sinusoidal")
+"""The :class:`~aeroctrl.aero.gusts.VerticalGust` shapes of :func:`gust_field`, by code."""
+
+
+@nb.njit(cache=True)
+def gust_field(points, speed, t, shapes, fronts, amplitudes, lengths):
+    """The free stream along +x plus vertical gusts at many points, in one pass.
+
+    The arithmetic of :meth:`aeroctrl.aero.gusts.VerticalGust.vertical` and
+    :class:`~aeroctrl.aero.gusts.Atmosphere` (``xi = front + V t - x``, the phase
+    ``2 pi xi / L``, the gusts added to ``w = 0`` in order), so the result equals theirs bit
+    for bit; only the points inside a '1 - cos' gust evaluate the cosine.
+
+    Parameters
+    ----------
+    points
+        ``(P, 3)`` points (m), C-contiguous.
+    speed
+        Free-stream speed ``V`` (m/s), along +x.
+    t
+        Time (s).
+    shapes
+        ``(G,)`` int64 codes of :data:`GUST_SHAPES`.
+    fronts, amplitudes, lengths
+        ``(G,)`` each gust's front at ``t = 0`` (m), amplitude (m/s) and length (m).
+
+    Returns
+    -------
+    numpy.ndarray
+        ``(P, 3)`` velocity (m/s).
+    """
+    n = points.shape[0]
+    v = np.zeros((n, 3))
+    for i in range(n):
+        v[i, 0] = speed
+    for g in range(shapes.size):
+        shape, amp, length = shapes[g], amplitudes[g], lengths[g]
+        shift = fronts[g] + speed * t
+        half = 0.5 * amp
+        for i in range(n):
+            if shape == 0:
+                w = amp
+            else:
+                xi = shift - points[i, 0]
+                w = 0.0
+                if shape == 1:
+                    if xi >= 0.0 and xi <= length:
+                        w = half * (1.0 - np.cos(2.0 * np.pi * xi / length))
+                elif xi >= 0.0:
+                    w = amp * np.sin(2.0 * np.pi * xi / length)
+            v[i, 2] += w
+    return v
+
+
 def refined_solve(factor: tuple, a: np.ndarray, rhs: np.ndarray) -> np.ndarray | None:
     """``a^-1 rhs`` by iterative refinement with the LU ``factor`` of a nearby matrix, or
     ``None`` when it does not reach :data:`REFINE_TOLERANCE` in :data:`REFINE_ITERATIONS`.
@@ -641,3 +697,5 @@ def warm_up() -> None:
     shift_wake(zeta, zeta, 1.0, pair, pair, np.ones(1), pair, pair, pair, np.ones(1))
     joukowski_loads(zeta, ends, g, np.zeros(1, dtype=np.int64), np.zeros(1), targets[1:],
                     targets, rel, *m, *mt, *ct, areas, normals, np.ones(1), 1.0, np.zeros(3))
+    gust_field(zeta, 1.0, 0.0, np.ones(1, dtype=np.int64), np.zeros(1), np.ones(1),
+               np.ones(1))
