@@ -493,8 +493,13 @@ class UVLM(FrozenFarWakeStep):
         new_rows = min(state.wake_rows + 1, s.wake_rows)
         idx = self._shift.moved(new_rows)
         vel = np.zeros_like(state.wake)
-        pts = state.wake[idx]
-        vel[idx] = self.atmosphere(pts, state.time)
+        m = idx.size
+        if m and idx[-1] == m - 1:  # the first m vertices (one wake surface): slices, no copy
+            pts = state.wake[:m]
+            vel[:m] = self.atmosphere(pts, state.time)
+        else:
+            pts = state.wake[idx]
+            vel[idx] = self.atmosphere(pts, state.time)
         if s.free_wake:
             vel[idx] += self._induced_all(pts, state, s.wake_core)
         wake, wg = self._shift(state.wake, vel, s.time_step, state.wake_gamma,
