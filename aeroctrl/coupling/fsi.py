@@ -60,6 +60,7 @@ import numpy as np
 
 from ..beam.model import Loads
 from ..errors import ConvergenceError
+from .kernels import weighted_difference_norm
 
 COUPLINGS = ("strong", "staggered")
 """``"strong"``: sub-iterations to the interface fixed point; ``"staggered"``: one interface
@@ -147,6 +148,18 @@ class LoadVector:
             ``(12 nn,)`` load vector or residual (N, N m).
         """
         return float(np.abs(self.weights * x).max(initial=0.0))
+
+    def difference_norm(self, a: np.ndarray, b: np.ndarray) -> float:
+        """``||W (a - b)||_inf`` (N), :meth:`norm` of ``a - b`` bit for bit in one pass.
+
+        Parameters
+        ----------
+        a, b
+            ``(12 nn,)`` load vectors (N, N m).
+        """
+        f8 = np.float64
+        return float(weighted_difference_norm(self.weights, np.ascontiguousarray(a, f8),
+                                              np.ascontiguousarray(b, f8)))
 
 
 class Relaxation:
@@ -428,7 +441,7 @@ def solve_step(evaluate: Callable[[Loads | np.ndarray], tuple[np.ndarray, Any]],
     xv = space.vector(x0)
     for k in range(max_iterations):
         xt, result = evaluate(x)
-        rho = space.norm(xt - xv) / max(space.norm(xt - x_ref), floor)
+        rho = space.difference_norm(xt, xv) / max(space.difference_norm(xt, x_ref), floor)
         history.append(rho)
         if rho <= tolerance:
             acc.commit(xv, xt)

@@ -597,3 +597,29 @@ def warm_up() -> None:
     root_strains(i1, ro13, ro13, _frozen(np.zeros((1, 1))), ro13, ro13, 0)
     square = np.array([[[0.0, 0.0, 0.0], [0.0, 1.0, 0.0]], [[1.0, 0.0, 0.0], [1.0, 1.0, 0.0]]])
     incidence_axes(square, np.zeros((2, 2, 3)))
+
+
+@njit(cache=True)
+def weighted_difference_norm(w, a, b):
+    """``max |w (a - b)|`` (0 for empty arrays, NaN when an entry is NaN), one pass: numpy's
+    ``np.abs(w * (a - b)).max(initial=0.0)`` bit for bit (the same products; the maximum is
+    exact).
+
+    Parameters
+    ----------
+    w, a, b
+        ``(n,)`` float64 weights and the two vectors (units of ``w a``).
+
+    Returns
+    -------
+    float
+        The weighted infinity norm of the difference.
+    """
+    m = 0.0
+    for i in range(a.shape[0]):
+        v = abs(w[i] * (a[i] - b[i]))
+        if v > m:
+            m = v
+        elif v != v:
+            return np.nan
+    return m

@@ -7,6 +7,7 @@ front reaches the leading edge at about step 4): once as it runs, once with the 
 its numpy path and the rigid check's early rejection by the former numpy expressions.  The
 outputs, the local incidence, the circulation, the wake and the FSI iteration counts and
 residuals agree exactly -- the same floating-point operations, so equality is the tolerance.
+The FSI residual's one-pass weighted norm equals the numpy norm of the difference, bit for bit.
 """
 
 from __future__ import annotations
@@ -54,3 +55,20 @@ def test_compiled_glue_equals_the_numpy_glue(monkeypatch):
             assert np.array_equal(x, y)
     peaks = [r[1] for r in fast]
     assert max(peaks) - min(peaks) > 0.1  # deg: the gust is in the compared steps
+
+
+def test_residual_norm_is_the_numpy_norm_of_the_difference():
+    """The FSI residual's one-pass weighted norm (:meth:`LoadVector.difference_norm`) equals
+    :meth:`LoadVector.norm` of the numpy difference bit for bit, loads over twelve decades,
+    with NaN propagated and an empty vector 0."""
+    from aeroctrl.coupling.fsi import LoadVector
+
+    rng = np.random.default_rng(4)
+    for nn, length in ((1, 0.3), (11, 1.83), (40, 6.1)):
+        space = LoadVector(nn, length)
+        for _ in range(20):
+            a, b = rng.normal(size=(2, 12 * nn)) * 10.0 ** rng.uniform(-6, 6, size=(2, 12 * nn))
+            assert space.difference_norm(a, b) == space.norm(a - b) > 0.0
+        a[5] = np.nan
+        assert np.isnan(space.difference_norm(a, b)) and np.isnan(space.norm(a - b))
+    assert LoadVector(0, 1.0).difference_norm(np.zeros(0), np.zeros(0)) == 0.0
