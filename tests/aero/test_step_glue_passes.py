@@ -59,9 +59,11 @@ def test_gust_field_keeps_numpy_for_sampled_gusts_and_adds_fields():
 
 
 def numpy_centred(ref, cur):
-    """The early rejection's numpy code that centred_spread replaced."""
-    a = ref - ref.mean(axis=0)
-    b = cur - cur.mean(axis=0)
+    """The early rejection's numpy code that centred_spread replaced (non-finite inputs are
+    among the cases: their invalid-value warnings are expected)."""
+    with np.errstate(invalid="ignore"):
+        a = ref - ref.mean(axis=0)
+        b = cur - cur.mean(axis=0)
     extent = np.sqrt((a * a).sum(axis=1).max())
     spread = np.abs(np.sqrt((b * b).sum(axis=1)) - np.sqrt((a * a).sum(axis=1))).max()
     return a, b, extent, bool(np.isfinite(b).all()), spread
