@@ -7,6 +7,7 @@ import json
 import os
 import subprocess
 import sys
+from contextlib import contextmanager
 
 import pytest
 
@@ -159,8 +160,8 @@ def test_a_changed_kernel_source_empties_the_cached_indices(tmp_path, monkeypatc
         "@numba.njit(cache=True)\ndef twice():\n    return 2.0 * value()\n")
     monkeypatch.setattr(_warmup, "stamp_path", lambda: tmp_path / "stamp.json")
     mods = ["wu_callee", "wu_caller"]
-    code = ("import sys; sys.path.insert(0, sys.argv[1]); import wu_caller; "
-            "print(wu_caller.twice())")
+    code = ("import sys; sys.dont_write_bytecode = True; sys.path.insert(0, sys.argv[1]); "
+            "import wu_caller; print(wu_caller.twice())")
 
     def run() -> float:
         out = subprocess.run([sys.executable, "-c", code, str(tmp_path)], capture_output=True,
@@ -172,8 +173,29 @@ def test_a_changed_kernel_source_empties_the_cached_indices(tmp_path, monkeypatc
     (tmp_path / "stamp.json").write_text(json.dumps(
         {"kernels": _warmup._kernel_fingerprint(mods)}))
     assert not _warmup.flush_stale_kernels(mods)  # sources as stamped: nothing flushed
-    (tmp_path / "wu_callee.py").write_text(
-        "import numba\n@numba.njit(cache=True)\ndef value():\n    return 5.0\n")
+    (tmp_path / "wu_callee.py").write_text(  # another size too: Python's .pyc check
+        "import numba\n@numba.njit(cache=True)\ndef value():\n    return 5.25\n")
     assert run() == 2.0  # the caller's cached code still has the old callee
     assert _warmup.flush_stale_kernels(mods)
-    assert run() == 10.0
+    assert run() == 10.5
+
+
+def test_children_of_a_warm_up_do_not_flush(monkeypatch):
+    """A warm-up's child processes (``CHILD_ENV``) run under their parent's lock after its
+    flush: flushing again would empty what the other children have just compiled."""
+    calls = []
+    monkeypatch.setattr(_warmup, "flush_stale_kernels", lambda modules=None: calls.append(1))
+    monkeypatch.setenv(_warmup.CHILD_ENV, "1")
+    monkeypatch.setitem(_warmup.PARTS, "rotations", lambda: None)
+    monkeypatch.setattr(_warmup, "_write_stamp", lambda parts=None, sources=None: None)
+    _warmup.warm_up(["rotations"])
+    assert calls == []
+    monkeypatch.delenv(_warmup.CHILD_ENV)
+    monkeypatch.setattr(_warmup, "_compile_lock", _no_lock)
+    _warmup.warm_up(["rotations"])
+    assert calls == [1]
+
+
+@contextmanager
+def _no_lock():
+    yield

@@ -95,6 +95,9 @@ class FrozenFarWakeStep:
         check_interpolation_tolerance(interpolation, "step_frozen_far_wake: interpolation")
         check_coarsening(interpolation_coarsening,
                          "step_frozen_far_wake: interpolation_coarsening")
+        if plans is not None and plans.lattice is not self.lattice:
+            raise ValueError("step_frozen_far_wake: plans belong to another lattice; allowed: "
+                             "FarWakePlans(uvlm.lattice) of this UVLM, or None")
         return self._step(state, zeta, zeta_dot, factor, int(near_rows), far, single,
                           None if interpolation is None
                           else (float(interpolation), int(interpolation_rows),

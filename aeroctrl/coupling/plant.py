@@ -803,9 +803,11 @@ class NonlinearPlant:
         history, acc = list(self.fsi_history), copy.deepcopy(self._accelerator)
         recent, plans = copy.copy(self._recent), self.far_plans
         self.far_plans = FarWakePlans(self.system.uvlm.lattice)
-        self.step()
-        self._state, self.timing, self.far_plans = saved, timing, plans
-        self.fsi_history, self._accelerator, self._recent = history, acc, recent
+        try:
+            self.step()
+        finally:
+            self._state, self.timing, self.far_plans = saved, timing, plans
+            self.fsi_history, self._accelerator, self._recent = history, acc, recent
         return time.perf_counter() - t0
 
 

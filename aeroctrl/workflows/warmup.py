@@ -340,12 +340,15 @@ def warm_up(parts: Iterable[str] | None = None, processes: int = 1,
     t0, c0 = time.perf_counter(), cpu_seconds()
     cpu = {} if cpu is None else cpu
     with _compile_lock():
-        flush_stale_kernels()
+        # the sources as they are when compiling starts are what the stamp records
+        sources = (_fingerprint(), _kernel_fingerprint())
+        if not os.environ.get(CHILD_ENV) and flush_stale_kernels():
+            _write_stamp((), sources)  # flushed once: the children must not flush again
         out = (_run_here(names, report, cpu) if int(processes) == 1 or len(names) == 1
                else _run_children(names, int(processes), report, cpu))
-    out["total"] = time.perf_counter() - t0
-    out["cpu"] = cpu_seconds() - c0
-    _write_stamp(names)
+        out["total"] = time.perf_counter() - t0
+        out["cpu"] = cpu_seconds() - c0
+        _write_stamp(names, sources)  # before another process waiting for the lock reads it
     return out
 
 
@@ -480,7 +483,10 @@ def _kernel_fingerprint(modules: Sequence[str] = KERNEL_MODULES) -> str:
 
 def flush_stale_kernels(modules: Sequence[str] | None = None) -> bool:
     """Empty the on-disk cache index of every kernel of ``modules`` when any of their sources
-    changed since the last warm-up's stamp.
+    changed since the last warm-up's stamp.  Run by :func:`warm_up` once, in the process that
+    holds the compile lock (not in its children), which then records the new sources; never in
+    a read-only installation (nothing could record it).  Kernels used without a warm-up (a
+    script, ``pytest -n 0`` with ``AEROCTRL_NO_WARMUP``) are not covered.
 
     Numba checks a cached kernel against its own file only: a kernel that calls (and inlines)
     a kernel of another file keeps the callee's old code after only the callee's file changed
@@ -500,6 +506,9 @@ def flush_stale_kernels(modules: Sequence[str] | None = None) -> bool:
     from numba.core.registry import CPUDispatcher
 
     names = KERNEL_MODULES if modules is None else tuple(modules)
+    where = stamp_path().parent
+    if where.exists() and not os.access(where, os.W_OK):
+        return False  # a read-only installation: no stamp can record a flush (it would repeat)
     current = _kernel_fingerprint(names)
     try:
         recorded = json.loads(stamp_path().read_text()).get("kernels")
@@ -525,10 +534,13 @@ def stamp_path() -> Path:
     return base / "aeroctrl-warm-up.json"
 
 
-def _write_stamp(parts: Iterable[str] | None = None) -> None:
+def _write_stamp(parts: Iterable[str] | None = None,
+                 sources: tuple[str, str] | None = None) -> None:
     """Record that ``parts`` (default all) are in the cache: added to the parts of a stamp of
-    the same sources and versions, else replacing it."""
-    fingerprint = _fingerprint()
+    the same sources and versions, else replacing it; ``sources``: the package's and the
+    kernels' fingerprints to record (default: as they are now)."""
+    fingerprint, kernels = sources if sources is not None else (_fingerprint(),
+                                                                 _kernel_fingerprint())
     done = set(PARTS if parts is None else parts)
     try:
         path = stamp_path()
@@ -540,7 +552,7 @@ def _write_stamp(parts: Iterable[str] | None = None) -> None:
             done |= set(old.get("parts", PARTS))
         path.parent.mkdir(parents=True, exist_ok=True)
         tmp = path.with_name(f"{path.name}.{os.getpid()}.tmp")
-        tmp.write_text(json.dumps({"fingerprint": fingerprint, "kernels": _kernel_fingerprint(),
+        tmp.write_text(json.dumps({"fingerprint": fingerprint, "kernels": kernels,
                                    "parts": [p for p in PARTS if p in done]}))
         os.replace(tmp, path)
     except OSError:  # a read-only installation: the warm-up simply runs again next time
