@@ -53,6 +53,7 @@ fraction of the circulation (``||dGamma||_inf <= tol ||Gamma||_inf``, round-off 
 falls back to a new factorisation when :data:`REFINE_ITERATIONS` corrections do not get
 there."""
 REFINE_ITERATIONS = 6
+_DGETRS = sla.get_lapack_funcs("getrs", (np.zeros((1, 1)), np.zeros(1)))
 
 
 @dataclass(frozen=True)
@@ -522,9 +523,13 @@ def gust_field(points, speed, t, shapes, fronts, amplitudes, lengths):
     return v
 
 
-def refined_solve(factor: tuple, a: np.ndarray, rhs: np.ndarray) -> np.ndarray | None:
+def refined_solve(factor: tuple, a: np.ndarray, rhs: np.ndarray,
+                  iterations: int = REFINE_ITERATIONS) -> np.ndarray | None:
     """``a^-1 rhs`` by iterative refinement with the LU ``factor`` of a nearby matrix, or
-    ``None`` when it does not reach :data:`REFINE_TOLERANCE` in :data:`REFINE_ITERATIONS`.
+    ``None`` when it does not reach :data:`REFINE_TOLERANCE` in ``iterations`` corrections.
+
+    The triangular solves call LAPACK's ``getrs`` directly: the routine
+    ``scipy.linalg.lu_solve`` calls, bit for bit, without its per-call checks.
 
     Parameters
     ----------
@@ -534,14 +539,26 @@ def refined_solve(factor: tuple, a: np.ndarray, rhs: np.ndarray) -> np.ndarray |
         ``(K, K)`` the AIC (1/m).
     rhs
         ``(K,)`` right-hand side (m/s).
+    iterations
+        Corrections allowed (default :data:`REFINE_ITERATIONS`).
     """
-    x = sla.lu_solve(factor, rhs, check_finite=False)
-    for _ in range(REFINE_ITERATIONS):
-        dx = sla.lu_solve(factor, rhs - a @ x, check_finite=False)
+    lu, piv = factor
+    x = _getrs(lu, piv, rhs)
+    for _ in range(iterations):
+        dx = _getrs(lu, piv, rhs - a @ x)
         x = x + dx
         if np.abs(dx).max(initial=0.0) <= REFINE_TOLERANCE * np.abs(x).max(initial=0.0):
             return x
     return None
+
+
+def _getrs(lu: np.ndarray, piv: np.ndarray, b: np.ndarray) -> np.ndarray:
+    """``scipy.linalg.lu_solve((lu, piv), b, check_finite=False)`` for float64 ``(K,)``
+    ``b``: the same LAPACK call (``dgetrs``)."""
+    x, info = _DGETRS(lu, piv, b)
+    if info != 0:
+        raise ValueError(f"getrs: illegal value in argument {-info}")
+    return x
 
 
 def _csr(op) -> tuple[np.ndarray, np.ndarray, np.ndarray]:

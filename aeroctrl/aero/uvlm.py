@@ -544,10 +544,13 @@ class UVLM(FrozenFarWakeStep):
 
     def _step(self, state: UVLMState, zeta: np.ndarray, zeta_dot: np.ndarray,
               factor: tuple | None, near_rows: int | None, far: FarWake | None,
-              single: bool = False, interpolation: tuple | None = None
+              single: bool = False, interpolation: tuple | None = None,
+              reuse: tuple | None = None, reuse_iterations: int = 0
               ) -> tuple[UVLMState, tuple, FarWake | None]:
         """The step of :meth:`step`; with ``near_rows`` the far wake of
-        :meth:`step_frozen_far_wake`."""
+        :meth:`step_frozen_far_wake`; ``reuse``: the LU factorisation of an earlier lattice's
+        AIC to solve this one's by iterative refinement in at most ``reuse_iterations``
+        corrections (a new factorisation if that does not reach round-off)."""
         s = self.settings
         t_new = state.time + s.time_step
         zeta = np.asarray(zeta, float)
@@ -577,14 +580,20 @@ class UVLM(FrozenFarWakeStep):
         match = self._rigid.match(zeta)  # a rigid image of the last factorised lattice?
         if factor is None and match.rigid:
             factor = match.factor(self._factorise)
-        gamma = None
+        gamma = a = None
         if factor is None and far is not None and far.factor is not None:
-            gamma = _refined_solve(far.factor, self._aic(zeta, normals, colloc, seg), rhs)
+            a = self._aic(zeta, normals, colloc, seg)
+            gamma = _refined_solve(far.factor, a, rhs)
             factor = far.factor if gamma is not None else None
+        elif factor is None and reuse is not None and reuse_iterations > 0:
+            a = self._aic(zeta, normals, colloc, seg)  # an earlier step's factorisation
+            gamma = _refined_solve(reuse, a, rhs, reuse_iterations)
+            factor = reuse if gamma is not None else None
         if gamma is None:
             if factor is None:  # not rigid: the lattice itself (its normals) is the reference
-                factor = match.factor(lambda z: sla.lu_factor(self._aic(z, normals, colloc, seg),
-                                                              check_finite=False))
+                factor = match.factor(lambda z: sla.lu_factor(
+                    self._aic(z, normals, colloc, seg) if a is None else a,
+                    check_finite=False))
             gamma = sla.lu_solve(factor, rhs, check_finite=False)
         if far is not None and far.factor is None:
             far = replace(far, factor=factor)

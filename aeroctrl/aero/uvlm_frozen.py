@@ -32,7 +32,8 @@ class FrozenFarWakeStep:
                              factor: tuple | None = None, single: bool = False,
                              interpolation: float | None = None, interpolation_rows: int = 8,
                              interpolation_coarsening: int = 0,
-                             plans: FarWakePlans | None = None
+                             plans: FarWakePlans | None = None,
+                             reuse: tuple | None = None, reuse_iterations: int = 0
                              ) -> tuple[UVLMState, tuple, FarWake]:
         """:meth:`step` with the far wake's induced velocity reused between repeated
         evaluations of the same step (the FSI sub-iterations of a strongly coupled plant).
@@ -50,6 +51,8 @@ class FrozenFarWakeStep:
         that does not move between evaluations.  The later evaluations also reuse the first
         one's AIC factorisation: their own AIC's system is solved with it by iterative
         refinement to round-off (:func:`_refined_solve`; a new factorisation if that fails).
+        The first evaluation can do the same with an earlier step's factorisation
+        (``reuse``).
 
         Parameters
         ----------
@@ -81,6 +84,13 @@ class FrozenFarWakeStep:
             The :class:`~aeroctrl.aero.far_wake_interp.FarWakePlans` that keep the
             interpolations between calls (a plant's own, so that its results do not depend on
             another plant's history); default this UVLM's ``far_plans``.
+        reuse, reuse_iterations
+            The first evaluation of the step (``far = None``): the LU factorisation of an
+            earlier step's AIC (the ``factor`` a call returned) with which this lattice's AIC
+            system is solved by iterative refinement to the same round-off level
+            (:data:`~aeroctrl.aero.step_kernels.REFINE_TOLERANCE`) in at most
+            ``reuse_iterations`` corrections, else factorised anew; ``None`` or ``0``: always
+            factorised anew.  The circulation is that of the direct solve to round-off.
 
         Returns
         -------
@@ -98,11 +108,15 @@ class FrozenFarWakeStep:
         if plans is not None and plans.lattice is not self.lattice:
             raise ValueError("step_frozen_far_wake: plans belong to another lattice; allowed: "
                              "FarWakePlans(uvlm.lattice) of this UVLM, or None")
+        if not (isinstance(reuse_iterations, int | np.integer) and reuse_iterations >= 0):
+            raise ValueError(f"step_frozen_far_wake: reuse_iterations = {reuse_iterations!r}: "
+                             "allowed values are integers >= 0")
         return self._step(state, zeta, zeta_dot, factor, int(near_rows), far, single,
                           None if interpolation is None
                           else (float(interpolation), int(interpolation_rows),
                                 int(interpolation_coarsening),
-                                self.far_plans if plans is None else plans))
+                                self.far_plans if plans is None else plans),
+                          reuse if far is None else None, int(reuse_iterations))
 
     def _far_velocity(self, zeta: np.ndarray, targets: np.ndarray, wake: np.ndarray,
                       wake_gamma: np.ndarray, rows: int, near_rows: int, single: bool,

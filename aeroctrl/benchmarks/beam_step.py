@@ -82,7 +82,7 @@ def run(quick: bool = False, peers: bool = True, progress: bool = False,
     dict
         The JSON-ready result (DESIGN.md's ``bench`` contract), times in ms.
     """
-    import aeroctrl.coupling.plant as plant_mod
+    import aeroctrl.coupling.plant_eval as plant_mod  # the interface evaluation's beam_step
     from aeroctrl.beam import dynamic as dyn
 
     size = common.size_name(quick, smoke)

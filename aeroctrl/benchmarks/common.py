@@ -350,7 +350,7 @@ class KernelMeter:
     single_s
         Of which in the single-precision kernel (``induced_velocity_single``).
     lu_s
-        Seconds in ``lu_factor`` / ``lu_solve``.
+        Seconds in ``lu_factor`` / ``lu_solve`` (and the refinement's ``getrs``).
     wake_s
         Seconds in the wake's induced velocity (near and far rows, exact or treecode).
     interactions
@@ -386,8 +386,8 @@ class KernelMeter:
             raise RuntimeError("KernelMeter is already active: leave it before entering again")
         self._saved = (uv.induced_velocity, uv.influence_matrix_soa, uv.induced_velocity_single,
                        uv.induced_velocity_segments, uv.UVLM._wake_velocity,
-                       uv.UVLM._near_velocity, uv.sla, glue.sla)
-        iv, im, single, segs, wv, nv, sla, _ = self._saved
+                       uv.UVLM._near_velocity, uv.sla, glue.sla, glue._getrs)
+        iv, im, single, segs, wv, nv, sla, _, getrs = self._saved
         meter = self
         # the sources: gamma of (p1, p2, gamma, cutoff) and of (seg, gamma, cutoff), the
         # segments' second array of the influence matrix's arguments
@@ -428,9 +428,16 @@ class KernelMeter:
                 meter.lu_s += time.perf_counter() - t0
                 return out
 
+        def triangular(*a):  # the refinement's LAPACK getrs (lu_solve without its checks)
+            t0 = time.perf_counter()
+            out = getrs(*a)
+            meter.lu_s += time.perf_counter() - t0
+            return out
+
         uv.UVLM._wake_velocity = wake
         uv.UVLM._near_velocity = near
         uv.sla = glue.sla = _LU()
+        glue._getrs = triangular
         return self
 
     def __exit__(self, *exc: object) -> None:
@@ -439,7 +446,7 @@ class KernelMeter:
 
         (uv.induced_velocity, uv.influence_matrix_soa, uv.induced_velocity_single,
          uv.induced_velocity_segments, uv.UVLM._wake_velocity, uv.UVLM._near_velocity, uv.sla,
-         glue.sla) = self._saved
+         glue.sla, glue._getrs) = self._saved
         self._saved = None
 
 

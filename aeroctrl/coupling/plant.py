@@ -49,7 +49,8 @@ One step ``n -> n+1``:
    ``fsi_far_wake_interpolation_rows`` interpolated from nodes on the lattice to a tolerance
    (``fsi_far_wake_interpolation``, :mod:`aeroctrl.aero.far_wake_interp`), and the
    first sub-iteration's AIC factorisation (later ones solve their own AIC by iterative
-   refinement to round-off) and the beam's Newton matrix at the step's predictor
+   refinement to round-off; the first one does the same with an earlier step's,
+   ``fsi_aic_reuse``) and the beam's Newton matrix at the step's predictor
    (``fsi_beam_tangent``; each solve still converges to its tolerance); see
    :meth:`aeroctrl.aero.uvlm.UVLM.step_frozen_far_wake` and docs/plant-speed.md (results and
    speed of this fast path against the exact one on the Goland GLA case).
@@ -106,8 +107,9 @@ outputs add :data:`~aeroctrl.coupling.channels.FLIGHT_OUTPUTS` (body velocity an
 attitude, altitude, load factor) and the tip displacement becomes the elastic one (relative
 to A).  Checked against the free-flying linear model in tests/coupling/test_free_flying_plant.py.
 
-Modules: this one holds :class:`NonlinearPlant` (construction, the step, the interface
-evaluation); :mod:`~aeroctrl.coupling.plant_settings` the settings and range limits,
+Modules: this one holds :class:`NonlinearPlant` (construction, the step and its FSI loop);
+:mod:`~aeroctrl.coupling.plant_eval` the interface evaluation, the first loads of a step and
+the state record; :mod:`~aeroctrl.coupling.plant_settings` the settings and range limits,
 :mod:`~aeroctrl.coupling.plant_state` the state and output records,
 :mod:`~aeroctrl.coupling.plant_runs` the runs and the local incidence.  Their public names are
 importable from here.
@@ -127,25 +129,23 @@ import numpy as np
 
 from ..aero.far_wake_interp import FarWakePlans
 from ..aero.gusts import SampledGust, VerticalGust, atmosphere_from_case, gust_series
-from ..aero.uvlm import UVLMState
-from ..beam.dynamic import SharedTangent, initial_accelerations
-from ..beam.dynamic import step as beam_step
+from ..beam.dynamic import SharedTangent
 from ..beam.model import BeamState, Loads
 from ..beam.rigid import mass_properties
-from ..beam.rotations import crv2rot, quat2rot, rot2crv
+from ..beam.rotations import quat2rot
 from ..beam.static import solve_static
 from ..beam.strains import root_loads
 from ..case.load import Case
 from ..errors import ConvergenceError
 from . import coordinates as _coords
-from . import kernels as K
+from . import plant_eval as _eval
 from . import plant_flight as _flight
 from . import plant_runs as _runs
 from .channels import FLIGHT_OUTPUTS, OUTPUTS
 from .coordinates import StateLayout
 from .fsi import EXACT, FSIRecord, LoadVector, accelerator, solve_step
 from .model import Aeroelastic, build_aeroelastic
-from .plant_flight import FlightReference, flight_state
+from .plant_flight import FlightReference
 from .plant_settings import (
     ATTACHED_FLOW_DEG,
     DEFAULT_FLAP_LIMIT,
@@ -579,27 +579,6 @@ class NonlinearPlant:
         self._check_range(new)
         return new
 
-    def _predictor(self, st: PlantState) -> Loads:
-        """The first interface loads of the strongly coupled step from ``st``
-        (``PlantSettings.fsi_predictor``): the loads of step ``n``, or their extrapolation in
-        time through the states this plant stepped to just before -- quadratic over steps
-        ``n-2, n-1, n`` (``3 x_n - 3 x_(n-1) + x_(n-2)``), linear with only ``n-1`` -- when
-        they are consecutive and ``st`` is the last of them (not after a :meth:`reset`)."""
-        if self.settings.fsi_predictor == "previous":
-            return st.aero_loads
-        chain = [st]
-        for old in reversed(self._recent):
-            if old is chain[-1]:
-                continue
-            if old.step != chain[-1].step - 1 or len(chain) == 3:
-                break
-            chain.append(old)
-        if len(chain) < 2 or not (self._recent and self._recent[-1] is st):
-            return st.aero_loads
-        v = [self._space.vector(c.aero_loads) for c in chain]
-        x = 2.0 * v[0] - v[1] if len(v) == 2 else 3.0 * (v[0] - v[1]) + v[2]
-        return self._space.loads(x)
-
     # --- range --------------------------------------------------------------------------------
     @property
     def range_warnings(self) -> tuple[str, ...]:
@@ -655,109 +634,12 @@ class NonlinearPlant:
                           f"+-{lim:g} deg: the UVLM has no stall (see range_warnings)",
                           PlantRangeWarning, stacklevel=4)
 
-    def _staggered_record(self, st: PlantState, xt: np.ndarray) -> FSIRecord:
-        """The interface defect of a staggered step (informative, no check)."""
-        xv = self._space.vector(st.aero_loads)
-        rho = self._space.norm(xt - xv) / max(self._space.norm(xt - self._x_ref), self._floor)
-        return FSIRecord(1, rho, None, (rho,))
-
-    def _evaluate(self, st: PlantState, aero_loads: Loads, b: np.ndarray,
-                  b_rate: np.ndarray, far: list | None = None,
-                  tangent: SharedTangent | None = None) -> tuple:
-        """One interface evaluation of the step from ``st``: the beam under ``aero_loads``
-        (plus the model's loads), the lattice of the new beam state and flaps ``b`` (rad) with
-        rates ``b_rate`` (rad/s), the UVLM step from ``st.aero``; returns the arguments of
-        :meth:`_make_state` for the new state, the last being its ``aero_loads`` (the loads of
-        the new forces on the new beam state; the outputs are made for the accepted evaluation
-        only).  ``far``: a
-        one-element list holding the step's :class:`~aeroctrl.aero.uvlm.FarWake` (``None``
-        before the first evaluation; updated here), or empty/``None`` for every wake row on
-        every evaluation.  ``tangent``: the beam's Newton matrix shared by the step's
-        evaluations (:class:`~aeroctrl.beam.dynamic.SharedTangent`), or ``None``."""
-        s = self.settings
-        sysm = self.system
-        dt = self.dt
-        self.timing["evaluations"] += 1
-        t0 = time.perf_counter()
-        if s.structure == "flexible":
-            beam = beam_step(sysm.model, st.beam, dt, aero_loads + self.constant_loads,
-                             alpha=s.newmark_damping, tolerance=s.tolerance, newton=s.newton,
-                             tangent=tangent)
-        else:
-            beam = st.beam.replace(time=st.beam.time + dt)
-        t1 = time.perf_counter()
-        self.timing["structure"] += t1 - t0
-        aero, factor = st.aero, None
-        if s.aerodynamics:
-            zeta, zdot = sysm.interface.lattice_kinematics(beam, b, b_rate)
-            t2 = time.perf_counter()
-            # the AIC of a rigid lattice is reused while the flaps do not move
-            same = s.structure == "rigid" and np.array_equal(b, st.flaps)
-            if far:
-                aero, factor, far[0] = sysm.uvlm.step_frozen_far_wake(
-                    st.aero, zeta, zdot, s.fsi_near_wake_rows, far[0],
-                    st.factor if same else None, s.fsi_far_wake_precision == "single",
-                    s.fsi_far_wake_interpolation, s.fsi_far_wake_interpolation_rows,
-                    s.fsi_far_wake_coarsening, plans=self.far_plans)
-            else:
-                aero, factor = sysm.uvlm.step(st.aero, zeta, zdot, st.factor if same else None)
-            t3 = time.perf_counter()
-            self.timing["interface"] += t2 - t1
-            self.timing["aerodynamics"] += t3 - t2
-            if s.structure == "flexible":
-                factor = None
-        else:
-            aero = _shifted(aero, dt)
-        t4 = time.perf_counter()
-        loads = self._aero_loads(beam, aero, b)
-        self.timing["interface"] += time.perf_counter() - t4
-        return beam, aero, b, b_rate, st.step + 1, factor, loads
-
-    def _aero_loads(self, beam: BeamState, aero: UVLMState, flaps: np.ndarray) -> Loads:
-        """Nodal loads of the UVLM state's forces on the beam state (zero without them)."""
-        if self.settings.aerodynamics and aero.loads is not None:
-            return self.system.interface.nodal_loads(beam, aero.loads.vertex_forces, flaps)
-        return Loads.zeros(self.system.model.n_nodes)
-
-    def _make_state(self, beam: BeamState, aero: UVLMState, flaps: np.ndarray,
-                    flap_rates: np.ndarray, step: int, factor: tuple | None = None,
-                    aero_loads: Loads | None = None, fsi: FSIRecord | None = None,
-                    incidence_deg: float | None = None) -> PlantState:
-        """The plant state of a beam and UVLM state, with its outputs (``incidence_deg``, if
-        known, their peak local incidence, deg; else 0) and ``fsi`` record."""
-        sysm = self.system
-        m = sysm.model
-        if aero_loads is None:
-            aero_loads = self._aero_loads(beam, aero, flaps)
-        if self.settings.aerodynamics and aero.loads is not None:
-            force, moment = aero.loads.force, aero.loads.moment
-        else:
-            force = moment = np.zeros(3)
-        loads = aero_loads + self.constant_loads
-        if step == 0:
-            beam = initial_accelerations(m, beam, loads)
-        conn, dn, g0, k0, k = self._root
-        eps = K.root_strains(conn, np.ascontiguousarray(beam.positions),
-                             np.ascontiguousarray(beam.crv), dn, g0, k0, k)
-        c_ga = quat2rot(np.ascontiguousarray(beam.quaternion))
-        tip = np.asarray(beam.origin) + c_ga @ np.asarray(beam.positions[sysm.tip_node])
-        flight = None
-        if self._flight is not None:  # the elastic tip displacement, in the reference axes
-            q_ref, weight = self._flight
-            c_ref = quat2rot(np.ascontiguousarray(q_ref))
-            tip_d = c_ref @ np.asarray(beam.positions[sysm.tip_node]) - self._tip0
-            flight = flight_state(beam, q_ref, np.asarray(force, float), weight)
-        else:
-            tip_d = tip - self._tip0
-        n = sysm.tip_node
-        rel = rot2crv(np.ascontiguousarray(crv2rot(np.ascontiguousarray(m.crv[n])).T
-                                           @ crv2rot(np.ascontiguousarray(beam.crv[n]))))
-        out = PlantOutput(beam.time, eps, tip, tip_d, float(np.degrees(rel[0])),
-                          np.asarray(force, float), np.asarray(moment, float),
-                          np.array(flaps, float), np.array(flap_rates, float),
-                          0.0 if incidence_deg is None else incidence_deg, flight=flight)
-        return PlantState(step, beam.time, beam, aero, np.array(flaps, float),
-                          np.array(flap_rates, float), loads, out, factor, aero_loads, fsi)
+    # --- the interface evaluation and the state record (coupling.plant_eval) --------------
+    _predictor = _eval.predictor
+    _staggered_record = _eval.staggered_record
+    _evaluate = _eval.evaluate
+    _aero_loads = _eval.aero_nodal_loads
+    _make_state = _eval.make_state
 
     # --- linear coordinates -------------------------------------------------------------------
     def linear_state(self, layout: StateLayout | None = None,
@@ -809,8 +691,4 @@ class NonlinearPlant:
             self._state, self.timing, self.far_plans = saved, timing, plans
             self.fsi_history, self._accelerator, self._recent = history, acc, recent
         return time.perf_counter() - t0
-
-
-def _shifted(aero: UVLMState, dt: float) -> UVLMState:
-    return replace(aero, step=aero.step + 1, time=aero.time + dt)
 

@@ -155,6 +155,15 @@ class PlantSettings:
         predictor, :class:`aeroctrl.beam.dynamic.SharedTangent`; each still converges to
         ``tolerance`` and rebuilds the matrix where modified Newton would) or ``"own"`` (each
         builds its own).  Only with ``newton = "modified"``.
+    fsi_aic_reuse
+        With ``fsi_near_wake_rows``: the first sub-iteration of a step solves its AIC's system
+        by iterative refinement with the factorisation of an earlier step's AIC (the one the
+        step before used), to the same round-off level as the later sub-iterations
+        (:data:`aeroctrl.aero.step_kernels.REFINE_TOLERANCE`), in at most this many
+        corrections; when they do not get there it factorises its own AIC, which the next
+        steps then reuse.  The circulation is the direct solve's to round-off (on the Goland
+        GLA case 2-3 corrections with a factorisation 50 steps old).  Integers ``>= 0``,
+        default 3; ``0``: a new factorisation every step.
     """
 
     structure: str = "flexible"
@@ -181,6 +190,7 @@ class PlantSettings:
     fsi_far_wake_coarsening: int = 1
     fsi_predictor: str = "extrapolated"
     fsi_beam_tangent: str = "shared"
+    fsi_aic_reuse: int = 3
 
     def __post_init__(self) -> None:
         for key, allowed in (("coupling", COUPLINGS), ("fsi_acceleration", ACCELERATIONS),
@@ -203,7 +213,7 @@ class PlantSettings:
                                       "PlantSettings.fsi_far_wake_interpolation")
         check_coarsening(self.fsi_far_wake_coarsening, "PlantSettings.fsi_far_wake_coarsening")
         for key, low in (("fsi_max_iterations", 1), ("fsi_reuse", 0),
-                         ("fsi_far_wake_interpolation_rows", 1)):
+                         ("fsi_far_wake_interpolation_rows", 1), ("fsi_aic_reuse", 0)):
             v = getattr(self, key)
             if isinstance(v, bool) or not isinstance(v, int) or v < low:
                 raise ValueError(f"PlantSettings.{key} = {v!r}: allowed values are integers "

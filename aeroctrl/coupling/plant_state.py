@@ -118,7 +118,10 @@ class PlantState:
         Physical outputs at this sample.
     factor
         LU factorisation of the AIC if the lattice has not deformed since it was made
-        (rigid structure, steady flaps), else ``None``.
+        (rigid structure, steady flaps); on the strongly coupled fast path of a flexible
+        structure the factorisation the step used, of a nearby lattice, with which the next
+        step's AIC is solved by iterative refinement (``PlantSettings.fsi_aic_reuse``);
+        else ``None``.
     aero_loads
         The aerodynamic part of ``loads`` (``loads = aero_loads + model.loads``).
     fsi

@@ -39,7 +39,10 @@ def _stats(a_ms: list[float]) -> dict[str, float]:
 
 def worker(steps: int, replays: int) -> dict:
     """One implementation's run (the child process): plant steps, then the replayed solves."""
-    import aeroctrl.coupling.plant as plant_mod
+    try:  # the module whose beam_step the interface evaluation calls (older checkouts: plant)
+        import aeroctrl.coupling.plant_eval as plant_mod
+    except ImportError:
+        import aeroctrl.coupling.plant as plant_mod
     from aeroctrl import load_case
     from aeroctrl.beam import dynamic as dyn
     from aeroctrl.coupling import NonlinearPlant, PlantSettings
