@@ -71,9 +71,10 @@ class FarWake:
         ``(K + S, 3)`` velocity (m/s) at the collocation points then the segment midpoints of
         the lattice of the step's first evaluation.
     factor
-        LU factorisation of the first evaluation's AIC: the later evaluations solve their own
-        AIC's system with it by iterative refinement (:data:`REFINE_TOLERANCE`), the same
-        circulation to round-off without a new factorisation.
+        LU factorisation the first evaluation used (its own AIC's, or an earlier step's it
+        refined with): the later evaluations solve their own AIC's system with it by
+        iterative refinement (:data:`REFINE_TOLERANCE`), the same circulation to round-off
+        without a new factorisation.
     """
 
     step: int
