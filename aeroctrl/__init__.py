@@ -15,11 +15,17 @@ like ``ct.dlqr`` in python-control::
 The subpackages (``aero``, ``beam``, ``case``, ``coupling``, ``rom``, ``control``, ``sim``,
 ``analysis``, ``workflows``) and ``plotting`` hold the rest; every name here is imported on
 first use.
+
+Importing the package (which does not import Numba) arranges that its Numba kernels are cached
+in a directory keyed on all kernel sources (:mod:`aeroctrl._kernel_cache`).
 """
 
 from __future__ import annotations
 
+from . import _kernel_cache
 from ._exports import lazy_exports
+
+_kernel_cache.activate()
 
 __version__ = "0.1.0"
 

@@ -4,8 +4,10 @@ workers start (:mod:`aeroctrl.workflows.warmup`).
 Without this, each worker compiles every kernel it meets at the first test that calls it, and
 on a fresh clone the two workers compile many of the same kernels side by side. The controller
 instead runs the warm-up in as many processes as there are workers (parts that share no large
-kernel), writes the kernels to Numba's on-disk cache and a stamp, and the workers load them.
-With the stamp current (sources and versions unchanged) the warm-up is skipped. It runs only
+kernel), writes the kernels to Numba's on-disk cache and a stamp, and the workers load them:
+the cache directory is keyed on the kernel sources (:mod:`aeroctrl._kernel_cache`), which the
+workers hash alike. With the stamp current (sources and versions unchanged) the warm-up is
+skipped. It runs only
 under xdist (``-n 0`` runs compile lazily, only what they use); ``AEROCTRL_NO_WARMUP=1``
 switches it off. The time it took is printed in the terminal summary.
 """

@@ -4,7 +4,8 @@ Every ``import`` and ``from ... import`` in the package -- at module level or in
 -- is read with :mod:`ast` (imports under ``if TYPE_CHECKING:`` are not run and are skipped).
 The rules:
 
-* the leaves ``errors``, ``scaling``, ``io``, ``_exports`` (the lazy namespaces) and
+* the leaves ``errors``, ``scaling``, ``io``, ``_exports`` (the lazy namespaces),
+  ``_kernel_cache`` (the keyed Numba cache location) and
   ``_progress`` (progress bars, the first-compilation notice) import no
   other part of the package but ``errors``; ``lti`` imports only the leaves (``scaling``, and
   ``io``/``errors`` to save and load itself); ``case`` only the leaves;
@@ -28,11 +29,12 @@ from pathlib import Path
 import pytest
 
 PACKAGE = Path(__file__).resolve().parents[1] / "aeroctrl"
-LEAVES = {"errors", "scaling", "io", "_exports", "_progress"}
+LEAVES = {"errors", "scaling", "io", "_exports", "_kernel_cache", "_progress"}
 FRONT = {"cli", "plotting", "workflows", "benchmarks"}
 ALLOWED = {
     "errors": set(),
     "_exports": set(),
+    "_kernel_cache": set(),
     "_progress": set(),
     "scaling": set(),
     "io": {"errors"},

@@ -1,5 +1,6 @@
 """The Numba warm-up (aeroctrl.workflows.warmup): it compiles what the library and a user pass, one
-specialisation per kernel, and its stamp follows the sources."""
+specialisation per kernel, its stamp follows the sources and lives in the keyed kernel cache,
+and it holds the compile lock."""
 
 from __future__ import annotations
 
@@ -7,7 +8,6 @@ import json
 import os
 import subprocess
 import sys
-from contextlib import contextmanager
 
 import pytest
 
@@ -31,15 +31,33 @@ def test_aero_paths_and_public_calls_share_one_specialisation():
 
 
 def test_stamp_follows_the_sources(tmp_path, monkeypatch):
-    import numba
+    """The stamp is kept in the kernels' keyed cache directory (one per kernel sources, so that
+    a kernel edit starts without one) and records the package's sources: another fingerprint
+    is not warm."""
+    from aeroctrl import _kernel_cache
 
-    monkeypatch.setattr(numba.config, "CACHE_DIR", str(tmp_path))
+    monkeypatch.setattr(_kernel_cache, "cache_dir", lambda name=_kernel_cache.NAME: tmp_path)
     assert _warmup.stamp_path().parent == tmp_path
     assert not _warmup.is_warm()
     _warmup._write_stamp()
     assert _warmup.is_warm()
+    assert set(json.loads(_warmup.stamp_path().read_text())) == {"fingerprint", "parts"}
     monkeypatch.setattr(_warmup, "_fingerprint", lambda: "an edited kernel")
     assert not _warmup.is_warm()
+
+
+def test_stamp_without_a_keyed_cache_is_where_numba_caches(tmp_path, monkeypatch):
+    """Where the keyed directory cannot be used (a read-only installation), the stamp is kept
+    where it was before: ``NUMBA_CACHE_DIR``, else the package's ``__pycache__``."""
+    import numba
+
+    from aeroctrl import _kernel_cache
+
+    monkeypatch.setattr(_kernel_cache, "cache_dir", lambda name=_kernel_cache.NAME: None)
+    monkeypatch.setattr(numba.config, "CACHE_DIR", str(tmp_path))
+    assert _warmup.stamp_path() == tmp_path / "aeroctrl-warm-up.json"
+    monkeypatch.setattr(numba.config, "CACHE_DIR", "")
+    assert _warmup.stamp_path() == _kernel_cache.cache_parent() / "aeroctrl-warm-up.json"
 
 
 def test_arguments_are_checked():
@@ -100,16 +118,11 @@ def test_a_warm_up_holds_the_cache_lock_and_waits_for_another(tmp_path, monkeypa
     (``CHILD_ENV``) run under their parent's lock instead of waiting for it."""
     import fcntl
 
-    import numba
-
     from aeroctrl.errors import SetupError
     from aeroctrl.io.cache import build_lock, lock_path
 
-    monkeypatch.setattr(numba.config, "CACHE_DIR", str(tmp_path))
+    monkeypatch.setattr(_warmup, "stamp_path", lambda: tmp_path / "aeroctrl-warm-up.json")
     monkeypatch.delenv(_warmup.CHILD_ENV, raising=False)
-    # the kernels' caches were located when they were defined, not in tmp_path: a stamp-less
-    # warm-up here would empty the suite's real indices
-    monkeypatch.setattr(_warmup, "flush_stale_kernels", lambda modules=None: False)
     held = []
 
     def probe():  # from another open file description, as another process would
@@ -145,57 +158,3 @@ def test_a_warm_up_holds_the_cache_lock_and_waits_for_another(tmp_path, monkeypa
     monkeypatch.delenv(_warmup.CHILD_ENV)
     with build_lock(_warmup.stamp_path()):  # released by the holder: taken at once
         pass
-
-
-def test_a_changed_kernel_source_empties_the_cached_indices(tmp_path, monkeypatch):
-    """A kernel cached on disk that calls a kernel of another file keeps the callee's old code
-    when only the callee's file changes (Numba checks a kernel's own file): the warm-up empties
-    the indices of every kernel module when any kernel source differs from its stamp's, and
-    leaves them alone when none does. Two throwaway modules in a temporary directory: the
-    callee's edit changes the caller's result only after the flush."""
-    (tmp_path / "wu_callee.py").write_text(
-        "import numba\n@numba.njit(cache=True)\ndef value():\n    return 1.0\n")
-    (tmp_path / "wu_caller.py").write_text(
-        "import numba\nfrom wu_callee import value\n"
-        "@numba.njit(cache=True)\ndef twice():\n    return 2.0 * value()\n")
-    monkeypatch.setattr(_warmup, "stamp_path", lambda: tmp_path / "stamp.json")
-    mods = ["wu_callee", "wu_caller"]
-    code = ("import sys; sys.dont_write_bytecode = True; sys.path.insert(0, sys.argv[1]); "
-            "import wu_caller; print(wu_caller.twice())")
-
-    def run() -> float:
-        out = subprocess.run([sys.executable, "-c", code, str(tmp_path)], capture_output=True,
-                             text=True, check=True)
-        return float(out.stdout.split()[-1])
-
-    assert run() == 2.0  # compiled and cached
-    monkeypatch.syspath_prepend(str(tmp_path))
-    (tmp_path / "stamp.json").write_text(json.dumps(
-        {"kernels": _warmup._kernel_fingerprint(mods)}))
-    assert not _warmup.flush_stale_kernels(mods)  # sources as stamped: nothing flushed
-    (tmp_path / "wu_callee.py").write_text(  # another size too: Python's .pyc check
-        "import numba\n@numba.njit(cache=True)\ndef value():\n    return 5.25\n")
-    assert run() == 2.0  # the caller's cached code still has the old callee
-    assert _warmup.flush_stale_kernels(mods)
-    assert run() == 10.5
-
-
-def test_children_of_a_warm_up_do_not_flush(monkeypatch):
-    """A warm-up's child processes (``CHILD_ENV``) run under their parent's lock after its
-    flush: flushing again would empty what the other children have just compiled."""
-    calls = []
-    monkeypatch.setattr(_warmup, "flush_stale_kernels", lambda modules=None: calls.append(1))
-    monkeypatch.setenv(_warmup.CHILD_ENV, "1")
-    monkeypatch.setitem(_warmup.PARTS, "rotations", lambda: None)
-    monkeypatch.setattr(_warmup, "_write_stamp", lambda parts=None, sources=None: None)
-    _warmup.warm_up(["rotations"])
-    assert calls == []
-    monkeypatch.delenv(_warmup.CHILD_ENV)
-    monkeypatch.setattr(_warmup, "_compile_lock", _no_lock)
-    _warmup.warm_up(["rotations"])
-    assert calls == [1]
-
-
-@contextmanager
-def _no_lock():
-    yield

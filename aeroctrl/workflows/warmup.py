@@ -23,8 +23,13 @@ only after the parts whose kernels it reuses, or that compile specialisations of
 functions, have finished (two processes would compile the same callee twice, and adding to one
 function's cache index at the same time can lose an entry). The GLA demo compiles only the parts
 it uses (:data:`aeroctrl.workflows.demos.GLA_WARM_UP_PARTS`). Once the
-cache holds everything, a stamp (:func:`stamp_path`) records the kernel sources and versions it
+cache holds everything, a stamp (:func:`stamp_path`) records the package sources and versions it
 was built from, and :func:`is_warm` lets callers skip the warm-up altogether.
+
+The cache itself lives in a directory keyed on all kernel sources (:mod:`aeroctrl._kernel_cache`):
+an edited or updated kernel file gives a fresh cache, so that no kernel keeps an inlined callee's
+old code, whether it was compiled here or lazily by a script, a notebook or a test, and two
+checkouts of different commits use separate caches (and stamps and locks).
 """
 
 from __future__ import annotations
@@ -43,18 +48,7 @@ from typing import Any
 
 import numpy as np
 
-KERNEL_MODULES = (
-    "aeroctrl.aero.kernels", "aeroctrl.aero.farfield", "aeroctrl.aero.linear_kernels",
-    "aeroctrl.aero.rigid", "aeroctrl.aero.step_kernels",
-    "aeroctrl.beam.rotations", "aeroctrl.beam.linalg3", "aeroctrl.beam.quaternions",
-    "aeroctrl.beam.points", "aeroctrl.beam.elements", "aeroctrl.beam.scatter",
-    "aeroctrl.beam.band_newton",
-    "aeroctrl.coupling.kernels", "aeroctrl.control.backends.ldl",
-    "aeroctrl.control.backends.fast", "aeroctrl.control.backends.fast_dual",
-    "aeroctrl.control.backends.fast_primal",
-    "aeroctrl.control.lqr",
-)
-"""The modules that define ``njit`` kernels."""
+from .._kernel_cache import KERNEL_MODULES
 
 _BEAM = {"start": [0.0, 0.0, 0.0], "end": [2.0, 1.0, 0.5], "normal": [0.0, 0.0, 1.0],
          "nodes_per_element": 3, "EA": 1e7, "GA": 1e7, "GJ": 1e4, "EI2": 2e4, "EI3": 4e4,
@@ -340,15 +334,12 @@ def warm_up(parts: Iterable[str] | None = None, processes: int = 1,
     t0, c0 = time.perf_counter(), cpu_seconds()
     cpu = {} if cpu is None else cpu
     with _compile_lock():
-        # the sources as they are when compiling starts are what the stamp records
-        sources = (_fingerprint(), _kernel_fingerprint())
-        if not os.environ.get(CHILD_ENV) and flush_stale_kernels():
-            _write_stamp((), sources)  # flushed once: the children must not flush again
+        fingerprint = _fingerprint()  # the sources as they are when compiling starts
         out = (_run_here(names, report, cpu) if int(processes) == 1 or len(names) == 1
                else _run_children(names, int(processes), report, cpu))
         out["total"] = time.perf_counter() - t0
         out["cpu"] = cpu_seconds() - c0
-        _write_stamp(names, sources)  # before another process waiting for the lock reads it
+        _write_stamp(names, fingerprint)  # before another process waiting for the lock reads it
     return out
 
 
@@ -464,69 +455,16 @@ def _fingerprint() -> str:
     return h.hexdigest()
 
 
-def _kernel_fingerprint(modules: Sequence[str] = KERNEL_MODULES) -> str:
-    """Hash of the kernel modules' sources and the Numba version (the files are found without
-    importing the modules)."""
-    import importlib.util
-
-    import numba
-
-    h = hashlib.sha256(numba.__version__.encode())
-    for name in modules:
-        spec = importlib.util.find_spec(name)
-        origin = None if spec is None else spec.origin
-        h.update(name.encode())
-        if origin:
-            h.update(Path(origin).read_bytes())
-    return h.hexdigest()
-
-
-def flush_stale_kernels(modules: Sequence[str] | None = None) -> bool:
-    """Empty the on-disk cache index of every kernel of ``modules`` when any of their sources
-    changed since the last warm-up's stamp.  Run by :func:`warm_up` once, in the process that
-    holds the compile lock (not in its children), which then records the new sources; never in
-    a read-only installation (nothing could record it).  Kernels used without a warm-up (a
-    script, ``pytest -n 0`` with ``AEROCTRL_NO_WARMUP``) are not covered.
-
-    Numba checks a cached kernel against its own file only: a kernel that calls (and inlines)
-    a kernel of another file keeps the callee's old code after only the callee's file changed
-    (an update of the package, an edit), silently.  A warm-up therefore starts from empty
-    indices whenever any kernel source differs from the stamp's, and recompiles everything.
-
-    Parameters
-    ----------
-    modules
-        Module names (default :data:`KERNEL_MODULES`).
-
-    Returns
-    -------
-    bool
-        Whether the indices were emptied (``False``: the stamp's kernel sources are current).
-    """
-    from numba.core.registry import CPUDispatcher
-
-    names = KERNEL_MODULES if modules is None else tuple(modules)
-    where = stamp_path().parent
-    if where.exists() and not os.access(where, os.W_OK):
-        return False  # a read-only installation: no stamp can record a flush (it would repeat)
-    current = _kernel_fingerprint(names)
-    try:
-        recorded = json.loads(stamp_path().read_text()).get("kernels")
-    except (OSError, ValueError, AttributeError):
-        recorded = None
-    if recorded == current:
-        return False
-    for name in names:
-        mod = importlib.import_module(name)
-        for obj in vars(mod).values():
-            if isinstance(obj, CPUDispatcher) and obj.__module__ == name:
-                obj._cache.flush()  # a NullCache (cache=False) ignores it
-    return True
-
-
 def stamp_path() -> Path:
-    """Where the stamp of a complete warm-up is kept: Numba's cache directory when one is set
-    (``NUMBA_CACHE_DIR``), else the package's ``__pycache__``, next to the kernels' caches."""
+    """Where the stamp of a complete warm-up is kept: in the kernels' cache directory, which is
+    keyed on the kernel sources (:mod:`aeroctrl._kernel_cache`); where Numba's default location
+    applies instead (a read-only installation), in ``NUMBA_CACHE_DIR`` when it is set, else the
+    package's ``__pycache__``."""
+    from .. import _kernel_cache
+
+    keyed = _kernel_cache.cache_dir()
+    if keyed is not None:
+        return keyed / "aeroctrl-warm-up.json"
     import numba
 
     base = Path(numba.config.CACHE_DIR) if numba.config.CACHE_DIR else \
@@ -534,13 +472,11 @@ def stamp_path() -> Path:
     return base / "aeroctrl-warm-up.json"
 
 
-def _write_stamp(parts: Iterable[str] | None = None,
-                 sources: tuple[str, str] | None = None) -> None:
+def _write_stamp(parts: Iterable[str] | None = None, fingerprint: str | None = None) -> None:
     """Record that ``parts`` (default all) are in the cache: added to the parts of a stamp of
-    the same sources and versions, else replacing it; ``sources``: the package's and the
-    kernels' fingerprints to record (default: as they are now)."""
-    fingerprint, kernels = sources if sources is not None else (_fingerprint(),
-                                                                 _kernel_fingerprint())
+    the same sources and versions, else replacing it; ``fingerprint``: that of the sources to
+    record (default: as they are now)."""
+    fingerprint = _fingerprint() if fingerprint is None else fingerprint
     done = set(PARTS if parts is None else parts)
     try:
         path = stamp_path()
@@ -552,7 +488,7 @@ def _write_stamp(parts: Iterable[str] | None = None,
             done |= set(old.get("parts", PARTS))
         path.parent.mkdir(parents=True, exist_ok=True)
         tmp = path.with_name(f"{path.name}.{os.getpid()}.tmp")
-        tmp.write_text(json.dumps({"fingerprint": fingerprint, "kernels": kernels,
+        tmp.write_text(json.dumps({"fingerprint": fingerprint,
                                    "parts": [p for p in PARTS if p in done]}))
         os.replace(tmp, path)
     except OSError:  # a read-only installation: the warm-up simply runs again next time
@@ -710,6 +646,11 @@ def main(argv: Sequence[str] | None = None) -> int:
     times = warm_up(args.parts or None, args.processes,
                     report=lambda p, s: print(f"{p}: {s:.1f} s", flush=True))
     print(f"total: {times['total']:.1f} s wall, {times['cpu']:.1f} s CPU")
+    from .. import _kernel_cache
+
+    where = _kernel_cache.cache_dir()
+    print(f"kernel cache: {where}" if where is not None else
+          f"kernel cache: Numba's default location ({_kernel_cache.fallback_reason()})")
     return 0
 
 
@@ -718,4 +659,4 @@ if __name__ == "__main__":  # pragma: no cover - command line
 
 
 __all__ = ["AFTER", "KERNEL_MODULES", "CompileMeter", "PARTS", "cpu_seconds", "is_warm",
-           "flush_stale_kernels", "kernel_signatures", "stamp_path", "warm_up"]
+           "kernel_signatures", "stamp_path", "warm_up"]

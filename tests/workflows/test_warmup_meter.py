@@ -52,7 +52,7 @@ def test_stamp_records_parts_and_is_reset_by_a_source_change(tmp_path, monkeypat
     a change of the sources (the fingerprint) drops every part."""
     from aeroctrl.workflows import warmup
 
-    monkeypatch.setattr(numba.config, "CACHE_DIR", str(tmp_path))
+    monkeypatch.setattr(warmup, "stamp_path", lambda: tmp_path / "aeroctrl-warm-up.json")
     monkeypatch.setattr(warmup, "_fingerprint", lambda: "sources A")
     assert not warmup.is_warm(["control"])
     warmup._write_stamp(["control"])
@@ -71,7 +71,7 @@ def test_stamp_records_parts_and_is_reset_by_a_source_change(tmp_path, monkeypat
 def test_demo_skips_the_precompile_when_its_parts_are_stamped(tmp_path, monkeypatch):
     from aeroctrl.workflows import demos, warmup
 
-    monkeypatch.setattr(numba.config, "CACHE_DIR", str(tmp_path))
+    monkeypatch.setattr(warmup, "stamp_path", lambda: tmp_path / "aeroctrl-warm-up.json")
     monkeypatch.setattr(warmup, "_fingerprint", lambda: "sources A")
     warmup._write_stamp(demos.GLA_WARM_UP_PARTS)
     assert demos.precompile() == {"ran": False, "wall_s": 0.0, "cpu_s": 0.0, "parts": {}}

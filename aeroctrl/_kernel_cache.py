@@ -1,0 +1,484 @@
+"""Numba's on-disk kernel cache in a directory keyed on all kernel sources.
+
+Numba validates a cached kernel against its own source file only: a kernel that calls a kernel
+of another file, compiled into it, keeps the callee's old machine code after only the callee's
+file changed (an edit, a package update). So the kernels of a source tree are cached in::
+
+    <parent>/<name>-<tree>-<key>/
+
+``<key>`` hashes the sources of every kernel module of the tree and every module of the tree
+they import at module level (constants such as layouts and tolerances are frozen into the
+compiled code), the tree's location and the Python, Numba and llvmlite versions; ``<tree>``
+hashes the location alone. Any change of any of those sources gives a fresh, separate cache and
+unchanged sources share one: nothing is ever flushed. ``<parent>`` is ``NUMBA_CACHE_DIR`` when
+it is set, else the tree's own ``__pycache__``. For aeroctrl the modules are
+:data:`KERNEL_MODULES` and :data:`KERNEL_IMPORTS` (a test checks both lists against the
+package's sources), read and hashed once per process, at the first kernel's definition (about
+a millisecond for the 32 files).
+
+The location is a cache locator put in front of Numba's (``CacheImpl._locator_classes``), which
+Numba asks when a kernel is defined; it answers only for files inside a registered tree, so a
+user's own kernels and other libraries keep Numba's default places. ``import aeroctrl`` does not
+import Numba: the locator is installed as soon as ``numba.core.caching`` is imported (at once
+when it already is), before any kernel module of the package can define a kernel. Where the
+keyed directory cannot be used -- it cannot be created or written (a read-only installation
+without ``NUMBA_CACHE_DIR``), ``NUMBA_CACHE_LOCATOR_CLASSES`` replaces Numba's locators, or
+this Numba has no locator list -- Numba's default behaviour applies, and one warning per process
+gives the reason (:func:`fallback_reason`).
+
+A new key's directory prunes the tree's older ones: it keeps the :data:`KEEP_GENERATIONS` most
+recently used (a process marks its directory used when it starts using it) and those used in
+the last :data:`MIN_IDLE_S` seconds; directories of another tree go when that tree no longer
+exists or after :data:`OTHER_TREE_IDLE_S` unused. A directory is renamed away before it is
+deleted, so that no process sees half of one; a process still using a pruned one finds its
+cache empty and recompiles into it (Numba creates the directory again when it saves).
+"""
+
+from __future__ import annotations
+
+import functools
+import os
+import sys
+import time
+from collections.abc import Iterable
+from typing import TYPE_CHECKING, Any, NamedTuple
+
+if TYPE_CHECKING:
+    from pathlib import Path
+
+# nothing heavier at module level (hashlib, tempfile, ... where used): ``import aeroctrl``
+# runs this module
+
+KERNEL_MODULES = (
+    "aeroctrl.aero.kernels", "aeroctrl.aero.farfield", "aeroctrl.aero.linear_kernels",
+    "aeroctrl.aero.rigid", "aeroctrl.aero.step_kernels",
+    "aeroctrl.beam.rotations", "aeroctrl.beam.linalg3", "aeroctrl.beam.quaternions",
+    "aeroctrl.beam.points", "aeroctrl.beam.elements", "aeroctrl.beam.scatter",
+    "aeroctrl.beam.band_newton",
+    "aeroctrl.coupling.kernels", "aeroctrl.control.backends.ldl",
+    "aeroctrl.control.backends.fast", "aeroctrl.control.backends.fast_dual",
+    "aeroctrl.control.backends.fast_primal",
+    "aeroctrl.control.lqr",
+)
+"""The modules that define ``njit(cache=True)`` kernels."""
+
+KERNEL_IMPORTS = (
+    "aeroctrl.case.beam", "aeroctrl.case.load", "aeroctrl.case.schema", "aeroctrl.case.sections",
+    "aeroctrl.control.backends.base", "aeroctrl.control.backends.fast_layout",
+    "aeroctrl.control.estimation", "aeroctrl.control.law", "aeroctrl.control.model",
+    "aeroctrl.control.qp", "aeroctrl.errors", "aeroctrl.lattice", "aeroctrl.lti",
+    "aeroctrl.scaling",
+)
+"""The other modules of the package that the kernel modules import at module level, directly or
+through one another: their values (a layout's offsets, a constant) can be compiled in."""
+
+NAME = "aeroctrl"
+"""The package's tree name (the prefix of its cache directories)."""
+
+KEEP_GENERATIONS = 3
+"""Cache directories of one tree kept by the pruning, the current one included."""
+
+MIN_IDLE_S = 600.0
+"""A tree's directory used more recently than this (s) is never pruned."""
+
+OTHER_TREE_IDLE_S = 30 * 86400.0
+"""Another tree's directory unused for this long (s) is pruned (at once if the tree is gone)."""
+
+_TREE_FILE = "source-tree"  # in each cache directory: the tree's root
+
+
+class Tree(NamedTuple):
+    """A source tree whose kernels are cached under one key.
+
+    Attributes
+    ----------
+    name
+        Prefix of its cache directories (letters, digits, ``_``).
+    root
+        Its directory (resolved); kernels defined in files under it are located here.
+    sources
+        The files hashed into the key, relative to ``root``.
+    """
+
+    name: str
+    root: str
+    sources: tuple[str, ...]
+
+
+_TREES: dict[str, Tree] = {}
+_DIRS: dict[str, tuple[Path | None, str]] = {}  # name -> (directory, fallback reason)
+_INSTALL: dict[str, str] = {}  # "reason": why no locator could be installed
+_WARNED: set[str] = set()
+
+
+def _module_file(module: str) -> str:
+    """The file of a package module, relative to the package's directory."""
+    parts = module.split(".")[1:]
+    return "/".join(parts) + ".py"
+
+
+def register_tree(name: str, root: str | os.PathLike[str], sources: Iterable[str]) -> Tree:
+    """Cache the kernels defined under ``root`` in a directory keyed on ``sources``.
+
+    To be called before the tree's first kernel is defined (aeroctrl registers itself in its
+    package import). Registering the same name again replaces the tree (for this process's
+    later kernels).
+
+    Parameters
+    ----------
+    name
+        Prefix of the cache directories: letters, digits and ``_``.
+    root
+        The tree's directory.
+    sources
+        Files relative to ``root`` whose contents make the key: every file that defines a
+        cached kernel and every file of the tree those import.
+
+    Returns
+    -------
+    Tree
+        The registered tree.
+    """
+    if not name or not name.replace("_", "").isalnum():
+        raise ValueError(f"register_tree: name = {name!r}; allowed: letters, digits and '_'")
+    tree = Tree(name, os.path.realpath(root), tuple(sorted(set(sources))))
+    _TREES[name] = tree
+    _DIRS.pop(name, None)
+    _tree_of.cache_clear()
+    activate()
+    return tree
+
+
+def source_key(name: str = NAME) -> str:
+    """The key of a tree's sources: SHA-256 (hex) of its location, the Python, Numba and
+    llvmlite versions and each source file's relative path and contents (a missing file counts
+    as such).
+
+    Parameters
+    ----------
+    name
+        A registered tree (default the package).
+
+    Returns
+    -------
+    str
+        64 hex digits.
+    """
+    import hashlib
+    from pathlib import Path
+
+    import llvmlite
+    import numba
+
+    tree = _TREES[name]
+    h = hashlib.sha256()
+    h.update(f"{tree.root}|{sys.version}|{getattr(numba, '__version__', '')}|"
+             f"{getattr(llvmlite, '__version__', '')}".encode())
+    for rel in tree.sources:
+        h.update(b"\0" + rel.encode() + b"\0")
+        try:
+            h.update(Path(tree.root, rel).read_bytes())
+        except OSError:
+            h.update(b"<missing>")
+    return h.hexdigest()
+
+
+def cache_parent(name: str = NAME) -> Path:
+    """Where a tree's cache directories are: ``NUMBA_CACHE_DIR`` (Numba's configuration) when
+    set, else the tree's ``__pycache__``.
+
+    Parameters
+    ----------
+    name
+        A registered tree (default the package).
+
+    Returns
+    -------
+    Path
+        The parent directory (it may not exist yet).
+    """
+    from pathlib import Path
+
+    import numba
+
+    configured = numba.config.CACHE_DIR
+    return Path(configured) if configured else Path(_TREES[name].root) / "__pycache__"
+
+
+def cache_dir(name: str = NAME) -> Path | None:
+    """The keyed cache directory of a tree in this process (created, marked used, its older
+    siblings pruned, once per process), or ``None`` where Numba's default location applies
+    (:func:`fallback_reason` says why).
+
+    Parameters
+    ----------
+    name
+        A registered tree (default the package).
+
+    Returns
+    -------
+    Path or None
+        ``<parent>/<name>-<tree>-<key>`` (see the module's description).
+    """
+    if name not in _DIRS:
+        _DIRS[name] = _open_dir(_TREES[name])
+        if _DIRS[name][0] is None:
+            _warn_once(name, _DIRS[name][1])
+    return _DIRS[name][0]
+
+
+def fallback_reason(name: str = NAME) -> str | None:
+    """Why a tree's kernels are cached where Numba puts them by default (``None``: they are
+    keyed).
+
+    Parameters
+    ----------
+    name
+        A registered tree (default the package).
+
+    Returns
+    -------
+    str or None
+        One line naming the cause and what to do about it.
+    """
+    if _INSTALL.get("reason"):
+        return _INSTALL["reason"]
+    cache_dir(name)
+    return _DIRS[name][1] or None
+
+
+def _warn_once(name: str, reason: str) -> None:
+    import warnings
+
+    if name not in _WARNED:
+        _WARNED.add(name)
+        warnings.warn(f"{name}: {reason}", RuntimeWarning, stacklevel=3)
+
+
+def _open_dir(tree: Tree) -> tuple[Path | None, str]:
+    import tempfile
+
+    import numba  # (installs the locator if it is not yet)
+
+    if _INSTALL.get("reason"):  # no locator: the directory would hold no kernel
+        return None, _INSTALL["reason"]
+    override = getattr(numba.config, "CACHE_LOCATOR_CLASSES", "")
+    if override:
+        return None, (f"NUMBA_CACHE_LOCATOR_CLASSES={override} replaces Numba's cache locators: "
+                      "kernels are cached by Numba's rules, not keyed on all kernel sources (a "
+                      "kernel can keep an inlined callee's old code after an update)")
+    parent = cache_parent(tree.name)
+    where = parent / f"{tree.name}-{_tree_hash(tree.root)}-{source_key(tree.name)[:16]}"
+    existed = where.is_dir()
+    try:
+        where.mkdir(parents=True, exist_ok=True)
+        tempfile.TemporaryFile(dir=where).close()  # writable (as Numba's own check)
+        mark = where / _TREE_FILE
+        if not mark.exists():
+            tmp = where / f".{_TREE_FILE}.{os.getpid()}.tmp"
+            tmp.write_text(tree.root + "\n")
+            os.replace(tmp, mark)
+        os.utime(where)  # used now (the pruning keeps the most recently used)
+    except OSError as exc:
+        return None, (f"cannot write the keyed kernel cache {where} ({exc.strerror or exc}): "
+                      "Numba's default cache location is used, where a kernel can keep an "
+                      "inlined callee's old code after an update; set NUMBA_CACHE_DIR to a "
+                      "writable directory")
+    if not existed:
+        prune(parent, tree.name, keep=where)
+    return where, ""
+
+
+def _tree_hash(root: str) -> str:
+    import hashlib
+
+    return hashlib.sha256(root.encode()).hexdigest()[:8]
+
+
+def prune(parent: Path, name: str, keep: Path, now: float | None = None) -> list[Path]:
+    """Delete cache directories ``<name>-*`` of ``parent`` that are no longer used.
+
+    Of the directories of ``keep``'s tree, the :data:`KEEP_GENERATIONS` most recently used
+    (``keep`` among them, whatever its time) and those used in the last :data:`MIN_IDLE_S`
+    stay; another tree's go when that tree's root no longer exists or after
+    :data:`OTHER_TREE_IDLE_S` unused. Each is renamed to a hidden name first (one process wins
+    it; concurrent pruners skip it), then deleted.
+
+    Parameters
+    ----------
+    parent
+        The directory holding the cache directories.
+    name
+        The tree name (their prefix).
+    keep
+        The current cache directory (never deleted).
+    now
+        The time to compare with (s since the epoch; default now).
+
+    Returns
+    -------
+    list of Path
+        The directories deleted.
+    """
+    import shutil
+
+    now = time.time() if now is None else now
+    tree_prefix = keep.name.rsplit("-", 1)[0] + "-"
+    mine: list[tuple[float, Path]] = []
+    removed: list[Path] = []
+    try:
+        entries = [p for p in parent.iterdir() if p.name.startswith(f"{name}-") and p.is_dir()]
+    except OSError:
+        return removed
+    doomed: list[Path] = []
+    for path in entries:
+        if path == keep:
+            continue
+        try:
+            used = path.stat().st_mtime
+        except OSError:
+            continue
+        if path.name.startswith(tree_prefix):
+            mine.append((used, path))
+        else:
+            try:
+                root = (path / _TREE_FILE).read_text().strip()
+            except OSError:
+                root = ""
+            gone = bool(root) and not os.path.isdir(root)
+            if (gone and now - used > MIN_IDLE_S) or now - used > OTHER_TREE_IDLE_S:
+                doomed.append(path)
+    mine.sort(reverse=True)
+    doomed += [p for used, p in mine[KEEP_GENERATIONS - 1:] if now - used > MIN_IDLE_S]
+    for path in doomed:
+        trash = parent / f".{path.name}.pruned.{os.getpid()}"
+        try:
+            os.rename(path, trash)
+        except OSError:  # another process took it, or it is in use elsewhere
+            continue
+        shutil.rmtree(trash, ignore_errors=True)
+        removed.append(path)
+    return removed
+
+
+@functools.cache
+def _tree_of(py_file: str) -> Tree | None:
+    path = os.path.realpath(py_file)
+    for tree in _TREES.values():
+        if path.startswith(tree.root + os.sep):
+            return tree
+    return None
+
+
+@functools.cache
+def _file_hash(path: str, mtime_ns: int, size: int) -> str:
+    import hashlib
+
+    with open(path, "rb") as fh:
+        return hashlib.sha256(fh.read()).hexdigest()
+
+
+_ENSURED: set[str] = set()
+
+
+def _make_locator(base: type) -> type:
+    class KeyedCacheLocator(base):  # type: ignore[misc, valid-type]
+        """Numba cache locator of a registered tree: the keyed directory, Numba's subpath."""
+
+        def __init__(self, py_func: Any, py_file: str, cache_path: str) -> None:
+            self._py_file = py_file
+            self._lineno = py_func.__code__.co_firstlineno
+            self._cache_path = cache_path
+
+        def get_cache_path(self) -> str:
+            return self._cache_path
+
+        def get_source_stamp(self) -> str:
+            st = os.stat(self._py_file)
+            return _file_hash(self._py_file, st.st_mtime_ns, st.st_size)
+
+        def get_disambiguator(self) -> str:
+            return str(self._lineno)
+
+        @classmethod
+        def from_function(cls, py_func: Any, py_file: str) -> KeyedCacheLocator | None:
+            tree = _tree_of(py_file)
+            if tree is None or not os.path.exists(py_file):
+                return None
+            where = cache_dir(tree.name)
+            if where is None:
+                return None
+            self = cls(py_func, py_file,
+                       os.path.join(where, cls.get_suitable_cache_subpath(py_file)))
+            if self._cache_path not in _ENSURED:
+                try:
+                    self.ensure_cache_path()
+                except OSError:
+                    return None
+                _ENSURED.add(self._cache_path)
+            return self
+
+    return KeyedCacheLocator
+
+
+def _install(caching: Any) -> None:
+    """Put the keyed locator first in Numba's list (once per process)."""
+    impl = getattr(caching, "CacheImpl", None) or getattr(caching, "_CacheImpl", None)
+    classes = getattr(impl, "_locator_classes", None)
+    base = getattr(caching, "_CacheLocator", None)
+    if not isinstance(classes, list) or base is None:
+        _INSTALL["reason"] = ("this Numba has no CacheImpl._locator_classes list: kernels are "
+                              "cached by Numba's rules, not keyed on all kernel sources")
+        for name in _TREES:
+            _warn_once(name, _INSTALL["reason"])
+        return
+    if not any(getattr(c, "__name__", "") == "KeyedCacheLocator" for c in classes):
+        classes.insert(0, _make_locator(base))
+
+
+class _AfterCachingImport:
+    """Installs the locator right after ``numba.core.caching`` is executed (then leaves)."""
+
+    def find_spec(self, fullname: str, path: Any, target: Any = None) -> Any:
+        if fullname != "numba.core.caching":
+            return None
+        if self in sys.meta_path:
+            sys.meta_path.remove(self)
+        for finder in sys.meta_path:
+            find = getattr(finder, "find_spec", None)
+            spec = None if find is None else find(fullname, path, target)
+            if spec is not None:
+                break
+        else:
+            return None
+        loader = spec.loader
+        run = getattr(loader, "exec_module", None)
+        if run is None:
+            return spec
+
+        def exec_module(module: Any) -> None:
+            run(module)
+            _install(module)
+
+        loader.exec_module = exec_module  # this spec's own loader instance
+        return spec
+
+
+def activate() -> None:
+    """Register the package's tree (first call) and make sure the keyed locator is (or will
+    be) in Numba's list. Imports nothing heavy: run by ``import aeroctrl``."""
+    if NAME not in _TREES:
+        _TREES[NAME] = Tree(NAME, os.path.realpath(os.path.dirname(__file__)),
+                            tuple(sorted(_module_file(m)
+                                         for m in KERNEL_MODULES + KERNEL_IMPORTS)))
+        _tree_of.cache_clear()
+    caching = sys.modules.get("numba.core.caching")
+    if caching is not None:
+        _install(caching)
+    elif not any(isinstance(f, _AfterCachingImport) for f in sys.meta_path):
+        sys.meta_path.insert(0, _AfterCachingImport())
+
+
+__all__ = ["KEEP_GENERATIONS", "KERNEL_IMPORTS", "KERNEL_MODULES", "MIN_IDLE_S", "NAME",
+           "OTHER_TREE_IDLE_S", "Tree", "activate", "cache_dir", "cache_parent",
+           "fallback_reason", "prune", "register_tree", "source_key"]
