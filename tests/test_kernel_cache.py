@@ -277,3 +277,33 @@ def test_the_key_covers_every_kernel_module_and_what_it_imports():
     assert seen - set(K.KERNEL_MODULES) == set(K.KERNEL_IMPORTS)
     files = {str(_file(m).relative_to(PACKAGE)) for m in seen}
     assert set(K._TREES[K.NAME].sources) == files
+
+
+LOADS = """
+import json, sys
+from aeroctrl.workflows import warmup as w
+if sys.argv[1] == "warm":
+    w.warm_up(["control"])
+    print(json.dumps({}))
+else:
+    with w.CompileMeter() as meter:
+        w.PARTS["control"]()
+    from aeroctrl import _kernel_cache as K
+    print(json.dumps({"kernels": meter.kernels, "dir": str(K.cache_dir())}))
+"""
+
+
+def test_a_fresh_interpreter_loads_what_a_warm_up_compiled(tmp_path):
+    """The suite's warm-up compiles in the xdist controller (and its children) and the workers
+    load: a warm-up of the control part in one interpreter, then that part's calls in another
+    (started elsewhere, Numba's cache where the suite has it) compile no kernel -- the second
+    process computed the same key. (Loads, once the suite's warm-up ran; else the first
+    interpreter compiles the part, about half a minute.)"""
+    env = {**os.environ, "PYTHONPATH": os.pathsep.join([str(ROOT),
+                                                        os.environ.get("PYTHONPATH", "")])}
+    for step in ("warm", "load"):
+        out = subprocess.run([sys.executable, "-c", LOADS, step], capture_output=True,
+                             text=True, env=env, check=True, cwd=tmp_path)
+    got = json.loads(out.stdout.splitlines()[-1])
+    assert got["kernels"] == 0, got
+    assert Path(got["dir"]).name.endswith(K.source_key()[:16])
