@@ -22,9 +22,9 @@ user's own kernels and other libraries keep Numba's default places. ``import aer
 import Numba: the locator is installed as soon as ``numba.core.caching`` is imported (at once
 when it already is), before any kernel module of the package can define a kernel. Where the
 keyed directory cannot be used -- it cannot be created or written (a read-only installation
-without ``NUMBA_CACHE_DIR``), ``NUMBA_CACHE_LOCATOR_CLASSES`` replaces Numba's locators, or
-this Numba has no locator list -- Numba's default behaviour applies, and one warning per process
-gives the reason (:func:`fallback_reason`).
+without ``NUMBA_CACHE_DIR``), ``NUMBA_CACHE_LOCATOR_CLASSES`` replaces Numba's locators,
+this Numba has no locator list, or keying failed -- Numba's default behaviour applies, and one
+warning per process gives the reason (:func:`fallback_reason`).
 
 A new key's directory prunes the tree's older ones: it keeps the :data:`KEEP_GENERATIONS` most
 recently used (a process marks its directory used when it starts using it) and those used in
@@ -405,7 +405,13 @@ def _make_locator(base: type) -> type:
             tree = _tree_of(py_file)
             if tree is None or not os.path.exists(py_file):
                 return None
-            where = cache_dir(tree.name)
+            try:
+                where = cache_dir(tree.name)
+            except Exception as exc:  # never keep a kernel from being defined: Numba's default
+                _DIRS[tree.name] = None, (f"the keyed kernel cache failed ({exc!r}): Numba's "
+                                          "default cache location is used")
+                _warn_once(tree.name, _DIRS[tree.name][1])
+                return None
             if where is None:
                 return None
             self = cls(py_func, py_file,

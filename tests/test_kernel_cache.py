@@ -29,9 +29,13 @@ RUN = """
 import json, sys, warnings
 sys.dont_write_bytecode = True
 from aeroctrl import _kernel_cache as K
-root, keyed = sys.argv[1], sys.argv[2] == "keyed"
+root, keyed = sys.argv[1], sys.argv[2] in ("keyed", "broken")
 if keyed:
     K.register_tree("wu", root, ["wu_callee.py", "wu_caller.py"])
+if sys.argv[2] == "broken":  # a bug in the key: the kernels must still be defined
+    def source_key(name):
+        raise ZeroDivisionError("a bug")
+    K.source_key = source_key
 sys.path.insert(0, root)
 with warnings.catch_warnings(record=True) as caught:
     warnings.simplefilter("always")
@@ -39,7 +43,7 @@ with warnings.catch_warnings(record=True) as caught:
     out = {"result": wu_caller.twice(), "hits": sum(wu_caller.twice.stats.cache_hits.values()),
            "path": wu_caller.twice._cache.cache_path,
            "dir": str(K.cache_dir("wu")) if keyed else None,
-           "key": K.source_key("wu") if keyed else None,
+           "key": K.source_key("wu") if sys.argv[2] == "keyed" else None,
            "reason": K.fallback_reason("wu") if keyed else None}
 print(json.dumps({**out, "warnings": [str(w.message) for w in caught]}))
 """
@@ -59,8 +63,9 @@ def _env(numba_dir: Path) -> dict[str, str]:
     return env
 
 
-def _run(tree: Path, numba_dir: Path, keyed: bool = True, **env: str) -> dict:
-    out = subprocess.run([sys.executable, "-c", RUN, str(tree), "keyed" if keyed else "plain"],
+def _run(tree: Path, numba_dir: Path, keyed: bool | str = True, **env: str) -> dict:
+    mode = keyed if isinstance(keyed, str) else "keyed" if keyed else "plain"
+    out = subprocess.run([sys.executable, "-c", RUN, str(tree), mode],
                          capture_output=True, text=True, env={**_env(numba_dir), **env},
                          check=True)
     return json.loads(out.stdout.splitlines()[-1])
@@ -167,6 +172,18 @@ def test_numbas_locator_override_is_respected(tmp_path):
     assert Path(out["path"]) == tree / "__pycache__"
     assert "NUMBA_CACHE_LOCATOR_CLASSES=InTreeCacheLocator" in out["reason"]
     assert out["warnings"] == [f"wu: {out['reason']}"]
+
+
+def test_a_failing_key_falls_back_instead_of_failing_the_kernels(tmp_path):
+    """An exception while keying (here a broken ``source_key``) leaves the kernel to Numba's
+    default location, with one warning naming the exception, instead of failing the import
+    that defines it."""
+    tree = _tree(tmp_path / "tree", "1.0")
+    out = _run(tree, tmp_path / "numba", keyed="broken")
+    assert out["result"] == 2.0 and out["dir"] == "None"
+    assert Path(out["path"]).parent == tmp_path / "numba"  # Numba's: NUMBA_CACHE_DIR/<dir>_<h>
+    assert out["warnings"] == [f"wu: {out['reason']}"]
+    assert "ZeroDivisionError('a bug')" in out["reason"]
 
 
 def test_register_tree_checks_its_name(tmp_path):
