@@ -302,7 +302,8 @@ def prune(parent: Path, name: str, keep: Path, now: float | None = None) -> list
     (``keep`` among them, whatever its time) and those used in the last :data:`MIN_IDLE_S`
     stay; another tree's go when that tree's root no longer exists or after
     :data:`OTHER_TREE_IDLE_S` unused. Each is renamed to a hidden name first (one process wins
-    it; concurrent pruners skip it), then deleted.
+    it; concurrent pruners skip it), then deleted; such a hidden directory left by a pruner
+    that was killed meanwhile goes once it is :data:`MIN_IDLE_S` old.
 
     Parameters
     ----------
@@ -327,9 +328,17 @@ def prune(parent: Path, name: str, keep: Path, now: float | None = None) -> list
     mine: list[tuple[float, Path]] = []
     removed: list[Path] = []
     try:
-        entries = [p for p in parent.iterdir() if p.name.startswith(f"{name}-") and p.is_dir()]
+        listed = list(parent.iterdir())
     except OSError:
         return removed
+    entries = [p for p in listed if p.name.startswith(f"{name}-") and p.is_dir()]
+    for left in listed:  # what a pruner killed while deleting left behind
+        if left.name.startswith(f".{name}-") and ".pruned." in left.name:
+            try:
+                if now - left.stat().st_mtime > MIN_IDLE_S:
+                    shutil.rmtree(left, ignore_errors=True)
+            except OSError:
+                pass
     doomed: list[Path] = []
     for path in entries:
         if path == keep:

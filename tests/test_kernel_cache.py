@@ -92,6 +92,9 @@ def test_a_callee_edit_reaches_its_caller_without_a_warm_up(tmp_path):
     edited = _run(tree, numba_dir)
     assert edited["result"] == 10.5 and edited["hits"] == 0
     assert edited["key"] != first["key"] and edited["dir"] != first["dir"]
+    # the new key's directory pruned its siblings: the first one, just used, stays
+    assert sorted(p.name for p in numba_dir.glob("wu-*")) == sorted(
+        Path(r["dir"]).name for r in (first, edited))
 
     (tree / "wu_callee.py").write_text(CALLEE.format("1.0"))
     back = _run(tree, numba_dir)
@@ -195,7 +198,8 @@ def test_pruning_keeps_the_recent_and_the_current(tmp_path):
     """Of one tree's directories the current one (even the least recently used) and the
     newest others up to ``KEEP_GENERATIONS`` stay, and any used within ``MIN_IDLE_S``;
     another tree's stay until that tree is gone (then after ``MIN_IDLE_S``) or unused for
-    ``OTHER_TREE_IDLE_S``; other names are never touched. A second prune deletes nothing."""
+    ``OTHER_TREE_IDLE_S``; other names are never touched; a killed pruner's renamed directory
+    goes after ``MIN_IDLE_S``. A second prune deletes nothing."""
     now = 1.0e9
     day = 86400.0
 
@@ -218,13 +222,16 @@ def test_pruning_keeps_the_recent_and_the_current(tmp_path):
     other_gone = make("wu-cccccccc-0001", 2 * K.MIN_IDLE_S, tmp_path / "deleted")
     other_gone_recent = make("wu-cccccccc-0002", K.MIN_IDLE_S / 2, tmp_path / "deleted")
     foreign = make("aero-aaaaaaaa-0001", 100 * day)
+    left_old = make(".wu-aaaaaaaa-0007.pruned.123", 2 * K.MIN_IDLE_S)  # a killed pruner's
+    left_new = make(".wu-aaaaaaaa-0008.pruned.124", K.MIN_IDLE_S / 2)  # another's, working
     removed = K.prune(tmp_path, "wu", keep=current, now=now)
     # the current, then the newest others: recent and mine[0] (KEEP_GENERATIONS = 3)
     kept_mine = {recent, *mine[:K.KEEP_GENERATIONS - 2]}
     assert set(removed) == (set(mine) - kept_mine) | {other_old, other_gone}
     for path in (current, *kept_mine, other_alive, other_gone_recent, foreign):
         assert path.is_dir(), path
-    assert not [p for p in tmp_path.iterdir() if ".pruned." in p.name]
+    assert [p for p in tmp_path.iterdir() if ".pruned." in p.name] == [left_new]
+    assert not left_old.exists()
     assert K.prune(tmp_path, "wu", keep=current, now=now) == []
 
 
