@@ -31,7 +31,9 @@ recently used (a process marks its directory used when it starts using it) and t
 the last :data:`MIN_IDLE_S` seconds; directories of another tree go when that tree no longer
 exists or after :data:`OTHER_TREE_IDLE_S` unused. A directory is renamed away before it is
 deleted, so that no process sees half of one; a process still using a pruned one finds its
-cache empty and recompiles into it (Numba creates the directory again when it saves).
+cache empty and recompiles into it (Numba creates the directory again when it saves). It also
+deletes Numba's own cache files of the tree's sources from the tree's ``__pycache__``
+directories (:func:`remove_in_tree_caches`: what an older aeroctrl left, never read again).
 """
 
 from __future__ import annotations
@@ -286,7 +288,45 @@ def _open_dir(tree: Tree) -> tuple[Path | None, str]:
                       "writable directory")
     if not existed:
         prune(parent, tree.name, keep=where)
+        remove_in_tree_caches(tree)
     return where, ""
+
+
+def remove_in_tree_caches(tree: Tree) -> list[str]:
+    """Delete Numba's own cache files of a tree's sources from the tree's ``__pycache__``
+    directories, where Numba puts them without the keyed locator (an older aeroctrl, or Numba
+    alone): never read while the keyed directory is used. Run when a new keyed directory is
+    created; only files named as Numba names them (``<module>.<function>-<line>.py<version>``
+    ``.nbi`` and ``.nbc``) for the tree's source files are touched.
+
+    Parameters
+    ----------
+    tree
+        A registered tree.
+
+    Returns
+    -------
+    list of str
+        The files deleted.
+    """
+    stems: dict[str, set[str]] = {}
+    for rel in tree.sources:
+        folder, base = os.path.split(rel)
+        stems.setdefault(os.path.join(tree.root, folder, "__pycache__"), set()).add(base[:-3])
+    removed: list[str] = []
+    for folder, names in stems.items():
+        try:
+            files = os.listdir(folder)
+        except OSError:
+            continue
+        for file in files:
+            if file.endswith((".nbi", ".nbc")) and file.split(".", 1)[0] in names:
+                try:
+                    os.unlink(os.path.join(folder, file))
+                    removed.append(os.path.join(folder, file))
+                except OSError:  # another process removed it, or it cannot be removed
+                    pass
+    return removed
 
 
 def _tree_hash(root: str) -> str:
@@ -496,4 +536,4 @@ def activate() -> None:
 
 __all__ = ["KEEP_GENERATIONS", "KERNEL_IMPORTS", "KERNEL_MODULES", "MIN_IDLE_S", "NAME",
            "OTHER_TREE_IDLE_S", "Tree", "activate", "cache_dir", "cache_parent",
-           "fallback_reason", "prune", "register_tree", "source_key"]
+           "fallback_reason", "prune", "register_tree", "remove_in_tree_caches", "source_key"]

@@ -75,11 +75,21 @@ def test_a_callee_edit_reaches_its_caller_without_a_warm_up(tmp_path):
     """A cached caller that inlines a kernel of another file: after only the callee's file is
     edited (another value and size), Numba's own cache still returns the old callee's result
     (it checks the caller's file), the keyed cache a new key's directory and the new result;
-    the original sources again give the first key and load from its cache. Results exact
-    (2 x 1.0, 2 x 5.25 in binary floating point)."""
+    the original sources again give the first key and load from its cache; Numba's own cache
+    files of the tree's modules in the tree are removed. Results exact (2 x 1.0, 2 x 5.25 in
+    binary floating point)."""
     tree = _tree(tmp_path / "tree", "1.0")
     numba_dir = tmp_path / "numba"
+    # what Numba alone would have cached in the tree (stale): the first keyed directory
+    # removes it; files of other modules and bytecode stay
+    legacy = tree / "__pycache__"
+    legacy.mkdir()
+    for name in ("wu_caller.twice-4.py311.nbi", "wu_caller.twice-4.py311.1.nbc",
+                 "wu_caller.cpython-311.pyc", "other.f-1.py311.nbi"):
+        (legacy / name).write_text("x")
     plain, first = _run(tree, numba_dir, keyed=False), _run(tree, numba_dir)
+    assert sorted(p.name for p in legacy.iterdir()) == ["other.f-1.py311.nbi",
+                                                        "wu_caller.cpython-311.pyc"]
     assert plain["result"] == first["result"] == 2.0
     assert Path(first["path"]).parent == Path(first["dir"])  # the locator chose it
     assert Path(first["dir"]).parent == numba_dir  # NUMBA_CACHE_DIR is the parent
