@@ -104,6 +104,7 @@ from .fast_layout import (
     _NT,
     _NV,
     _NX,
+    _UNIT_ROWS,
     _UPREV,
     _W_BL,
     _W_BU,
@@ -178,7 +179,10 @@ def fast_qp_solve(F, I):  # noqa: E741, N803
     wset = iw[_IW_W:_IW_W + nv + 1]
     sgn = iw[_IW_W + nv + 1:_IW_W + 2 * (nv + 1)]
 
-    # 1. unconstrained solution, constraint values there, bounds (skipping zero parameters)
+    # 1. unconstrained solution, constraint values there, bounds (skipping zero parameters);
+    # when every row is a unit simple bound (box rows) its value is that variable's, gathered
+    # from v_unc after the loop: bit for bit the same sums, read once instead of twice
+    unit = idd[_UNIT_ROWS] != 0
     for i in range(nv):
         vun[i] = uu0[i]
     for k in range(nc):
@@ -197,13 +201,18 @@ def fast_qp_solve(F, I):  # noqa: E741, N803
         urow = uth[j * nv:j * nv + nv]
         for i in range(nv):
             vun[i] += t * urow[i]
-        crow = cth[j * nc:j * nc + nc]
-        for k in range(nc):
-            mw[k] += t * crow[k]
+        if not unit:
+            crow = cth[j * nc:j * nc + nc]
+            for k in range(nc):
+                mw[k] += t * crow[k]
         for p in range(lptr[j], lptr[j + 1]):
             bl[lidx[p]] += t * lval[p]
         for p in range(uptr[j], uptr[j + 1]):
             bu[uidx[p]] += t * uval[p]
+    if unit:
+        bvar = idd[idd[_I_BVAR]:idd[_I_BVAR] + nc]
+        for k in range(nc):
+            mw[k] = vun[bvar[k]]
     worst = -np.inf  # the largest violation of the unconstrained minimiser
     for k in range(nc):
         bl[k] -= mw[k]
@@ -380,6 +389,30 @@ def _structured_rows(a: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray,
     return var1, var2, coef, vptr, vrows
 
 
+def _unit_rows(var1: np.ndarray, var2: np.ndarray, coef: np.ndarray, uu0: np.ndarray,
+               uth: np.ndarray, c0: np.ndarray, cth: np.ndarray) -> int:
+    """1 when every row is a unit simple bound ``v_i`` whose constant and parameter map equal
+    those of ``v_unc``'s entry ``i`` bit for bit (``c0[k] = uu0[i]``, ``cth[k] = uth[i]``, as
+    a product with a unit row gives in IEEE arithmetic), else 0: the kernel then gathers ``A
+    v_unc`` from ``v_unc`` (the same sums in the same order) instead of summing it again.
+
+    Parameters
+    ----------
+    var1, var2, coef
+        The structured rows (:func:`_structured_rows`).
+    uu0 : (nv,)
+        ``v_unc``'s constant; ``uth`` (nv, nt) its parameter map.
+    c0 : (nc,)
+        ``A v_unc``'s constant; ``cth`` (nc, nt) its parameter map.
+    """
+    nc = var1.size
+    if nc == 0 or np.any(var1 < 0) or np.any(var2 >= 0) or np.any(coef[:nc] != 1.0):
+        return 0
+    same = (np.array_equal(c0, uu0[var1])
+            and np.array_equal(cth, uth[var1]))
+    return int(same)
+
+
 def _csc_by_column(m: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     """Column-compressed structure of a dense matrix (rows, values per column)."""
     ptr, idx, val = [0], [], []
@@ -506,6 +539,7 @@ class FastBackend(Backend):
             fd.append(flat)
             off += flat.size
         ints += [("bvar", var1), ("bvar2", var2), ("vptr", vptr), ("vrows", vrows)]
+        header[_UNIT_ROWS] = _unit_rows(var1, var2, coef, uu0, uth, c0, cth)
         ioff = _HEADER
         iparts = []
         for slot, (_, arr) in zip(list(range(_I_LPTR, _I_FWD + 1))

@@ -24,7 +24,8 @@ _I_BVAR2, _F_BC, _I_VPTR, _I_VROWS = 44, 45, 46, 47  # structured rows: second v
 # coefficients (2 nc), the structured rows of each variable (CSR)
 _W_SC = 48  # work: +-1 pattern of the free trees (nv)
 _X0, _NX = 49, 50  # theta offset and size of the state block (lean entry fast_qp_step)
-_HEADER = 51
+_UNIT_ROWS = 51  # 1 when every row is a unit simple bound v_i (A v_unc is v_unc gathered)
+_HEADER = 52
 PLAN_TOLERANCE = 1e-6
 """A plan is accepted only if it meets every hard input and rate bound to ``PLAN_TOLERANCE
 (1 + |u|)`` (model units): at extreme parameter scales (``|x| ~ 1e10``) the round-off of the

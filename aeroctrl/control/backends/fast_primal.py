@@ -133,6 +133,42 @@ def _cholesky_insert(lf, n, a, b):
 
 
 @njit(cache=True, fastmath=_FM)
+def _cholesky_factor(lf, n):
+    """Lower Cholesky factor, in place, of the symmetric ``n x n`` matrix whose lower triangle
+    is in ``lf`` (row-major, stride ``n``); the upper triangle is neither read nor written.
+    Returns ``False`` at a pivot that is not positive (the matrix not numerically positive
+    definite).
+
+    Right-looking (outer-product) order: after pivot ``k`` the column below it is copied to
+    ``lf[n n:n n + n - k - 1]`` (``lf`` needs ``n (n + 1)`` entries) and every later row ``i``
+    takes ``L[i, k+1:i+1] -= L[i, k] L[k+1:i+1, k]``, an update of contiguous entries with no
+    dependency between them. The left-looking order (one dot product per entry, ``O(n^3 / 6)``
+    multiply-adds in dependent chains of average length ``n / 3``) is latency-bound on short
+    rows: 1.4-1.6x slower here for ``n = 20-40`` (same operation count, the same factor to
+    round-off)."""
+    x = lf[n * n:n * n + n]
+    for k in range(n):
+        piv = lf[k * n + k]
+        if not piv > 0.0:
+            return False
+        piv = np.sqrt(piv)
+        lf[k * n + k] = piv
+        m = n - k - 1
+        for q in range(m):
+            i = k + 1 + q
+            lik = lf[i * n + k] / piv
+            lf[i * n + k] = lik
+            x[q] = lik
+        for q in range(m):
+            i = k + 1 + q
+            ri = lf[i * n + k + 1:i * n + i + 1]
+            f = x[q]
+            for p in range(q + 1):
+                ri[p] -= f * x[p]
+    return True
+
+
+@njit(cache=True, fastmath=_FM)
 def _primal_check(fd, idd, fw, iw, nv, nc, ncand, primal_tol, dual_tol):
     """Solve from the warm-start working set (``oldW``/``oldS``, ``ncand`` rows) in the primal
     when every row of it is *structured* -- a simple bound ``c v_i`` or a pair ``c v_i + c'
@@ -260,7 +296,11 @@ def _primal_check(fd, idd, fw, iw, nv, nc, ncand, primal_tol, dual_tol):
                         nord += 1
                 ncomp += 1
         fst[nfree] = nord
-        if nset == 0 or nfree >= nset:
+        # a set leaving as many degrees of freedom as it has rows goes to the dual (whose
+        # factor is then the smaller), but only as offered: once corrected here, the factor
+        # of this attempt is an update of the previous one (or at most _PRIMAL_TRIES - 1
+        # factors), cheaper than the dual's factor of the whole set from scratch
+        if nset == 0 or (nfree >= nset and _attempt == 0):
             return -1, ncand
         # after a simple bound added on a free tree (the previous attempt), the free trees are
         # the previous ones without that tree, in the same order with the same patterns: the
@@ -312,27 +352,13 @@ def _primal_check(fd, idd, fw, iw, nv, nc, ncand, primal_tol, dual_tol):
             _cholesky_delete(hff, nf_prev, drop)
         elif update and not _cholesky_insert(hff, nf_prev, ins, col):
             return -1, ncand  # not positive definite to round-off: the dual decides
-        for a in range(nfree):  # Cholesky (row-major lower, in place)
-            if update:
-                break
-            ra = hff[a * nfree:a * nfree + nfree]
-            for c in range(a + 1):
-                rc = hff[c * nfree:c * nfree + nfree]
-                sval = ra[c]
-                for e in range(c):
-                    sval -= ra[e] * rc[e]
-                if c == a:
-                    if sval <= 0.0:
-                        return -1, ncand
-                    ra[a] = np.sqrt(sval)
-                else:
-                    ra[c] = sval / rc[c]
-        for a in range(nfree):
-            ra = hff[a * nfree:a * nfree + nfree]
-            r = z[a]
-            for e in range(a):
-                r -= ra[e] * z[e]
-            z[a] = r / ra[a]
+        if not update and not _cholesky_factor(hff, nfree):
+            return -1, ncand
+        for e in range(nfree):  # L y = z by columns (independent updates, no dot chains)
+            ze = z[e] / hff[e * nfree + e]
+            z[e] = ze
+            for a in range(e + 1, nfree):
+                z[a] -= hff[a * nfree + e] * ze
         for a in range(nfree - 1, -1, -1):
             z[a] /= hff[a * nfree + a]
             za = z[a]
