@@ -13,6 +13,10 @@ round so that all see the same machine load (garbage collector off in the timed 
   second plant, driven by the same commands: the same states) between steps;
 * ``replay + plant + exact``: and the exact solve of step k (the benchmark's loop);
 * ``replay + exact``: the exact solve alone between steps;
+* ``replay + compiled plant``: the plant's update ``x' = A x + B [u, w]`` as one compiled call
+  instead of :class:`~aeroctrl.sim.LinearPlant`'s NumPy step (a diagnostic: the same
+  arithmetic without NumPy's ufunc and matmul machinery between steps; its state is not used,
+  the replay's states are the recorded ones), with ``mpc.step`` and with the compiled call;
 * ``replay + flush N kB``: ``buf += 1`` on an N kB array between steps (memory traffic of a
   known size, in one tight loop: it evicts the controller's arrays from L1 / L2 / L3 but
   runs little other code);
@@ -47,12 +51,25 @@ import timeit
 from pathlib import Path
 
 import numpy as np
+from numba import njit
 
 HERE = Path(__file__).resolve().parent
 FLUSH_KB = (64, 512, 2048, 16384)
 """Sizes of the flushed buffers (kB): L1 (32 kB) and L2 (512 kB) per core, L3 16 MB here."""
 TLB_PAGES = 1024
 """Pages touched (one line each) between steps by the TLB variant."""
+
+
+@njit(cache=True)
+def _plant_update(a, b, x, u, w, out):
+    """``out = a x + b [u, w]`` (the diagnostic compiled plant: ``a`` (n, n), ``b`` (n, 2),
+    ``x`` and ``out`` (n,))."""
+    n = x.size
+    for i in range(n):
+        s = b[i, 0] * u + b[i, 1] * w
+        for j in range(n):
+            s += a[i, j] * x[j]
+        out[i] = s
 
 
 def _stats(t_us: np.ndarray) -> dict[str, float]:
@@ -158,6 +175,14 @@ def _variants(bench, model, gust, mpc, exact, u_max, xs, ups):
         out[f"replay + plant + exact{tag}"] = replay(
             driver, lambda k, u: loop_work(k, u, True))
     out["replay + exact"] = replay("step", lambda k, u: exact(xs[k], ups[k]))
+    a = np.ascontiguousarray(model.A, float)
+    b = np.ascontiguousarray(model.B, float)
+    x_next = np.zeros(a.shape[0])
+
+    def compiled_plant(k, u):
+        _plant_update(a, b, xs[k], float(u[0]), float(gust[k]), x_next)
+    out["replay + compiled plant"] = replay("step", compiled_plant)
+    out["replay + compiled plant [compiled call only]"] = replay("kernel", compiled_plant)
     for kb in FLUSH_KB:
         buf = np.zeros(kb * 1024 // 8)
 
