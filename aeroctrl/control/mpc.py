@@ -264,6 +264,10 @@ class MPC(ControlLaw):
             self._outs = self._new_outputs()
         self._w_zero = np.zeros(cm.nw)  # the lean path's w_prev without a preview (never
         # written in place)
+        if self._plain and type(self).step is MPC.step:
+            # the plain lean step as a closure (no attribute lookups for what never changes);
+            # not when a subclass overrides step, which must stay in the call path
+            self.step = self._plain_step()
 
     def __repr__(self) -> str:
         cm = self.model
@@ -345,6 +349,50 @@ class MPC(ControlLaw):
         self._w_prev = w_prev
         self.last_time = info.solve_time = perf_counter() - t0
         return u
+
+    def _plain_step(self):
+        """:meth:`step` for the plain lean path (fast backend, state feedback, no preview):
+        the same function, made once with the compiled entry point, its buffer, the state's
+        shape and the bound general :meth:`step` as closure variables instead of attribute
+        lookups on every call (about 0.4 us of a 4.5 us closed-loop step here); the counters
+        and the solve information are read from the law each call (``reset`` replaces them).
+        Anything but a float64 state of the model's size goes to :meth:`step` itself."""
+        general = MPC.step.__get__(self)
+        kernel, buf, shape, w_zero = self._kernel, self._kF, self._xshape, self._w_zero
+        law_step = ControlLaw.step
+        clock = perf_counter
+        law = self
+
+        def step(measurement: np.ndarray, preview: np.ndarray | None = None, *,
+                 x_ref: np.ndarray | None = None, u_ref: np.ndarray | None = None,
+                 y_ref: np.ndarray | None = None) -> np.ndarray:
+            t0 = clock()
+            if (preview is not None or x_ref is not None or u_ref is not None
+                    or y_ref is not None or type(measurement) is not _NDARRAY
+                    or measurement.dtype is not _F64 or measurement.shape != shape):
+                return general(measurement, preview, x_ref=x_ref, u_ref=u_ref, y_ref=y_ref)
+            outs = law._outs
+            u = outs.pop() if outs else law._next_output()
+            code = kernel(buf, measurement, u)
+            if code & 15:
+                return law_step(law, measurement, preview)
+            law.counters.steps += 1
+            if code & 48:  # the limited command on a magnitude (16) or rate (32) limit
+                law._count_code(code)
+            else:
+                law.saturated = False
+            info = law.info
+            info.status = _SOLVED
+            info.iterations = code >> 6
+            info.fallback = None
+            law._plan_age = 0
+            law._w_prev = w_zero
+            law.last_time = info.solve_time = clock() - t0
+            return u
+
+        step.__doc__ = MPC.step.__doc__
+        step.__qualname__ = "MPC.step"
+        return step
 
     def _count_code(self, code: int) -> None:
         """Record a lean step's limited command on a magnitude (code bit 16) or a rate (32)
