@@ -262,6 +262,7 @@ class MPC(ControlLaw):
                 # cache load of fast_qp_step does not give its callee a signature
                 self.backend.entry_point()
             self._outs = self._new_outputs()
+            self._lean_call = self._lean_tail()
         self._w_zero = np.zeros(cm.nw)  # the lean path's w_prev without a preview (never
         # written in place)
         if self._plain and type(self).step is MPC.step:
@@ -329,51 +330,27 @@ class MPC(ControlLaw):
             if self.preview:
                 self._fill_preview(self._theta, preview)
         # one compiled call sets theta's state block, solves, limits the command, stores it
-        # as u_prev (which it leaves untouched unless it solved) and writes it to u: a row of
-        # a block allocated beforehand (no allocation per step; each step its own memory)
-        outs = self._outs
-        u = outs.pop() if outs else self._next_output()
-        code = self._kernel(self._kF, meas, u)
-        if code & 15:
-            return super().step(measurement, preview)
-        self.counters.steps += 1
-        if code & 48:  # the limited command on a magnitude (16) or rate (32) limit
-            self._count_code(code)
-        else:
-            self.saturated = False
-        info = self.info
-        info.status = _SOLVED
-        info.iterations = code >> 6
-        info.fallback = None
-        self._plan_age = 0
-        self._w_prev = w_prev
-        self.last_time = info.solve_time = perf_counter() - t0
-        return u
+        # as u_prev (which it leaves untouched unless it solved) and writes it to u
+        return self._lean_call(measurement, meas, preview, w_prev, t0)
 
-    def _plain_step(self):
-        """:meth:`step` for the plain lean path (fast backend, state feedback, no preview):
-        the same function, made once with the compiled entry point, its buffer, the state's
-        shape and the bound general :meth:`step` as closure variables instead of attribute
-        lookups on every call (about 0.4 us of a 4.5 us closed-loop step here); the counters
-        and the solve information are read from the law each call (``reset`` replaces them).
-        Anything but a float64 state of the model's size goes to :meth:`step` itself."""
-        general = MPC.step.__get__(self)
-        kernel, buf, shape, w_zero = self._kernel, self._kF, self._xshape, self._w_zero
+    def _lean_tail(self):
+        """The lean path's compiled call and bookkeeping, made once as a closure over the
+        compiled entry point and its buffer: ``tail(measurement, x, preview, w_prev, t0)``
+        writes the command to a row of a block allocated beforehand (no allocation per step;
+        each step its own memory), counts, records the solve and returns the command; a
+        failed solve goes to :meth:`ControlLaw.step <aeroctrl.control.law.ControlLaw.step>`
+        (the fallbacks). The counters and the solve information are read from the law each
+        call (``reset`` replaces them)."""
+        kernel, buf = self._kernel, self._kF
         law_step = ControlLaw.step
         clock = perf_counter
         law = self
 
-        def step(measurement: np.ndarray, preview: np.ndarray | None = None, *,
-                 x_ref: np.ndarray | None = None, u_ref: np.ndarray | None = None,
-                 y_ref: np.ndarray | None = None) -> np.ndarray:
-            t0 = clock()
-            if (preview is not None or x_ref is not None or u_ref is not None
-                    or y_ref is not None or type(measurement) is not _NDARRAY
-                    or measurement.dtype is not _F64 or measurement.shape != shape):
-                return general(measurement, preview, x_ref=x_ref, u_ref=u_ref, y_ref=y_ref)
+        def tail(measurement: Any, x: np.ndarray, preview: np.ndarray | None,
+                 w_prev: np.ndarray, t0: float) -> np.ndarray:
             outs = law._outs
             u = outs.pop() if outs else law._next_output()
-            code = kernel(buf, measurement, u)
+            code = kernel(buf, x, u)
             if code & 15:
                 return law_step(law, measurement, preview)
             law.counters.steps += 1
@@ -386,9 +363,31 @@ class MPC(ControlLaw):
             info.iterations = code >> 6
             info.fallback = None
             law._plan_age = 0
-            law._w_prev = w_zero
+            law._w_prev = w_prev
             law.last_time = info.solve_time = clock() - t0
             return u
+
+        return tail
+
+    def _plain_step(self):
+        """:meth:`step` for the plain lean path (fast backend, state feedback, no preview):
+        the same function, made once with the state's shape, the lean tail
+        (:meth:`_lean_tail`) and the bound general :meth:`step` as closure variables instead
+        of attribute lookups on every call (about 0.4 us of a 4.5 us closed-loop step here).
+        Anything but a float64 state of the model's size goes to :meth:`step` itself."""
+        general = MPC.step.__get__(self)
+        shape, w_zero, tail = self._xshape, self._w_zero, self._lean_call
+        clock = perf_counter
+
+        def step(measurement: np.ndarray, preview: np.ndarray | None = None, *,
+                 x_ref: np.ndarray | None = None, u_ref: np.ndarray | None = None,
+                 y_ref: np.ndarray | None = None) -> np.ndarray:
+            t0 = clock()
+            if (preview is not None or x_ref is not None or u_ref is not None
+                    or y_ref is not None or type(measurement) is not _NDARRAY
+                    or measurement.dtype is not _F64 or measurement.shape != shape):
+                return general(measurement, preview, x_ref=x_ref, u_ref=u_ref, y_ref=y_ref)
+            return tail(measurement, measurement, None, w_zero, t0)
 
         step.__doc__ = MPC.step.__doc__
         step.__qualname__ = "MPC.step"
