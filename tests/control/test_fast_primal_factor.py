@@ -5,10 +5,11 @@ corrections past the first attempt.
   (:func:`~aeroctrl.control.backends.fast_primal._cholesky_factor`): checked against NumPy's
   factor of the same matrix, and refused at a matrix that is not positive definite.
 * A warm start offered with more rows than degrees of freedom is corrected in the primal even
-  when a dropped row leaves as many degrees of freedom as rows (it used to go to the dual
-  iteration there): on random box-constrained QPs whose solution pins exactly half of the
-  variables, started from that set plus one wrong pin, the plan must be the exact solution,
-  found by enumerating every active set (closed form: the KKT system of each sign pattern).
+  when a dropped pin leaves as many degrees of freedom as rows, the factor then being an
+  update of the previous attempt's (it used to go to the dual iteration there): on random
+  box-constrained QPs whose solution pins exactly half of the variables, started from that
+  set plus one wrong pin, the plan must be the exact solution, found by enumerating every
+  active set (closed form: the KKT system of each sign pattern).
 * When every row is a unit simple bound (box rows only) the kernel gathers the rows' values
   at the unconstrained minimiser from it instead of summing them again: flagged only then,
   and the commands along a closed loop equal those with the flag cleared bit for bit (the

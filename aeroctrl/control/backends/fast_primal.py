@@ -144,7 +144,7 @@ def _cholesky_factor(lf, n):
     takes ``L[i, k+1:i+1] -= L[i, k] L[k+1:i+1, k]``, an update of contiguous entries with no
     dependency between them. The left-looking order (one dot product per entry, ``O(n^3 / 6)``
     multiply-adds in dependent chains of average length ``n / 3``) is latency-bound on short
-    rows: 1.4-1.6x slower here for ``n = 20-40`` (same operation count, the same factor to
+    rows: 1.3-1.5x slower here for ``n = 29-99`` (same operation count, the same factor to
     round-off)."""
     x = lf[n * n:n * n + n]
     for k in range(n):
@@ -296,11 +296,7 @@ def _primal_check(fd, idd, fw, iw, nv, nc, ncand, primal_tol, dual_tol):
                         nord += 1
                 ncomp += 1
         fst[nfree] = nord
-        # a set leaving as many degrees of freedom as it has rows goes to the dual (whose
-        # factor is then the smaller), but only as offered: once corrected here, the factor
-        # of this attempt is an update of the previous one (or at most _PRIMAL_TRIES - 1
-        # factors), cheaper than the dual's factor of the whole set from scratch
-        if nset == 0 or (nfree >= nset and _attempt == 0):
+        if nset == 0:
             return -1, ncand
         # after a simple bound added on a free tree (the previous attempt), the free trees are
         # the previous ones without that tree, in the same order with the same patterns: the
@@ -310,6 +306,11 @@ def _primal_check(fd, idd, fw, iw, nv, nc, ncand, primal_tol, dual_tol):
         ins = comp[freed] - (ncomp - nfree) if mode == 2 else -1
         update = ((mode == 1 and nfree == nf_prev - 1)
                   or (mode == 2 and nfree == nf_prev + 1 and 0 <= ins < nfree))
+        # a set leaving as many degrees of freedom as it has rows goes to the dual (whose
+        # factor is then the smaller) unless this attempt's factor is an update of the
+        # previous attempt's (O(f^2), cheaper than the dual's factor of the whole set)
+        if nfree >= nset and not update:
+            return -1, ncand
         col = hff[(nfree + 1) * nfree:(nfree + 1) * nfree + nfree]  # (mode 2) its column
         # reduced system (N'HN) r = -N'H d0 of the free trees: rows of H only at free
         # variables (row views from zero let LLVM vectorise the dots)
@@ -354,11 +355,12 @@ def _primal_check(fd, idd, fw, iw, nv, nc, ncand, primal_tol, dual_tol):
             return -1, ncand  # not positive definite to round-off: the dual decides
         if not update and not _cholesky_factor(hff, nfree):
             return -1, ncand
-        for e in range(nfree):  # L y = z by columns (independent updates, no dot chains)
-            ze = z[e] / hff[e * nfree + e]
-            z[e] = ze
-            for a in range(e + 1, nfree):
-                z[a] -= hff[a * nfree + e] * ze
+        for a in range(nfree):
+            ra = hff[a * nfree:a * nfree + nfree]
+            r = z[a]
+            for e in range(a):
+                r -= ra[e] * z[e]
+            z[a] = r / ra[a]
         for a in range(nfree - 1, -1, -1):
             z[a] /= hff[a * nfree + a]
             za = z[a]
