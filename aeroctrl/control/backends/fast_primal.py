@@ -144,7 +144,7 @@ def _cholesky_factor(lf, n):
     takes ``L[i, k+1:i+1] -= L[i, k] L[k+1:i+1, k]``, an update of contiguous entries with no
     dependency between them. The left-looking order (one dot product per entry, ``O(n^3 / 6)``
     multiply-adds in dependent chains of average length ``n / 3``) is latency-bound on short
-    rows: 1.3-1.5x slower here for ``n = 29-99`` (same operation count, the same factor to
+    rows: 1.3-1.6x slower here for ``n = 20-99`` (same operation count, the same factor to
     round-off)."""
     x = lf[n * n:n * n + n]
     for k in range(n):
