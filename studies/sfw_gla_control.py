@@ -33,6 +33,12 @@ dt`` in the LQR's saturation and the MPC's constraints (:mod:`aeroctrl.control.l
 deg/s" and "MPC, 0.5 deg, R deg/s", written to ``..._rate<R>.json``.  Every run records its
 largest flap rate and, rate-limited, the fraction of steps on the rate limit.
 
+``--identify-roots W [W ...]`` only identifies the open loop's least damped 1-12 Hz roots at
+those wake lengths (:func:`band_roots`: shift-invert near the unit circle, eigenvector shares
+per state block, beam modes, rigid-body components, the wake's own roots) and adds them to
+the existing JSON of ``--velocity`` / ``--wake`` / ``--rate`` as
+``open_loop_roots_1_12hz_by_wake`` (no design, no flights; some 1-2 minutes per length).
+
 Writes ``studies/results/sfw_gla_control[_<V>ms][_wake<W>][_rate<R>].json`` and ``.png``.  Run:
 ``python studies/sfw_gla_control.py [--velocity 30] [--wake 2] [--order 60] [--steps 400]
 [--rate 60]``
@@ -47,14 +53,17 @@ import warnings
 from pathlib import Path
 
 import numpy as np
+from sfw_modes import classify
 
 from aeroctrl.aero.gusts import one_minus_cos
+from aeroctrl.beam.rigid import free_modes
 from aeroctrl.coupling import build_aeroelastic
 from aeroctrl.coupling.trim import solve_trim
 from aeroctrl.io import write_json_atomic
 from aeroctrl.plotting import save_figure
 from aeroctrl.workflows import free_flight as ff
 from aeroctrl.workflows import free_flight_gla as fg
+from aeroctrl.workflows.reports import beam_model
 
 OUT = Path(__file__).resolve().parent / "results"
 PANELS = (4, 8)
@@ -110,6 +119,141 @@ def poles(z: np.ndarray, dt: float) -> list[list[float]]:
     return [[float(x.real), float(x.imag / (2 * np.pi))] for x in s]
 
 
+RIGID_NAMES = ("body_velocity_x", "body_velocity_y", "body_velocity_z", "roll_rate",
+               "pitch_rate", "yaw_rate", "attitude_x", "attitude_y", "attitude_z")
+"""The full model's rigid-body and attitude states, in its order (m/s, rad/s, rad)."""
+SHIFTS_HZ = (1.0, 2.0, 3.0, 4.5, 6.0, 7.5, 9.0, 10.5, 12.0)
+"""Shifts of :func:`band_roots`: ``z = exp((-2 + 2 pi i f) dt)`` at these frequencies."""
+
+
+def _eigs_near(a: np.ndarray, shifts: np.ndarray, k: int) -> tuple[np.ndarray, np.ndarray]:
+    """Eigenvalues and unit right eigenvectors of ``a`` nearest each shift (shift-invert
+    Arnoldi, ``k`` per shift), duplicates merged (``|dz| < 1e-9``)."""
+    from scipy.sparse.linalg import eigs
+
+    zs, vs = [], []
+    for sig in shifts:
+        z, v = eigs(a, k=k, sigma=sig, which="LM", tol=1e-12)
+        for j in range(z.size):
+            if not zs or np.min(np.abs(np.array(zs) - z[j])) > 1e-9:
+                zs.append(z[j])
+                vs.append(v[:, j] / np.linalg.norm(v[:, j]))
+    return np.array(zs), np.array(vs).T
+
+
+def band_roots(full, case, band_hz: tuple[float, float] = (1.0, 12.0), n: int = 4,
+               k: int = 8) -> dict:
+    """The least damped open-loop roots of the design model in ``band_hz`` and what they are.
+
+    The roots near the shifts :data:`SHIFTS_HZ` by shift-invert Arnoldi (no dense
+    eigendecomposition: 2359 states at 6 chords); for the ``n`` least damped of the upper
+    half plane in the band: the share of ``|v|^2`` of each state block (``v`` the unit right
+    eigenvector in the model's scaled states), the beam part fitted by least squares with the
+    12 in-vacuo elastic modes (labelled as ``sfw_modes.py``, the participations ``|q_k| /
+    sum |q|``), and the rigid-body and attitude components relative to their largest.  The
+    wake's own roots: the same shift-invert on the aerodynamic blocks alone (circulation, gust
+    and wake-vertex states; structure and rigid body frozen), the one nearest each reported
+    root and the least damped found.
+
+    Parameters
+    ----------
+    full
+        :func:`aeroctrl.workflows.free_flight_gla.full_model` of ``case``.
+    case
+        The case (its beam for the in-vacuo modes).
+    band_hz
+        Frequency band (Hz).
+    n, k
+        Roots reported; Arnoldi eigenvalues per shift.
+
+    Returns
+    -------
+    dict
+        JSON-ready: ``roots`` rows (``real_1_per_s``, ``frequency_hz``, ``damping_ratio``,
+        ``block_share``, ``beam_modes``, ``beam_fit_residual``, ``rigid``,
+        ``nearest_wake_root``), ``wake_roots_least_damped`` (of the aerodynamic blocks'
+        roots found near the shifts, any frequency).
+    """
+    dm = fg.design_model(full)
+    a = np.asarray(dm.A, float)
+    dt = dm.time_step_seconds
+    blocks = {kk: v for kk, v in full.blocks.items() if kk != "history"}
+    shifts = np.exp((-2.0 + 2j * np.pi * np.asarray(SHIFTS_HZ)) * dt)
+    z, v = _eigs_near(a, shifts, k)
+    s = np.log(z) / dt
+    f = s.imag / (2 * np.pi)
+    sel = np.nonzero((f > band_hz[0]) & (f < band_hz[1]))[0]
+    sel = sel[np.argsort(-s[sel].real)][:n]
+    aero = [kk for kk in blocks if kk not in ("eta", "eta_dot", "rigid_body", "attitude")]
+    ia = np.concatenate([np.arange(*blocks[kk]) for kk in aero])
+    za, _ = _eigs_near(a[np.ix_(ia, ia)], shifts, k)
+    sa = np.log(za) / dt
+    fa = sa.imag / (2 * np.pi)
+    sa_up = sa[fa >= 0]
+    model = beam_model(case)
+    _, freqs, shapes = free_modes(model, 12)
+    labels = classify(model, shapes)
+    phi = shapes[:model.n_dof]
+    r0, r1 = blocks["rigid_body"]
+    a0, a1 = blocks["attitude"]
+    rows = []
+    for i in sel:
+        vi = v[:, i]
+        e0, e1 = blocks["eta"]
+        q, *_ = np.linalg.lstsq(phi, vi[e0:e1], rcond=None)
+        share = np.abs(q) / np.abs(q).sum()
+        rb = np.abs(np.concatenate([vi[r0:r1], vi[a0:a1]]))
+        j = int(np.argmin(np.abs(za - z[i])))
+        rows.append({
+            "real_1_per_s": float(s[i].real), "frequency_hz": float(f[i]),
+            "damping_ratio": float(-s[i].real / abs(s[i])),
+            "block_share": {kk: float(np.linalg.norm(vi[b0:b1]) ** 2)
+                            for kk, (b0, b1) in blocks.items()},
+            "beam_modes": [{"label": labels[m], "hz": float(freqs[m]),
+                            "share": float(share[m])} for m in np.argsort(-share)[:3]],
+            "beam_fit_residual": float(np.linalg.norm(phi @ q - vi[e0:e1])
+                                       / max(np.linalg.norm(vi[e0:e1]), 1e-300)),
+            "rigid": dict(zip(RIGID_NAMES, (rb / max(rb.max(), 1e-300)).tolist(),
+                              strict=True)),
+            "nearest_wake_root": [float(sa[j].real), float(sa[j].imag / (2 * np.pi))]})
+    top = sa_up[np.argsort(-sa_up.real)][:3]
+    return {"wake_chords": float(case.aero.wake_chords),
+            "states": int(dm.n_states), "dt_s": float(dt), "roots": rows,
+            "wake_roots_least_damped": [[float(x.real), float(x.imag / (2 * np.pi))]
+                                        for x in top]}
+
+
+def result_tag(velocity: float, wake: float, rate: float | None) -> str:
+    """Suffix of the result files: ``[_<V>ms][_wake<W>][_rate<R>]``."""
+    return (("" if velocity == 30.0 else f"_{velocity:g}ms")
+            + ("" if wake == 2.0 else f"_wake{wake:g}")
+            + ("" if rate is None else f"_rate{rate:g}"))
+
+
+def identify(a: argparse.Namespace) -> None:
+    """``--identify-roots``: :func:`band_roots` at each wake length, written into the
+    existing result JSON of ``a``'s velocity, wake and rate (atomically)."""
+    import json
+
+    path = OUT / f"sfw_gla_control{result_tag(a.velocity, a.wake, a.rate)}.json"
+    if not path.is_file():
+        raise SystemExit(f"--identify-roots: {path} does not exist; run the study first")
+    res = json.loads(path.read_text())
+    rows = []
+    for w in a.identify_roots:
+        t1 = time.perf_counter()
+        case = fg.gla_case(a.velocity, PANELS, w)
+        row = band_roots(fg.full_model(case), case)
+        row["seconds"] = time.perf_counter() - t1
+        rows.append(row)
+        print(w, [(round(r["real_1_per_s"], 4), round(r["frequency_hz"], 4),
+                   r["beam_modes"][0]["label"], round(r["block_share"]["eta_dot"], 3))
+                  for r in row["roots"]], row["wake_roots_least_damped"],
+              f"{row['seconds']:.0f} s", flush=True)
+    res["open_loop_roots_1_12hz_by_wake"] = rows
+    write_json_atomic(path, res)
+
+
 def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__.split("\n")[0])
     ap.add_argument("--velocity", type=float, default=30.0)
@@ -121,7 +265,15 @@ def main() -> None:
                     "(deg)")
     ap.add_argument("--rate", type=float, default=None, help="flap-rate bound (deg/s) of four "
                     "extra runs, at the 5 deg and the --tight bounds")
+    ap.add_argument("--identify-roots", type=float, nargs="+", default=None, metavar="WAKE",
+                    help="only the open-loop 1-12 Hz roots' identity (band_roots) at these "
+                    "wake lengths (chords), added to the existing result JSON of --velocity / "
+                    "--wake / --rate under 'open_loop_roots_1_12hz_by_wake'; no design, no "
+                    "flights")
     a = ap.parse_args()
+    if a.identify_roots is not None:
+        identify(a)
+        return
     if a.rate is not None and not (np.isfinite(a.rate) and a.rate > 0):
         ap.error(f"--rate = {a.rate!r}: must be a positive flap rate (deg/s)")
     rate = None if a.rate is None else np.radians(a.rate)
@@ -231,8 +383,7 @@ def main() -> None:
                    "total": time.perf_counter() - t0},
     }
     OUT.mkdir(exist_ok=True)
-    tag = (("" if v == 30.0 else f"_{v:g}ms") + ("" if a.wake == 2.0 else f"_wake{a.wake:g}")
-           + ("" if a.rate is None else f"_rate{a.rate:g}"))
+    tag = result_tag(v, a.wake, a.rate)
     write_json_atomic(OUT / f"sfw_gla_control{tag}.json", res)
     plot(nl, lin, OUT / f"sfw_gla_control{tag}.png", v, a.tight, a.wake)
     for k in nl:
