@@ -232,7 +232,8 @@ def result_tag(velocity: float, wake: float, rate: float | None) -> str:
 
 def identify(a: argparse.Namespace) -> None:
     """``--identify-roots``: :func:`band_roots` at each wake length, written into the
-    existing result JSON of ``a``'s velocity, wake and rate (atomically)."""
+    existing result JSON of ``a``'s velocity, wake and rate (atomically; rows of other wake
+    lengths already there are kept)."""
     import json
 
     path = OUT / f"sfw_gla_control{result_tag(a.velocity, a.wake, a.rate)}.json"
@@ -250,7 +251,9 @@ def identify(a: argparse.Namespace) -> None:
                    r["beam_modes"][0]["label"], round(r["block_share"]["eta_dot"], 3))
                   for r in row["roots"]], row["wake_roots_least_damped"],
               f"{row['seconds']:.0f} s", flush=True)
-    res["open_loop_roots_1_12hz_by_wake"] = rows
+    keep = [r for r in res.get("open_loop_roots_1_12hz_by_wake", [])
+            if r["wake_chords"] not in a.identify_roots]
+    res["open_loop_roots_1_12hz_by_wake"] = sorted(keep + rows, key=lambda r: r["wake_chords"])
     write_json_atomic(path, res)
 
 
@@ -268,8 +271,8 @@ def main() -> None:
     ap.add_argument("--identify-roots", type=float, nargs="+", default=None, metavar="WAKE",
                     help="only the open-loop 1-12 Hz roots' identity (band_roots) at these "
                     "wake lengths (chords), added to the existing result JSON of --velocity / "
-                    "--wake / --rate under 'open_loop_roots_1_12hz_by_wake'; no design, no "
-                    "flights")
+                    "--wake / --rate under 'open_loop_roots_1_12hz_by_wake' (other lengths' "
+                    "rows kept); no design, no flights")
     a = ap.parse_args()
     if a.identify_roots is not None:
         identify(a)
