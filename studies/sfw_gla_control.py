@@ -37,7 +37,8 @@ largest flap rate and, rate-limited, the fraction of steps on the rate limit.
 those wake lengths (:func:`band_roots`: shift-invert near the unit circle, eigenvector shares
 per state block, beam modes, rigid-body components, the wake's own roots) and adds them to
 the existing JSON of ``--velocity`` / ``--wake`` / ``--rate`` as
-``open_loop_roots_1_12hz_by_wake`` (no design, no flights; some 1-2 minutes per length).
+``open_loop_roots_1_12hz_by_wake`` (no design, no flights; 1-4 minutes per length on the
+loaded machine, 2 to 8 chords).
 
 Writes ``studies/results/sfw_gla_control[_<V>ms][_wake<W>][_rate<R>].json`` and ``.png``.  Run:
 ``python studies/sfw_gla_control.py [--velocity 30] [--wake 2] [--order 60] [--steps 400]
