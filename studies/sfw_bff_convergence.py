@@ -216,6 +216,72 @@ def extrapolate(runs: list[dict], wake: float = 8.0) -> dict:
     return out
 
 
+def _anti(r: dict) -> tuple[float | None, float | None] | None:
+    """A run's antisymmetric crossing (m/s, Hz), ``(None, None)`` if the root stayed stable to
+    the end of ``ANTI_SPEEDS`` (or was lost: its ``stops`` say which), ``None`` if not run."""
+    a = r.get("antisymmetric")
+    return None if a is None else (a["instability_speed"], a["instability_frequency_hz"])
+
+
+def extrapolate_antisymmetric(runs: list[dict], wake: float = 8.0) -> dict:
+    """Per mass position of ``THESIS_ANTI``: the antisymmetric root's crossing speed (m/s) and
+    frequency (Hz) per lattice; their chordwise order and limit (:func:`observed_order`, 1/M)
+    at each N with three M (the three finest), the spanwise difference at each M with N = 10
+    and 20 (orders 1 and 2 assumed: two sizes cannot show one), and the two combined only if
+    the chordwise speed sequence at N = 10 is monotone with an observed order, else the reason.
+    A lattice whose root did not cross (``stops``) breaks the sequences it is in."""
+    out = {}
+    for f, (v_th, f_th) in THESIS_ANTI.items():
+        got = {tuple(r["panels"]): (_anti(r), r["antisymmetric"]["stops"]) for r in runs
+               if r["span_fraction"] == f and r["wake_chords"] == wake and _anti(r) is not None}
+        e: dict = {"thesis": {"speed": v_th, "frequency_hz": f_th}, "lattices": {
+            f"{m}x{n}": {"speed": c[0], "frequency_hz": c[1], "stops": st}
+            for (m, n), (c, st) in sorted(got.items())}, "chordwise": {}, "spanwise": {}}
+        for n in sorted({k[1] for k in got}):
+            ms = sorted(k[0] for k in got if k[1] == n)[-3:]
+            if len(ms) < 3:
+                continue
+            c = e["chordwise"][str(n)] = {"M": ms}
+            stable = [mm for mm in ms if got[(mm, n)][0][0] is None]
+            if stable:
+                c["reason"] = ("no crossing to "
+                               f"{ANTI_SPEEDS[-1]:g} m/s at " + ", ".join(
+                                   f"{mm} x {n} ({got[(mm, n)][1]['up']})" for mm in stable)
+                               + ": not extrapolated")
+                continue
+            h = 1.0 / np.array(ms, float)
+            for i, key in enumerate(("speed", "frequency_hz")):
+                c[key] = observed_order(h, np.array([got[(mm, n)][0][i] for mm in ms]))
+        for mm in sorted({k[0] for k in got}):
+            if (mm, 10) in got and (mm, 20) in got:
+                a, b = got[(mm, 10)][0], got[(mm, 20)][0]
+                if None in a + b:
+                    continue
+                e["spanwise"][str(mm)] = {"N": [10, 20], **{key: {
+                    "values": [a[i], b[i]], "difference": b[i] - a[i],
+                    "extrapolated_order_1": b[i] + (b[i] - a[i]),
+                    "extrapolated_order_2": b[i] + (b[i] - a[i]) / 3}
+                    for i, key in enumerate(("speed", "frequency_hz"))}}
+        c10 = e["chordwise"].get("10", {}).get("speed", {})
+        if c10.get("order") is None:
+            e["combined"] = None
+            e["combined_reason"] = ("chordwise speed sequence at N = 10: "
+                                    + e["chordwise"].get("10", {}).get(
+                                        "reason", c10.get("reason", "fewer than three M")))
+        elif not e["spanwise"]:
+            e["combined"] = None
+            e["combined_reason"] = "no lattice with both N = 10 and N = 20"
+        else:
+            mf = max(e["spanwise"], key=int)
+            d = e["spanwise"][mf]["speed"]["difference"]
+            e["combined"] = {"chordwise_limit_at_N10": c10["extrapolated"],
+                             "spanwise_difference_at_M": int(mf),
+                             "order_1": c10["extrapolated"] + 2 * d,
+                             "order_2": c10["extrapolated"] + 4 * d / 3}
+        out[f"{f:g}"] = e
+    return out
+
+
 def wake_check(runs: list[dict], wake: float = 8.0) -> dict:
     """Per lattice and mass position run with another wake length: its BFF speed minus the
     ``wake``-chord one's (m/s), beside the lattice effects at that lattice (the next finer M and
@@ -245,7 +311,7 @@ def figure(results: dict) -> None:
     import matplotlib.pyplot as plt
 
     runs = [r for r in results["runs"] if r["wake_chords"] == results["wake_chords"]]
-    fig, axes = plt.subplots(2, 3, figsize=(15, 9), squeeze=False)
+    fig, axes = plt.subplots(3, 3, figsize=(15, 13.5), squeeze=False)
     for j, f in enumerate(MASSES):
         rr = [r for r in runs if r["span_fraction"] == f and r["bff_speed"]]
         ext = results["extrapolation"][f"{f:g}"]
@@ -287,11 +353,54 @@ def figure(results: dict) -> None:
             ax.set_title(f"masses at {f:.0%} span")
             ax.grid(alpha=0.3)
             ax.legend(fontsize=8)
-    fig.suptitle(f"SFW body-freedom flutter, untrimmed, rho = {bff.RHO}, "
-                 f"{results['wake_chords']:g}-chord wake")
+    if "extrapolation_antisymmetric" in results:
+        _figure_antisymmetric(axes[2], results["extrapolation_antisymmetric"])
+    fig.suptitle(f"SFW body-freedom flutter (top) and antisymmetric bending/torsion root "
+                 f"(bottom), untrimmed, rho = {bff.RHO}, {results['wake_chords']:g}-chord wake")
     fig.tight_layout()
     save_figure(fig, OUT / "sfw_bff_convergence.png")
     plt.close(fig)
+
+
+def _figure_antisymmetric(axes, ext: dict) -> None:
+    """Antisymmetric crossing speed against 1/M per N (one axis per mass position) and its
+    frequency (third axis), the thesis's values as lines, the chordwise fits where there is
+    an order, lattices without a crossing listed."""
+    for j, (key, e) in enumerate(ext.items()):
+        ax = axes[j]
+        lat = {tuple(map(int, k.split("x"))): v for k, v in e["lattices"].items()}
+        for k, n in enumerate(sorted({mn[1] for mn in lat})):
+            pts = sorted((1.0 / m, v["speed"], v["frequency_hz"]) for (m, nn), v in lat.items()
+                         if nn == n and v["speed"] is not None)
+            if not pts:
+                continue
+            x, y, fr = np.array(pts).T
+            ax.plot(x, y, "o-", color=f"C{k}", label=f"N = {n}")
+            axes[2].plot(x, fr, "os"[j] + "-", color=f"C{k}",
+                         label=f"{float(key):.0%} span, N = {n}")
+            c = e["chordwise"].get(str(n), {}).get("speed", {})
+            if c.get("order") is not None:
+                xs = np.linspace(0, max(x), 50)
+                cc = (y[-1] - c["extrapolated"]) / x[-1] ** c["order"]
+                ax.plot(xs, c["extrapolated"] + cc * xs ** c["order"], ":", color=f"C{k}",
+                        label=f"fit p = {c['order']:.2f}: {c['extrapolated']:.1f} m/s")
+        stable = [k for k, v in e["lattices"].items() if v["speed"] is None]
+        if stable:
+            ax.text(0.02, 0.04, f"no crossing to {ANTI_SPEEDS[-1]:g} m/s: " + ", ".join(
+                k.replace("x", " x ") for k in stable), transform=ax.transAxes, fontsize=8)
+        ax.axhline(e["thesis"]["speed"], color="k", ls="--", lw=1,
+                   label=f"thesis {e['thesis']['speed']:g} m/s")
+        axes[2].axhline(e["thesis"]["frequency_hz"], color="k", ls="--:"[j], lw=1,
+                        label=f"thesis {e['thesis']['frequency_hz']:g} Hz ({float(key):.0%})")
+        ax.set_ylabel("antisymmetric crossing speed [m/s]")
+        ax.set_title(f"antisymmetric root, masses at {float(key):.0%} span")
+    axes[2].set_ylabel("antisymmetric crossing frequency [Hz]")
+    axes[2].set_title("antisymmetric root's frequency at its crossing")
+    for ax in axes:
+        ax.set_xlim(left=-0.005)
+        ax.set_xlabel("1 / M (chordwise panels)")
+        ax.grid(alpha=0.3)
+        ax.legend(fontsize=8)
 
 
 def main(argv: list[str] | None = None) -> dict:
@@ -339,6 +448,8 @@ def main(argv: list[str] | None = None) -> dict:
             OUT.mkdir(exist_ok=True)
             write_json_atomic(JSON, results)  # after every run: a stopped run loses one
     results["extrapolation"] = extrapolate(results["runs"], results["wake_chords"])
+    results["extrapolation_antisymmetric"] = extrapolate_antisymmetric(
+        results["runs"], results["wake_chords"])
     results["wake_check"] = wake_check(results["runs"], results["wake_chords"])
     write_json_atomic(JSON, results)
     figure(results)
