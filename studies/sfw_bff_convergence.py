@@ -96,10 +96,11 @@ def static_crossing(model_at) -> dict:
 
 
 def run(m: int, n: int, f: float, wake: float, antisymmetric: bool,
-        previous: dict | None = None, static: bool = False) -> dict:
-    """BFF (and, if ``antisymmetric``, the antisymmetric root's crossing) of one lattice with
-    the lumped masses at span fraction ``f``; with a ``previous`` record of the same lattice
-    only the antisymmetric root, added to it."""
+        previous: dict | None = None, static: bool = False,
+        anti_speeds: np.ndarray = ANTI_SPEEDS) -> dict:
+    """BFF (and, if ``antisymmetric``, the antisymmetric root's crossing, followed over
+    ``anti_speeds`` in m/s) of one lattice with the lumped masses at span fraction ``f``; with
+    a ``previous`` record of the same lattice only the antisymmetric root, added to it."""
     t0 = time.perf_counter()
     over = {"aero.chordwise_panels": m, "aero.spanwise_panels": n, "aero.wake_chords": wake,
             "flight.velocity": bff.V_ID, **bff.UNTRIMMED, **bff.mass_overrides(f)}
@@ -136,7 +137,7 @@ def run(m: int, n: int, f: float, wake: float, antisymmetric: bool,
     if antisymmetric:
         t_anti = time.perf_counter()
         guess, band = bff.ANTISYMMETRIC
-        b, stops = bff.track(model_at, ANTI_SPEEDS, guess, band, "antisymmetric",
+        b, stops = bff.track(model_at, anti_speeds, guess, band, "antisymmetric",
                              until_unstable=True)
         cr = bff.secant_crossing(model_at, b, band, "antisymmetric", CROSSING_ITERS,
                                  CROSSING_TOL) if b else (None, None)
@@ -217,10 +218,19 @@ def extrapolate(runs: list[dict], wake: float = 8.0) -> dict:
 
 
 def _anti(r: dict) -> tuple[float | None, float | None] | None:
-    """A run's antisymmetric crossing (m/s, Hz), ``(None, None)`` if the root stayed stable to
-    the end of ``ANTI_SPEEDS`` (or was lost: its ``stops`` say which), ``None`` if not run."""
+    """A run's antisymmetric crossing (m/s, Hz), ``(None, None)`` without an upward crossing
+    (:func:`_no_crossing` says why), ``None`` if not run."""
     a = r.get("antisymmetric")
     return None if a is None else (a["instability_speed"], a["instability_frequency_hz"])
+
+
+def _no_crossing(a: dict) -> str:
+    """Why an antisymmetric record has no upward crossing: unstable already at the lowest
+    speed followed (the crossing, if any, is below it), or where the branch stopped."""
+    if a["real"] and a["real"][0] >= 0:
+        return (f"unstable already at {a['speeds'][0]:g} m/s, the lowest speed followed "
+                f"({a['real'][0]:+.3f} 1/s at {a['frequency_hz'][0]:.2f} Hz)")
+    return f"no crossing: {a['stops'].get('up', a['stops'])}"
 
 
 def extrapolate_antisymmetric(runs: list[dict], wake: float = 8.0) -> dict:
@@ -229,14 +239,16 @@ def extrapolate_antisymmetric(runs: list[dict], wake: float = 8.0) -> dict:
     at each N with three M (the three finest), the spanwise difference at each M with N = 10
     and 20 (orders 1 and 2 assumed: two sizes cannot show one), and the two combined only if
     the chordwise speed sequence at N = 10 is monotone with an observed order, else the reason.
-    A lattice whose root did not cross (``stops``) breaks the sequences it is in."""
+    A lattice whose root has no upward crossing in ``ANTI_SPEEDS`` (:func:`_no_crossing`)
+    breaks the sequences it is in."""
     out = {}
     for f, (v_th, f_th) in THESIS_ANTI.items():
-        got = {tuple(r["panels"]): (_anti(r), r["antisymmetric"]["stops"]) for r in runs
+        got = {tuple(r["panels"]): (_anti(r), r["antisymmetric"]) for r in runs
                if r["span_fraction"] == f and r["wake_chords"] == wake and _anti(r) is not None}
         e: dict = {"thesis": {"speed": v_th, "frequency_hz": f_th}, "lattices": {
-            f"{m}x{n}": {"speed": c[0], "frequency_hz": c[1], "stops": st}
-            for (m, n), (c, st) in sorted(got.items())}, "chordwise": {}, "spanwise": {}}
+            f"{m}x{n}": {"speed": c[0], "frequency_hz": c[1], "stops": a["stops"],
+                         **({} if c[0] is not None else {"no_crossing": _no_crossing(a)})}
+            for (m, n), (c, a) in sorted(got.items())}, "chordwise": {}, "spanwise": {}}
         for n in sorted({k[1] for k in got}):
             ms = sorted(k[0] for k in got if k[1] == n)[-3:]
             if len(ms) < 3:
@@ -244,10 +256,9 @@ def extrapolate_antisymmetric(runs: list[dict], wake: float = 8.0) -> dict:
             c = e["chordwise"][str(n)] = {"M": ms}
             stable = [mm for mm in ms if got[(mm, n)][0][0] is None]
             if stable:
-                c["reason"] = ("no crossing to "
-                               f"{ANTI_SPEEDS[-1]:g} m/s at " + ", ".join(
-                                   f"{mm} x {n} ({got[(mm, n)][1]['up']})" for mm in stable)
-                               + ": not extrapolated")
+                c["reason"] = ("no upward crossing at " + ", ".join(
+                    f"{mm} x {n} ({_no_crossing(got[(mm, n)][1])})" for mm in stable)
+                    + ": not extrapolated")
                 continue
             h = 1.0 / np.array(ms, float)
             for i, key in enumerate(("speed", "frequency_hz")):
@@ -386,8 +397,9 @@ def _figure_antisymmetric(axes, ext: dict) -> None:
                         label=f"fit p = {c['order']:.2f}: {c['extrapolated']:.1f} m/s")
         stable = [k for k, v in e["lattices"].items() if v["speed"] is None]
         if stable:
-            ax.text(0.02, 0.04, f"no crossing to {ANTI_SPEEDS[-1]:g} m/s: " + ", ".join(
-                k.replace("x", " x ") for k in stable), transform=ax.transAxes, fontsize=8)
+            ax.text(0.02, 0.04, "no upward crossing: " + "; ".join(
+                f"{k.replace('x', ' x ')}, {e['lattices'][k]['no_crossing']}" for k in stable),
+                transform=ax.transAxes, fontsize=7, wrap=True)
         ax.axhline(e["thesis"]["speed"], color="k", ls="--", lw=1,
                    label=f"thesis {e['thesis']['speed']:g} m/s")
         axes[2].axhline(e["thesis"]["frequency_hz"], color="k", ls="--:"[j], lw=1,
@@ -420,9 +432,16 @@ def main(argv: list[str] | None = None) -> dict:
                    help="with --antisymmetric-only: instead the real symmetric roots at 42-62 "
                    "m/s and their zero crossing (a static pitch instability), added to the "
                    "lattice's BFF records")
+    p.add_argument("--anti-from", type=float, default=float(ANTI_SPEEDS[0]),
+                   help="lowest speed (m/s) of the antisymmetric root, followed down from "
+                   f"{bff.V_ID:g} m/s in 10 m/s steps (default {ANTI_SPEEDS[0]:g})")
     p.add_argument("--figure", action="store_true",
                    help="no runs: recompute the extrapolation from the JSON and redraw")
     args = p.parse_args(argv)
+    low = (bff.V_ID - args.anti_from) / 10.0
+    if not (0 <= low < bff.V_ID / 10.0 and low == int(low)):
+        p.error(f"--anti-from: {args.anti_from:g}; allowed {bff.V_ID:g} m/s or below it in 10 m/s "
+                "steps, above 0")
     for _m, n in args.lattice:
         if n not in (10, 20):
             p.error(f"--lattice: N = {n}; allowed 10, 20 (the masses on beam nodes)")
@@ -442,7 +461,7 @@ def main(argv: list[str] | None = None) -> dict:
                 continue
             rec = run(m, n, f, args.wake, args.antisymmetric and f in THESIS_ANTI
                       and not args.static, prev if args.antisymmetric_only else None,
-                      args.static)
+                      args.static, np.arange(args.anti_from, ANTI_SPEEDS[-1] + 1e-9, 10.0))
             results["runs"] = [r for r in results["runs"] if not same(r)] + [rec]
             results["extrapolation"] = extrapolate(results["runs"], results["wake_chords"])
             OUT.mkdir(exist_ok=True)

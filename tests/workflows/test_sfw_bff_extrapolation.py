@@ -10,7 +10,7 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from studies.sfw_bff_convergence import ANTI_SPEEDS, extrapolate_antisymmetric, observed_order
+from studies.sfw_bff_convergence import extrapolate_antisymmetric, observed_order
 
 V_INF, C, P = 140.0, -700.0, 1.5  # m/s, m/s, order: 4 x 10 -> 52.5 m/s, rising with M
 F_INF, CF, PF = 14.0, 30.0, 2.0  # Hz, Hz, order
@@ -27,12 +27,14 @@ def freq(m: int) -> float:
 
 
 def record(m: int, n: int, f: float, v: float | None, fr: float | None,
-           wake: float = 8.0) -> dict:
-    """A run record as ``run`` writes it (only the keys the extrapolation reads)."""
+           wake: float = 8.0, real0: float = -1.0) -> dict:
+    """A run record as ``run`` writes it (only the keys the extrapolation reads): a branch from
+    30 m/s whose real part is ``real0`` (1/s) there and which crosses at ``v`` (or not)."""
     stops = {"up": f"unstable at {v:g} m/s" if v else "end of speeds", "down": "end of speeds"}
     return {"panels": [m, n], "span_fraction": f, "wake_chords": wake, "bff_speed": 40.0,
             "antisymmetric": {"instability_speed": v, "instability_frequency_hz": fr,
-                              "stops": stops}}
+                              "stops": stops, "speeds": [30.0, 200.0], "real": [real0, -0.5],
+                              "frequency_hz": [14.71, 15.0]}}
 
 
 def test_observed_order_recovers_the_closed_form():
@@ -82,19 +84,24 @@ def test_antisymmetric_extrapolation_and_combined_estimate():
 
 
 def test_lattice_without_a_crossing_breaks_its_sequence():
-    """30 %: no crossing at 4 x 10 (stable to the last speed): the N = 10 sequence is not
-    extrapolated, the reason names the lattice and its stop, no combined estimate; the
-    spanwise pair at M = 8 (both crossing) is still reported."""
-    runs = [record(4, 10, 0.3, None, None), record(8, 10, 0.3, 88.0, 14.6),
-            record(10, 10, 0.3, 95.0, 14.0), record(8, 20, 0.3, 80.5, 13.3)]
-    e = extrapolate_antisymmetric(runs)["0.3"]
+    """30 %: no upward crossing at 4 x 10, the root unstable already at the lowest speed: the
+    N = 10 sequence is not extrapolated, the reason names the lattice and why, no combined
+    estimate; the spanwise pair at M = 8 (both crossing) is still reported.  A root stable to
+    the last speed is told apart from it."""
+    runs = [record(4, 10, 0.3, None, None, real0=0.036), record(8, 10, 0.3, 88.0, 14.6),
+            record(10, 10, 0.3, 95.0, 14.0), record(8, 20, 0.3, 80.5, 13.3),
+            record(8, 20, 0.2, None, None)]
+    ext = extrapolate_antisymmetric(runs)
+    e = ext["0.3"]
     c = e["chordwise"]["10"]
     assert "speed" not in c
-    assert c["reason"] == (f"no crossing to {ANTI_SPEEDS[-1]:g} m/s at 4 x 10 (end of speeds)"
-                           ": not extrapolated")
+    assert c["reason"] == ("no upward crossing at 4 x 10 (unstable already at 30 m/s, the lowest"
+                           " speed followed (+0.036 1/s at 14.71 Hz)): not extrapolated")
     assert e["combined"] is None and e["combined_reason"].endswith(c["reason"])
     assert e["spanwise"]["8"]["speed"]["difference"] == pytest.approx(-7.5, abs=1e-12)
     assert e["lattices"]["4x10"]["speed"] is None
+    assert ext["0.2"]["lattices"]["8x20"]["no_crossing"] == "no crossing: end of speeds"
+    assert ext["0.2"]["combined_reason"].endswith("fewer than three M")
 
 
 def test_non_monotone_sequence_gives_no_combined_estimate():
