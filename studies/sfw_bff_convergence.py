@@ -32,6 +32,7 @@ at 6 x 20.
 from __future__ import annotations
 
 import argparse
+import itertools
 import json
 import time
 from pathlib import Path
@@ -236,7 +237,8 @@ def _no_crossing(a: dict) -> str:
 def extrapolate_antisymmetric(runs: list[dict], wake: float = 8.0) -> dict:
     """Per mass position of ``THESIS_ANTI``: the antisymmetric root's crossing speed (m/s) and
     frequency (Hz) per lattice; their chordwise order and limit (:func:`observed_order`, 1/M)
-    at each N with three M (the three finest), the spanwise difference at each M with N = 10
+    at each N with three M (the three finest; and the speed's from every triple of M, to show
+    how far the sequence is from asymptotic), the spanwise difference at each M with N = 10
     and 20 (orders 1 and 2 assumed: two sizes cannot show one), and the two combined only if
     the chordwise speed sequence at N = 10 is monotone with an observed order, else the reason.
     A lattice whose root has no upward crossing in ``ANTI_SPEEDS`` (:func:`_no_crossing`)
@@ -250,10 +252,17 @@ def extrapolate_antisymmetric(runs: list[dict], wake: float = 8.0) -> dict:
                          **({} if c[0] is not None else {"no_crossing": _no_crossing(a)})}
             for (m, n), (c, a) in sorted(got.items())}, "chordwise": {}, "spanwise": {}}
         for n in sorted({k[1] for k in got}):
-            ms = sorted(k[0] for k in got if k[1] == n)[-3:]
+            every = sorted(k[0] for k in got if k[1] == n)
+            ms = every[-3:]
             if len(ms) < 3:
                 continue
-            c = e["chordwise"][str(n)] = {"M": ms}
+            c = e["chordwise"][str(n)] = {"M": ms, "triples": {}}
+            for t in itertools.combinations(every, 3):  # how far from asymptotic: every triple
+                vt = [got[(mm, n)][0][0] for mm in t]
+                o = {"order": None, "reason": "a lattice without a crossing"} if None in vt \
+                    else observed_order(1.0 / np.array(t, float), np.array(vt))
+                c["triples"][",".join(map(str, t))] = {
+                    k: o[k] for k in ("order", "extrapolated", "reason") if k in o}
             stable = [mm for mm in ms if got[(mm, n)][0][0] is None]
             if stable:
                 c["reason"] = ("no upward crossing at " + ", ".join(

@@ -72,6 +72,8 @@ def test_antisymmetric_extrapolation_and_combined_estimate():
     assert c["speed"]["extrapolated"] == pytest.approx(V_INF, abs=1e-8)
     assert c["frequency_hz"]["order"] == pytest.approx(PF, abs=1e-8)
     assert c["frequency_hz"]["extrapolated"] == pytest.approx(F_INF, abs=1e-8)
+    assert list(c["triples"]) == ["4,8,10"]
+    assert c["triples"]["4,8,10"]["order"] == pytest.approx(P, abs=1e-8)
     assert "20" not in e["chordwise"]  # one M only at N = 20
     s = e["spanwise"]["8"]["speed"]
     assert s["difference"] == pytest.approx(-6.0, abs=1e-12)
@@ -94,7 +96,8 @@ def test_lattice_without_a_crossing_breaks_its_sequence():
     ext = extrapolate_antisymmetric(runs)
     e = ext["0.3"]
     c = e["chordwise"]["10"]
-    assert "speed" not in c
+    assert c["M"] == [4, 8, 10] and "speed" not in c
+    assert c["triples"] == {"4,8,10": {"order": None, "reason": "a lattice without a crossing"}}
     assert c["reason"] == ("no upward crossing at 4 x 10 (unstable already at 30 m/s, the lowest"
                            " speed followed (+0.036 1/s at 14.71 Hz)): not extrapolated")
     assert e["combined"] is None and e["combined_reason"].endswith(c["reason"])
@@ -111,5 +114,6 @@ def test_non_monotone_sequence_gives_no_combined_estimate():
             record(10, 10, 0.2, 100.0, 16.0), record(8, 20, 0.2, 101.2, 15.8)]
     e = extrapolate_antisymmetric(runs)["0.2"]
     assert e["chordwise"]["10"]["speed"]["order"] is None
+    assert e["chordwise"]["10"]["triples"]["4,8,10"]["order"] is None
     assert e["combined"] is None
     assert "not monotone" in e["combined_reason"]
