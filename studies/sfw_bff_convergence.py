@@ -32,6 +32,7 @@ at 6 x 20.
 from __future__ import annotations
 
 import argparse
+import functools
 import itertools
 import json
 import time
@@ -43,6 +44,7 @@ from scipy.optimize import brentq
 from aeroctrl import load_case
 from aeroctrl.coupling.linear.build import LinearSettings, build_linear
 from aeroctrl.io import write_json_atomic
+from aeroctrl.lattice import stations
 from aeroctrl.plotting import save_figure
 
 try:  # run as a script (studies/ on sys.path) or imported as studies.sfw_bff_convergence
@@ -234,13 +236,26 @@ def _no_crossing(a: dict) -> str:
     return f"no crossing: {a['stops'].get('up', a['stops'])}"
 
 
+@functools.cache
+def uniform_chordwise(m: int) -> bool:
+    """Whether ``m`` chordwise panels are equally spaced on the case's wing: the lattice puts a
+    station on every hinge line (:func:`aeroctrl.lattice.stations`; the SFW's at 75 % chord),
+    so at M = 6 or 10 the panels behind the hinge are longer than those ahead (M = 6: 0.15 /
+    0.25 chord, M = 10: 0.094 / 0.125) and those lattices are not refinements of one another."""
+    spec = load_case(bff.CASE).surfaces[0]
+    x = stations(m, "uniform", sorted({c.hinge for c in spec.control_surfaces}))
+    return bool(np.allclose(np.diff(x), 1.0 / m, rtol=0.0, atol=1e-12))
+
+
 def extrapolate_antisymmetric(runs: list[dict], wake: float = 8.0) -> dict:
     """Per mass position of ``THESIS_ANTI``: the antisymmetric root's crossing speed (m/s) and
     frequency (Hz) per lattice; their chordwise order and limit (:func:`observed_order`, 1/M)
-    at each N with three M (the three finest; and the speed's from every triple of M, to show
-    how far the sequence is from asymptotic), the spanwise difference at each M with N = 10
-    and 20 (orders 1 and 2 assumed: two sizes cannot show one), and the two combined only if
-    the chordwise speed sequence at N = 10 is monotone with an observed order, else the reason.
+    at each N with three M (the three finest of the uniform lattices,
+    :func:`uniform_chordwise`, if there are three, else the three finest; and the speed's from
+    every triple of M, to show how far the sequence is from asymptotic), the spanwise
+    difference at each M with N = 10 and 20 (orders 1 and 2 assumed: two sizes cannot show
+    one), and the two combined only if the chordwise speed sequence at N = 10 is monotone with
+    an observed order, else the reason.
     A lattice whose root has no upward crossing in ``ANTI_SPEEDS`` (:func:`_no_crossing`)
     breaks the sequences it is in."""
     out = {}
@@ -253,10 +268,11 @@ def extrapolate_antisymmetric(runs: list[dict], wake: float = 8.0) -> dict:
             for (m, n), (c, a) in sorted(got.items())}, "chordwise": {}, "spanwise": {}}
         for n in sorted({k[1] for k in got}):
             every = sorted(k[0] for k in got if k[1] == n)
-            ms = every[-3:]
+            uniform = [mm for mm in every if uniform_chordwise(mm)]
+            ms = (uniform if len(uniform) >= 3 else every)[-3:]
             if len(ms) < 3:
                 continue
-            c = e["chordwise"][str(n)] = {"M": ms, "triples": {}}
+            c = e["chordwise"][str(n)] = {"M": ms, "uniform_lattices": uniform, "triples": {}}
             for t in itertools.combinations(every, 3):  # how far from asymptotic: every triple
                 vt = [got[(mm, n)][0][0] for mm in t]
                 o = {"order": None, "reason": "a lattice without a crossing"} if None in vt \

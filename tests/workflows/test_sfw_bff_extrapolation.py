@@ -10,7 +10,7 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from studies.sfw_bff_convergence import extrapolate_antisymmetric, observed_order
+from studies.sfw_bff_convergence import extrapolate_antisymmetric, observed_order, uniform_chordwise
 
 V_INF, C, P = 140.0, -700.0, 1.5  # m/s, m/s, order: 4 x 10 -> 52.5 m/s, rising with M
 F_INF, CF, PF = 14.0, 30.0, 2.0  # Hz, Hz, order
@@ -117,3 +117,20 @@ def test_non_monotone_sequence_gives_no_combined_estimate():
     assert e["chordwise"]["10"]["triples"]["4,8,10"]["order"] is None
     assert e["combined"] is None
     assert "not monotone" in e["combined_reason"]
+
+
+def test_uniform_lattices_are_the_primary_sequence():
+    """The SFW's hinge line at 75 % chord is a lattice station: M panels are equally spaced
+    exactly when 0.75 M is an integer.  With M = 4, 6, 8, 10, 12 at N = 10 the primary
+    sequence is the uniform 4, 8, 12 (its closed-form order and limit recovered to 1e-8), the
+    non-uniform 6 and 10 (values off the closed form) only in the triples."""
+    assert [m for m in range(4, 17) if uniform_chordwise(m)] == [4, 8, 12, 16]
+    runs = [record(m, 10, 0.2, speed(m) + (0.0 if m % 4 == 0 else 9.0), freq(m))
+            for m in (4, 6, 8, 10, 12)]
+    c = extrapolate_antisymmetric(runs)["0.2"]["chordwise"]["10"]
+    assert c["M"] == [4, 8, 12] and c["uniform_lattices"] == [4, 8, 12]
+    assert c["speed"]["order"] == pytest.approx(P, abs=1e-8)
+    assert c["speed"]["extrapolated"] == pytest.approx(V_INF, abs=1e-8)
+    assert len(c["triples"]) == 10
+    assert c["triples"]["4,8,12"]["extrapolated"] == pytest.approx(V_INF, abs=1e-8)
+    assert c["triples"]["6,8,10"]["order"] is None  # 9 m/s off at 6 and 10: not monotone
