@@ -406,14 +406,21 @@ def _figure_antisymmetric(axes, ext: dict) -> None:
         ax = axes[j]
         lat = {tuple(map(int, k.split("x"))): v for k, v in e["lattices"].items()}
         for k, n in enumerate(sorted({mn[1] for mn in lat})):
-            pts = sorted((1.0 / m, v["speed"], v["frequency_hz"]) for (m, nn), v in lat.items()
-                         if nn == n and v["speed"] is not None)
+            pts = sorted((1.0 / m, v["speed"], v["frequency_hz"], uniform_chordwise(m))
+                         for (m, nn), v in lat.items() if nn == n and v["speed"] is not None)
             if not pts:
                 continue
-            x, y, fr = np.array(pts).T
-            ax.plot(x, y, "o-", color=f"C{k}", label=f"N = {n}")
-            axes[2].plot(x, fr, "os"[j] + "-", color=f"C{k}",
+            x, y, fr, uni = np.array(pts).T
+            uni = uni.astype(bool)
+            ax.plot(x[uni], y[uni], "o-", color=f"C{k}", label=f"N = {n}")
+            if (~uni).any():
+                ax.plot(x[~uni], y[~uni], "o", mfc="none", color=f"C{k}",
+                        label=f"N = {n}, M = " + ", ".join(f"{1 / h:.0f}" for h in x[~uni])
+                        + ": unequal panels about the hinge")
+            axes[2].plot(x[uni], fr[uni], "os"[j] + "-", color=f"C{k}",
                          label=f"{float(key):.0%} span, N = {n}")
+            axes[2].plot(x[~uni], fr[~uni], "os"[j], mfc="none", color=f"C{k}")
+            x, y = x[uni], y[uni]
             c = e["chordwise"].get(str(n), {}).get("speed", {})
             if c.get("order") is not None:
                 xs = np.linspace(0, max(x), 50)
@@ -427,7 +434,7 @@ def _figure_antisymmetric(axes, ext: dict) -> None:
                 transform=ax.transAxes, fontsize=7, wrap=True)
         ax.axhline(e["thesis"]["speed"], color="k", ls="--", lw=1,
                    label=f"thesis {e['thesis']['speed']:g} m/s")
-        axes[2].axhline(e["thesis"]["frequency_hz"], color="k", ls="--:"[j], lw=1,
+        axes[2].axhline(e["thesis"]["frequency_hz"], color="k", ls=("--", ":")[j], lw=1,
                         label=f"thesis {e['thesis']['frequency_hz']:g} Hz ({float(key):.0%})")
         ax.set_ylabel("antisymmetric crossing speed [m/s]")
         ax.set_title(f"antisymmetric root, masses at {float(key):.0%} span")
