@@ -186,17 +186,17 @@ def observed_order(h: np.ndarray, v: np.ndarray) -> dict:
 
 
 def extrapolate(runs: list[dict], wake: float = 8.0) -> dict:
-    """Per mass position: the chordwise order and limit at each N with three M, the spanwise
-    limits at each M with N = 10 and 20 (orders 1 and 2 assumed), and the combined estimate."""
+    """Per mass position: the chordwise order and limit at each N with three M
+    (:func:`chordwise_sizes`), the spanwise limits at each M with N = 10 and 20 (orders 1 and 2
+    assumed), and the combined estimate."""
     out = {}
     for f in MASSES:
         v = {tuple(r["panels"]): r["bff_speed"] for r in runs
              if r["span_fraction"] == f and r["wake_chords"] == wake and r["bff_speed"]}
         e: dict = {"thesis": THESIS[f], "chordwise": {}, "spanwise": {}}
         for n in sorted({k[1] for k in v}):
-            ms = sorted(k[0] for k in v if k[1] == n)
+            ms = chordwise_sizes(sorted(k[0] for k in v if k[1] == n))
             if len(ms) >= 3:
-                ms = ms[-3:]
                 e["chordwise"][str(n)] = {"M": ms, **observed_order(
                     1.0 / np.array(ms, float), np.array([v[(mm, n)] for mm in ms]))}
         for mm in sorted({k[0] for k in v}):
@@ -247,11 +247,18 @@ def uniform_chordwise(m: int) -> bool:
     return bool(np.allclose(np.diff(x), 1.0 / m, rtol=0.0, atol=1e-12))
 
 
+def chordwise_sizes(ms: list[int]) -> list[int]:
+    """The three finest of the chordwise panel counts ``ms`` (ascending) with a uniform lattice
+    (:func:`uniform_chordwise`: one family, refined), or the three finest of all if there are
+    fewer than three uniform ones (fewer than three: all of them)."""
+    uniform = [m for m in ms if uniform_chordwise(m)]
+    return (uniform if len(uniform) >= 3 else ms)[-3:]
+
+
 def extrapolate_antisymmetric(runs: list[dict], wake: float = 8.0) -> dict:
     """Per mass position of ``THESIS_ANTI``: the antisymmetric root's crossing speed (m/s) and
     frequency (Hz) per lattice; their chordwise order and limit (:func:`observed_order`, 1/M)
-    at each N with three M (the three finest of the uniform lattices,
-    :func:`uniform_chordwise`, if there are three, else the three finest; and the speed's from
+    at each N with three M (:func:`chordwise_sizes`; and the speed's from
     every triple of M, to show how far the sequence is from asymptotic), the spanwise
     difference at each M with N = 10 and 20 (orders 1 and 2 assumed: two sizes cannot show
     one), and the two combined only if the chordwise speed sequence at N = 10 is monotone with
@@ -268,11 +275,11 @@ def extrapolate_antisymmetric(runs: list[dict], wake: float = 8.0) -> dict:
             for (m, n), (c, a) in sorted(got.items())}, "chordwise": {}, "spanwise": {}}
         for n in sorted({k[1] for k in got}):
             every = sorted(k[0] for k in got if k[1] == n)
-            uniform = [mm for mm in every if uniform_chordwise(mm)]
-            ms = (uniform if len(uniform) >= 3 else every)[-3:]
+            ms = chordwise_sizes(every)
             if len(ms) < 3:
                 continue
-            c = e["chordwise"][str(n)] = {"M": ms, "uniform_lattices": uniform, "triples": {}}
+            c = e["chordwise"][str(n)] = {"M": ms, "uniform_lattices": [
+                mm for mm in every if uniform_chordwise(mm)], "triples": {}}
             for t in itertools.combinations(every, 3):  # how far from asymptotic: every triple
                 vt = [got[(mm, n)][0][0] for mm in t]
                 o = {"order": None, "reason": "a lattice without a crossing"} if None in vt \

@@ -10,7 +10,13 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from studies.sfw_bff_convergence import extrapolate_antisymmetric, observed_order, uniform_chordwise
+from studies.sfw_bff_convergence import (
+    chordwise_sizes,
+    extrapolate,
+    extrapolate_antisymmetric,
+    observed_order,
+    uniform_chordwise,
+)
 
 V_INF, C, P = 140.0, -700.0, 1.5  # m/s, m/s, order: 4 x 10 -> 52.5 m/s, rising with M
 F_INF, CF, PF = 14.0, 30.0, 2.0  # Hz, Hz, order
@@ -134,3 +140,20 @@ def test_uniform_lattices_are_the_primary_sequence():
     assert len(c["triples"]) == 10
     assert c["triples"]["4,8,12"]["extrapolated"] == pytest.approx(V_INF, abs=1e-8)
     assert c["triples"]["6,8,10"]["order"] is None  # 9 m/s off at 6 and 10: not monotone
+
+
+def test_bff_chordwise_sequence_on_uniform_lattices():
+    """The BFF's chordwise extrapolation takes the same sizes: at N = 10 with M = 4 ... 12 the
+    uniform 4, 8, 12 (closed-form order and limit to 1e-8), at N = 20 with M = 4, 6, 8 (two
+    uniform) the three finest."""
+    assert chordwise_sizes([4, 6, 8, 10, 12]) == [4, 8, 12]
+    assert chordwise_sizes([4, 6, 8]) == [4, 6, 8]
+    runs = [{**record(m, n, 0.2, None, None), "bff_speed": speed(m)}
+            for m, n in ((4, 10), (6, 10), (8, 10), (10, 10), (12, 10), (4, 20), (6, 20),
+                         (8, 20))]
+    e = extrapolate(runs)["0.2"]
+    assert e["chordwise"]["10"]["M"] == [4, 8, 12]
+    assert e["chordwise"]["10"]["order"] == pytest.approx(P, abs=1e-8)
+    assert e["chordwise"]["10"]["extrapolated"] == pytest.approx(V_INF, abs=1e-8)
+    assert e["chordwise"]["20"]["M"] == [4, 6, 8]
+    assert e["chordwise"]["20"]["extrapolated"] == pytest.approx(V_INF, abs=1e-8)
