@@ -14,19 +14,25 @@ unstable; the BFF speed is the first zero crossing of either (after they merge e
 the unstable root), refined by Illinois steps on new models to a bracket of 5 mm/s.  Spanwise
 panels only 10 or 20 per side, so that the lumped masses sit on beam nodes.
 
-Extrapolation (:func:`extrapolate`): the observed order ``p`` from three chordwise sizes at one
-N, V(M) = V_inf + C M^-p, only for a monotone sequence; spanwise from two sizes with an assumed
-order (1 and 2, both reported); the two combined assuming the effects add.
+Extrapolation (:func:`extrapolate`, :func:`extrapolate_antisymmetric` for the antisymmetric
+root): the observed order ``p`` from three chordwise sizes at one N, V(M) = V_inf + C M^-p,
+only for a monotone sequence; spanwise from two sizes with an assumed order (1 and 2, both
+reported); the two combined assuming the effects add.  The chordwise sizes are the three
+finest uniform lattices where there are three (:func:`chordwise_sizes`): the lattice puts a
+station on the 75 % hinge line, so M = 6 and 10 have longer panels behind it than ahead and
+are not refinements of M = 4, 8, 12.
 
 Writes ``studies/results/sfw_bff_convergence.json`` (each run adds to it: ``--lattice M N``,
 repeatable) and ``sfw_bff_convergence.png``.  Run, e.g.:
 ``python studies/sfw_bff_convergence.py --lattice 4 10 --lattice 6 10``;
 ``--antisymmetric`` also follows the antisymmetric root to 200 m/s (masses at 20 and 30 %),
 ``--antisymmetric --antisymmetric-only`` adds it to a lattice's BFF records (with ``--static``
-instead the real symmetric roots' crossing, a static pitch instability); ``--figure``
-recomputes the extrapolation from the JSON and redraws.  On the loaded 2-core machine a lattice
-and mass position took 1 min (4 x 10) to 4-9 min (8 x 20); the antisymmetric root 5-8 min more
-at 6 x 20.
+instead the real symmetric roots' crossing, a static pitch instability; ``--anti-from 10``
+follows the antisymmetric root below 30 m/s, for a lattice where it is unstable there);
+``--figure`` recomputes the extrapolation from the JSON and redraws.  Each run and mass
+position is written to the JSON as it finishes.  On the loaded 2-core machine a lattice and
+mass position took 1 min (4 x 10) to 4-9 min (8 x 20); the antisymmetric root 2-6 min more
+(8 x 20: 2.2 / 3.3 min at 20 / 30 %, 12 x 10: 5.6 min at 20 %).
 """
 
 from __future__ import annotations
@@ -434,6 +440,11 @@ def _figure_antisymmetric(axes, ext: dict) -> None:
                 cc = (y[-1] - c["extrapolated"]) / x[-1] ** c["order"]
                 ax.plot(xs, c["extrapolated"] + cc * xs ** c["order"], ":", color=f"C{k}",
                         label=f"fit p = {c['order']:.2f}: {c['extrapolated']:.1f} m/s")
+        if e.get("combined"):
+            cb = e["combined"]
+            ax.plot([0, 0], [cb["order_2"], cb["order_1"]], "k-", lw=3, label=(
+                f"N = 10 limit + N -> inf at M = {cb['spanwise_difference_at_M']} (order 2 / 1):"
+                f" {cb['order_1']:.1f}-{cb['order_2']:.1f} m/s"))
         stable = [k for k, v in e["lattices"].items() if v["speed"] is None]
         if stable:
             ax.text(0.02, 0.04, "no upward crossing: " + "; ".join(
