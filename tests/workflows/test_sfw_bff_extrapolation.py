@@ -157,3 +157,17 @@ def test_bff_chordwise_sequence_on_uniform_lattices():
     assert e["chordwise"]["10"]["extrapolated"] == pytest.approx(V_INF, abs=1e-8)
     assert e["chordwise"]["20"]["M"] == [4, 6, 8]
     assert e["chordwise"]["20"]["extrapolated"] == pytest.approx(V_INF, abs=1e-8)
+
+
+@pytest.mark.parametrize("low", ["25", "40", "0"])
+def test_anti_from_refuses_speeds_off_the_grid(low, capsys):
+    """``--anti-from`` must be 30 m/s (the identification speed) or 10 or 20 below it: one
+    error line naming the option and the allowed values, before any model or file is used."""
+    from studies.sfw_bff_convergence import main
+
+    with pytest.raises(SystemExit) as exc:
+        main(["--lattice", "4", "10", "--anti-from", low])
+    assert exc.value.code == 2
+    err = capsys.readouterr().err.strip().splitlines()[-1]
+    assert err.endswith(f"error: --anti-from: {float(low):g}; allowed 30 m/s or below it in "
+                        "10 m/s steps, above 0")
