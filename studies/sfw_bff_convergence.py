@@ -443,7 +443,7 @@ def _figure_antisymmetric(axes, ext: dict) -> None:
         if e.get("combined"):
             cb = e["combined"]
             ax.plot([0, 0], [cb["order_2"], cb["order_1"]], "k-", lw=3, label=(
-                f"N = 10 limit + N -> inf at M = {cb['spanwise_difference_at_M']} (order 2 / 1):"
+                f"N = 10 limit + N -> inf at M = {cb['spanwise_difference_at_M']} (order 1 / 2):"
                 f" {cb['order_1']:.1f}-{cb['order_2']:.1f} m/s"))
         stable = [k for k, v in e["lattices"].items() if v["speed"] is None]
         if stable:
