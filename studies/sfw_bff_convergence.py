@@ -14,24 +14,32 @@ unstable; the BFF speed is the first zero crossing of either (after they merge e
 the unstable root), refined by Illinois steps on new models to a bracket of 5 mm/s.  Spanwise
 panels only 10 or 20 per side, so that the lumped masses sit on beam nodes.
 
-Extrapolation (:func:`extrapolate`): the observed order ``p`` from three chordwise sizes at one
-N, V(M) = V_inf + C M^-p, only for a monotone sequence; spanwise from two sizes with an assumed
-order (1 and 2, both reported); the two combined assuming the effects add.
+Extrapolation (:func:`extrapolate`, :func:`extrapolate_antisymmetric` for the antisymmetric
+root): the observed order ``p`` from three chordwise sizes at one N, V(M) = V_inf + C M^-p,
+only for a monotone sequence; spanwise from two sizes with an assumed order (1 and 2, both
+reported); the two combined assuming the effects add.  The chordwise sizes are the three
+finest uniform lattices where there are three (:func:`chordwise_sizes`): the lattice puts a
+station on the 75 % hinge line, so M = 6 and 10 have longer panels behind it than ahead and
+are not refinements of M = 4, 8, 12.
 
 Writes ``studies/results/sfw_bff_convergence.json`` (each run adds to it: ``--lattice M N``,
 repeatable) and ``sfw_bff_convergence.png``.  Run, e.g.:
 ``python studies/sfw_bff_convergence.py --lattice 4 10 --lattice 6 10``;
 ``--antisymmetric`` also follows the antisymmetric root to 200 m/s (masses at 20 and 30 %),
 ``--antisymmetric --antisymmetric-only`` adds it to a lattice's BFF records (with ``--static``
-instead the real symmetric roots' crossing, a static pitch instability); ``--figure``
-recomputes the extrapolation from the JSON and redraws.  On the loaded 2-core machine a lattice
-and mass position took 1 min (4 x 10) to 4-9 min (8 x 20); the antisymmetric root 5-8 min more
-at 6 x 20.
+instead the real symmetric roots' crossing, a static pitch instability; ``--anti-from 10``
+follows the antisymmetric root below 30 m/s, for a lattice where it is unstable there);
+``--figure`` recomputes the extrapolation from the JSON and redraws.  Each run and mass
+position is written to the JSON as it finishes.  On the loaded 2-core machine a lattice and
+mass position took 1 min (4 x 10) to 4-9 min (8 x 20); the antisymmetric root 2-6 min more
+(8 x 20: 2.2 / 3.3 min at 20 / 30 %, 12 x 10: 5.6 min at 20 %).
 """
 
 from __future__ import annotations
 
 import argparse
+import functools
+import itertools
 import json
 import time
 from pathlib import Path
@@ -42,6 +50,7 @@ from scipy.optimize import brentq
 from aeroctrl import load_case
 from aeroctrl.coupling.linear.build import LinearSettings, build_linear
 from aeroctrl.io import write_json_atomic
+from aeroctrl.lattice import stations
 from aeroctrl.plotting import save_figure
 
 try:  # run as a script (studies/ on sys.path) or imported as studies.sfw_bff_convergence
@@ -96,10 +105,11 @@ def static_crossing(model_at) -> dict:
 
 
 def run(m: int, n: int, f: float, wake: float, antisymmetric: bool,
-        previous: dict | None = None, static: bool = False) -> dict:
-    """BFF (and, if ``antisymmetric``, the antisymmetric root's crossing) of one lattice with
-    the lumped masses at span fraction ``f``; with a ``previous`` record of the same lattice
-    only the antisymmetric root, added to it."""
+        previous: dict | None = None, static: bool = False,
+        anti_speeds: np.ndarray = ANTI_SPEEDS) -> dict:
+    """BFF (and, if ``antisymmetric``, the antisymmetric root's crossing, followed over
+    ``anti_speeds`` in m/s) of one lattice with the lumped masses at span fraction ``f``; with
+    a ``previous`` record of the same lattice only the antisymmetric root, added to it."""
     t0 = time.perf_counter()
     over = {"aero.chordwise_panels": m, "aero.spanwise_panels": n, "aero.wake_chords": wake,
             "flight.velocity": bff.V_ID, **bff.UNTRIMMED, **bff.mass_overrides(f)}
@@ -136,7 +146,7 @@ def run(m: int, n: int, f: float, wake: float, antisymmetric: bool,
     if antisymmetric:
         t_anti = time.perf_counter()
         guess, band = bff.ANTISYMMETRIC
-        b, stops = bff.track(model_at, ANTI_SPEEDS, guess, band, "antisymmetric",
+        b, stops = bff.track(model_at, anti_speeds, guess, band, "antisymmetric",
                              until_unstable=True)
         cr = bff.secant_crossing(model_at, b, band, "antisymmetric", CROSSING_ITERS,
                                  CROSSING_TOL) if b else (None, None)
@@ -182,17 +192,17 @@ def observed_order(h: np.ndarray, v: np.ndarray) -> dict:
 
 
 def extrapolate(runs: list[dict], wake: float = 8.0) -> dict:
-    """Per mass position: the chordwise order and limit at each N with three M, the spanwise
-    limits at each M with N = 10 and 20 (orders 1 and 2 assumed), and the combined estimate."""
+    """Per mass position: the chordwise order and limit at each N with three M
+    (:func:`chordwise_sizes`), the spanwise limits at each M with N = 10 and 20 (orders 1 and 2
+    assumed), and the combined estimate."""
     out = {}
     for f in MASSES:
         v = {tuple(r["panels"]): r["bff_speed"] for r in runs
              if r["span_fraction"] == f and r["wake_chords"] == wake and r["bff_speed"]}
         e: dict = {"thesis": THESIS[f], "chordwise": {}, "spanwise": {}}
         for n in sorted({k[1] for k in v}):
-            ms = sorted(k[0] for k in v if k[1] == n)
+            ms = chordwise_sizes(sorted(k[0] for k in v if k[1] == n))
             if len(ms) >= 3:
-                ms = ms[-3:]
                 e["chordwise"][str(n)] = {"M": ms, **observed_order(
                     1.0 / np.array(ms, float), np.array([v[(mm, n)] for mm in ms]))}
         for mm in sorted({k[0] for k in v}):
@@ -212,6 +222,111 @@ def extrapolate(runs: list[dict], wake: float = 8.0) -> dict:
                              "order_2": c10["extrapolated"] + 4 * d / 3}
             for k in ("order_1", "order_2"):
                 e["combined"][f"{k}_minus_thesis_pct"] = 100 * (e["combined"][k] / THESIS[f] - 1)
+        out[f"{f:g}"] = e
+    return out
+
+
+def _anti(r: dict) -> tuple[float | None, float | None] | None:
+    """A run's antisymmetric crossing (m/s, Hz), ``(None, None)`` without an upward crossing
+    (:func:`_no_crossing` says why), ``None`` if not run."""
+    a = r.get("antisymmetric")
+    return None if a is None else (a["instability_speed"], a["instability_frequency_hz"])
+
+
+def _no_crossing(a: dict) -> str:
+    """Why an antisymmetric record has no upward crossing: unstable already at the lowest
+    speed followed (the crossing, if any, is below it), or where the branch stopped."""
+    if a["real"] and a["real"][0] >= 0:
+        return (f"unstable already at {a['speeds'][0]:g} m/s, the lowest speed followed "
+                f"({a['real'][0]:+.3f} 1/s at {a['frequency_hz'][0]:.2f} Hz)")
+    return f"no crossing: {a['stops'].get('up', a['stops'])}"
+
+
+@functools.cache
+def uniform_chordwise(m: int) -> bool:
+    """Whether ``m`` chordwise panels are equally spaced on the case's wing: the lattice puts a
+    station on every hinge line (:func:`aeroctrl.lattice.stations`; the SFW's at 75 % chord),
+    so at M = 6 or 10 the panels behind the hinge are longer than those ahead (M = 6: 0.15 /
+    0.25 chord, M = 10: 0.094 / 0.125) and those lattices are not refinements of one another."""
+    spec = load_case(bff.CASE).surfaces[0]
+    x = stations(m, "uniform", sorted({c.hinge for c in spec.control_surfaces}))
+    return bool(np.allclose(np.diff(x), 1.0 / m, rtol=0.0, atol=1e-12))
+
+
+def chordwise_sizes(ms: list[int]) -> list[int]:
+    """The three finest of the chordwise panel counts ``ms`` (ascending) with a uniform lattice
+    (:func:`uniform_chordwise`: one family, refined), or the three finest of all if there are
+    fewer than three uniform ones (fewer than three: all of them)."""
+    uniform = [m for m in ms if uniform_chordwise(m)]
+    return (uniform if len(uniform) >= 3 else ms)[-3:]
+
+
+def extrapolate_antisymmetric(runs: list[dict], wake: float = 8.0) -> dict:
+    """Per mass position of ``THESIS_ANTI``: the antisymmetric root's crossing speed (m/s) and
+    frequency (Hz) per lattice; their chordwise order and limit (:func:`observed_order`, 1/M)
+    at each N with three M (:func:`chordwise_sizes`; and the speed's from
+    every triple of M, to show how far the sequence is from asymptotic), the spanwise
+    difference at each M with N = 10 and 20 (orders 1 and 2 assumed: two sizes cannot show
+    one), and the two combined only if the chordwise speed sequence at N = 10 is monotone with
+    an observed order, else the reason.
+    A lattice whose root has no upward crossing in ``ANTI_SPEEDS`` (:func:`_no_crossing`)
+    breaks the sequences it is in."""
+    out = {}
+    for f, (v_th, f_th) in THESIS_ANTI.items():
+        got = {tuple(r["panels"]): (_anti(r), r["antisymmetric"]) for r in runs
+               if r["span_fraction"] == f and r["wake_chords"] == wake and _anti(r) is not None}
+        e: dict = {"thesis": {"speed": v_th, "frequency_hz": f_th}, "lattices": {
+            f"{m}x{n}": {"speed": c[0], "frequency_hz": c[1], "stops": a["stops"],
+                         **({} if c[0] is not None else {"no_crossing": _no_crossing(a)})}
+            for (m, n), (c, a) in sorted(got.items())}, "chordwise": {}, "spanwise": {}}
+        for n in sorted({k[1] for k in got}):
+            every = sorted(k[0] for k in got if k[1] == n)
+            ms = chordwise_sizes(every)
+            if len(ms) < 3:
+                continue
+            c = e["chordwise"][str(n)] = {"M": ms, "uniform_lattices": [
+                mm for mm in every if uniform_chordwise(mm)], "triples": {}}
+            for t in itertools.combinations(every, 3):  # how far from asymptotic: every triple
+                vt = [got[(mm, n)][0][0] for mm in t]
+                o = {"order": None, "reason": "a lattice without a crossing"} if None in vt \
+                    else observed_order(1.0 / np.array(t, float), np.array(vt))
+                c["triples"][",".join(map(str, t))] = {
+                    k: o[k] for k in ("order", "extrapolated", "reason") if k in o}
+            stable = [mm for mm in ms if got[(mm, n)][0][0] is None]
+            if stable:
+                c["reason"] = ("no upward crossing at " + ", ".join(
+                    f"{mm} x {n} ({_no_crossing(got[(mm, n)][1])})" for mm in stable)
+                    + ": not extrapolated")
+                continue
+            h = 1.0 / np.array(ms, float)
+            for i, key in enumerate(("speed", "frequency_hz")):
+                c[key] = observed_order(h, np.array([got[(mm, n)][0][i] for mm in ms]))
+        for mm in sorted({k[0] for k in got}):
+            if (mm, 10) in got and (mm, 20) in got:
+                a, b = got[(mm, 10)][0], got[(mm, 20)][0]
+                if None in a + b:
+                    continue
+                e["spanwise"][str(mm)] = {"N": [10, 20], **{key: {
+                    "values": [a[i], b[i]], "difference": b[i] - a[i],
+                    "extrapolated_order_1": b[i] + (b[i] - a[i]),
+                    "extrapolated_order_2": b[i] + (b[i] - a[i]) / 3}
+                    for i, key in enumerate(("speed", "frequency_hz"))}}
+        c10 = e["chordwise"].get("10", {}).get("speed", {})
+        if c10.get("order") is None:
+            e["combined"] = None
+            e["combined_reason"] = ("chordwise speed sequence at N = 10: "
+                                    + e["chordwise"].get("10", {}).get(
+                                        "reason", c10.get("reason", "fewer than three M")))
+        elif not e["spanwise"]:
+            e["combined"] = None
+            e["combined_reason"] = "no lattice with both N = 10 and N = 20"
+        else:
+            mf = max(e["spanwise"], key=int)
+            d = e["spanwise"][mf]["speed"]["difference"]
+            e["combined"] = {"chordwise_limit_at_N10": c10["extrapolated"],
+                             "spanwise_difference_at_M": int(mf),
+                             "order_1": c10["extrapolated"] + 2 * d,
+                             "order_2": c10["extrapolated"] + 4 * d / 3}
         out[f"{f:g}"] = e
     return out
 
@@ -245,7 +360,7 @@ def figure(results: dict) -> None:
     import matplotlib.pyplot as plt
 
     runs = [r for r in results["runs"] if r["wake_chords"] == results["wake_chords"]]
-    fig, axes = plt.subplots(2, 3, figsize=(15, 9), squeeze=False)
+    fig, axes = plt.subplots(3, 3, figsize=(15, 13.5), squeeze=False)
     for j, f in enumerate(MASSES):
         rr = [r for r in runs if r["span_fraction"] == f and r["bff_speed"]]
         ext = results["extrapolation"][f"{f:g}"]
@@ -287,11 +402,67 @@ def figure(results: dict) -> None:
             ax.set_title(f"masses at {f:.0%} span")
             ax.grid(alpha=0.3)
             ax.legend(fontsize=8)
-    fig.suptitle(f"SFW body-freedom flutter, untrimmed, rho = {bff.RHO}, "
-                 f"{results['wake_chords']:g}-chord wake")
+    if "extrapolation_antisymmetric" in results:
+        _figure_antisymmetric(axes[2], results["extrapolation_antisymmetric"])
+    fig.suptitle(f"SFW body-freedom flutter (top) and antisymmetric bending/torsion root "
+                 f"(bottom), untrimmed, rho = {bff.RHO}, {results['wake_chords']:g}-chord wake")
     fig.tight_layout()
     save_figure(fig, OUT / "sfw_bff_convergence.png")
     plt.close(fig)
+
+
+def _figure_antisymmetric(axes, ext: dict) -> None:
+    """Antisymmetric crossing speed against 1/M per N (one axis per mass position) and its
+    frequency (third axis), the thesis's values as lines, the chordwise fits where there is
+    an order, lattices without a crossing listed."""
+    for j, (key, e) in enumerate(ext.items()):
+        ax = axes[j]
+        lat = {tuple(map(int, k.split("x"))): v for k, v in e["lattices"].items()}
+        for k, n in enumerate(sorted({mn[1] for mn in lat})):
+            pts = sorted((1.0 / m, v["speed"], v["frequency_hz"], uniform_chordwise(m))
+                         for (m, nn), v in lat.items() if nn == n and v["speed"] is not None)
+            if not pts:
+                continue
+            x, y, fr, uni = np.array(pts).T
+            uni = uni.astype(bool)
+            ax.plot(x[uni], y[uni], "o-", color=f"C{k}", label=f"N = {n}")
+            if (~uni).any():
+                ax.plot(x[~uni], y[~uni], "o", mfc="none", color=f"C{k}",
+                        label=f"N = {n}, M = " + ", ".join(f"{1 / h:.0f}" for h in x[~uni])
+                        + ": unequal panels about the hinge")
+            axes[2].plot(x[uni], fr[uni], "os"[j] + "-", color=f"C{k}",
+                         label=f"{float(key):.0%} span, N = {n}")
+            axes[2].plot(x[~uni], fr[~uni], "os"[j], mfc="none", color=f"C{k}")
+            x, y = x[uni], y[uni]
+            c = e["chordwise"].get(str(n), {}).get("speed", {})
+            if c.get("order") is not None:
+                xs = np.linspace(0, max(x), 50)
+                cc = (y[-1] - c["extrapolated"]) / x[-1] ** c["order"]
+                ax.plot(xs, c["extrapolated"] + cc * xs ** c["order"], ":", color=f"C{k}",
+                        label=f"fit p = {c['order']:.2f}: {c['extrapolated']:.1f} m/s")
+        if e.get("combined"):
+            cb = e["combined"]
+            ax.plot([0, 0], [cb["order_2"], cb["order_1"]], "k-", lw=3, label=(
+                f"N = 10 limit + N -> inf at M = {cb['spanwise_difference_at_M']} (order 1 / 2):"
+                f" {cb['order_1']:.1f}-{cb['order_2']:.1f} m/s"))
+        stable = [k for k, v in e["lattices"].items() if v["speed"] is None]
+        if stable:
+            ax.text(0.02, 0.04, "no upward crossing: " + "; ".join(
+                f"{k.replace('x', ' x ')}, {e['lattices'][k]['no_crossing']}" for k in stable),
+                transform=ax.transAxes, fontsize=7, wrap=True)
+        ax.axhline(e["thesis"]["speed"], color="k", ls="--", lw=1,
+                   label=f"thesis {e['thesis']['speed']:g} m/s")
+        axes[2].axhline(e["thesis"]["frequency_hz"], color="k", ls=("--", ":")[j], lw=1,
+                        label=f"thesis {e['thesis']['frequency_hz']:g} Hz ({float(key):.0%})")
+        ax.set_ylabel("antisymmetric crossing speed [m/s]")
+        ax.set_title(f"antisymmetric root, masses at {float(key):.0%} span")
+    axes[2].set_ylabel("antisymmetric crossing frequency [Hz]")
+    axes[2].set_title("antisymmetric root's frequency at its crossing")
+    for ax in axes:
+        ax.set_xlim(left=-0.005)
+        ax.set_xlabel("1 / M (chordwise panels)")
+        ax.grid(alpha=0.3)
+        ax.legend(fontsize=8)
 
 
 def main(argv: list[str] | None = None) -> dict:
@@ -311,9 +482,16 @@ def main(argv: list[str] | None = None) -> dict:
                    help="with --antisymmetric-only: instead the real symmetric roots at 42-62 "
                    "m/s and their zero crossing (a static pitch instability), added to the "
                    "lattice's BFF records")
+    p.add_argument("--anti-from", type=float, default=float(ANTI_SPEEDS[0]),
+                   help="lowest speed (m/s) of the antisymmetric root, followed down from "
+                   f"{bff.V_ID:g} m/s in 10 m/s steps (default {ANTI_SPEEDS[0]:g})")
     p.add_argument("--figure", action="store_true",
                    help="no runs: recompute the extrapolation from the JSON and redraw")
     args = p.parse_args(argv)
+    low = (bff.V_ID - args.anti_from) / 10.0
+    if not (0 <= low < bff.V_ID / 10.0 and low == int(low)):
+        p.error(f"--anti-from: {args.anti_from:g}; allowed {bff.V_ID:g} m/s or below it in 10 m/s "
+                "steps, above 0")
     for _m, n in args.lattice:
         if n not in (10, 20):
             p.error(f"--lattice: N = {n}; allowed 10, 20 (the masses on beam nodes)")
@@ -333,12 +511,14 @@ def main(argv: list[str] | None = None) -> dict:
                 continue
             rec = run(m, n, f, args.wake, args.antisymmetric and f in THESIS_ANTI
                       and not args.static, prev if args.antisymmetric_only else None,
-                      args.static)
+                      args.static, np.arange(args.anti_from, ANTI_SPEEDS[-1] + 1e-9, 10.0))
             results["runs"] = [r for r in results["runs"] if not same(r)] + [rec]
             results["extrapolation"] = extrapolate(results["runs"], results["wake_chords"])
             OUT.mkdir(exist_ok=True)
             write_json_atomic(JSON, results)  # after every run: a stopped run loses one
     results["extrapolation"] = extrapolate(results["runs"], results["wake_chords"])
+    results["extrapolation_antisymmetric"] = extrapolate_antisymmetric(
+        results["runs"], results["wake_chords"])
     results["wake_check"] = wake_check(results["runs"], results["wake_chords"])
     write_json_atomic(JSON, results)
     figure(results)
