@@ -122,8 +122,9 @@ def evaluate(plant: NonlinearPlant, st: PlantState, aero_loads: Loads, b: np.nda
     Returns
     -------
     tuple
-        ``(beam, aero, b, b_rate, step, factor, loads)``: the arguments of
-        :func:`make_state`.
+        ``(beam, aero, b, b_rate, step, factor, aic_reuse, loads)``: the arguments of
+        :func:`make_state` (``loads`` last: the evaluation's result for the interface
+        iteration).
     """
     s = plant.settings
     sysm = plant.system
@@ -138,7 +139,7 @@ def evaluate(plant: NonlinearPlant, st: PlantState, aero_loads: Loads, b: np.nda
         beam = st.beam.replace(time=st.beam.time + dt)
     t1 = time.perf_counter()
     plant.timing["structure"] += t1 - t0
-    aero, factor = st.aero, None
+    aero, factor, aic_reuse = st.aero, None, None
     if s.aerodynamics:
         zeta, zdot = sysm.interface.lattice_kinematics(beam, b, b_rate)
         t2 = time.perf_counter()
@@ -150,21 +151,23 @@ def evaluate(plant: NonlinearPlant, st: PlantState, aero_loads: Loads, b: np.nda
                 st.factor if same else None, s.fsi_far_wake_precision == "single",
                 s.fsi_far_wake_interpolation, s.fsi_far_wake_interpolation_rows,
                 s.fsi_far_wake_coarsening, plans=plant.far_plans,
-                reuse=st.factor if s.structure == "flexible" else None,
+                reuse=st.aic_reuse if s.structure == "flexible" else None,
                 reuse_iterations=s.fsi_aic_reuse)
         else:
             aero, factor = sysm.uvlm.step(st.aero, zeta, zdot, st.factor if same else None)
         t3 = time.perf_counter()
         plant.timing["interface"] += t2 - t1
         plant.timing["aerodynamics"] += t3 - t2
-        if s.structure == "flexible" and not (far and s.fsi_aic_reuse):
-            factor = None  # (kept for the next step's refinement, fsi_aic_reuse)
+        if s.structure == "flexible":  # the lattice deforms: no exact factorisation to keep
+            if far and s.fsi_aic_reuse:
+                aic_reuse = factor  # the next step's refinement starts from it
+            factor = None
     else:
         aero = _shifted(aero, dt)
     t4 = time.perf_counter()
     loads = plant._aero_loads(beam, aero, b)
     plant.timing["interface"] += time.perf_counter() - t4
-    return beam, aero, b, b_rate, st.step + 1, factor, loads
+    return beam, aero, b, b_rate, st.step + 1, factor, aic_reuse, loads
 
 
 def aero_nodal_loads(plant: NonlinearPlant, beam: BeamState, aero: UVLMState,
@@ -194,7 +197,8 @@ def aero_nodal_loads(plant: NonlinearPlant, beam: BeamState, aero: UVLMState,
 
 def make_state(plant: NonlinearPlant, beam: BeamState, aero: UVLMState, flaps: np.ndarray,
                flap_rates: np.ndarray, step: int, factor: tuple | None = None,
-               aero_loads: Loads | None = None, fsi: FSIRecord | None = None,
+               aic_reuse: tuple | None = None, aero_loads: Loads | None = None,
+               fsi: FSIRecord | None = None,
                incidence_deg: float | None = None) -> PlantState:
     """The plant state of a beam and UVLM state, with its outputs (``incidence_deg``, if
     known, their peak local incidence, deg; else 0) and ``fsi`` record.
@@ -212,7 +216,11 @@ def make_state(plant: NonlinearPlant, beam: BeamState, aero: UVLMState, flaps: n
     step : int
         The step index of the state.
     factor : tuple or None
-        The AIC factorisation kept for later steps (fast path), or ``None``.
+        The AIC factorisation of this state's lattice, kept while it does not deform (rigid
+        structure), or ``None``.
+    aic_reuse : tuple or None
+        An earlier lattice's AIC factorisation for the next step's iterative refinement
+        (flexible structure, ``PlantSettings.fsi_aic_reuse``), or ``None``.
     aero_loads : Loads or None
         The nodal loads of the UVLM state's forces (N, N m); computed when ``None``.
     fsi : FSIRecord or None
@@ -257,7 +265,8 @@ def make_state(plant: NonlinearPlant, beam: BeamState, aero: UVLMState, flaps: n
                       np.array(flaps, float), np.array(flap_rates, float),
                       0.0 if incidence_deg is None else incidence_deg, flight=flight)
     return PlantState(step, beam.time, beam, aero, np.array(flaps, float),
-                      np.array(flap_rates, float), loads, out, factor, aero_loads, fsi)
+                      np.array(flap_rates, float), loads, out, factor, aero_loads, fsi,
+                      aic_reuse)
 
 
 def _shifted(aero: UVLMState, dt: float) -> UVLMState:

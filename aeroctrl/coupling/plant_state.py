@@ -118,15 +118,17 @@ class PlantState:
         Physical outputs at this sample.
     factor
         LU factorisation of the AIC if the lattice has not deformed since it was made
-        (rigid structure, steady flaps); on the strongly coupled fast path of a flexible
-        structure the factorisation the step used, of a nearby lattice, with which the next
-        step's AIC is solved by iterative refinement (``PlantSettings.fsi_aic_reuse``);
-        else ``None``.
+        (rigid structure, steady flaps), else ``None`` (always for a flexible structure).
     aero_loads
         The aerodynamic part of ``loads`` (``loads = aero_loads + model.loads``).
     fsi
         How the step that reached this sample was coupled (iterations, residual), ``None``
         at a reference or reset state.
+    aic_reuse
+        On the strongly coupled fast path of a flexible structure, the AIC factorisation the
+        step used, of a nearby (earlier) lattice, with which the next step's AIC is solved by
+        iterative refinement (``PlantSettings.fsi_aic_reuse``); else ``None``. Never used as
+        the factorisation of this state's own lattice.
     """
 
     step: int
@@ -140,4 +142,5 @@ class PlantState:
     factor: tuple | None = field(default=None, repr=False, compare=False)
     aero_loads: Loads | None = field(default=None, repr=False, compare=False)
     fsi: FSIRecord | None = None
+    aic_reuse: tuple | None = field(default=None, repr=False, compare=False)
 

@@ -8,8 +8,10 @@ Checked: the refinement's direct LAPACK solve equals ``scipy.linalg.lu_solve`` b
 first evaluation refined with an earlier lattice's factorisation gives the fresh solve's
 circulation and forces to round-off and hands that factorisation on to the step's later
 sub-iterations; a factorisation too far off (or no corrections allowed) falls back to a new
-one with the same result; on the coarse Goland GLA closed loop the outputs with reuse equal
-those without to round-off, the exact path is unaffected, and the validation of the setting.
+one with the same result; on the coarse Goland GLA closed loop, where the reused
+factorisation is kept in its own state field (``aic_reuse``, never the state's ``factor``), the
+outputs with reuse equal those without to round-off, the exact path is unaffected, and the
+validation of the setting.
 """
 
 from __future__ import annotations
@@ -102,14 +104,17 @@ def test_reuse_falls_back_to_a_new_factorisation():
 
 def _closed_loop(**settings) -> tuple[list, list, NonlinearPlant]:
     """The coarse GLA closed loop of test_plant_speed.py, ``STEPS`` samples: outputs and the
-    factorisation kept in each state."""
+    factorisation kept in each state for the next step's refinement (``aic_reuse``), after
+    checking that none is kept as the state's own lattice's (``factor``: the lattice deforms,
+    so a plant reset to such a state must not solve with it)."""
     case = load_case(CASE, COARSE)
     plant = NonlinearPlant.from_case(case, PlantSettings(
         newmark_damping=0.005, outputs=OUTPUTS, **settings))
     ys, factors = [plant.output()], []
     for _ in range(STEPS):
         ys.append(plant.step([-GAIN * ys[-1][0]]))
-        factors.append(plant.state.factor)
+        assert plant.state.factor is None
+        factors.append(plant.state.aic_reuse)
     return ys, factors, plant
 
 
@@ -148,7 +153,7 @@ def test_exact_path_keeps_no_factorisation():
         plant = NonlinearPlant.from_case(case, PlantSettings(
             newmark_damping=0.005, outputs=OUTPUTS, fsi_aic_reuse=reuse, **exact))
         runs.append(plant.run(5))
-        assert plant.state.factor is None
+        assert plant.state.factor is None and plant.state.aic_reuse is None
     assert np.array_equal(runs[0]["y"], runs[1]["y"])
 
 
