@@ -65,14 +65,16 @@ KERNEL_MODULES = (
 """The modules that define ``njit(cache=True)`` kernels."""
 
 KERNEL_IMPORTS = (
-    "aeroctrl.case.beam", "aeroctrl.case.load", "aeroctrl.case.schema", "aeroctrl.case.sections",
+    "aeroctrl._kernel_cache", "aeroctrl.case.beam", "aeroctrl.case.load",
+    "aeroctrl.case.schema", "aeroctrl.case.sections",
     "aeroctrl.control.backends.base", "aeroctrl.control.backends.fast_layout",
     "aeroctrl.control.estimation", "aeroctrl.control.law", "aeroctrl.control.model",
     "aeroctrl.control.qp", "aeroctrl.errors", "aeroctrl.lattice", "aeroctrl.lti",
     "aeroctrl.scaling",
 )
 """The other modules of the package that the kernel modules import at module level, directly or
-through one another: their values (a layout's offsets, a constant) can be compiled in."""
+through one another: their values (a layout's offsets, a constant) can be compiled in (this
+module among them: each kernel module makes sure the keyed locator is installed)."""
 
 NAME = "aeroctrl"
 """The package's tree name (the prefix of its cache directories)."""
@@ -111,6 +113,12 @@ _TREES: dict[str, Tree] = {}
 _DIRS: dict[str, tuple[Path | None, str]] = {}  # name -> (directory, fallback reason)
 _INSTALL: dict[str, str] = {}  # "reason": why no locator could be installed
 _WARNED: set[str] = set()
+# name -> {source: (mtime_ns, size, sha-256 hex) or None (missing)}: the sources as they were
+# when the tree was registered (the package's: at ``import aeroctrl``, before its submodules)
+_SNAPSHOT: dict[str, dict[str, tuple[int, int, str] | None]] = {}
+_PRIVATE: dict[str, str] = {}  # name -> this process's own directory after a source changed
+_LOCKS: dict[str, int] = {}  # name -> descriptor holding the shared lock on its directory
+_LOCK_FILE = "in-use.lock"  # in each cache directory: shared-locked by the processes using it
 
 
 def _module_file(module: str) -> str:
@@ -146,15 +154,78 @@ def register_tree(name: str, root: str | os.PathLike[str], sources: Iterable[str
     tree = Tree(name, os.path.realpath(root), tuple(sorted(set(sources))))
     _TREES[name] = tree
     _DIRS.pop(name, None)
+    _PRIVATE.pop(name, None)
+    _SNAPSHOT[name] = snapshot(tree)
     _tree_of.cache_clear()
     activate()
     return tree
 
 
+def snapshot(tree: Tree) -> dict[str, tuple[int, int, str] | None]:
+    """The state of a tree's sources now: each file's modification time (ns), size (bytes) and
+    SHA-256 of its contents, ``None`` for a missing file. Stat before reading: a change while
+    it is read shows as a changed time later.
+
+    Parameters
+    ----------
+    tree
+        The tree.
+
+    Returns
+    -------
+    dict
+        ``{source: (mtime_ns, size, sha256 hex) or None}``.
+    """
+    import hashlib
+
+    out: dict[str, tuple[int, int, str] | None] = {}
+    for rel in tree.sources:
+        path = os.path.join(tree.root, rel)
+        try:
+            st = os.stat(path)
+            with open(path, "rb") as fh:
+                out[rel] = (st.st_mtime_ns, st.st_size, hashlib.sha256(fh.read()).hexdigest())
+        except OSError:
+            out[rel] = None
+    return out
+
+
+def changed_source(name: str = NAME) -> str | None:
+    """The first of a tree's sources whose modification time or size differ from the snapshot
+    the key is computed from (a file that appeared or disappeared counts), or ``None``. Only
+    ``os.stat`` per file (about 2 us each): run at every kernel definition, since a kernel
+    module is compiled from what is on disk when it is imported, which may be after an update.
+
+    Parameters
+    ----------
+    name
+        A registered tree (default the package).
+
+    Returns
+    -------
+    str or None
+        The changed file, relative to the tree's root.
+    """
+    tree = _TREES[name]
+    snap = _SNAPSHOT[name]
+    for rel in tree.sources:
+        then = snap.get(rel)
+        try:
+            st = os.stat(os.path.join(tree.root, rel))
+        except OSError:
+            if then is not None:
+                return rel
+            continue
+        if then is None or (st.st_mtime_ns, st.st_size) != then[:2]:
+            return rel
+    return None
+
+
 def source_key(name: str = NAME) -> str:
     """The key of a tree's sources: SHA-256 (hex) of its location, the Python, Numba and
-    llvmlite versions and each source file's relative path and contents (a missing file counts
-    as such).
+    llvmlite versions and each source file's relative path and contents' hash as the snapshot
+    taken when the tree was registered has them (:func:`snapshot`; a missing file counts as
+    such) -- not as they are when the key is asked for (:func:`changed_source`).
 
     Parameters
     ----------
@@ -167,21 +238,19 @@ def source_key(name: str = NAME) -> str:
         64 hex digits.
     """
     import hashlib
-    from pathlib import Path
 
     import llvmlite
     import numba
 
     tree = _TREES[name]
+    snap = _SNAPSHOT[name]
     h = hashlib.sha256()
     h.update(f"{tree.root}|{sys.version}|{getattr(numba, '__version__', '')}|"
              f"{getattr(llvmlite, '__version__', '')}".encode())
     for rel in tree.sources:
-        h.update(b"\0" + rel.encode() + b"\0")
-        try:
-            h.update(Path(tree.root, rel).read_bytes())
-        except OSError:
-            h.update(b"<missing>")
+        then = snap.get(rel)
+        h.update(b"\0" + rel.encode() + b"\0" + (b"<missing>" if then is None
+                                                   else then[2].encode()))
     return h.hexdigest()
 
 
@@ -249,18 +318,53 @@ def fallback_reason(name: str = NAME) -> str | None:
     return _DIRS[name][1] or None
 
 
-def _warn_once(name: str, reason: str) -> None:
+def _warn_once(name: str, reason: str, force: bool = False) -> None:
     import warnings
 
-    if name not in _WARNED:
+    if name not in _WARNED or force:
         _WARNED.add(name)
         warnings.warn(f"{name}: {reason}", RuntimeWarning, stacklevel=3)
 
 
-def _open_dir(tree: Tree) -> tuple[Path | None, str]:
+def installed() -> bool:
+    """Whether the keyed locator is in Numba's list (installing it first if Numba's caching
+    module is imported and it is not: an import hook ahead of ours may have run that import).
+
+    Returns
+    -------
+    bool
+        ``True`` when Numba asks the keyed locator first.
+    """
+    activate()
+    caching = sys.modules.get("numba.core.caching")
+    impl = getattr(caching, "CacheImpl", None) or getattr(caching, "_CacheImpl", None)
+    classes = getattr(impl, "_locator_classes", None) or []
+    return any(getattr(c, "__name__", "") == "KeyedCacheLocator" for c in classes)
+
+
+def _writable(where: Path) -> None:
+    """Create ``where`` and check that a file can be written in it (Numba's own check); raises
+    ``OSError`` if not."""
     import tempfile
 
-    import numba  # (installs the locator if it is not yet)
+    where.mkdir(parents=True, exist_ok=True)
+    tempfile.TemporaryFile(dir=where).close()
+
+
+def _user_wide_parent() -> Path | None:
+    """Numba's user-wide cache directory (where its ``UserWideCacheLocator`` puts kernels of a
+    read-only installation), or ``None`` if this Numba has none."""
+    from pathlib import Path
+
+    try:
+        from numba.misc.appdirs import AppDirs
+    except ImportError:
+        return None
+    return Path(AppDirs(appname="numba", appauthor=False).user_cache_dir)
+
+
+def _open_dir(tree: Tree) -> tuple[Path | None, str]:
+    import numba  # (imports numba.core.caching)
 
     if _INSTALL.get("reason"):  # no locator: the directory would hold no kernel
         return None, _INSTALL["reason"]
@@ -269,27 +373,98 @@ def _open_dir(tree: Tree) -> tuple[Path | None, str]:
         return None, (f"NUMBA_CACHE_LOCATOR_CLASSES={override} replaces Numba's cache locators: "
                       "kernels are cached by Numba's rules, not keyed on all kernel sources (a "
                       "kernel can keep an inlined callee's old code after an update)")
-    parent = cache_parent(tree.name)
-    where = parent / f"{tree.name}-{_tree_hash(tree.root)}-{source_key(tree.name)[:16]}"
-    existed = where.is_dir()
+    if not installed():
+        return None, ("the keyed kernel cache locator is not in Numba's locator list (another "
+                      "import hook or code replaced it): kernels are cached by Numba's rules, "
+                      "not keyed on all kernel sources")
+    name = f"{tree.name}-{_tree_hash(tree.root)}-{source_key(tree.name)[:16]}"
+    parents = [cache_parent(tree.name)]
+    if not numba.config.CACHE_DIR:  # a read-only tree: Numba's user-wide place, keyed
+        user = _user_wide_parent()
+        parents += [user] if user is not None else []
+    failed: list[str] = []
+    for parent in parents:
+        where = parent / name
+        existed = where.is_dir()
+        try:
+            _writable(where)
+            mark = where / _TREE_FILE
+            if not mark.exists():
+                tmp = where / f".{_TREE_FILE}.{os.getpid()}.tmp"
+                tmp.write_text(tree.root + "\n")
+                os.replace(tmp, mark)
+            os.utime(where)  # used now (the pruning keeps the most recently used)
+        except OSError as exc:
+            failed.append(f"{where} ({exc.strerror or exc})")
+            continue
+        _hold(tree.name, where)
+        if not existed:
+            prune(parent, tree.name, keep=where)
+            remove_in_tree_caches(tree)
+        return where, ""
+    return None, (f"cannot write the keyed kernel cache {' or '.join(failed)}: Numba's default "
+                  "cache location is used, where a kernel can keep an inlined callee's old "
+                  "code after an update; set NUMBA_CACHE_DIR to a writable directory")
+
+
+def _hold(name: str, where: Path) -> None:
+    """Hold a shared lock on ``where``'s lock file for the rest of the process (the pruning
+    skips a directory it cannot lock exclusively). Without ``fcntl`` (Windows) nothing."""
     try:
-        where.mkdir(parents=True, exist_ok=True)
-        tempfile.TemporaryFile(dir=where).close()  # writable (as Numba's own check)
-        mark = where / _TREE_FILE
-        if not mark.exists():
-            tmp = where / f".{_TREE_FILE}.{os.getpid()}.tmp"
-            tmp.write_text(tree.root + "\n")
-            os.replace(tmp, mark)
-        os.utime(where)  # used now (the pruning keeps the most recently used)
-    except OSError as exc:
-        return None, (f"cannot write the keyed kernel cache {where} ({exc.strerror or exc}): "
-                      "Numba's default cache location is used, where a kernel can keep an "
-                      "inlined callee's old code after an update; set NUMBA_CACHE_DIR to a "
-                      "writable directory")
-    if not existed:
-        prune(parent, tree.name, keep=where)
-        remove_in_tree_caches(tree)
-    return where, ""
+        import fcntl
+    except ImportError:
+        return
+    old = _LOCKS.pop(name, None)
+    try:
+        fd = os.open(where / _LOCK_FILE, os.O_RDWR | os.O_CREAT, 0o644)
+    except OSError:
+        return
+    try:
+        fcntl.flock(fd, fcntl.LOCK_SH)
+    except OSError:
+        os.close(fd)
+        return
+    _LOCKS[name] = fd
+    if old is not None:
+        os.close(old)
+
+
+def _lock_exclusive(path: Path) -> int | None:
+    """A descriptor holding an exclusive lock on ``path``'s lock file; ``-1`` when there is
+    nothing to lock (no lock file, no ``fcntl``); ``None`` when a process holds it."""
+    try:
+        import fcntl
+    except ImportError:
+        return -1
+    try:
+        fd = os.open(path / _LOCK_FILE, os.O_RDWR)
+    except OSError:
+        return -1
+    try:
+        fcntl.flock(fd, fcntl.LOCK_EX | fcntl.LOCK_NB)
+    except OSError:
+        os.close(fd)
+        return None
+    return fd
+
+
+def _private_dir(tree: Tree, changed: str) -> str:
+    """This process's own cache directory of a tree (created on the first call, removed at
+    exit), after ``changed`` differed from the snapshot the key is computed from."""
+    if tree.name not in _PRIVATE:
+        import atexit
+        import shutil
+        import tempfile
+
+        where = tempfile.mkdtemp(prefix=f"{tree.name}-private-")
+        atexit.register(shutil.rmtree, where, True)
+        _PRIVATE[tree.name] = where
+        _warn_once(tree.name, (
+            f"{os.path.join(tree.root, changed)} changed on disk after the kernel cache key "
+            f"was computed from it: this process's kernels of {tree.root} are cached in the "
+            f"private directory {where} (removed at exit); restart to use the shared cache"),
+            force=True)
+    return _PRIVATE[tree.name]
 
 
 def remove_in_tree_caches(tree: Tree) -> list[str]:
@@ -400,11 +575,17 @@ def prune(parent: Path, name: str, keep: Path, now: float | None = None) -> list
     mine.sort(reverse=True)
     doomed += [p for used, p in mine[KEEP_GENERATIONS - 1:] if now - used > MIN_IDLE_S]
     for path in doomed:
+        lock = _lock_exclusive(path)
+        if lock is None:  # a running process holds it (shared lock): not idle
+            continue
         trash = parent / f".{path.name}.pruned.{os.getpid()}"
         try:
             os.rename(path, trash)
         except OSError:  # another process took it, or it is in use elsewhere
             continue
+        finally:
+            if lock >= 0:
+                os.close(lock)
         shutil.rmtree(trash, ignore_errors=True)
         removed.append(path)
     return removed
@@ -455,7 +636,9 @@ def _make_locator(base: type) -> type:
             if tree is None or not os.path.exists(py_file):
                 return None
             try:
-                where = cache_dir(tree.name)
+                changed = None if tree.name in _PRIVATE else changed_source(tree.name)
+                where = (_private_dir(tree, changed) if changed is not None or
+                         tree.name in _PRIVATE else cache_dir(tree.name))
             except Exception as exc:  # never keep a kernel from being defined: Numba's default
                 _DIRS[tree.name] = None, (f"the keyed kernel cache failed ({exc!r}): Numba's "
                                           "default cache location is used")
@@ -526,6 +709,7 @@ def activate() -> None:
         _TREES[NAME] = Tree(NAME, os.path.realpath(os.path.dirname(__file__)),
                             tuple(sorted(_module_file(m)
                                          for m in KERNEL_MODULES + KERNEL_IMPORTS)))
+        _SNAPSHOT[NAME] = snapshot(_TREES[NAME])
         _tree_of.cache_clear()
     caching = sys.modules.get("numba.core.caching")
     if caching is not None:
@@ -536,4 +720,5 @@ def activate() -> None:
 
 __all__ = ["KEEP_GENERATIONS", "KERNEL_IMPORTS", "KERNEL_MODULES", "MIN_IDLE_S", "NAME",
            "OTHER_TREE_IDLE_S", "Tree", "activate", "cache_dir", "cache_parent",
-           "fallback_reason", "prune", "register_tree", "remove_in_tree_caches", "source_key"]
+           "changed_source", "fallback_reason", "installed", "prune", "register_tree",
+           "remove_in_tree_caches", "snapshot", "source_key"]

@@ -255,18 +255,58 @@ def _module_level_imports(path: Path, module: str) -> set[str]:
         if isinstance(node, (ast.If, ast.Try)):
             stack += node.body + node.orelse + getattr(node, "finalbody", [])
             stack += [s for h in getattr(node, "handlers", []) for s in h.body]
-        elif isinstance(node, ast.ImportFrom):
-            if node.level:
-                base = package.split(".")[:len(package.split(".")) - node.level + 1]
-                name = ".".join(base + ([node.module] if node.module else []))
-            else:
-                name = node.module or ""
-            for cand in [name] + [f"{name}.{a.name}" for a in node.names]:
-                if cand.split(".")[0] == "aeroctrl" and _file(cand) is not None:
-                    out.add(cand)
-        elif isinstance(node, ast.Import):
-            out |= {a.name for a in node.names if a.name.split(".")[0] == "aeroctrl"}
+        else:
+            out |= _imports_of(node, package)
     return out
+
+
+def _imports_of(node: ast.AST, package: str) -> set[str]:
+    """The package's modules an import statement of a module of ``package`` imports: the named
+    modules, and for a package's lazy export the module defining it."""
+    out: set[str] = set()
+    if isinstance(node, ast.ImportFrom):
+        if node.level:
+            base = package.split(".")[:len(package.split(".")) - node.level + 1]
+            name = ".".join(base + ([node.module] if node.module else []))
+        else:
+            name = node.module or ""
+        for cand in [name] + [f"{name}.{a.name}" for a in node.names]:
+            if cand.split(".")[0] == "aeroctrl" and _file(cand) is not None:
+                out.add(cand)
+        for alias in node.names:  # a package's lazy export: the module defining it
+            if name.split(".")[0] == "aeroctrl" and _file(f"{name}.{alias.name}") is None:
+                out |= {m for m in [_lazy_target(name, alias.name)] if m}
+    elif isinstance(node, ast.Import):
+        out |= {a.name for a in node.names if a.name.split(".")[0] == "aeroctrl"}
+    return out
+
+
+def _lazy_target(package: str, name: str) -> str | None:
+    """The module defining ``name`` when ``package`` exports it lazily (its ``__init__``'s
+    ``_EXPORTS`` table, :mod:`aeroctrl._exports`), else ``None``."""
+    init = _file(package)
+    if init is None or init.name != "__init__.py":
+        return None
+    for node in ast.parse(init.read_text()).body:
+        if (isinstance(node, ast.Assign) and isinstance(node.value, ast.Dict)
+                and any(getattr(t, "id", "") == "_EXPORTS" for t in node.targets)):
+            table = ast.literal_eval(node.value)
+            if name in table:
+                return f"{package}.{table[name]}"
+    return None
+
+
+def test_a_lazy_export_resolves_to_its_defining_module():
+    """``from aeroctrl.beam import BeamModel`` (a lazy export) reaches the module defining it,
+    not only the package's ``__init__``; a plain submodule import and an unknown name do not
+    go through the table."""
+    assert _lazy_target("aeroctrl.beam", "BeamModel") == "aeroctrl.beam.model"
+    assert _lazy_target("aeroctrl.beam", "no_such_name") is None
+    assert _lazy_target("aeroctrl.beam.linalg3", "cross") is None  # a module, not a package
+    found = set()
+    for node in ast.parse("from . import BeamModel\nfrom .linalg3 import cross\n").body:
+        found |= _imports_of(node, "aeroctrl.beam")
+    assert found == {"aeroctrl.beam", "aeroctrl.beam.model", "aeroctrl.beam.linalg3"}
 
 
 def _file(module: str) -> Path | None:

@@ -55,7 +55,10 @@ from __future__ import annotations
 import numba as nb
 import numpy as np
 
+from .._kernel_cache import activate as _keyed_kernel_cache
 from .kernels import FASTMATH, FOUR_PI_INV, TINY, induced_velocity, segment_velocity, soa
+
+_keyed_kernel_cache()  # Numba imported: its keyed cache locator installed (even past import hooks)
 
 LEAF_SIZE = 32
 """Most segments in a leaf of the tree (evaluated directly when the leaf is near)."""

@@ -24,6 +24,10 @@ from __future__ import annotations
 import numba as nb
 import numpy as np
 
+from .._kernel_cache import activate as _keyed_kernel_cache
+
+_keyed_kernel_cache()  # Numba imported: its keyed cache locator installed (even past import hooks)
+
 FOUR_PI_INV = 1.0 / (4.0 * np.pi)
 TINY = 1e-300  # keeps 0/0 out of the vectorised loop when a target sits on a vertex
 # No nnan/ninf: the cut-off relies on selects. error_model="numpy" drops the ZeroDivisionError

@@ -39,7 +39,10 @@ from __future__ import annotations
 import numba as nb
 import numpy as np
 
+from .._kernel_cache import activate as _keyed_kernel_cache
 from .kernels import FASTMATH, FOUR_PI_INV, TINY, segment_velocity
+
+_keyed_kernel_cache()  # Numba imported: its keyed cache locator installed (even past import hooks)
 
 EIGHT_PI_INV = 0.5 * FOUR_PI_INV
 

@@ -25,7 +25,10 @@ from collections.abc import Callable
 import numba as nb
 import numpy as np
 
+from .._kernel_cache import activate as _keyed_kernel_cache
 from .kernels import FASTMATH
+
+_keyed_kernel_cache()  # Numba imported: its keyed cache locator installed (even past import hooks)
 
 RIGID_TOLERANCE = 1e-12
 """Largest vertex mismatch of an accepted rigid motion, relative to the reference's extent

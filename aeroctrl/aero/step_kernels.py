@@ -43,8 +43,11 @@ import numba as nb
 import numpy as np
 import scipy.linalg as sla
 
+from .._kernel_cache import activate as _keyed_kernel_cache
 from ..lattice import Lattice
 from .kernels import csr_row
+
+_keyed_kernel_cache()  # Numba imported: its keyed cache locator installed (even past import hooks)
 
 REFINE_TOLERANCE = 1e-13
 """Iterative refinement with a nearby lattice's LU factorisation

@@ -31,7 +31,10 @@ from __future__ import annotations
 import numpy as np
 from numba import njit
 
+from .._kernel_cache import activate as _keyed_kernel_cache
 from .scatter import newmark_correct, system_band
+
+_keyed_kernel_cache()  # Numba imported: its keyed cache locator installed (even past import hooks)
 
 CONVERGED, NOT_CONVERGED, SINGULAR = 0, 1, 2
 """Status codes of :func:`newton_band`."""

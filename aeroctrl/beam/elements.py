@@ -40,6 +40,7 @@ from __future__ import annotations
 import numpy as np
 from numba import njit, prange
 
+from .._kernel_cache import activate as _keyed_kernel_cache
 from .points import (
     NO_REFCOUNT,
     elastic_point_into,
@@ -61,6 +62,8 @@ from .rotations import (
     xmat,
     xmat_into,
 )
+
+_keyed_kernel_cache()  # Numba imported: its keyed cache locator installed (even past import hooks)
 
 # ---------------------------------------------------------------------------------------------
 # quadrature and shape functions

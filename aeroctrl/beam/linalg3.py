@@ -15,6 +15,10 @@ from __future__ import annotations
 import numpy as np
 from numba import njit
 
+from .._kernel_cache import activate as _keyed_kernel_cache
+
+_keyed_kernel_cache()  # Numba imported: its keyed cache locator installed (even past import hooks)
+
 
 @njit(cache=True)
 def skew(v: np.ndarray) -> np.ndarray:

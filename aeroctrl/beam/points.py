@@ -69,6 +69,7 @@ from collections import namedtuple
 import numpy as np
 from numba import njit
 
+from .._kernel_cache import activate as _keyed_kernel_cache
 from .rotations import (
     coefficients,
     cross,
@@ -99,6 +100,8 @@ from .rotations import (
     xmat_co,
     xmat_into,
 )
+
+_keyed_kernel_cache()  # Numba imported: its keyed cache locator installed (even past import hooks)
 
 Work = namedtuple("Work", ["m", "v", "b", "sb", "p9", "kp", "eps", "p6", "jp", "rows"])
 """Scratch arrays: ``m`` 24 (3, 3) matrices, ``v`` 16 (3,) vectors, ``b``/``sb`` (6, 9), the

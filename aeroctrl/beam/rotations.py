@@ -56,6 +56,7 @@ from __future__ import annotations
 import numpy as np
 from numba import njit
 
+from .._kernel_cache import activate as _keyed_kernel_cache
 from .linalg3 import (
     cross,
     cross_into,
@@ -83,6 +84,8 @@ from .quaternions import (
     rot2crv,
     rot2quat,
 )
+
+_keyed_kernel_cache()  # Numba imported: its keyed cache locator installed (even past import hooks)
 
 __all__ = [
     "cross",

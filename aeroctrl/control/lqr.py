@@ -17,9 +17,12 @@ import numpy as np
 import scipy.linalg as sla
 from numba import njit
 
+from .._kernel_cache import activate as _keyed_kernel_cache
 from ..lti import DiscreteLTI
 from .law import ControlLaw
 from .model import ControlModel, _names, weight
+
+_keyed_kernel_cache()  # Numba imported: its keyed cache locator installed (even past import hooks)
 
 
 def stage_cost(cm: ControlModel, Q: np.ndarray | None, Qy: np.ndarray | None, R: np.ndarray

@@ -21,9 +21,12 @@ from __future__ import annotations
 import numpy as np
 from numba import njit
 
+from .._kernel_cache import activate as _keyed_kernel_cache
 from ..beam.rotations import cross as _cross
 from ..beam.rotations import crv2rot, crv2tan, dxtv, dxv, hess
 from ..beam.rotations import skew as _skew
+
+_keyed_kernel_cache()  # Numba imported: its keyed cache locator installed (even past import hooks)
 
 
 @njit(cache=True)

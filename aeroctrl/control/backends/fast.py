@@ -57,6 +57,7 @@ import numpy as np
 import scipy.linalg as sla
 from numba import njit
 
+from ..._kernel_cache import activate as _keyed_kernel_cache
 from ..qp import MPCProblem, ParametricQP
 from .base import Backend, Status
 from .fast_dual import _dual_active_set
@@ -120,6 +121,8 @@ from .fast_layout import (
     _X0,
     PLAN_TOLERANCE,
 )
+
+_keyed_kernel_cache()  # Numba imported: its keyed cache locator installed (even past import hooks)
 
 
 @njit(cache=True)

@@ -15,6 +15,7 @@ from __future__ import annotations
 import numpy as np
 from numba import njit
 
+from ..._kernel_cache import activate as _keyed_kernel_cache
 from .fast_layout import (
     _F_G,
     _F_TOL,
@@ -34,6 +35,8 @@ from .fast_layout import (
 )
 from .fast_primal import _primal_check
 from .ldl import _append, _remove, _solve_ldl, _solve_ldl_back
+
+_keyed_kernel_cache()  # Numba imported: its keyed cache locator installed (even past import hooks)
 
 
 @njit(cache=True)

@@ -17,6 +17,7 @@ from __future__ import annotations
 import numpy as np
 from numba import njit
 
+from ..._kernel_cache import activate as _keyed_kernel_cache
 from .fast_layout import (
     _F_AM,
     _F_BC,
@@ -37,6 +38,8 @@ from .fast_layout import (
     _W_Z,
 )
 from .ldl import _FM
+
+_keyed_kernel_cache()  # Numba imported: its keyed cache locator installed (even past import hooks)
 
 
 @njit(cache=True, fastmath=_FM)

@@ -11,6 +11,10 @@ from __future__ import annotations
 import numpy as np
 from numba import njit
 
+from ..._kernel_cache import activate as _keyed_kernel_cache
+
+_keyed_kernel_cache()  # Numba imported: its keyed cache locator installed (even past import hooks)
+
 # Reassociation lets LLVM vectorise the dot products of the LDL' updates; no 'nnan'/'ninf':
 # infinite bounds and the finiteness check must keep their IEEE meaning.
 _FM = {"reassoc", "contract", "nsz", "arcp"}
