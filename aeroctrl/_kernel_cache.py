@@ -11,29 +11,39 @@ they import at module level (constants such as layouts and tolerances are frozen
 compiled code), the tree's location and the Python, Numba and llvmlite versions; ``<tree>``
 hashes the location alone. Any change of any of those sources gives a fresh, separate cache and
 unchanged sources share one: nothing is ever flushed. ``<parent>`` is ``NUMBA_CACHE_DIR`` when
-it is set, else the tree's own ``__pycache__``. For aeroctrl the modules are
-:data:`KERNEL_MODULES` and :data:`KERNEL_IMPORTS` (a test checks both lists against the
-package's sources), read and hashed once per process, at the first kernel's definition (about
-a millisecond for the 32 files).
+it is set, else the tree's own ``__pycache__``, else (not writable) Numba's user-wide cache
+directory. For aeroctrl the modules are :data:`KERNEL_MODULES` and :data:`KERNEL_IMPORTS` (a
+test checks both lists against the package's sources).
+
+The key is of the sources as the process imports them: they are read when the tree is
+registered (for aeroctrl at ``import aeroctrl``, before any submodule; :func:`snapshot`), and
+each kernel definition compares the files' times and sizes with that (:func:`changed_source`,
+``os.stat`` only). After a change (an update under a running process, before a late import of
+a kernel module) the tree's kernels go to a private temporary directory for the rest of the
+process, with one warning: never to the shared directory under a key that does not describe
+what they were compiled from, and never to Numba's unkeyed default.
 
 The location is a cache locator put in front of Numba's (``CacheImpl._locator_classes``), which
 Numba asks when a kernel is defined; it answers only for files inside a registered tree, so a
 user's own kernels and other libraries keep Numba's default places. ``import aeroctrl`` does not
 import Numba: the locator is installed as soon as ``numba.core.caching`` is imported (at once
-when it already is), before any kernel module of the package can define a kernel. Where the
-keyed directory cannot be used -- it cannot be created or written (a read-only installation
-without ``NUMBA_CACHE_DIR``), ``NUMBA_CACHE_LOCATOR_CLASSES`` replaces Numba's locators,
-this Numba has no locator list, or keying failed -- Numba's default behaviour applies, and one
-warning per process gives the reason (:func:`fallback_reason`).
+when it already is), and again (idempotently) by each kernel module after its ``import numba``,
+in case another import hook ran that import. Where the keyed directory cannot be used -- it
+cannot be created or written, ``NUMBA_CACHE_LOCATOR_CLASSES`` replaces Numba's locators, the
+locator is not in Numba's list (:func:`installed`), this Numba has no locator list, or keying
+failed -- Numba's default behaviour applies, and one warning per process gives the reason
+(:func:`fallback_reason`).
 
 A new key's directory prunes the tree's older ones: it keeps the :data:`KEEP_GENERATIONS` most
 recently used (a process marks its directory used when it starts using it) and those used in
-the last :data:`MIN_IDLE_S` seconds; directories of another tree go when that tree no longer
-exists or after :data:`OTHER_TREE_IDLE_S` unused. A directory is renamed away before it is
-deleted, so that no process sees half of one; a process still using a pruned one finds its
-cache empty and recompiles into it (Numba creates the directory again when it saves). It also
-deletes Numba's own cache files of the tree's sources from the tree's ``__pycache__``
-directories (:func:`remove_in_tree_caches`: what an older aeroctrl left, never read again).
+the last :data:`MIN_IDLE_S` seconds, and never one a running process holds a shared lock on
+(each holds one on its directory's lock file for its life); directories of another tree go
+when that tree no longer exists or after :data:`OTHER_TREE_IDLE_S` unused. A directory is
+renamed away before it is deleted, so that no process sees half of one; a process still using
+a pruned one finds its cache empty and recompiles into it (Numba creates the directory again
+when it saves). It also deletes Numba's own cache files of the tree's sources from the tree's
+``__pycache__`` directories (:func:`remove_in_tree_caches`: what an older aeroctrl left, never
+read again).
 """
 
 from __future__ import annotations
@@ -113,9 +123,11 @@ _TREES: dict[str, Tree] = {}
 _DIRS: dict[str, tuple[Path | None, str]] = {}  # name -> (directory, fallback reason)
 _INSTALL: dict[str, str] = {}  # "reason": why no locator could be installed
 _WARNED: set[str] = set()
-# name -> {source: (mtime_ns, size, sha-256 hex) or None (missing)}: the sources as they were
-# when the tree was registered (the package's: at ``import aeroctrl``, before its submodules)
-_SNAPSHOT: dict[str, dict[str, tuple[int, int, str] | None]] = {}
+# name -> {source: (mtime_ns, size, contents) or None (missing)}: the sources as they were when
+# the tree was registered (the package's: at ``import aeroctrl``, before its submodules); the
+# contents are hashed when the key is first needed (hashlib's import alone takes 3 ms), then
+# replaced by their SHA-256
+_SNAPSHOT: dict[str, dict[str, tuple[int, int, bytes | str] | None]] = {}
 _PRIVATE: dict[str, str] = {}  # name -> this process's own directory after a source changed
 _LOCKS: dict[str, int] = {}  # name -> descriptor holding the shared lock on its directory
 _LOCK_FILE = "in-use.lock"  # in each cache directory: shared-locked by the processes using it
@@ -161,10 +173,10 @@ def register_tree(name: str, root: str | os.PathLike[str], sources: Iterable[str
     return tree
 
 
-def snapshot(tree: Tree) -> dict[str, tuple[int, int, str] | None]:
+def snapshot(tree: Tree) -> dict[str, tuple[int, int, bytes | str] | None]:
     """The state of a tree's sources now: each file's modification time (ns), size (bytes) and
-    SHA-256 of its contents, ``None`` for a missing file. Stat before reading: a change while
-    it is read shows as a changed time later.
+    contents, ``None`` for a missing file (:func:`source_key` hashes them). Stat before
+    reading: a change while it is read shows as a changed time later.
 
     Parameters
     ----------
@@ -174,20 +186,23 @@ def snapshot(tree: Tree) -> dict[str, tuple[int, int, str] | None]:
     Returns
     -------
     dict
-        ``{source: (mtime_ns, size, sha256 hex) or None}``.
+        ``{source: (mtime_ns, size, contents) or None}``.
     """
-    import hashlib
-
-    out: dict[str, tuple[int, int, str] | None] = {}
+    out: dict[str, tuple[int, int, bytes | str] | None] = {}
     for rel in tree.sources:
         path = os.path.join(tree.root, rel)
         try:
             st = os.stat(path)
             with open(path, "rb") as fh:
-                out[rel] = (st.st_mtime_ns, st.st_size, hashlib.sha256(fh.read()).hexdigest())
+                out[rel] = (st.st_mtime_ns, st.st_size, fh.read())
         except OSError:
             out[rel] = None
     return out
+
+
+@functools.cache
+def _paths(tree: Tree) -> tuple[tuple[str, str], ...]:
+    return tuple((rel, os.path.join(tree.root, rel)) for rel in tree.sources)
 
 
 def changed_source(name: str = NAME) -> str | None:
@@ -208,10 +223,11 @@ def changed_source(name: str = NAME) -> str | None:
     """
     tree = _TREES[name]
     snap = _SNAPSHOT[name]
-    for rel in tree.sources:
+    stat = os.stat
+    for rel, path in _paths(tree):
         then = snap.get(rel)
         try:
-            st = os.stat(os.path.join(tree.root, rel))
+            st = stat(path)
         except OSError:
             if then is not None:
                 return rel
@@ -249,8 +265,10 @@ def source_key(name: str = NAME) -> str:
              f"{getattr(llvmlite, '__version__', '')}".encode())
     for rel in tree.sources:
         then = snap.get(rel)
+        if then is not None and isinstance(then[2], bytes):  # hashed once, contents dropped
+            then = snap[rel] = (*then[:2], hashlib.sha256(then[2]).hexdigest())
         h.update(b"\0" + rel.encode() + b"\0" + (b"<missing>" if then is None
-                                                   else then[2].encode()))
+                                                   else str(then[2]).encode()))
     return h.hexdigest()
 
 
@@ -279,7 +297,9 @@ def cache_parent(name: str = NAME) -> Path:
 def cache_dir(name: str = NAME) -> Path | None:
     """The keyed cache directory of a tree in this process (created, marked used, its older
     siblings pruned, once per process), or ``None`` where Numba's default location applies
-    (:func:`fallback_reason` says why).
+    (:func:`fallback_reason` says why); the process's private directory once a source changed
+    on disk (:func:`changed_source`), so that a warm-up's stamp never describes the shared
+    directory after compiling elsewhere.
 
     Parameters
     ----------
@@ -291,6 +311,10 @@ def cache_dir(name: str = NAME) -> Path | None:
     Path or None
         ``<parent>/<name>-<tree>-<key>`` (see the module's description).
     """
+    if name in _PRIVATE:
+        from pathlib import Path
+
+        return Path(_PRIVATE[name])
     if name not in _DIRS:
         _DIRS[name] = _open_dir(_TREES[name])
         if _DIRS[name][0] is None:

@@ -73,7 +73,7 @@ with warnings.catch_warnings(record=True) as caught:
     fn = getattr(mod, plan[-1][2])
     out = {"result": fn(), "hits": sum(fn.stats.cache_hits.values()),
            "path": fn._cache.cache_path, "dir": str(K.cache_dir("wu")),
-           "private": K._PRIVATE.get("wu")}
+           "private": getattr(K, "_PRIVATE", {}).get("wu")}
 print(json.dumps({**out, "warnings": [str(w.message) for w in caught]}))
 """
 
@@ -83,7 +83,8 @@ def test_a_callee_edited_after_the_key_never_reaches_the_shared_cache(tmp_path):
     the callee is then edited on disk (1.0 -> 2.0) and the caller imported: it computes with
     the new callee (4.0) but into a private directory, with one warning naming the file, and
     that directory is gone after the process. With the callee reverted, a fresh process gets
-    2.0 (the old code stored 4.0 under the original key, and the fresh process loaded it)."""
+    2.0 (the old code stored 4.0 under the original key, and the fresh process loaded it).
+    ``cache_dir`` names the private directory in the late process."""
     tree = tmp_path / "tree"
     tree.mkdir()
     (tree / "wu_a.py").write_text(KERNEL.format(name="a", body="0.5"))
@@ -96,6 +97,7 @@ def test_a_callee_edited_after_the_key_never_reaches_the_shared_cache(tmp_path):
     assert late["result"] == 4.0 and late["hits"] == 0
     private = Path(late["private"])
     assert Path(late["path"]).parent == private and numba_dir not in private.parents
+    assert Path(late["dir"]) == private  # what the warm-up's stamp would use
     assert not private.exists()  # removed at exit
     assert len(late["warnings"]) == 1, late["warnings"]
     assert str(tree / "wu_callee.py") in late["warnings"][0]
@@ -175,7 +177,7 @@ with warnings.catch_warnings(record=True) as caught:
     from aeroctrl.beam import linalg3
     import numba.core.caching as caching
     out = {"path": linalg3.cross._cache.cache_path, "dir": str(K.cache_dir()),
-           "reason": K.fallback_reason(), "installed": K.installed(),
+           "reason": K.fallback_reason(), "installed": getattr(K, "installed", lambda: None)(),
            "first": caching.CacheImpl._locator_classes[0].__name__}
 print(json.dumps({**out, "warnings": [str(w.message) for w in caught]}))
 """
