@@ -17,6 +17,7 @@ validation of the setting.
 from __future__ import annotations
 
 import copy
+import dataclasses
 
 import numpy as np
 import pytest
@@ -162,3 +163,22 @@ def test_aic_reuse_setting_validated():
     for bad in (-1, 2.5, True, None):
         with pytest.raises(ValueError, match="fsi_aic_reuse"):
             PlantSettings(fsi_aic_reuse=bad)
+
+
+def test_a_rigid_plant_reset_to_a_fast_path_state_solves_its_own_aic():
+    """A rigid-structure plant reset to a flexible fast-path state, flaps unchanged, steps as
+    from that state without any kept factorisation (bit for bit): the factorisation the
+    flexible steps reuse (``aic_reuse``, of an earlier lattice) is not taken as the state's own
+    (``factor``, which a rigid plant reuses while the flaps do not move). Before they shared
+    the field: the rigid plant's lift was 5.8e-5 off on the 60-sample closed loop's state."""
+    _, _, flexible = _closed_loop()
+    state = flexible.state
+    assert state.factor is None and state.aic_reuse is not None
+    case = load_case(CASE, COARSE)
+    lifts = []
+    for start in (state, dataclasses.replace(state, aic_reuse=None)):
+        rigid = NonlinearPlant.from_case(case, PlantSettings(structure="rigid",
+                                                             outputs=("lift",)))
+        rigid.reset(start)
+        lifts.append([rigid.step(state.flaps) for _ in range(3)])
+    assert np.array_equal(lifts[0], lifts[1])
