@@ -661,8 +661,9 @@ def _make_locator(base: type) -> type:
                 return None
             try:
                 changed = None if tree.name in _PRIVATE else changed_source(tree.name)
-                where = (_private_dir(tree, changed) if changed is not None or
-                         tree.name in _PRIVATE else cache_dir(tree.name))
+                # (once private, cache_dir names the private directory)
+                where = (cache_dir(tree.name) if changed is None
+                         else _private_dir(tree, changed))
             except Exception as exc:  # never keep a kernel from being defined: Numba's default
                 _DIRS[tree.name] = None, (f"the keyed kernel cache failed ({exc!r}): Numba's "
                                           "default cache location is used")
