@@ -11,29 +11,39 @@ they import at module level (constants such as layouts and tolerances are frozen
 compiled code), the tree's location and the Python, Numba and llvmlite versions; ``<tree>``
 hashes the location alone. Any change of any of those sources gives a fresh, separate cache and
 unchanged sources share one: nothing is ever flushed. ``<parent>`` is ``NUMBA_CACHE_DIR`` when
-it is set, else the tree's own ``__pycache__``. For aeroctrl the modules are
-:data:`KERNEL_MODULES` and :data:`KERNEL_IMPORTS` (a test checks both lists against the
-package's sources), read and hashed once per process, at the first kernel's definition (about
-a millisecond for the 32 files).
+it is set, else the tree's own ``__pycache__``, else (not writable) Numba's user-wide cache
+directory. For aeroctrl the modules are :data:`KERNEL_MODULES` and :data:`KERNEL_IMPORTS` (a
+test checks both lists against the package's sources).
+
+The key is of the sources as the process imports them: they are read when the tree is
+registered (for aeroctrl at ``import aeroctrl``, before any submodule; :func:`snapshot`), and
+each kernel definition compares the files' times and sizes with that (:func:`changed_source`,
+``os.stat`` only). After a change (an update under a running process, before a late import of
+a kernel module) the tree's kernels go to a private temporary directory for the rest of the
+process, with one warning: never to the shared directory under a key that does not describe
+what they were compiled from, and never to Numba's unkeyed default.
 
 The location is a cache locator put in front of Numba's (``CacheImpl._locator_classes``), which
 Numba asks when a kernel is defined; it answers only for files inside a registered tree, so a
 user's own kernels and other libraries keep Numba's default places. ``import aeroctrl`` does not
 import Numba: the locator is installed as soon as ``numba.core.caching`` is imported (at once
-when it already is), before any kernel module of the package can define a kernel. Where the
-keyed directory cannot be used -- it cannot be created or written (a read-only installation
-without ``NUMBA_CACHE_DIR``), ``NUMBA_CACHE_LOCATOR_CLASSES`` replaces Numba's locators,
-this Numba has no locator list, or keying failed -- Numba's default behaviour applies, and one
-warning per process gives the reason (:func:`fallback_reason`).
+when it already is), and again (idempotently) by each kernel module after its ``import numba``,
+in case another import hook ran that import. Where the keyed directory cannot be used -- it
+cannot be created or written, ``NUMBA_CACHE_LOCATOR_CLASSES`` replaces Numba's locators, the
+locator is not in Numba's list (:func:`installed`), this Numba has no locator list, or keying
+failed -- Numba's default behaviour applies, and one warning per process gives the reason
+(:func:`fallback_reason`).
 
 A new key's directory prunes the tree's older ones: it keeps the :data:`KEEP_GENERATIONS` most
 recently used (a process marks its directory used when it starts using it) and those used in
-the last :data:`MIN_IDLE_S` seconds; directories of another tree go when that tree no longer
-exists or after :data:`OTHER_TREE_IDLE_S` unused. A directory is renamed away before it is
-deleted, so that no process sees half of one; a process still using a pruned one finds its
-cache empty and recompiles into it (Numba creates the directory again when it saves). It also
-deletes Numba's own cache files of the tree's sources from the tree's ``__pycache__``
-directories (:func:`remove_in_tree_caches`: what an older aeroctrl left, never read again).
+the last :data:`MIN_IDLE_S` seconds, and never one a running process holds a shared lock on
+(each holds one on its directory's lock file for its life); directories of another tree go
+when that tree no longer exists or after :data:`OTHER_TREE_IDLE_S` unused. A directory is
+renamed away before it is deleted, so that no process sees half of one; a process still using
+a pruned one finds its cache empty and recompiles into it (Numba creates the directory again
+when it saves). It also deletes Numba's own cache files of the tree's sources from the tree's
+``__pycache__`` directories (:func:`remove_in_tree_caches`: what an older aeroctrl left, never
+read again).
 """
 
 from __future__ import annotations
@@ -65,14 +75,16 @@ KERNEL_MODULES = (
 """The modules that define ``njit(cache=True)`` kernels."""
 
 KERNEL_IMPORTS = (
-    "aeroctrl.case.beam", "aeroctrl.case.load", "aeroctrl.case.schema", "aeroctrl.case.sections",
+    "aeroctrl._kernel_cache", "aeroctrl.case.beam", "aeroctrl.case.load",
+    "aeroctrl.case.schema", "aeroctrl.case.sections",
     "aeroctrl.control.backends.base", "aeroctrl.control.backends.fast_layout",
     "aeroctrl.control.estimation", "aeroctrl.control.law", "aeroctrl.control.model",
     "aeroctrl.control.qp", "aeroctrl.errors", "aeroctrl.lattice", "aeroctrl.lti",
     "aeroctrl.scaling",
 )
 """The other modules of the package that the kernel modules import at module level, directly or
-through one another: their values (a layout's offsets, a constant) can be compiled in."""
+through one another: their values (a layout's offsets, a constant) can be compiled in (this
+module among them: each kernel module makes sure the keyed locator is installed)."""
 
 NAME = "aeroctrl"
 """The package's tree name (the prefix of its cache directories)."""
@@ -111,6 +123,14 @@ _TREES: dict[str, Tree] = {}
 _DIRS: dict[str, tuple[Path | None, str]] = {}  # name -> (directory, fallback reason)
 _INSTALL: dict[str, str] = {}  # "reason": why no locator could be installed
 _WARNED: set[str] = set()
+# name -> {source: (mtime_ns, size, contents) or None (missing)}: the sources as they were when
+# the tree was registered (the package's: at ``import aeroctrl``, before its submodules); the
+# contents are hashed when the key is first needed (hashlib's import alone takes 3 ms), then
+# replaced by their SHA-256
+_SNAPSHOT: dict[str, dict[str, tuple[int, int, bytes | str] | None]] = {}
+_PRIVATE: dict[str, str] = {}  # name -> this process's own directory after a source changed
+_LOCKS: dict[str, int] = {}  # name -> descriptor holding the shared lock on its directory
+_LOCK_FILE = "in-use.lock"  # in each cache directory: shared-locked by the processes using it
 
 
 def _module_file(module: str) -> str:
@@ -146,15 +166,82 @@ def register_tree(name: str, root: str | os.PathLike[str], sources: Iterable[str
     tree = Tree(name, os.path.realpath(root), tuple(sorted(set(sources))))
     _TREES[name] = tree
     _DIRS.pop(name, None)
+    _PRIVATE.pop(name, None)
+    _SNAPSHOT[name] = snapshot(tree)
     _tree_of.cache_clear()
     activate()
     return tree
 
 
+def snapshot(tree: Tree) -> dict[str, tuple[int, int, bytes | str] | None]:
+    """The state of a tree's sources now: each file's modification time (ns), size (bytes) and
+    contents, ``None`` for a missing file (:func:`source_key` hashes them). Stat before
+    reading: a change while it is read shows as a changed time later.
+
+    Parameters
+    ----------
+    tree
+        The tree.
+
+    Returns
+    -------
+    dict
+        ``{source: (mtime_ns, size, contents) or None}``.
+    """
+    out: dict[str, tuple[int, int, bytes | str] | None] = {}
+    for rel in tree.sources:
+        path = os.path.join(tree.root, rel)
+        try:
+            st = os.stat(path)
+            with open(path, "rb") as fh:
+                out[rel] = (st.st_mtime_ns, st.st_size, fh.read())
+        except OSError:
+            out[rel] = None
+    return out
+
+
+@functools.cache
+def _paths(tree: Tree) -> tuple[tuple[str, str], ...]:
+    return tuple((rel, os.path.join(tree.root, rel)) for rel in tree.sources)
+
+
+def changed_source(name: str = NAME) -> str | None:
+    """The first of a tree's sources whose modification time or size differ from the snapshot
+    the key is computed from (a file that appeared or disappeared counts), or ``None``. Only
+    ``os.stat`` per file (about 2 us each): run at every kernel definition, since a kernel
+    module is compiled from what is on disk when it is imported, which may be after an update.
+
+    Parameters
+    ----------
+    name
+        A registered tree (default the package).
+
+    Returns
+    -------
+    str or None
+        The changed file, relative to the tree's root.
+    """
+    tree = _TREES[name]
+    snap = _SNAPSHOT[name]
+    stat = os.stat
+    for rel, path in _paths(tree):
+        then = snap.get(rel)
+        try:
+            st = stat(path)
+        except OSError:
+            if then is not None:
+                return rel
+            continue
+        if then is None or (st.st_mtime_ns, st.st_size) != then[:2]:
+            return rel
+    return None
+
+
 def source_key(name: str = NAME) -> str:
     """The key of a tree's sources: SHA-256 (hex) of its location, the Python, Numba and
-    llvmlite versions and each source file's relative path and contents (a missing file counts
-    as such).
+    llvmlite versions and each source file's relative path and contents' hash as the snapshot
+    taken when the tree was registered has them (:func:`snapshot`; a missing file counts as
+    such) -- not as they are when the key is asked for (:func:`changed_source`).
 
     Parameters
     ----------
@@ -167,21 +254,21 @@ def source_key(name: str = NAME) -> str:
         64 hex digits.
     """
     import hashlib
-    from pathlib import Path
 
     import llvmlite
     import numba
 
     tree = _TREES[name]
+    snap = _SNAPSHOT[name]
     h = hashlib.sha256()
     h.update(f"{tree.root}|{sys.version}|{getattr(numba, '__version__', '')}|"
              f"{getattr(llvmlite, '__version__', '')}".encode())
     for rel in tree.sources:
-        h.update(b"\0" + rel.encode() + b"\0")
-        try:
-            h.update(Path(tree.root, rel).read_bytes())
-        except OSError:
-            h.update(b"<missing>")
+        then = snap.get(rel)
+        if then is not None and isinstance(then[2], bytes):  # hashed once, contents dropped
+            then = snap[rel] = (*then[:2], hashlib.sha256(then[2]).hexdigest())
+        h.update(b"\0" + rel.encode() + b"\0" + (b"<missing>" if then is None
+                                                   else str(then[2]).encode()))
     return h.hexdigest()
 
 
@@ -210,7 +297,9 @@ def cache_parent(name: str = NAME) -> Path:
 def cache_dir(name: str = NAME) -> Path | None:
     """The keyed cache directory of a tree in this process (created, marked used, its older
     siblings pruned, once per process), or ``None`` where Numba's default location applies
-    (:func:`fallback_reason` says why).
+    (:func:`fallback_reason` says why); the process's private directory once a source changed
+    on disk (:func:`changed_source`), so that a warm-up's stamp never describes the shared
+    directory after compiling elsewhere.
 
     Parameters
     ----------
@@ -222,6 +311,10 @@ def cache_dir(name: str = NAME) -> Path | None:
     Path or None
         ``<parent>/<name>-<tree>-<key>`` (see the module's description).
     """
+    if name in _PRIVATE:
+        from pathlib import Path
+
+        return Path(_PRIVATE[name])
     if name not in _DIRS:
         _DIRS[name] = _open_dir(_TREES[name])
         if _DIRS[name][0] is None:
@@ -249,18 +342,53 @@ def fallback_reason(name: str = NAME) -> str | None:
     return _DIRS[name][1] or None
 
 
-def _warn_once(name: str, reason: str) -> None:
+def _warn_once(name: str, reason: str, force: bool = False) -> None:
     import warnings
 
-    if name not in _WARNED:
+    if name not in _WARNED or force:
         _WARNED.add(name)
         warnings.warn(f"{name}: {reason}", RuntimeWarning, stacklevel=3)
 
 
-def _open_dir(tree: Tree) -> tuple[Path | None, str]:
+def installed() -> bool:
+    """Whether the keyed locator is in Numba's list (installing it first if Numba's caching
+    module is imported and it is not: an import hook ahead of ours may have run that import).
+
+    Returns
+    -------
+    bool
+        ``True`` when Numba asks the keyed locator first.
+    """
+    activate()
+    caching = sys.modules.get("numba.core.caching")
+    impl = getattr(caching, "CacheImpl", None) or getattr(caching, "_CacheImpl", None)
+    classes = getattr(impl, "_locator_classes", None) or []
+    return any(getattr(c, "__name__", "") == "KeyedCacheLocator" for c in classes)
+
+
+def _writable(where: Path) -> None:
+    """Create ``where`` and check that a file can be written in it (Numba's own check); raises
+    ``OSError`` if not."""
     import tempfile
 
-    import numba  # (installs the locator if it is not yet)
+    where.mkdir(parents=True, exist_ok=True)
+    tempfile.TemporaryFile(dir=where).close()
+
+
+def _user_wide_parent() -> Path | None:
+    """Numba's user-wide cache directory (where its ``UserWideCacheLocator`` puts kernels of a
+    read-only installation), or ``None`` if this Numba has none."""
+    from pathlib import Path
+
+    try:
+        from numba.misc.appdirs import AppDirs
+    except ImportError:
+        return None
+    return Path(AppDirs(appname="numba", appauthor=False).user_cache_dir)
+
+
+def _open_dir(tree: Tree) -> tuple[Path | None, str]:
+    import numba  # (imports numba.core.caching)
 
     if _INSTALL.get("reason"):  # no locator: the directory would hold no kernel
         return None, _INSTALL["reason"]
@@ -269,27 +397,98 @@ def _open_dir(tree: Tree) -> tuple[Path | None, str]:
         return None, (f"NUMBA_CACHE_LOCATOR_CLASSES={override} replaces Numba's cache locators: "
                       "kernels are cached by Numba's rules, not keyed on all kernel sources (a "
                       "kernel can keep an inlined callee's old code after an update)")
-    parent = cache_parent(tree.name)
-    where = parent / f"{tree.name}-{_tree_hash(tree.root)}-{source_key(tree.name)[:16]}"
-    existed = where.is_dir()
+    if not installed():
+        return None, ("the keyed kernel cache locator is not in Numba's locator list (another "
+                      "import hook or code replaced it): kernels are cached by Numba's rules, "
+                      "not keyed on all kernel sources")
+    name = f"{tree.name}-{_tree_hash(tree.root)}-{source_key(tree.name)[:16]}"
+    parents = [cache_parent(tree.name)]
+    if not numba.config.CACHE_DIR:  # a read-only tree: Numba's user-wide place, keyed
+        user = _user_wide_parent()
+        parents += [user] if user is not None else []
+    failed: list[str] = []
+    for parent in parents:
+        where = parent / name
+        existed = where.is_dir()
+        try:
+            _writable(where)
+            mark = where / _TREE_FILE
+            if not mark.exists():
+                tmp = where / f".{_TREE_FILE}.{os.getpid()}.tmp"
+                tmp.write_text(tree.root + "\n")
+                os.replace(tmp, mark)
+            os.utime(where)  # used now (the pruning keeps the most recently used)
+        except OSError as exc:
+            failed.append(f"{where} ({exc.strerror or exc})")
+            continue
+        _hold(tree.name, where)
+        if not existed:
+            prune(parent, tree.name, keep=where)
+            remove_in_tree_caches(tree)
+        return where, ""
+    return None, (f"cannot write the keyed kernel cache {' or '.join(failed)}: Numba's default "
+                  "cache location is used, where a kernel can keep an inlined callee's old "
+                  "code after an update; set NUMBA_CACHE_DIR to a writable directory")
+
+
+def _hold(name: str, where: Path) -> None:
+    """Hold a shared lock on ``where``'s lock file for the rest of the process (the pruning
+    skips a directory it cannot lock exclusively). Without ``fcntl`` (Windows) nothing."""
     try:
-        where.mkdir(parents=True, exist_ok=True)
-        tempfile.TemporaryFile(dir=where).close()  # writable (as Numba's own check)
-        mark = where / _TREE_FILE
-        if not mark.exists():
-            tmp = where / f".{_TREE_FILE}.{os.getpid()}.tmp"
-            tmp.write_text(tree.root + "\n")
-            os.replace(tmp, mark)
-        os.utime(where)  # used now (the pruning keeps the most recently used)
-    except OSError as exc:
-        return None, (f"cannot write the keyed kernel cache {where} ({exc.strerror or exc}): "
-                      "Numba's default cache location is used, where a kernel can keep an "
-                      "inlined callee's old code after an update; set NUMBA_CACHE_DIR to a "
-                      "writable directory")
-    if not existed:
-        prune(parent, tree.name, keep=where)
-        remove_in_tree_caches(tree)
-    return where, ""
+        import fcntl
+    except ImportError:
+        return
+    old = _LOCKS.pop(name, None)
+    try:
+        fd = os.open(where / _LOCK_FILE, os.O_RDWR | os.O_CREAT, 0o644)
+    except OSError:
+        return
+    try:
+        fcntl.flock(fd, fcntl.LOCK_SH)
+    except OSError:
+        os.close(fd)
+        return
+    _LOCKS[name] = fd
+    if old is not None:
+        os.close(old)
+
+
+def _lock_exclusive(path: Path) -> int | None:
+    """A descriptor holding an exclusive lock on ``path``'s lock file; ``-1`` when there is
+    nothing to lock (no lock file, no ``fcntl``); ``None`` when a process holds it."""
+    try:
+        import fcntl
+    except ImportError:
+        return -1
+    try:
+        fd = os.open(path / _LOCK_FILE, os.O_RDWR)
+    except OSError:
+        return -1
+    try:
+        fcntl.flock(fd, fcntl.LOCK_EX | fcntl.LOCK_NB)
+    except OSError:
+        os.close(fd)
+        return None
+    return fd
+
+
+def _private_dir(tree: Tree, changed: str) -> str:
+    """This process's own cache directory of a tree (created on the first call, removed at
+    exit), after ``changed`` differed from the snapshot the key is computed from."""
+    if tree.name not in _PRIVATE:
+        import atexit
+        import shutil
+        import tempfile
+
+        where = tempfile.mkdtemp(prefix=f"{tree.name}-private-")
+        atexit.register(shutil.rmtree, where, True)
+        _PRIVATE[tree.name] = where
+        _warn_once(tree.name, (
+            f"{os.path.join(tree.root, changed)} changed on disk after the kernel cache key "
+            f"was computed from it: this process's kernels of {tree.root} are cached in the "
+            f"private directory {where} (removed at exit); restart to use the shared cache"),
+            force=True)
+    return _PRIVATE[tree.name]
 
 
 def remove_in_tree_caches(tree: Tree) -> list[str]:
@@ -400,11 +599,17 @@ def prune(parent: Path, name: str, keep: Path, now: float | None = None) -> list
     mine.sort(reverse=True)
     doomed += [p for used, p in mine[KEEP_GENERATIONS - 1:] if now - used > MIN_IDLE_S]
     for path in doomed:
+        lock = _lock_exclusive(path)
+        if lock is None:  # a running process holds it (shared lock): not idle
+            continue
         trash = parent / f".{path.name}.pruned.{os.getpid()}"
         try:
             os.rename(path, trash)
         except OSError:  # another process took it, or it is in use elsewhere
             continue
+        finally:
+            if lock >= 0:
+                os.close(lock)
         shutil.rmtree(trash, ignore_errors=True)
         removed.append(path)
     return removed
@@ -455,7 +660,10 @@ def _make_locator(base: type) -> type:
             if tree is None or not os.path.exists(py_file):
                 return None
             try:
-                where = cache_dir(tree.name)
+                changed = None if tree.name in _PRIVATE else changed_source(tree.name)
+                # (once private, cache_dir names the private directory)
+                where = (cache_dir(tree.name) if changed is None
+                         else _private_dir(tree, changed))
             except Exception as exc:  # never keep a kernel from being defined: Numba's default
                 _DIRS[tree.name] = None, (f"the keyed kernel cache failed ({exc!r}): Numba's "
                                           "default cache location is used")
@@ -526,6 +734,7 @@ def activate() -> None:
         _TREES[NAME] = Tree(NAME, os.path.realpath(os.path.dirname(__file__)),
                             tuple(sorted(_module_file(m)
                                          for m in KERNEL_MODULES + KERNEL_IMPORTS)))
+        _SNAPSHOT[NAME] = snapshot(_TREES[NAME])
         _tree_of.cache_clear()
     caching = sys.modules.get("numba.core.caching")
     if caching is not None:
@@ -536,4 +745,5 @@ def activate() -> None:
 
 __all__ = ["KEEP_GENERATIONS", "KERNEL_IMPORTS", "KERNEL_MODULES", "MIN_IDLE_S", "NAME",
            "OTHER_TREE_IDLE_S", "Tree", "activate", "cache_dir", "cache_parent",
-           "fallback_reason", "prune", "register_tree", "remove_in_tree_caches", "source_key"]
+           "changed_source", "fallback_reason", "installed", "prune", "register_tree",
+           "remove_in_tree_caches", "snapshot", "source_key"]
