@@ -381,3 +381,41 @@ def test_a_fresh_interpreter_loads_what_a_warm_up_compiled(tmp_path):
     got = json.loads(out.stdout.splitlines()[-1])
     assert got["kernels"] == 0, got
     assert Path(got["dir"]).name.endswith(K.source_key()[:16])
+
+
+def _defines_cached_kernel(node: ast.AST) -> bool:
+    """Whether a function definition carries an ``njit``/``jit`` decorator with ``cache=True``."""
+    if not isinstance(node, ast.FunctionDef):
+        return False
+    for dec in node.decorator_list:
+        if isinstance(dec, ast.Call) and any(
+                k.arg == "cache" and isinstance(k.value, ast.Constant) and k.value.value is True
+                for k in dec.keywords):
+            return True
+    return False
+
+
+def test_every_kernel_module_installs_the_keyed_locator_before_its_first_kernel():
+    """Each package module that defines a ``cache=True`` kernel calls the locator's installer
+    (``_keyed_kernel_cache()``, i.e. :func:`aeroctrl._kernel_cache.activate`) at module level
+    before its first such kernel, so that no kernel depends on the import hook alone (another
+    hook can run Numba's caching import first), and is listed in ``KERNEL_MODULES``."""
+    missing, unlisted = [], []
+    for path in sorted(PACKAGE.rglob("*.py")):
+        rel = path.relative_to(ROOT).with_suffix("")
+        module = ".".join(rel.parts)
+        if module == "aeroctrl._kernel_cache":
+            continue
+        body = ast.parse(path.read_text()).body
+        first = next((i for i, n in enumerate(body) if _defines_cached_kernel(n)), None)
+        if first is None:
+            continue
+        calls = [n for n in body[:first] if isinstance(n, ast.Expr)
+                 and isinstance(n.value, ast.Call) and isinstance(n.value.func, ast.Name)
+                 and n.value.func.id == "_keyed_kernel_cache"]
+        if not calls:
+            missing.append(module)
+        if module not in K.KERNEL_MODULES:
+            unlisted.append(module)
+    assert not missing, f"modules defining cached kernels without the installer call: {missing}"
+    assert not unlisted, f"modules defining cached kernels not in KERNEL_MODULES: {unlisted}"
