@@ -278,7 +278,9 @@ def run_coupling(quick: bool, progress: bool, smoke: bool = False
         "max_output_difference_of_peak": dict(zip(OUTPUTS, (
             np.abs(y_fast - y_exact).max(axis=0) / np.where(peak_exact > 0, peak_exact, 1.0)
         ).tolist(), strict=True)),
-        "goal": "per-step wall time at least 4x lower than the exact path",
+        "goal": ("none here: the exact path is this checkout's original strongly coupled "
+                 "algorithm; the 4x speed goal is against the round-one plant in the same run "
+                 "(studies/benchmarks/plant_round_one.py)"),
     }
     comparison = {
         "ratio_median_step": s["median"] / g["median"],
