@@ -100,6 +100,22 @@ class Loads:
                     and a.flags.c_contiguous and a.ndim == 2 and a.shape[1] == 6):
                 object.__setattr__(self, name, _frozen(np.asarray(a, float).reshape(-1, 6)))
 
+    @classmethod
+    def owning(cls, dead: np.ndarray, follower: np.ndarray) -> Loads:
+        """Loads that take two new arrays as they are, made read-only (no copy): for arrays
+        no one else holds, e.g. a kernel's results; anything else is copied as
+        :class:`Loads` does.
+
+        Parameters
+        ----------
+        dead, follower
+            (nn, 6) float64 arrays (N, N m), as the attributes.
+        """
+        for a in (dead, follower):
+            if isinstance(a, np.ndarray):
+                a.flags.writeable = False
+        return cls(dead, follower)
+
     @staticmethod
     def zeros(n_nodes: int) -> Loads:
         """No loads.
@@ -181,10 +197,10 @@ class Loads:
         factor
             Scale of both dead and follower loads.
         """
-        return Loads(_frozen(self.dead * factor), _frozen(self.follower * factor))
+        return Loads.owning(self.dead * factor, self.follower * factor)
 
     def __add__(self, other: Loads) -> Loads:
-        return Loads(_frozen(self.dead + other.dead), _frozen(self.follower + other.follower))
+        return Loads.owning(self.dead + other.dead, self.follower + other.follower)
 
 
 @dataclass(frozen=True)

@@ -36,7 +36,7 @@ from __future__ import annotations
 
 from collections.abc import Mapping, Sequence
 from dataclasses import dataclass
-from typing import TYPE_CHECKING
+from typing import TYPE_CHECKING, NamedTuple
 
 import numpy as np
 
@@ -61,6 +61,26 @@ def _frozen(a: np.ndarray, dtype: type = float) -> np.ndarray:
 def _c(a: np.ndarray) -> np.ndarray:
     """A C-contiguous float64 array (one Numba specialisation per kernel)."""
     return np.ascontiguousarray(a, dtype=np.float64)
+
+
+class SectionFrames(NamedTuple):
+    """The section coordinates and node frames of one beam state and flap deflection
+    (:meth:`Interface.lattice_motion`), for :meth:`Interface.frame_loads` on that state.
+
+    Attributes
+    ----------
+    state
+        The beam state.
+    x
+        (Kz, 3) section coordinates after the flap rotation (m; frames of
+        :attr:`Interface.xi`).
+    cab
+        (nn, 3, 3) ``C_AN`` of every node.
+    """
+
+    state: BeamState
+    x: np.ndarray
+    cab: np.ndarray
 
 
 @dataclass(frozen=True)
@@ -163,6 +183,59 @@ class Interface:
                                     _c(state.velocities), cab, om, _c(quat2rot(
                                         _c(state.quaternion))), _c(state.origin),
                                     _c(beta[:3]), _c(beta[3:]))
+
+    def lattice_motion(self, state: BeamState,
+                       flaps: Sequence[float] | np.ndarray | None = None,
+                       flap_rates: Sequence[float] | np.ndarray | None = None
+                       ) -> tuple[np.ndarray, np.ndarray, SectionFrames]:
+        """:meth:`lattice_kinematics` in one compiled call (bit for bit the same vertices and
+        velocities), also returning the section coordinates and node frames of ``state`` and
+        ``flaps`` for :meth:`frame_loads` (the nodal loads of forces on the same state: an
+        interface evaluation's loads, without computing them again).
+
+        Parameters
+        ----------
+        state, flaps, flap_rates
+            As :meth:`lattice_kinematics`.
+
+        Returns
+        -------
+        zeta, zeta_dot : numpy.ndarray
+            (Kz, 3) vertices (m) and their velocities (m/s), G frame.
+        frames : SectionFrames
+            The section coordinates and node frames of ``state`` and ``flaps``.
+        """
+        b, bd = self._flaps(flaps, flap_rates)
+        zeta, zdot, x, cab = K.lattice_motion(
+            self.vertex_node, self.xi, self.flap, self.hinge_point, self.hinge_axis, b, bd,
+            _c(state.crv), _c(state.crv_rates), _c(state.positions), _c(state.velocities),
+            _c(state.quaternion), _c(state.origin), _c(state.beta))
+        return zeta, zdot, SectionFrames(state, x, cab)
+
+    def frame_loads(self, frames: SectionFrames, forces: np.ndarray) -> Loads:
+        """:meth:`nodal_loads` of vertex forces on the state and flaps of ``frames`` (from
+        :meth:`lattice_motion`), bit for bit, without recomputing the section coordinates and
+        node frames.
+
+        Parameters
+        ----------
+        frames
+            From :meth:`lattice_motion` of the beam state the forces act on.
+        forces
+            (Kz, 3) vertex forces (N), G frame.
+
+        Returns
+        -------
+        Loads
+            As :meth:`nodal_loads`.
+        """
+        state = frames.state
+        bn = self.model.body_node
+        bpos = _c(state.positions[bn]) if bn >= 0 else np.zeros(3)
+        fol, dead = K.frame_nodal_loads(self.vertex_node, frames.x, frames.cab,
+                                        _c(state.quaternion), _c(forces), self.model.n_nodes,
+                                        bn, bpos)
+        return Loads.owning(dead, fol)
 
     def nodal_loads(self, state: BeamState, forces: np.ndarray,
                     flaps: Sequence[float] | np.ndarray | None = None) -> Loads:

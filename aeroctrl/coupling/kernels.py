@@ -22,6 +22,7 @@ import numpy as np
 from numba import njit
 
 from .._kernel_cache import activate as _keyed_kernel_cache
+from ..beam.quaternions import quat2rot
 from ..beam.rotations import cross as _cross
 from ..beam.rotations import crv2rot, crv2tan, dxtv, dxv, hess
 from ..beam.rotations import skew as _skew
@@ -239,6 +240,76 @@ def nodal_loads(vertex_node, x, cab, cag, forces, n_nodes, body_node, body_posit
                                   x[p, 2] - body_position[2], a0, a1, a2)
             _add_wrench(dead[body_node], a0, a1, a2, m0, m1, m2)
     return follower, dead
+
+
+@njit(cache=True)
+def lattice_motion(vertex_node, xi, flap, hinge_point, hinge_axis, beta, beta_dot, crv,
+                   crv_rate, pos, vel, quaternion, origin, frame_velocity):
+    """Vertices and vertex velocities in G (eqs 4.2-4.3) from the beam state and flaps in one
+    call: :func:`section_coordinates`, :func:`node_frames`, ``C_GA`` and
+    :func:`lattice_kinematics` -- the same kernels on the same arguments, so the results are
+    theirs bit for bit -- also returning the section coordinates and node frames for
+    :func:`frame_nodal_loads` of the same state and flaps.
+
+    Parameters
+    ----------
+    vertex_node : (Kz,) int64
+        Node carrying each vertex, -1 for body-fixed vertices.
+    xi, hinge_point, hinge_axis : (Kz, 3) float64, m
+        Undeflected section coordinates, hinge points and unit hinge axes
+        (:func:`section_coordinates`).
+    flap : (Kz,) int64
+        Control surface of each vertex, -1 for none.
+    beta, beta_dot : (nf,) float64, rad and rad/s
+        Flap deflections and rates.
+    crv, crv_rate : (nn, 3) float64, rad and rad/s
+        Node-frame CRVs and their rates.
+    pos, vel : (nn, 3) float64, m and m/s
+        Nodal positions and velocities in A.
+    quaternion : (4,) float64
+        Attitude of A in G (``C_GA``).
+    origin : (3,) float64, m
+        ``r_G`` of the A origin.
+    frame_velocity : (6,) float64, m/s and rad/s
+        ``[v; omega]`` of the A frame in A components.
+
+    Returns
+    -------
+    zeta, zeta_dot : (Kz, 3) float64, m and m/s
+        Vertices and their velocities in G.
+    x : (Kz, 3) float64, m
+        Section coordinates after the flap rotation.
+    cab : (nn, 3, 3) float64
+        ``C_AN`` of every node.
+    """
+    x, xd, _ = section_coordinates(xi, flap, hinge_point, hinge_axis, beta, beta_dot)
+    cab, _, om = node_frames(crv, crv_rate)
+    cga = quat2rot(quaternion)
+    zeta, zdot = lattice_kinematics(vertex_node, x, xd, pos, vel, cab, om, cga, origin,
+                                    frame_velocity[:3], frame_velocity[3:])
+    return zeta, zdot, x, cab
+
+
+@njit(cache=True)
+def frame_nodal_loads(vertex_node, x, cab, quaternion, forces, n_nodes, body_node,
+                      body_position):
+    """:func:`nodal_loads` with ``C_AG`` formed from the attitude quaternion (the transpose of
+    ``quat2rot``, copied contiguous: the matrix the interface passed), bit for bit.
+
+    Parameters
+    ----------
+    vertex_node, x, cab, forces, n_nodes, body_node, body_position
+        As :func:`nodal_loads` (``x`` and ``cab`` from :func:`lattice_motion`).
+    quaternion : (4,) float64
+        Attitude of A in G.
+
+    Returns
+    -------
+    follower, dead : (nn, 6) float64, N and N m
+        As :func:`nodal_loads`.
+    """
+    cag = np.ascontiguousarray(quat2rot(quaternion).T)
+    return nodal_loads(vertex_node, x, cab, cag, forces, n_nodes, body_node, body_position)
 
 
 @njit(cache=True)

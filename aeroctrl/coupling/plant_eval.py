@@ -26,6 +26,7 @@ from ..beam.model import BeamState, Loads
 from ..beam.rotations import crv2rot, quat2rot, rot2crv
 from . import kernels as K
 from .fsi import FSIRecord
+from .interface import SectionFrames
 from .plant_flight import flight_state
 from .plant_state import PlantOutput, PlantState
 
@@ -139,9 +140,9 @@ def evaluate(plant: NonlinearPlant, st: PlantState, aero_loads: Loads, b: np.nda
         beam = st.beam.replace(time=st.beam.time + dt)
     t1 = time.perf_counter()
     plant.timing["structure"] += t1 - t0
-    aero, factor, aic_reuse = st.aero, None, None
-    if s.aerodynamics:
-        zeta, zdot = sysm.interface.lattice_kinematics(beam, b, b_rate)
+    aero, factor, aic_reuse, frames = st.aero, None, None, None
+    if s.aerodynamics:  # the frames kept for the nodal loads on the same beam state
+        zeta, zdot, frames = sysm.interface.lattice_motion(beam, b, b_rate)
         t2 = time.perf_counter()
         # the AIC of a rigid lattice is reused while the flaps do not move
         same = s.structure == "rigid" and np.array_equal(b, st.flaps)
@@ -165,14 +166,16 @@ def evaluate(plant: NonlinearPlant, st: PlantState, aero_loads: Loads, b: np.nda
     else:
         aero = _shifted(aero, dt)
     t4 = time.perf_counter()
-    loads = plant._aero_loads(beam, aero, b)
+    loads = plant._aero_loads(beam, aero, b, frames)
     plant.timing["interface"] += time.perf_counter() - t4
     return beam, aero, b, b_rate, st.step + 1, factor, aic_reuse, loads
 
 
 def aero_nodal_loads(plant: NonlinearPlant, beam: BeamState, aero: UVLMState,
-                     flaps: np.ndarray) -> Loads:
-    """Nodal loads of the UVLM state's forces on the beam state (zero without them).
+                     flaps: np.ndarray, frames: SectionFrames | None = None) -> Loads:
+    """Nodal loads of the UVLM state's forces on the beam state (zero without them); with
+    ``frames`` (:meth:`~aeroctrl.coupling.interface.Interface.lattice_motion` of ``beam`` and
+    ``flaps``) from its section coordinates and node frames, bit for bit the same.
 
     Parameters
     ----------
@@ -184,6 +187,8 @@ def aero_nodal_loads(plant: NonlinearPlant, beam: BeamState, aero: UVLMState,
         The UVLM state with its vertex forces (N).
     flaps : numpy.ndarray
         ``(n_flaps,)`` flap deflections (rad).
+    frames : SectionFrames or None
+        The section coordinates and node frames of ``beam`` and ``flaps``, if known.
 
     Returns
     -------
@@ -191,7 +196,10 @@ def aero_nodal_loads(plant: NonlinearPlant, beam: BeamState, aero: UVLMState,
         Nodal forces (N) and moments (N m).
     """
     if plant.settings.aerodynamics and aero.loads is not None:
-        return plant.system.interface.nodal_loads(beam, aero.loads.vertex_forces, flaps)
+        iface = plant.system.interface
+        if frames is not None and frames.state is beam:
+            return iface.frame_loads(frames, aero.loads.vertex_forces)
+        return iface.nodal_loads(beam, aero.loads.vertex_forces, flaps)
     return Loads.zeros(plant.system.model.n_nodes)
 
 
