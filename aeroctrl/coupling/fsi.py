@@ -337,9 +337,9 @@ class IQNILS(Relaxation):
             vs, wt = vs[:, keep], wt[:, keep]
             if vs.shape[1] == 0:
                 return x + self.omega * r
-            qr = np.linalg.qr(vs)
+            qr = _qr(vs)
         q, rr = qr
-        alpha = np.linalg.solve(rr, -(q.T @ (self.weights * r)))
+        alpha = _solve(rr, -(q.T @ (self.weights * r)))
         return xt + wt @ alpha
 
     def commit(self, x: np.ndarray, xt: np.ndarray) -> None:
@@ -369,10 +369,61 @@ def _qr_filter(v: np.ndarray, eps: float) -> tuple[np.ndarray, tuple | None]:
     n, m = v.shape
     if m == 0:
         return np.zeros(0, dtype=int), None
-    q, r = np.linalg.qr(v[:, :min(n, m)])
-    d = np.abs(np.diag(r))
-    norms = np.linalg.norm(v[:, :d.size], axis=0)
+    q, r = _qr(v[:, :min(n, m)])
+    d = np.abs(r.diagonal())
+    x = v[:, :d.size]
+    norms = np.sqrt(np.add.reduce(x * x, axis=0))  # np.linalg.norm(x, axis=0)'s operations
     return np.nonzero((d > eps * norms) & (norms > 0) & np.isfinite(d))[0], (q, r)
+
+
+# numpy.linalg's LAPACK gufuncs, called as numpy.linalg.qr (reduced) and numpy.linalg.solve
+# call them, without their wrappers' per-call checks (the same routines on the same arrays:
+# the same results bit for bit; tests/coupling/test_plant_glue4.py)
+try:
+    from numpy.linalg import _umath_linalg as _lapack
+except ImportError:  # pragma: no cover - numpy without the module: its public functions
+    _lapack = None
+
+_LOWER: dict[tuple[int, int], tuple[np.ndarray, np.ndarray]] = {}  # triu's zeros
+
+
+def _raise_qr(err: str, flag: int) -> None:
+    raise np.linalg.LinAlgError("Incorrect argument found while performing QR factorization")
+
+
+def _raise_singular(err: str, flag: int) -> None:
+    raise np.linalg.LinAlgError("Singular matrix")
+
+
+def _qr(a: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """``numpy.linalg.qr(a)`` (reduced) of a real ``(n, m)`` array: ``(Q, R)``, ``(n, k)`` and
+    ``(k, m)``, ``k = min(n, m)``, bit for bit (LAPACK ``geqrf`` and ``orgqr`` through
+    numpy's own gufuncs on a copy, ``R`` the upper triangle with exact zeros below)."""
+    if _lapack is None:  # pragma: no cover
+        return tuple(np.linalg.qr(a))
+    a = a.astype(np.float64, copy=True)
+    k = min(a.shape)
+    with np.errstate(call=_raise_qr, invalid="call", over="ignore", divide="ignore",
+                     under="ignore"):
+        tau = _lapack.qr_r_raw(a, signature="d->d")
+        q = _lapack.qr_reduced(a, tau, signature="dd->d")
+    r = a[:k].copy()
+    lower = _LOWER.get(r.shape)
+    if lower is None:
+        lower = _LOWER[r.shape] = np.tril_indices(k, -1, r.shape[1])
+    r[lower] = 0.0  # numpy.triu: +0.0 below the diagonal
+    return q, r
+
+
+def _solve(a: np.ndarray, b: np.ndarray) -> np.ndarray:
+    """``numpy.linalg.solve(a, b)`` of a real square ``a`` ``(k, k)`` and ``b`` ``(k,)``, bit
+    for bit (LAPACK ``gesv`` through numpy's gufunc); a singular ``a`` raises
+    ``numpy.linalg.LinAlgError`` as numpy does."""
+    if _lapack is None:  # pragma: no cover
+        return np.linalg.solve(a, b)
+    with np.errstate(call=_raise_singular, invalid="call", over="ignore", divide="ignore",
+                     under="ignore"):
+        return _lapack.solve1(a, b, signature="dd->d")
 
 
 def accelerator(kind: str, weights: np.ndarray, reuse: int, omega: float) -> Relaxation:

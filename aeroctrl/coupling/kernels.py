@@ -23,8 +23,8 @@ from numba import njit
 
 from .._kernel_cache import activate as _keyed_kernel_cache
 from ..beam.quaternions import quat2rot
+from ..beam.rotations import coefficients, crv2rot, crv2tan, dxtv, dxv, hess, xmat_into
 from ..beam.rotations import cross as _cross
-from ..beam.rotations import crv2rot, crv2tan, dxtv, dxv, hess
 from ..beam.rotations import skew as _skew
 
 _keyed_kernel_cache()  # Numba imported: its keyed cache locator installed (even past import hooks)
@@ -89,22 +89,25 @@ def section_coordinates(xi, flap, hinge_point, hinge_axis, beta, beta_dot):
     x = xi.copy()
     xd = np.zeros((kz, 3))
     e = np.zeros((kz, 3))
-    for p in range(kz):
+    for p in range(kz):  # scalar temporaries, the arithmetic of the vector form
         f = flap[p]
         if f < 0:
             continue
-        a = hinge_axis[p]
-        r = xi[p] - hinge_point[p]
+        a0, a1, a2 = hinge_axis[p, 0], hinge_axis[p, 1], hinge_axis[p, 2]
+        h0, h1, h2 = hinge_point[p, 0], hinge_point[p, 1], hinge_point[p, 2]
+        r0, r1, r2 = xi[p, 0] - h0, xi[p, 1] - h1, xi[p, 2] - h2
         c = np.cos(beta[f])
         s = np.sin(beta[f])
-        axr = _cross(a, r)
-        adr = a[0] * r[0] + a[1] * r[1] + a[2] * r[2]
-        for i in range(3):
-            x[p, i] = hinge_point[p, i] + r[i] * c + axr[i] * s + a[i] * adr * (1.0 - c)
-        ep = _cross(a, x[p] - hinge_point[p])
-        for i in range(3):
-            e[p, i] = ep[i]
-            xd[p, i] = beta_dot[f] * ep[i]
+        q0, q1, q2 = _cross_s(a0, a1, a2, r0, r1, r2)
+        adr = a0 * r0 + a1 * r1 + a2 * r2
+        x[p, 0] = h0 + r0 * c + q0 * s + a0 * adr * (1.0 - c)
+        x[p, 1] = h1 + r1 * c + q1 * s + a1 * adr * (1.0 - c)
+        x[p, 2] = h2 + r2 * c + q2 * s + a2 * adr * (1.0 - c)
+        e0, e1, e2 = _cross_s(a0, a1, a2, x[p, 0] - h0, x[p, 1] - h1, x[p, 2] - h2)
+        e[p, 0], e[p, 1], e[p, 2] = e0, e1, e2
+        xd[p, 0] = beta_dot[f] * e0
+        xd[p, 1] = beta_dot[f] * e1
+        xd[p, 2] = beta_dot[f] * e2
     return x, xd, e
 
 
@@ -123,11 +126,16 @@ def node_frames(crv, crv_rate):
     cab = np.empty((nn, 3, 3))
     tan = np.empty((nn, 3, 3))
     om = np.empty((nn, 3))
-    for n in range(nn):
-        psi = crv[n].copy()
-        cab[n] = crv2rot(psi)
-        tan[n] = crv2tan(psi)
-        om[n] = _mv(tan[n], crv_rate[n])
+    for n in range(nn):  # crv2rot, crv2tan (xmat) and _mv written in place: no temporaries
+        psi = crv[n]
+        a, _, _, b, _, _ = coefficients(psi, 0)
+        xmat_into(cab[n], psi, a, b)
+        a, _, _, b, _, _ = coefficients(psi, 1)
+        t = tan[n]
+        xmat_into(t, psi, a, b)
+        w = crv_rate[n]
+        for i in range(3):
+            om[n, i] = t[i, 0] * w[0] + t[i, 1] * w[1] + t[i, 2] * w[2]
     return cab, tan, om
 
 
