@@ -328,8 +328,8 @@ def _newton_step(model: BeamModel, state: BeamState, dt: float, loads: Loads, al
     full = newton == "full" or ff
     floor, mode, band, no_gravity = _model_constants(model)
     key = (id(model), float(alpha), bool(gravity), bool(band))
-    if (COMPILED_NEWTON and band and not full and not state.beta.any()
-            and not state.beta_dot.any()):  # (the band kernel's case: A at rest)
+    if (COMPILED_NEWTON and band and not full and not np.count_nonzero(state.beta)
+            and not np.count_nonzero(state.beta_dot)):  # (the band kernel's case: A at rest)
         return _newton_step_band(model, state, dt, loads, inertial, gravity and not no_gravity,
                                  mode, t1, t2, tolerance, abs_tolerance, floor, max_iterations,
                                  offset, shared, key)
@@ -520,9 +520,10 @@ def _model_constants(model: BeamModel) -> tuple[float, int, bool, bool]:
 def _frozen(a: np.ndarray) -> np.ndarray:
     """``a`` if it is a read-only C-contiguous float64 array (a state's), else such a copy: the
     arrays of a state, neither copied nor of a second Numba type."""
-    if (isinstance(a, np.ndarray) and a.dtype == np.float64 and not a.flags.writeable
-            and a.flags.c_contiguous):
-        return a
+    if isinstance(a, np.ndarray) and a.dtype == np.float64:
+        flags = a.flags
+        if not flags.writeable and flags.c_contiguous:
+            return a
     return _frozen_copy(a)
 
 
@@ -701,16 +702,27 @@ def step_with_report(model: BeamModel, state: BeamState, dt: float, loads: Loads
         raise ValueError(f"newton = {newton!r}: allowed values are full, modified")
     if not (isinstance(max_halvings, int) and max_halvings >= 0):
         raise ValueError(f"max_halvings = {max_halvings!r}: allowed values are integers >= 0")
-    if not (isinstance(max_iterations, Integral) and not isinstance(max_iterations, bool)
+    if not ((type(max_iterations) is int or (isinstance(max_iterations, Integral)
+                                              and not isinstance(max_iterations, bool)))
             and max_iterations >= 0):
         raise ValueError(f"max_iterations = {max_iterations!r}: allowed values are integers >= 0")
-    if not (isinstance(dt, Real) and math.isfinite(dt) and dt > 0.0):
+    if not ((type(dt) is float or isinstance(dt, Real)) and math.isfinite(dt) and dt > 0.0):
         raise ValueError(f"dt = {dt!r}: allowed values are finite numbers > 0 (s)")
     loads = model.loads if loads is None else loads
     inertial = check_inertial(model, inertial)
     start_inertial = check_inertial(model, start_inertial)
     args = (alpha, tolerance, abs_tolerance, max_iterations, gravity, newton)
     t0 = state.time
+    prior = None  # the first attempt's failure, which the fallback below starts from
+    if abs((t0 + dt - t0) / dt - 1.0) < 1e-12:  # (load_at's test: the end loads as given)
+        # the first attempt, at dt under the end loads: what the fallback's first call does
+        try:
+            new, hist, c = _newton_step(model, state, dt, loads, *args, offset=None,
+                                        inertial=inertial, shared=tangent)
+        except ConvergenceError as exc:
+            prior = exc
+        else:
+            return new, StepReport(1, dt, (len(hist) - 1,), c, (), "none")
     iterations: list[int] = []
     sizes: list[float] = []
     failures: list[str] = []
@@ -736,6 +748,8 @@ def step_with_report(model: BeamModel, state: BeamState, dt: float, loads: Loads
 
     def advance(st: BeamState, h: float, depth: int) -> BeamState:
         try:
+            if depth == 0 and prior is not None:
+                raise prior  # the first attempt above failed: not repeated
             ld, off, ig = load_at(st.time + h)
             new, hist, c = _newton_step(model, st, h, ld, *args, offset=off, inertial=ig,
                                         shared=tangent if depth == 0 else None)
