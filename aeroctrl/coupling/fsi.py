@@ -101,6 +101,9 @@ EXACT = FSIRecord(1, 0.0, True, (0.0,))
 """The record of a step whose loads do not feed back (rigid structure or no aerodynamics)."""
 
 
+_VECTOR = "_load_vector"  # the attribute of a Loads holding its vector (LoadVector.vector)
+
+
 class LoadVector:
     """Flattening of :class:`~aeroctrl.beam.model.Loads` and the norm of the residual.
 
@@ -119,17 +122,24 @@ class LoadVector:
         self.weights = w.ravel()
 
     def vector(self, loads: Loads) -> np.ndarray:
-        """``(12 nn,)`` ``[dead; follower]`` (N, N m), unscaled (exact round trip).
+        """``(12 nn,)`` ``[dead; follower]`` (N, N m), unscaled (exact round trip); read-only,
+        made once per :class:`Loads` (its arrays are read-only) and kept with it.
 
         Parameters
         ----------
         loads
             Nodal loads, ``dead`` and ``follower`` ``(nn, 6)`` ``[F; M]`` (N, N m).
         """
-        return np.concatenate([loads.dead.ravel(), loads.follower.ravel()])
+        v = loads.__dict__.get(_VECTOR)
+        if v is None:
+            v = np.concatenate([loads.dead.ravel(), loads.follower.ravel()])
+            v.flags.writeable = False
+            object.__setattr__(loads, _VECTOR, v)
+        return v
 
     def loads(self, x: np.ndarray) -> Loads:
-        """The :class:`Loads` of a vector (exact inverse of :meth:`vector`).
+        """The :class:`Loads` of a vector (exact inverse of :meth:`vector`): views of one
+        read-only copy of ``x``, which is also their :meth:`vector`.
 
         Parameters
         ----------
@@ -137,7 +147,12 @@ class LoadVector:
             ``(12 nn,)`` ``[dead; follower]`` (N, N m).
         """
         nn = self.n_nodes
-        return Loads(x[:6 * nn].reshape(nn, 6), x[6 * nn:].reshape(nn, 6))
+        y = np.array(x, dtype=np.float64)
+        y.flags.writeable = False
+        out = Loads(y[:6 * nn].reshape(nn, 6), y[6 * nn:].reshape(nn, 6))
+        if y.shape == (12 * nn,):
+            object.__setattr__(out, _VECTOR, y)
+        return out
 
     def norm(self, x: np.ndarray) -> float:
         """``||W x||_inf`` (N): moments divided by the reference length.

@@ -5,6 +5,12 @@ loaded 2-core machine the parallel versions spend most of their time synchronisi
 LU took 6 ms with two OpenBLAS threads against 0.4 ms with one, and a Goland UVLM step 200 ms
 against 8 ms).  :func:`limited_threads` sets Numba's thread count and, when ``threadpoolctl``
 is installed, BLAS's, for the duration of a block, and restores them afterwards.
+
+The plant enters the block once per step, so its cost counts: it sets and restores the BLAS
+libraries' counts through threadpoolctl's library controllers directly (what
+``ThreadpoolController.limit(limits=n, user_api="blas")`` does, without reading every
+library's full information on each entry), and leaves a count that already has its value
+alone.
 """
 
 from __future__ import annotations
@@ -25,6 +31,25 @@ def _blas_controller() -> Any:
     return ThreadpoolController()
 
 
+@lru_cache(maxsize=1)
+def _blas_libraries() -> tuple[tuple[Any, ...], Any] | None:
+    """The BLAS library controllers of :func:`_blas_controller` and threadpoolctl's count of
+    the limits the calling threads hold (which releases a process-wide OpenBLAS pool when the
+    last is lifted, as its own limiter does), or None to use ``ThreadpoolController.limit``
+    (no threadpoolctl, or one without these parts)."""
+    ctl = _blas_controller()
+    if ctl is None:
+        return None
+    try:
+        from threadpoolctl import CONTROLLING_THREAD_OWNERSHIP as ownership
+    except ImportError:  # an older threadpoolctl: its limiter
+        return None
+    libs = tuple(lib for lib in ctl.lib_controllers if lib.user_api == "blas")
+    if not all(callable(getattr(lib, "set_num_threads", None)) for lib in libs):
+        return None
+    return libs, ownership
+
+
 @contextmanager
 def limited_threads(n: int | None) -> Iterator[None]:
     """Run the block with at most ``n`` Numba and BLAS threads.
@@ -40,13 +65,33 @@ def limited_threads(n: int | None) -> Iterator[None]:
     import numba
 
     old = numba.get_num_threads()
-    numba.set_num_threads(max(1, min(int(n), numba.config.NUMBA_NUM_THREADS)))
-    ctl = _blas_controller()
+    target = max(1, min(int(n), numba.config.NUMBA_NUM_THREADS))
+    if target != old:
+        numba.set_num_threads(target)
     try:
-        if ctl is None:
-            yield
-        else:
-            with ctl.limit(limits=int(n), user_api="blas"):
+        direct = _blas_libraries()
+        if direct is None:
+            ctl = _blas_controller()
+            if ctl is None:
                 yield
+            else:
+                with ctl.limit(limits=int(n), user_api="blas"):
+                    yield
+            return
+        libs, ownership = direct
+        counts = [lib.num_threads for lib in libs]
+        if all(c == int(n) for c in counts):  # nothing to set, nothing to restore
+            yield
+            return
+        ownership.increment()
+        try:
+            for lib in libs:
+                lib.set_num_threads(int(n))
+            yield
+        finally:
+            for lib, c in zip(libs, counts, strict=True):
+                lib.set_num_threads(c)
+            ownership.decrement()
     finally:
-        numba.set_num_threads(old)
+        if target != old:
+            numba.set_num_threads(old)
