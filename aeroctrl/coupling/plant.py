@@ -132,7 +132,7 @@ from ..aero.gusts import SampledGust, VerticalGust, atmosphere_from_case, gust_s
 from ..beam.dynamic import SharedTangent
 from ..beam.model import BeamState, Loads
 from ..beam.rigid import mass_properties
-from ..beam.rotations import quat2rot
+from ..beam.rotations import crv2rot, quat2rot
 from ..beam.static import solve_static
 from ..beam.strains import root_loads
 from ..case.load import Case
@@ -266,6 +266,9 @@ class NonlinearPlant:
                          * system.case.flight.gravity_acceleration) if ff else None)
         c_tip = quat2rot(np.ascontiguousarray(ref.beam.quaternion)) if ff else system.rotation
         self._tip0 = c_tip @ m.positions[system.tip_node]
+        # the tip node and its undeformed node frame C_NA (transposed view), for the twist
+        tn = system.tip_node
+        self._tip_frame = (tn, crv2rot(np.ascontiguousarray(m.crv[tn])).T)
         self.timing = {"structure": 0.0, "interface": 0.0, "aerodynamics": 0.0, "steps": 0,
                        "evaluations": 0}
         self.far_plans = FarWakePlans(system.uvlm.lattice)

@@ -255,19 +255,18 @@ def make_state(plant: NonlinearPlant, beam: BeamState, aero: UVLMState, flaps: n
     conn, dn, g0, k0, k = plant._root
     eps = K.root_strains(conn, np.ascontiguousarray(beam.positions),
                          np.ascontiguousarray(beam.crv), dn, g0, k0, k)
+    n, c_na0 = plant._tip_frame  # the tip node, its undeformed C_NA
     c_ga = quat2rot(np.ascontiguousarray(beam.quaternion))
-    tip = np.asarray(beam.origin) + c_ga @ np.asarray(beam.positions[sysm.tip_node])
+    tip = np.asarray(beam.origin) + c_ga @ np.asarray(beam.positions[n])
     flight = None
     if plant._flight is not None:  # the elastic tip displacement, in the reference axes
         q_ref, weight = plant._flight
         c_ref = quat2rot(np.ascontiguousarray(q_ref))
-        tip_d = c_ref @ np.asarray(beam.positions[sysm.tip_node]) - plant._tip0
+        tip_d = c_ref @ np.asarray(beam.positions[n]) - plant._tip0
         flight = flight_state(beam, q_ref, np.asarray(force, float), weight)
     else:
         tip_d = tip - plant._tip0
-    n = sysm.tip_node
-    rel = rot2crv(np.ascontiguousarray(crv2rot(np.ascontiguousarray(m.crv[n])).T
-                                       @ crv2rot(np.ascontiguousarray(beam.crv[n]))))
+    rel = rot2crv(np.ascontiguousarray(c_na0 @ crv2rot(np.ascontiguousarray(beam.crv[n]))))
     out = PlantOutput(beam.time, eps, tip, tip_d, float(np.degrees(rel[0])),
                       np.asarray(force, float), np.asarray(moment, float),
                       np.array(flaps, float), np.array(flap_rates, float),
