@@ -307,6 +307,8 @@ class IQNILS(Relaxation):
 
     def reset(self) -> None:
         self._old: deque[tuple[np.ndarray, np.ndarray]] = deque(maxlen=max(self.reuse, 1))
+        # the kept steps' columns stacked newest first (hstack of reversed(_old)), or None
+        self._stacked: tuple[np.ndarray, np.ndarray] | None = None
         self.start()
 
     def start(self) -> None:
@@ -326,8 +328,10 @@ class IQNILS(Relaxation):
         """``(V, Wt)`` newest first: this step's differences, then the kept steps'."""
         cur_v, cur_w = self._differences()
         if self.reuse > 0 and self._old:
-            return (np.hstack([cur_v, *(o[0] for o in reversed(self._old))]),
-                    np.hstack([cur_w, *(o[1] for o in reversed(self._old))]))
+            old_v, old_w = self._stacked
+            if cur_v.shape[1] == 0:  # read only: the kept block itself
+                return old_v, old_w
+            return np.hstack([cur_v, old_v]), np.hstack([cur_w, old_w])
         return cur_v, cur_w
 
     def update(self, x: np.ndarray, xt: np.ndarray) -> np.ndarray:
@@ -370,7 +374,16 @@ class IQNILS(Relaxation):
         self._r.append(xt - x)
         self._xt.append(xt)
         if self.reuse > 0 and len(self._r) > 1:
-            self._old.append(self._differences())
+            new_v, new_w = self._differences()
+            full = len(self._old) == self._old.maxlen
+            if self._stacked is None or not self._old:  # C order, as hstack makes it
+                self._stacked = (np.ascontiguousarray(new_v), np.ascontiguousarray(new_w))
+            else:  # the new step's columns first, the oldest step's dropped if it goes
+                old_v, old_w = self._stacked
+                keep = old_v.shape[1] - (self._old[0][0].shape[1] if full else 0)
+                self._stacked = (np.hstack([new_v, old_v[:, :keep]]),
+                                 np.hstack([new_w, old_w[:, :keep]]))
+            self._old.append((new_v, new_w))
 
 
 def _qr_filter(v: np.ndarray, eps: float) -> tuple[np.ndarray, tuple | None]:
