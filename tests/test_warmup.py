@@ -75,9 +75,9 @@ def test_arguments_are_checked():
 def test_coupling_kernels_warm_up_compiles_what_the_interface_calls():
     """``coupling.kernels.warm_up`` (dummy arrays, used where only this module is warmed, e.g.
     the plant benchmark) gives the kernels the argument types of the interface and the plant:
-    running those afterwards adds no specialisation (``nodal_loads`` has two: the clamped
-    wing's zero body position and the free-flying wing's read-only row). A fresh
-    interpreter."""
+    running those afterwards adds no specialisation (``nodal_loads`` and ``frame_nodal_loads``
+    have two: the clamped wing's zero body position and the free-flying wing's read-only
+    row). A fresh interpreter."""
     code = ("import json; from aeroctrl.coupling import kernels as K; K.warm_up(); "
             "from aeroctrl.workflows import warmup as w; w.PARTS['coupling'](); "
             "print(json.dumps(w.kernel_signatures()))")
@@ -85,9 +85,11 @@ def test_coupling_kernels_warm_up_compiles_what_the_interface_calls():
                          check=True)
     sigs = json.loads(out.stdout.splitlines()[-1])
     names = ("section_coordinates", "node_frames", "lattice_kinematics", "nodal_loads",
-             "generalised_forces", "kinematic_blocks", "force_blocks", "root_strains")
+             "generalised_forces", "kinematic_blocks", "force_blocks", "root_strains",
+             "lattice_motion", "frame_nodal_loads")
     counts = {n: len(sigs[f"aeroctrl.coupling.kernels.{n}"]) for n in names}
-    assert counts == {**dict.fromkeys(names, 1), "nodal_loads": 2}, counts
+    assert counts == {**dict.fromkeys(names, 1), "nodal_loads": 2,
+                      "frame_nodal_loads": 2}, counts
 
 
 @pytest.mark.slow

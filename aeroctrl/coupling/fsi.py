@@ -309,6 +309,7 @@ class IQNILS(Relaxation):
         self._old: deque[tuple[np.ndarray, np.ndarray]] = deque(maxlen=max(self.reuse, 1))
         # the kept steps' columns stacked newest first (hstack of reversed(_old)), or None
         self._stacked: tuple[np.ndarray, np.ndarray] | None = None
+        self._stacked_wide = False  # a kept step with two or more columns
         self.start()
 
     def start(self) -> None:
@@ -329,9 +330,22 @@ class IQNILS(Relaxation):
         cur_v, cur_w = self._differences()
         if self.reuse > 0 and self._old:
             old_v, old_w = self._stacked
-            if cur_v.shape[1] == 0:  # read only: the kept block itself
+            k = cur_v.shape[1]
+            if k == 0:  # read only: the kept block itself (C order, as it was)
                 return old_v, old_w
-            return np.hstack([cur_v, old_v]), np.hstack([cur_w, old_w])
+            # the memory order np.hstack([cur, *kept steps]) gave: Fortran when a block of
+            # two or more columns (the differences' reversed Fortran views) decided it and
+            # none in C order did (numpy's concatenate, PyArray_CreateMultiSortedStridePerm:
+            # one-column blocks do not decide, the empty current block is C order); the
+            # products and norms that follow depend on it (BLAS or not, pairwise sums)
+            order = "F" if k >= 2 or self._stacked_wide else "C"
+            out = []
+            for cur, kept in ((cur_v, old_v), (cur_w, old_w)):
+                a = np.empty((cur.shape[0], k + kept.shape[1]), order=order)
+                a[:, :k] = cur
+                a[:, k:] = kept
+                out.append(a)
+            return out[0], out[1]
         return cur_v, cur_w
 
     def update(self, x: np.ndarray, xt: np.ndarray) -> np.ndarray:
@@ -376,14 +390,22 @@ class IQNILS(Relaxation):
         if self.reuse > 0 and len(self._r) > 1:
             new_v, new_w = self._differences()
             full = len(self._old) == self._old.maxlen
-            if self._stacked is None or not self._old:  # C order, as hstack makes it
+            # the new step's columns first, the oldest step's dropped if it goes; C order
+            # (what the former hstack gave with this step's empty block first)
+            if self._stacked is None or not self._old:
                 self._stacked = (np.ascontiguousarray(new_v), np.ascontiguousarray(new_w))
-            else:  # the new step's columns first, the oldest step's dropped if it goes
-                old_v, old_w = self._stacked
-                keep = old_v.shape[1] - (self._old[0][0].shape[1] if full else 0)
-                self._stacked = (np.hstack([new_v, old_v[:, :keep]]),
-                                 np.hstack([new_w, old_w[:, :keep]]))
+            else:
+                keep = self._stacked[0].shape[1] - (self._old[0][0].shape[1] if full else 0)
+                stacked = []
+                for new, kept in ((new_v, self._stacked[0]), (new_w, self._stacked[1])):
+                    k = new.shape[1]
+                    a = np.empty((new.shape[0], k + keep))
+                    a[:, :k] = new
+                    a[:, k:] = kept[:, :keep]
+                    stacked.append(a)
+                self._stacked = (stacked[0], stacked[1])
             self._old.append((new_v, new_w))
+            self._stacked_wide = any(o[0].shape[1] >= 2 for o in self._old)
 
 
 def _qr_filter(v: np.ndarray, eps: float) -> tuple[np.ndarray, tuple | None]:

@@ -670,8 +670,12 @@ def warm_up() -> None:
     x, xd, e = section_coordinates(ro13, i1, ro13, ro13, np.zeros(1), np.zeros(1))
     cab, tan, om = node_frames(ro13, ro13)
     lattice_kinematics(i1, x, xd, ro13, ro13, cab, om, eye, ro3, ro3, ro3)
+    quat = _frozen(np.array([1.0, 0.0, 0.0, 0.0]))
+    _, _, xm, cabm = lattice_motion(i1, ro13, i1, ro13, ro13, np.zeros(1), np.zeros(1), ro13,
+                                    ro13, ro13, ro13, quat, ro3, _frozen(np.zeros(6)))
     for body_position in (np.zeros(3), ro3):  # clamped; free-flying (the body node's row)
         nodal_loads(i1, x, cab, eye, z13, 1, -1, body_position)
+        frame_nodal_loads(i1, xm, cabm, quat, z13, 1, -1, body_position)
     generalised_forces(i1, i1, 6, False, x, ro13, cab, tan, eye, z13)
     kinematic_blocks(i1, x, xd, e, i1, ro13, np.zeros(1), ro13, ro13, ro13, ro13, cab, tan, om,
                      eye, ro3, ro3)

@@ -238,6 +238,7 @@ def _coupling() -> None:
         forces = np.ones((iface.n_vertices, 3))
         iface.lattice_kinematics(st)
         iface.nodal_loads(st, forces)
+        iface.frame_loads(iface.lattice_motion(st)[2], forces)
         iface.generalised_forces(st, forces)
         iface.linearise(st, forces)
         if boundary == "clamped":
