@@ -277,6 +277,7 @@ class NonlinearPlant:
         self._initial = self._with_incidence(
             self._make_state(ref.beam, aero0, ref.flaps, np.zeros_like(ref.flaps), 0))
         self.reference_output = self._initial.output
+        self._reference_values: tuple = (None, (), [])  # (reference, names, their values)
         self._state = self._initial
         # strong coupling: the load space, its scales and the accelerator's memory
         sc = system.case.scaling
@@ -440,8 +441,12 @@ class NonlinearPlant:
             ``(n_outputs,)`` in :attr:`output_names` order.
         """
         out = (state or self._state).output
-        return np.array([out.value(n) - self.reference_output.value(n)
-                         for n in self.settings.outputs])
+        names = self.settings.outputs
+        ref = self._reference_values
+        if ref[0] is not self.reference_output or ref[1] != names:  # read once per reference
+            ref = self._reference_values = (self.reference_output, names,
+                                            [self.reference_output.value(n) for n in names])
+        return np.array([out.value(n) - r for n, r in zip(names, ref[2], strict=True)])
 
     def root_loads(self, state: PlantState | None = None) -> np.ndarray:
         """``[F; M]`` (6,) that the wing exerts on its root support at a state (default the
