@@ -60,7 +60,7 @@ import numpy as np
 
 from ..beam.model import Loads
 from ..errors import ConvergenceError
-from .kernels import weighted_difference_norm
+from .kernels import qr_filter_keep, weighted_difference_norm
 
 COUPLINGS = ("strong", "staggered")
 """``"strong"``: sub-iterations to the interface fixed point; ``"staggered"``: one interface
@@ -420,10 +420,9 @@ def _qr_filter(v: np.ndarray, eps: float) -> tuple[np.ndarray, tuple | None]:
     if m == 0:
         return np.zeros(0, dtype=int), None
     q, r = _qr(v[:, :min(n, m)])
-    d = np.abs(r.diagonal())
-    x = v[:, :d.size]
+    x = v[:, :min(r.shape)]
     norms = np.sqrt(np.add.reduce(x * x, axis=0))  # np.linalg.norm(x, axis=0)'s operations
-    return np.nonzero((d > eps * norms) & (norms > 0) & np.isfinite(d))[0], (q, r)
+    return qr_filter_keep(r, norms, float(eps)), (q, r)
 
 
 # numpy.linalg's LAPACK gufuncs, called as numpy.linalg.qr (reduced) and numpy.linalg.solve

@@ -681,6 +681,7 @@ def warm_up() -> None:
                      eye, ro3, ro3)
     force_blocks(i1, x, e, ro13, ro13, cab, tan, eye, z13)
     root_strains(i1, ro13, ro13, _frozen(np.zeros((1, 1))), ro13, ro13, 0)
+    qr_filter_keep(np.eye(2), np.ones(2), 1e-4)  # (IQN-ILS: fresh arrays from numpy)
     square = np.array([[[0.0, 0.0, 0.0], [0.0, 1.0, 0.0]], [[1.0, 0.0, 0.0], [1.0, 1.0, 0.0]]])
     incidence_axes(square, np.zeros((2, 2, 3)))
 
@@ -709,3 +710,36 @@ def weighted_difference_norm(w, a, b):
         elif v != v:
             return np.nan
     return m
+
+
+@njit(cache=True)
+def qr_filter_keep(r, norms, eps):
+    """The columns the IQN-ILS QR filter keeps: indices ``i`` with ``|R_ii| > eps norms_i``,
+    ``norms_i > 0`` and ``R_ii`` finite -- numpy's
+    ``np.nonzero((d > eps * norms) & (norms > 0) & np.isfinite(d))[0]`` with
+    ``d = |diag(R)|``, bit for bit (comparisons of the same products).
+
+    Parameters
+    ----------
+    r : (k, m) float64
+        The triangular factor (its first ``len(norms)`` diagonal entries are read).
+    norms : (p,) float64
+        The columns' 2-norms (units of ``r``), ``p <= min(k, m)``.
+    eps : float
+        The filter's relative threshold (-).
+
+    Returns
+    -------
+    numpy.ndarray
+        ``(kept,)`` int64 column indices, ascending.
+    """
+    p = norms.shape[0]
+    keep = np.empty(p, dtype=np.int64)
+    n = 0
+    for i in range(p):
+        d = abs(r[i, i])
+        if d > eps * norms[i] and norms[i] > 0.0 and np.isfinite(d):
+            keep[n] = i
+            n += 1
+    return keep[:n].copy()
+

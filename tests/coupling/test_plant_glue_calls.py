@@ -300,6 +300,26 @@ def test_qr_and_solve_are_numpys(n, m):
         fsi._solve(np.zeros((3, 3)), np.ones(3))
 
 
+def test_filter_keep_is_the_numpy_mask():
+    """The QR filter's compiled mask keeps the columns numpy's expression kept, diagonals
+    and norms over twelve decades with NaN, infinite and zero entries among them."""
+    rng = np.random.default_rng(11)
+    special = np.array([np.nan, np.inf, -np.inf, 0.0, -0.0, 1e-300])
+    for _ in range(200):
+        k = int(rng.integers(1, 20))
+        r = rng.normal(size=(k, k + int(rng.integers(0, 3)))) * 10.0 ** rng.uniform(-6, 6)
+        norms = np.abs(rng.normal(size=k)) * 10.0 ** rng.uniform(-6, 6, size=k)
+        hit = rng.random(k) < 0.2
+        r[np.arange(k)[hit], np.arange(k)[hit]] = rng.choice(special, hit.sum())
+        norms[rng.random(k) < 0.1] = 0.0
+        norms = np.where(rng.random(k) < 0.05, np.nan, norms)
+        eps = 10.0 ** rng.uniform(-8, 0)
+        d = np.abs(np.diag(r))[:k]
+        with np.errstate(invalid="ignore"):
+            ref = np.nonzero((d > eps * norms) & (norms > 0) & np.isfinite(d))[0]
+        assert np.array_equal(K.qr_filter_keep(r, norms, eps), ref)
+
+
 @pytest.mark.parametrize("seed, reuse", [(7, 4), (8, 4), (9, 16), (10, 1)])
 def test_iqnils_stacked_columns_are_the_former_updates(seed, reuse):
     """IQN-ILS with its kept columns stacked once per step returns the former updates bit
