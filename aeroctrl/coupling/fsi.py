@@ -427,7 +427,7 @@ def _qr_filter(v: np.ndarray, eps: float) -> tuple[np.ndarray, tuple | None]:
 
 # numpy.linalg's LAPACK gufuncs, called as numpy.linalg.qr (reduced) and numpy.linalg.solve
 # call them, without their wrappers' per-call checks (the same routines on the same arrays:
-# the same results bit for bit; tests/coupling/test_plant_glue4.py)
+# the same results bit for bit; tests/coupling/test_plant_glue_calls.py)
 try:
     from numpy.linalg import _umath_linalg as _lapack
 except ImportError:  # pragma: no cover - numpy without the module: its public functions
