@@ -60,7 +60,7 @@ import numpy as np
 
 from ..beam.model import Loads
 from ..errors import ConvergenceError
-from .kernels import weighted_difference_norm
+from .kernels import qr_filter_keep, weighted_difference_norm
 
 COUPLINGS = ("strong", "staggered")
 """``"strong"``: sub-iterations to the interface fixed point; ``"staggered"``: one interface
@@ -101,6 +101,9 @@ EXACT = FSIRecord(1, 0.0, True, (0.0,))
 """The record of a step whose loads do not feed back (rigid structure or no aerodynamics)."""
 
 
+_VECTOR = "_load_vector"  # the attribute of a Loads holding its vector (LoadVector.vector)
+
+
 class LoadVector:
     """Flattening of :class:`~aeroctrl.beam.model.Loads` and the norm of the residual.
 
@@ -119,17 +122,24 @@ class LoadVector:
         self.weights = w.ravel()
 
     def vector(self, loads: Loads) -> np.ndarray:
-        """``(12 nn,)`` ``[dead; follower]`` (N, N m), unscaled (exact round trip).
+        """``(12 nn,)`` ``[dead; follower]`` (N, N m), unscaled (exact round trip); read-only,
+        made once per :class:`Loads` (its arrays are read-only) and kept with it.
 
         Parameters
         ----------
         loads
             Nodal loads, ``dead`` and ``follower`` ``(nn, 6)`` ``[F; M]`` (N, N m).
         """
-        return np.concatenate([loads.dead.ravel(), loads.follower.ravel()])
+        v = loads.__dict__.get(_VECTOR)
+        if v is None:
+            v = np.concatenate([loads.dead.ravel(), loads.follower.ravel()])
+            v.flags.writeable = False
+            object.__setattr__(loads, _VECTOR, v)
+        return v
 
     def loads(self, x: np.ndarray) -> Loads:
-        """The :class:`Loads` of a vector (exact inverse of :meth:`vector`).
+        """The :class:`Loads` of a vector (exact inverse of :meth:`vector`): views of one
+        read-only copy of ``x``, which is also their :meth:`vector`.
 
         Parameters
         ----------
@@ -137,7 +147,12 @@ class LoadVector:
             ``(12 nn,)`` ``[dead; follower]`` (N, N m).
         """
         nn = self.n_nodes
-        return Loads(x[:6 * nn].reshape(nn, 6), x[6 * nn:].reshape(nn, 6))
+        y = np.array(x, dtype=np.float64)
+        y.flags.writeable = False
+        out = Loads(y[:6 * nn].reshape(nn, 6), y[6 * nn:].reshape(nn, 6))
+        if y.shape == (12 * nn,):
+            object.__setattr__(out, _VECTOR, y)
+        return out
 
     def norm(self, x: np.ndarray) -> float:
         """``||W x||_inf`` (N): moments divided by the reference length.
@@ -292,6 +307,9 @@ class IQNILS(Relaxation):
 
     def reset(self) -> None:
         self._old: deque[tuple[np.ndarray, np.ndarray]] = deque(maxlen=max(self.reuse, 1))
+        # the kept steps' columns stacked newest first (hstack of reversed(_old)), or None
+        self._stacked: tuple[np.ndarray, np.ndarray] | None = None
+        self._stacked_wide = False  # a kept step with two or more columns
         self.start()
 
     def start(self) -> None:
@@ -311,8 +329,23 @@ class IQNILS(Relaxation):
         """``(V, Wt)`` newest first: this step's differences, then the kept steps'."""
         cur_v, cur_w = self._differences()
         if self.reuse > 0 and self._old:
-            return (np.hstack([cur_v, *(o[0] for o in reversed(self._old))]),
-                    np.hstack([cur_w, *(o[1] for o in reversed(self._old))]))
+            old_v, old_w = self._stacked
+            k = cur_v.shape[1]
+            if k == 0:  # read only: the kept block itself (C order, as it was)
+                return old_v, old_w
+            # the memory order np.hstack([cur, *kept steps]) gave: Fortran when a block of
+            # two or more columns (the differences' reversed Fortran views) decided it and
+            # none in C order did (numpy's concatenate, PyArray_CreateMultiSortedStridePerm:
+            # one-column blocks do not decide, the empty current block is C order); the
+            # products and norms that follow depend on it (BLAS or not, pairwise sums)
+            order = "F" if k >= 2 or self._stacked_wide else "C"
+            out = []
+            for cur, kept in ((cur_v, old_v), (cur_w, old_w)):
+                a = np.empty((cur.shape[0], k + kept.shape[1]), order=order)
+                a[:, :k] = cur
+                a[:, k:] = kept
+                out.append(a)
+            return out[0], out[1]
         return cur_v, cur_w
 
     def update(self, x: np.ndarray, xt: np.ndarray) -> np.ndarray:
@@ -337,9 +370,9 @@ class IQNILS(Relaxation):
             vs, wt = vs[:, keep], wt[:, keep]
             if vs.shape[1] == 0:
                 return x + self.omega * r
-            qr = np.linalg.qr(vs)
+            qr = _qr(vs)
         q, rr = qr
-        alpha = np.linalg.solve(rr, -(q.T @ (self.weights * r)))
+        alpha = _solve(rr, -(q.T @ (self.weights * r)))
         return xt + wt @ alpha
 
     def commit(self, x: np.ndarray, xt: np.ndarray) -> None:
@@ -355,7 +388,24 @@ class IQNILS(Relaxation):
         self._r.append(xt - x)
         self._xt.append(xt)
         if self.reuse > 0 and len(self._r) > 1:
-            self._old.append(self._differences())
+            new_v, new_w = self._differences()
+            full = len(self._old) == self._old.maxlen
+            # the new step's columns first, the oldest step's dropped if it goes; C order
+            # (what the former hstack gave with this step's empty block first)
+            if self._stacked is None or not self._old:
+                self._stacked = (np.ascontiguousarray(new_v), np.ascontiguousarray(new_w))
+            else:
+                keep = self._stacked[0].shape[1] - (self._old[0][0].shape[1] if full else 0)
+                stacked = []
+                for new, kept in ((new_v, self._stacked[0]), (new_w, self._stacked[1])):
+                    k = new.shape[1]
+                    a = np.empty((new.shape[0], k + keep))
+                    a[:, :k] = new
+                    a[:, k:] = kept[:, :keep]
+                    stacked.append(a)
+                self._stacked = (stacked[0], stacked[1])
+            self._old.append((new_v, new_w))
+            self._stacked_wide = any(o[0].shape[1] >= 2 for o in self._old)
 
 
 def _qr_filter(v: np.ndarray, eps: float) -> tuple[np.ndarray, tuple | None]:
@@ -369,10 +419,63 @@ def _qr_filter(v: np.ndarray, eps: float) -> tuple[np.ndarray, tuple | None]:
     n, m = v.shape
     if m == 0:
         return np.zeros(0, dtype=int), None
-    q, r = np.linalg.qr(v[:, :min(n, m)])
-    d = np.abs(np.diag(r))
-    norms = np.linalg.norm(v[:, :d.size], axis=0)
-    return np.nonzero((d > eps * norms) & (norms > 0) & np.isfinite(d))[0], (q, r)
+    q, r = _qr(v[:, :min(n, m)])
+    x = v[:, :min(r.shape)]
+    norms = np.sqrt(np.add.reduce(x * x, axis=0))  # np.linalg.norm(x, axis=0)'s operations
+    return qr_filter_keep(r, norms, float(eps)), (q, r)
+
+
+# numpy.linalg's LAPACK gufuncs, called as numpy.linalg.qr (reduced) and numpy.linalg.solve
+# call them, without their wrappers' per-call checks (the same routines on the same arrays:
+# the same results bit for bit; tests/coupling/test_plant_glue_calls.py)
+try:
+    from numpy.linalg import _umath_linalg as _lapack
+except ImportError:  # pragma: no cover - numpy without the module: its public functions
+    _lapack = None
+if _lapack is not None and not all(hasattr(_lapack, f) for f in ("qr_r_raw", "qr_reduced",
+                                                                   "solve1")):
+    _lapack = None  # pragma: no cover - a numpy whose private gufuncs differ: the public ones
+
+_LOWER: dict[tuple[int, int], tuple[np.ndarray, np.ndarray]] = {}  # triu's zeros
+
+
+def _raise_qr(err: str, flag: int) -> None:
+    raise np.linalg.LinAlgError("Incorrect argument found while performing QR factorization")
+
+
+def _raise_singular(err: str, flag: int) -> None:
+    raise np.linalg.LinAlgError("Singular matrix")
+
+
+def _qr(a: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """``numpy.linalg.qr(a)`` (reduced) of a real ``(n, m)`` array: ``(Q, R)``, ``(n, k)`` and
+    ``(k, m)``, ``k = min(n, m)``, bit for bit (LAPACK ``geqrf`` and ``orgqr`` through
+    numpy's own gufuncs on a copy, ``R`` the upper triangle with exact zeros below)."""
+    if _lapack is None:  # pragma: no cover
+        return tuple(np.linalg.qr(a))
+    a = a.astype(np.float64, copy=True)
+    k = min(a.shape)
+    with np.errstate(call=_raise_qr, invalid="call", over="ignore", divide="ignore",
+                     under="ignore"):
+        tau = _lapack.qr_r_raw(a, signature="d->d")
+        q = _lapack.qr_reduced(a, tau, signature="dd->d")
+    r = a[:k].copy()
+    lower = _LOWER.get(r.shape)
+    if lower is None:
+        lower = _LOWER[r.shape] = np.tril_indices(k, -1, r.shape[1])
+    r[lower] = 0.0  # numpy.triu: +0.0 below the diagonal
+    return q, r
+
+
+def _solve(a: np.ndarray, b: np.ndarray) -> np.ndarray:
+    """``numpy.linalg.solve(a, b)`` of a real square ``a`` ``(k, k)`` and ``b`` ``(k,)``, bit
+    for bit (LAPACK ``gesv`` through numpy's gufunc); a singular ``a`` raises
+    ``numpy.linalg.LinAlgError`` as numpy does."""
+    if _lapack is None:  # pragma: no cover
+        return np.linalg.solve(a, b)
+    with np.errstate(call=_raise_singular, invalid="call", over="ignore", divide="ignore",
+                     under="ignore"):
+        return _lapack.solve1(a, b, signature="dd->d")
 
 
 def accelerator(kind: str, weights: np.ndarray, reuse: int, omega: float) -> Relaxation:

@@ -22,8 +22,9 @@ import numpy as np
 from numba import njit
 
 from .._kernel_cache import activate as _keyed_kernel_cache
+from ..beam.quaternions import quat2rot
+from ..beam.rotations import coefficients, crv2rot, crv2tan, dxtv, dxv, hess, xmat_into
 from ..beam.rotations import cross as _cross
-from ..beam.rotations import crv2rot, crv2tan, dxtv, dxv, hess
 from ..beam.rotations import skew as _skew
 
 _keyed_kernel_cache()  # Numba imported: its keyed cache locator installed (even past import hooks)
@@ -88,22 +89,25 @@ def section_coordinates(xi, flap, hinge_point, hinge_axis, beta, beta_dot):
     x = xi.copy()
     xd = np.zeros((kz, 3))
     e = np.zeros((kz, 3))
-    for p in range(kz):
+    for p in range(kz):  # scalar temporaries, the arithmetic of the vector form
         f = flap[p]
         if f < 0:
             continue
-        a = hinge_axis[p]
-        r = xi[p] - hinge_point[p]
+        a0, a1, a2 = hinge_axis[p, 0], hinge_axis[p, 1], hinge_axis[p, 2]
+        h0, h1, h2 = hinge_point[p, 0], hinge_point[p, 1], hinge_point[p, 2]
+        r0, r1, r2 = xi[p, 0] - h0, xi[p, 1] - h1, xi[p, 2] - h2
         c = np.cos(beta[f])
         s = np.sin(beta[f])
-        axr = _cross(a, r)
-        adr = a[0] * r[0] + a[1] * r[1] + a[2] * r[2]
-        for i in range(3):
-            x[p, i] = hinge_point[p, i] + r[i] * c + axr[i] * s + a[i] * adr * (1.0 - c)
-        ep = _cross(a, x[p] - hinge_point[p])
-        for i in range(3):
-            e[p, i] = ep[i]
-            xd[p, i] = beta_dot[f] * ep[i]
+        q0, q1, q2 = _cross_s(a0, a1, a2, r0, r1, r2)
+        adr = a0 * r0 + a1 * r1 + a2 * r2
+        x[p, 0] = h0 + r0 * c + q0 * s + a0 * adr * (1.0 - c)
+        x[p, 1] = h1 + r1 * c + q1 * s + a1 * adr * (1.0 - c)
+        x[p, 2] = h2 + r2 * c + q2 * s + a2 * adr * (1.0 - c)
+        e0, e1, e2 = _cross_s(a0, a1, a2, x[p, 0] - h0, x[p, 1] - h1, x[p, 2] - h2)
+        e[p, 0], e[p, 1], e[p, 2] = e0, e1, e2
+        xd[p, 0] = beta_dot[f] * e0
+        xd[p, 1] = beta_dot[f] * e1
+        xd[p, 2] = beta_dot[f] * e2
     return x, xd, e
 
 
@@ -122,11 +126,16 @@ def node_frames(crv, crv_rate):
     cab = np.empty((nn, 3, 3))
     tan = np.empty((nn, 3, 3))
     om = np.empty((nn, 3))
-    for n in range(nn):
-        psi = crv[n].copy()
-        cab[n] = crv2rot(psi)
-        tan[n] = crv2tan(psi)
-        om[n] = _mv(tan[n], crv_rate[n])
+    for n in range(nn):  # crv2rot, crv2tan (xmat) and _mv written in place: no temporaries
+        psi = crv[n]
+        a, _, _, b, _, _ = coefficients(psi, 0)
+        xmat_into(cab[n], psi, a, b)
+        a, _, _, b, _, _ = coefficients(psi, 1)
+        t = tan[n]
+        xmat_into(t, psi, a, b)
+        w = crv_rate[n]
+        for i in range(3):
+            om[n, i] = t[i, 0] * w[0] + t[i, 1] * w[1] + t[i, 2] * w[2]
     return cab, tan, om
 
 
@@ -239,6 +248,76 @@ def nodal_loads(vertex_node, x, cab, cag, forces, n_nodes, body_node, body_posit
                                   x[p, 2] - body_position[2], a0, a1, a2)
             _add_wrench(dead[body_node], a0, a1, a2, m0, m1, m2)
     return follower, dead
+
+
+@njit(cache=True)
+def lattice_motion(vertex_node, xi, flap, hinge_point, hinge_axis, beta, beta_dot, crv,
+                   crv_rate, pos, vel, quaternion, origin, frame_velocity):
+    """Vertices and vertex velocities in G (eqs 4.2-4.3) from the beam state and flaps in one
+    call: :func:`section_coordinates`, :func:`node_frames`, ``C_GA`` and
+    :func:`lattice_kinematics` -- the same kernels on the same arguments, so the results are
+    theirs bit for bit -- also returning the section coordinates and node frames for
+    :func:`frame_nodal_loads` of the same state and flaps.
+
+    Parameters
+    ----------
+    vertex_node : (Kz,) int64
+        Node carrying each vertex, -1 for body-fixed vertices.
+    xi, hinge_point, hinge_axis : (Kz, 3) float64, m
+        Undeflected section coordinates, hinge points and unit hinge axes
+        (:func:`section_coordinates`).
+    flap : (Kz,) int64
+        Control surface of each vertex, -1 for none.
+    beta, beta_dot : (nf,) float64, rad and rad/s
+        Flap deflections and rates.
+    crv, crv_rate : (nn, 3) float64, rad and rad/s
+        Node-frame CRVs and their rates.
+    pos, vel : (nn, 3) float64, m and m/s
+        Nodal positions and velocities in A.
+    quaternion : (4,) float64
+        Attitude of A in G (``C_GA``).
+    origin : (3,) float64, m
+        ``r_G`` of the A origin.
+    frame_velocity : (6,) float64, m/s and rad/s
+        ``[v; omega]`` of the A frame in A components.
+
+    Returns
+    -------
+    zeta, zeta_dot : (Kz, 3) float64, m and m/s
+        Vertices and their velocities in G.
+    x : (Kz, 3) float64, m
+        Section coordinates after the flap rotation.
+    cab : (nn, 3, 3) float64
+        ``C_AN`` of every node.
+    """
+    x, xd, _ = section_coordinates(xi, flap, hinge_point, hinge_axis, beta, beta_dot)
+    cab, _, om = node_frames(crv, crv_rate)
+    cga = quat2rot(quaternion)
+    zeta, zdot = lattice_kinematics(vertex_node, x, xd, pos, vel, cab, om, cga, origin,
+                                    frame_velocity[:3], frame_velocity[3:])
+    return zeta, zdot, x, cab
+
+
+@njit(cache=True)
+def frame_nodal_loads(vertex_node, x, cab, quaternion, forces, n_nodes, body_node,
+                      body_position):
+    """:func:`nodal_loads` with ``C_AG`` formed from the attitude quaternion (the transpose of
+    ``quat2rot``, copied contiguous: the matrix the interface passed), bit for bit.
+
+    Parameters
+    ----------
+    vertex_node, x, cab, forces, n_nodes, body_node, body_position
+        As :func:`nodal_loads` (``x`` and ``cab`` from :func:`lattice_motion`).
+    quaternion : (4,) float64
+        Attitude of A in G.
+
+    Returns
+    -------
+    follower, dead : (nn, 6) float64, N and N m
+        As :func:`nodal_loads`.
+    """
+    cag = np.ascontiguousarray(quat2rot(quaternion).T)
+    return nodal_loads(vertex_node, x, cab, cag, forces, n_nodes, body_node, body_position)
 
 
 @njit(cache=True)
@@ -591,13 +670,18 @@ def warm_up() -> None:
     x, xd, e = section_coordinates(ro13, i1, ro13, ro13, np.zeros(1), np.zeros(1))
     cab, tan, om = node_frames(ro13, ro13)
     lattice_kinematics(i1, x, xd, ro13, ro13, cab, om, eye, ro3, ro3, ro3)
+    quat = _frozen(np.array([1.0, 0.0, 0.0, 0.0]))
+    _, _, xm, cabm = lattice_motion(i1, ro13, i1, ro13, ro13, np.zeros(1), np.zeros(1), ro13,
+                                    ro13, ro13, ro13, quat, ro3, _frozen(np.zeros(6)))
     for body_position in (np.zeros(3), ro3):  # clamped; free-flying (the body node's row)
         nodal_loads(i1, x, cab, eye, z13, 1, -1, body_position)
+        frame_nodal_loads(i1, xm, cabm, quat, z13, 1, -1, body_position)
     generalised_forces(i1, i1, 6, False, x, ro13, cab, tan, eye, z13)
     kinematic_blocks(i1, x, xd, e, i1, ro13, np.zeros(1), ro13, ro13, ro13, ro13, cab, tan, om,
                      eye, ro3, ro3)
     force_blocks(i1, x, e, ro13, ro13, cab, tan, eye, z13)
     root_strains(i1, ro13, ro13, _frozen(np.zeros((1, 1))), ro13, ro13, 0)
+    qr_filter_keep(np.eye(2), np.ones(2), 1e-4)  # (IQN-ILS: fresh arrays from numpy)
     square = np.array([[[0.0, 0.0, 0.0], [0.0, 1.0, 0.0]], [[1.0, 0.0, 0.0], [1.0, 1.0, 0.0]]])
     incidence_axes(square, np.zeros((2, 2, 3)))
 
@@ -626,3 +710,36 @@ def weighted_difference_norm(w, a, b):
         elif v != v:
             return np.nan
     return m
+
+
+@njit(cache=True)
+def qr_filter_keep(r, norms, eps):
+    """The columns the IQN-ILS QR filter keeps: indices ``i`` with ``|R_ii| > eps norms_i``,
+    ``norms_i > 0`` and ``R_ii`` finite -- numpy's
+    ``np.nonzero((d > eps * norms) & (norms > 0) & np.isfinite(d))[0]`` with
+    ``d = |diag(R)|``, bit for bit (comparisons of the same products).
+
+    Parameters
+    ----------
+    r : (k, m) float64
+        The triangular factor (its first ``len(norms)`` diagonal entries are read).
+    norms : (p,) float64
+        The columns' 2-norms (units of ``r``), ``p <= min(k, m)``.
+    eps : float
+        The filter's relative threshold (-).
+
+    Returns
+    -------
+    numpy.ndarray
+        ``(kept,)`` int64 column indices, ascending.
+    """
+    p = norms.shape[0]
+    keep = np.empty(p, dtype=np.int64)
+    n = 0
+    for i in range(p):
+        d = abs(r[i, i])
+        if d > eps * norms[i] and norms[i] > 0.0 and np.isfinite(d):
+            keep[n] = i
+            n += 1
+    return keep[:n].copy()
+

@@ -132,7 +132,7 @@ from ..aero.gusts import SampledGust, VerticalGust, atmosphere_from_case, gust_s
 from ..beam.dynamic import SharedTangent
 from ..beam.model import BeamState, Loads
 from ..beam.rigid import mass_properties
-from ..beam.rotations import quat2rot
+from ..beam.rotations import crv2rot, quat2rot
 from ..beam.static import solve_static
 from ..beam.strains import root_loads
 from ..case.load import Case
@@ -266,6 +266,9 @@ class NonlinearPlant:
                          * system.case.flight.gravity_acceleration) if ff else None)
         c_tip = quat2rot(np.ascontiguousarray(ref.beam.quaternion)) if ff else system.rotation
         self._tip0 = c_tip @ m.positions[system.tip_node]
+        # the tip node and its undeformed node frame C_NA (transposed view), for the twist
+        tn = system.tip_node
+        self._tip_frame = (tn, crv2rot(np.ascontiguousarray(m.crv[tn])).T)
         self.timing = {"structure": 0.0, "interface": 0.0, "aerodynamics": 0.0, "steps": 0,
                        "evaluations": 0}
         self.far_plans = FarWakePlans(system.uvlm.lattice)
@@ -274,6 +277,7 @@ class NonlinearPlant:
         self._initial = self._with_incidence(
             self._make_state(ref.beam, aero0, ref.flaps, np.zeros_like(ref.flaps), 0))
         self.reference_output = self._initial.output
+        self._reference_values: tuple = (None, (), [])  # (reference, names, their values)
         self._state = self._initial
         # strong coupling: the load space, its scales and the accelerator's memory
         sc = system.case.scaling
@@ -437,8 +441,12 @@ class NonlinearPlant:
             ``(n_outputs,)`` in :attr:`output_names` order.
         """
         out = (state or self._state).output
-        return np.array([out.value(n) - self.reference_output.value(n)
-                         for n in self.settings.outputs])
+        names = self.settings.outputs
+        ref = self._reference_values
+        if ref[0] is not self.reference_output or ref[1] != names:  # read once per reference
+            ref = self._reference_values = (self.reference_output, names,
+                                            [self.reference_output.value(n) for n in names])
+        return np.array([out.value(n) - r for n, r in zip(names, ref[2], strict=True)])
 
     def root_loads(self, state: PlantState | None = None) -> np.ndarray:
         """``[F; M]`` (6,) that the wing exerts on its root support at a state (default the
