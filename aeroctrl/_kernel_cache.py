@@ -63,7 +63,7 @@ if TYPE_CHECKING:
 
 KERNEL_MODULES = (
     "aeroctrl.aero.kernels", "aeroctrl.aero.farfield", "aeroctrl.aero.linear_kernels",
-    "aeroctrl.aero.rigid", "aeroctrl.aero.step_kernels",
+    "aeroctrl.aero.rigid", "aeroctrl.aero.step_kernels", "aeroctrl.aero.vertex_kernels",
     "aeroctrl.beam.rotations", "aeroctrl.beam.linalg3", "aeroctrl.beam.quaternions",
     "aeroctrl.beam.points", "aeroctrl.beam.elements", "aeroctrl.beam.scatter",
     "aeroctrl.beam.band_newton",

@@ -43,7 +43,6 @@ from .kernels import (
     apply_operator,
     columns,
     induced_velocity,
-    induced_velocity_segments,
     induced_velocity_single,
     influence_matrix_soa,
     soa,
@@ -56,11 +55,11 @@ from .step_kernels import (  # noqa: F401  (REFINE_*: re-exported)
     StepGlue,
     WakeShift,
     gather_ends,
-    gather_segments,
     net_circulation,
 )
 from .step_kernels import refined_solve as _refined_solve
 from .uvlm_frozen import FrozenFarWakeStep
+from .vertex_kernels import VertexRuns, vertex_influence, vertex_velocity
 from .wake_tree import WakeForest
 
 
@@ -249,6 +248,11 @@ class UVLM(FrozenFarWakeStep):
                                      <= SURFACE_MATRIX_BYTES)
         self._glue = StepGlue(lattice, self.te_segments)  # the step's compiled glue
         self._ring_columns = columns(self.seg_rings)
+        # the surface segments' runs over the lattice's vertices (the AIC, the surface's own
+        # velocity; aeroctrl.aero.vertex_kernels), and those of the wake's index sets
+        self._surface_runs = VertexRuns(self.seg_ends[:, 0], self.seg_ends[:, 1],
+                                        self.seg_rings, lattice.n_rings)
+        self._wake_runs: dict[tuple[int, int], VertexRuns] = {}
 
     # --- building blocks ----------------------------------------------------------------------
     def _net(self, gamma: np.ndarray, rings: np.ndarray) -> np.ndarray:
@@ -310,29 +314,33 @@ class UVLM(FrozenFarWakeStep):
                        rows: int, step: int | None = None) -> np.ndarray:
         """:meth:`_wake_velocity` at ``targets`` ``(T, 3)`` (m) of the wake segments of rows
         ``0..rows`` of ``wake`` ``(Kzw, 3)`` (m) with circulation ``wake_gamma`` ``(Kw,)``,
-        gathered by one kernel for the exact evaluation (no far-field tolerance); ``step``:
-        the new state's step, for the treecode's marched wake (all its formed rows)."""
+        by the vertex kernels for the exact evaluation (no far-field tolerance,
+        :func:`~aeroctrl.aero.vertex_kernels.vertex_velocity`); ``step``: the new state's step,
+        for the treecode's marched wake (all its formed rows)."""
         if self.settings.wake_far_field_tolerance is not None:
             w1, w2, wg = self._wake_segments(wake, wake_gamma, rows)
             birth = None if step is None else step - self.wake_seg_row[self._active[(0, rows)]]
             return self._wake_velocity(targets, w1, w2, wg, self.settings.cutoff, birth)
         self._active_set(0, rows)
         e1, e2, rings = self._gathered[(0, rows)]
-        seg, g = gather_segments(wake, e1, e2, wake_gamma, rings)
-        return induced_velocity_segments(targets, seg, g, self.settings.cutoff)
+        runs = self._wake_runs.get((0, rows))
+        if runs is None:  # a handful of keys per run, as the index sets
+            runs = self._wake_runs[(0, rows)] = VertexRuns(e1, e2)
+        return vertex_velocity(targets, runs, wake, self._net(wake_gamma, rings),
+                               self.settings.cutoff)
 
     def _joukowski(self, state: UVLMState, normals: np.ndarray, areas: np.ndarray,
-                   mid: np.ndarray, seg: np.ndarray, rel: np.ndarray, u_wake: np.ndarray,
+                   mid: np.ndarray, rel: np.ndarray, u_wake: np.ndarray,
                    u_surf: np.ndarray | None) -> F.Loads:
         """The Joukowski loads of a stepped state by the compiled glue
         (:meth:`StepGlue.loads`): its normals ``(K, 3)``, areas ``(K,)`` (m^2), segment
-        midpoints ``(S, 3)`` and ends ``(6, S)`` (m), ``rel = nu - zeta_dot`` ``(Kz, 3)``, the
-        wake's velocity ``(K + S, 3)`` and, if known, the surface's at the midpoints ``(S, 3)``
-        (m/s)."""
+        midpoints ``(S, 3)`` (m), ``rel = nu - zeta_dot`` ``(Kz, 3)``, the wake's velocity
+        ``(K + S, 3)`` and, if known, the surface's at the midpoints ``(S, 3)`` (m/s; else by
+        the vertex kernels)."""
         s = self.settings
         seg_gamma = self._glue.net(state.gamma)
         if u_surf is None:
-            u_surf = induced_velocity_segments(mid, seg, seg_gamma, s.cutoff)
+            u_surf = vertex_velocity(mid, self._surface_runs, state.zeta, seg_gamma, s.cutoff)
         te_gamma = (state.wake_gamma[self.wake_first_rings] if state.wake_rows > 0
                     else np.zeros(len(self.te_segments)))
         ref = np.asarray(s.moment_reference, dtype=float)
@@ -358,15 +366,11 @@ class UVLM(FrozenFarWakeStep):
         return self._aic(zeta, lat.normals_and_areas()[0],
                          apply_operator(lat.operators.centre, zeta))
 
-    def _aic(self, zeta: np.ndarray, normals: np.ndarray, colloc: np.ndarray,
-             seg: np.ndarray | None = None) -> np.ndarray:
+    def _aic(self, zeta: np.ndarray, normals: np.ndarray, colloc: np.ndarray) -> np.ndarray:
         """:meth:`aic` of the lattice ``zeta`` ``(Kz, 3)`` (m) with its unit normals ``(K, 3)``
-        (``Lattice.normals_and_areas``), ring centres ``(K, 3)`` (m) and, optionally, segment
-        ends ``(6, S)`` (m, :meth:`StepGlue.geometry`) already computed."""
-        if seg is None:
-            seg = soa(zeta[self.seg_ends[:, 0]], zeta[self.seg_ends[:, 1]])
-        return influence_matrix_soa(colloc, normals, *seg, *self._ring_columns,
-                                    self.lattice.n_rings, self.settings.cutoff)
+        (``Lattice.normals_and_areas``) and ring centres ``(K, 3)`` (m) already computed, by
+        the vertex kernels (:func:`~aeroctrl.aero.vertex_kernels.vertex_influence`)."""
+        return vertex_influence(colloc, normals, self._surface_runs, zeta, self.settings.cutoff)
 
     def _factorise(self, zeta: np.ndarray) -> tuple:
         """LU factorisation of the AIC of the lattice ``zeta`` ``(Kz, 3)`` (m)."""
@@ -376,12 +380,10 @@ class UVLM(FrozenFarWakeStep):
         """``(3 S, K)`` velocity (1/m) at the segment midpoints of the lattice ``zeta`` per unit
         ring circulation: the x components of all midpoints, then y, then z."""
         mid = apply_operator(self.lattice.operators.midpoint, zeta)
-        seg = soa(zeta[self.seg_ends[:, 0]], zeta[self.seg_ends[:, 1]])
-        rings = columns(self.seg_rings)
         axes = np.eye(3)
         return np.concatenate([
-            influence_matrix_soa(mid, np.ascontiguousarray(np.broadcast_to(axes[d], mid.shape)),
-                                 *seg, *rings, self.lattice.n_rings, self.settings.cutoff)
+            vertex_influence(mid, np.ascontiguousarray(np.broadcast_to(axes[d], mid.shape)),
+                             self._surface_runs, zeta, self.settings.cutoff)
             for d in range(3)])
 
     def initial_state(self, zeta: np.ndarray, zeta_dot: np.ndarray | None = None,
@@ -563,7 +565,7 @@ class UVLM(FrozenFarWakeStep):
         convected = (wake.copy(), wake_gamma, rows) if near_rows is not None else None
         wake[self.wake_first_vertices] = zeta[self.te_vertices]
         glue = self._glue
-        normals, areas, targets, seg = glue.geometry(zeta)  # one kernel: the lattice's geometry
+        normals, areas, targets, _ = glue.geometry(zeta)  # one kernel: the lattice's geometry
         k = self.lattice.n_rings
         colloc, mid = targets[:k], targets[k:]
         if near_rows is None or rows <= near_rows:
@@ -582,17 +584,17 @@ class UVLM(FrozenFarWakeStep):
             factor = match.factor(self._factorise)
         gamma = a = None
         if factor is None and far is not None and far.factor is not None:
-            a = self._aic(zeta, normals, colloc, seg)
+            a = self._aic(zeta, normals, colloc)
             gamma = _refined_solve(far.factor, a, rhs)
             factor = far.factor if gamma is not None else None
         elif factor is None and reuse is not None and reuse_iterations > 0:
-            a = self._aic(zeta, normals, colloc, seg)  # an earlier step's factorisation
+            a = self._aic(zeta, normals, colloc)  # an earlier step's factorisation
             gamma = _refined_solve(reuse, a, rhs, reuse_iterations)
             factor = reuse if gamma is not None else None
         if gamma is None:
             if factor is None:  # not rigid: the lattice itself (its normals) is the reference
                 factor = match.factor(lambda z: sla.lu_factor(
-                    self._aic(z, normals, colloc, seg) if a is None else a,
+                    self._aic(z, normals, colloc) if a is None else a,
                     check_finite=False))
             gamma = sla.lu_solve(factor, rhs, check_finite=False)
         if far is not None and far.factor is None:
@@ -605,7 +607,7 @@ class UVLM(FrozenFarWakeStep):
         u_surf = (match.surface_velocity(gamma, self._surface_matrix)
                   if self._surface_matrix_fits and joukowski else None)
         if joukowski:
-            loads = self._joukowski(new, normals, areas, mid, seg, rel, u_wake, u_surf)
+            loads = self._joukowski(new, normals, areas, mid, rel, u_wake, u_surf)
         else:
             loads = self._loads(new, self.lattice.with_vertices(zeta), normals, areas, colloc,
                                 mid, rel, rel_c, u_wake, u_surf)

@@ -385,15 +385,17 @@ class KernelMeter:
         if self._saved is not None:  # wrapping the wrapped kernels would count them twice
             raise RuntimeError("KernelMeter is already active: leave it before entering again")
         self._saved = (uv.induced_velocity, uv.influence_matrix_soa, uv.induced_velocity_single,
-                       uv.induced_velocity_segments, uv.UVLM._wake_velocity,
+                       uv.vertex_velocity, uv.vertex_influence, uv.UVLM._wake_velocity,
                        uv.UVLM._near_velocity, uv.sla, glue.sla, glue._getrs)
-        iv, im, single, segs, wv, nv, sla, _, getrs = self._saved
+        iv, im, single, vv, vi, wv, nv, sla, _, getrs = self._saved
         meter = self
-        # the sources: gamma of (p1, p2, gamma, cutoff) and of (seg, gamma, cutoff), the
-        # segments' second array of the influence matrix's arguments
+        # the sources: gamma of (p1, p2, gamma, cutoff), the segments' second array of the
+        # influence matrix's arguments, the VertexRuns (its len: segments) of the vertex
+        # kernels' (runs, vertices, gamma, cutoff) and (directions, runs, vertices, cutoff)
         uv.induced_velocity = self._timed(iv, 2)
         uv.induced_velocity_single = self._timed(single, 2, single=True)
-        uv.induced_velocity_segments = self._timed(segs, 1)
+        uv.vertex_velocity = self._timed(vv, 0)
+        uv.vertex_influence = self._timed(vi, 1)
         uv.influence_matrix_soa = self._timed(im, 1)
 
         def wake(uvlm, targets, p1, p2, gamma, cutoff, birth=None):
@@ -445,8 +447,8 @@ class KernelMeter:
         import aeroctrl.aero.uvlm as uv
 
         (uv.induced_velocity, uv.influence_matrix_soa, uv.induced_velocity_single,
-         uv.induced_velocity_segments, uv.UVLM._wake_velocity, uv.UVLM._near_velocity, uv.sla,
-         glue.sla, glue._getrs) = self._saved
+         uv.vertex_velocity, uv.vertex_influence, uv.UVLM._wake_velocity,
+         uv.UVLM._near_velocity, uv.sla, glue.sla, glue._getrs) = self._saved
         self._saved = None
 
 

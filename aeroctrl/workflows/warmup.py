@@ -100,7 +100,7 @@ def _aero() -> None:
     kernels with plain arrays (serial and ``prange`` twins: which one the library calls depends
     on the problem's size), a steady solution, one step, the linearisation -- what the GLA
     demo's UVLM uses."""
-    from ..aero import kernels, linear_kernels, rigid, step_kernels
+    from ..aero import kernels, linear_kernels, rigid, step_kernels, vertex_kernels
     from ..aero.linear import LinearUVLM
     from ..aero.uvlm import uvlm_from_case
     from ..case import load_case
@@ -108,6 +108,7 @@ def _aero() -> None:
     kernels.warm_up()
     linear_kernels.warm_up()
     step_kernels.warm_up()
+    vertex_kernels.warm_up()
     rigid.matvec(np.eye(2), np.ones(2))
     case = load_case(_wing_case(wake="prescribed"))
     uv, _ = uvlm_from_case(case)

@@ -270,7 +270,7 @@ def test_kernel_meter_counts_interactions_and_restores_the_names():
     import aeroctrl.aero.uvlm as uv
 
     names = ("induced_velocity", "influence_matrix_soa", "induced_velocity_single",
-             "induced_velocity_segments", "sla")
+             "vertex_velocity", "vertex_influence", "sla")
     before = [getattr(uv, n) for n in names] + [uv.UVLM._wake_velocity,
                                                 uv.UVLM._near_velocity, glue.sla]
     rng = np.random.default_rng(0)
@@ -278,16 +278,21 @@ def test_kernel_meter_counts_interactions_and_restores_the_names():
     p1, p2 = rng.standard_normal((7, 3)), rng.standard_normal((7, 3))
     gamma = rng.standard_normal(7)
     expected = uv.induced_velocity(targets, p1, p2, gamma, 1e-6)
+    runs = uv.VertexRuns(np.arange(7), np.arange(1, 8))  # a run of 7 segments on 8 vertices
+    vertices = rng.standard_normal((8, 3))
+    expected_v = uv.vertex_velocity(targets, runs, vertices, gamma, 1e-6)
     meter = common.KernelMeter()
     for n in (1, 2):
         with meter:
             assert uv.induced_velocity is not before[0]
             out = uv.induced_velocity(targets, p1, p2, gamma, 1e-6)
-            assert uv.sla.lu_factor is not None and uv.sla.norm is before[4].norm
+            out_v = uv.vertex_velocity(targets, runs, vertices, gamma, 1e-6)
+            assert uv.sla.lu_factor is not None and uv.sla.norm is before[5].norm
             with pytest.raises(RuntimeError, match="already active"), meter:
                 pass
-        assert meter.interactions == 35 * n
+        assert meter.interactions == 70 * n
         np.testing.assert_array_equal(out, expected)
+        np.testing.assert_array_equal(out_v, expected_v)
         after = [getattr(uv, n) for n in names] + [uv.UVLM._wake_velocity,
                                                    uv.UVLM._near_velocity, glue.sla]
         assert all(a is b for a, b in zip(after, before, strict=True))
