@@ -23,6 +23,8 @@ terms each (``48 + 16``).
 
 from __future__ import annotations
 
+import dataclasses
+
 import numpy as np
 import pytest
 
@@ -171,13 +173,15 @@ def test_wrong_circulation_count_is_one_clear_error():
 
 @pytest.fixture(scope="module")
 def goland():
-    """The Goland GLA UVLM (M = 8, N = 20, 80 wake rows) in its steady state, the wake
-    displaced off its plane (1 % of the chord) with random circulations (m^2/s)."""
+    """The Goland GLA UVLM (M = 8, N = 20, 80 wake rows) in its steady state (at zero
+    incidence: no circulation), the wake displaced off its plane (1 % of the chord), random
+    surface and wake circulations (m^2/s)."""
     uv, _ = uvlm_from_case(load_case(CASE))
     st = uv.steady()
     rng = np.random.default_rng(3)
     wake = st.wake + 0.02 * rng.standard_normal(st.wake.shape)
-    wake_gamma = st.wake_gamma * (1.0 + 0.3 * rng.standard_normal(st.wake_gamma.shape))
+    st = dataclasses.replace(st, gamma=rng.standard_normal(st.gamma.shape))
+    wake_gamma = rng.standard_normal(st.wake_gamma.shape)
     return uv, st, wake, wake_gamma
 
 
@@ -188,6 +192,7 @@ def test_goland_surface_near_rows_and_whole_wake(goland):
     uv, st, wake, wake_gamma = goland
     normals, areas, targets, _ = uv._glue.geometry(st.zeta)
     seg_gamma = uv._glue.net(st.gamma)
+    assert np.abs(seg_gamma).min() > 0 and st.wake_rows == 80
     e = uv.seg_ends
     worst = [_check_velocity(targets, st.zeta, e[:, 0], e[:, 1], seg_gamma, uv.settings.cutoff)[0]]
     for rows in (2, st.wake_rows):
