@@ -334,18 +334,22 @@ def _segment_coefficient(x1, y1, z1, i1, x2, y2, z2, i2, r0x, r0y, r0z, thr):
 
 
 @nb.njit(cache=True, inline="always", fastmath=FASTMATH, error_model="numpy")
-def _run_velocity(x1, y1, z1, i1, x2, y2, z2, i2, ex, ey, ez, thr, gamma):
-    """``sum_s gamma_s coef_s (r0 x r1)_s`` over the segments of one run (without the factor
-    1 / 4 pi): the scratch slices of its start and end vertices (``x - v``, ``1 / |x - v|``)
-    and its segments' slices, all of the run's length (indices from ``range``: no wrap-around
-    test, so the loop vectorises)."""
+def _run_velocity(rx, ry, rz, ri, a, b, s0, n, ex, ey, ez, thr, gamma):
+    """``sum_s gamma_s coef_s (r0 x r1)_s`` over one run's ``n`` segments from ``s0`` whose
+    start and end vertices' scratch entries (``x - v``, ``1 / |x - v|``) begin at ``a`` and
+    ``b`` (without the factor 1 / 4 pi).  Unsigned indices: no wrap-around test, so the loop
+    vectorises (as slices would, without their per-run set-up)."""
     ux = 0.0
     uy = 0.0
     uz = 0.0
-    for k in range(ex.shape[0]):
-        cx, cy, cz, coef = _segment_coefficient(x1[k], y1[k], z1[k], i1[k], x2[k], y2[k],
-                                                z2[k], i2[k], ex[k], ey[k], ez[k], thr[k])
-        coef = gamma[k] * coef
+    for kk in range(n):
+        k = np.uint64(kk)
+        i = a + k
+        j = b + k
+        s = s0 + k
+        cx, cy, cz, coef = _segment_coefficient(rx[i], ry[i], rz[i], ri[i], rx[j], ry[j],
+                                                rz[j], ri[j], ex[s], ey[s], ez[s], thr[s])
+        coef = gamma[s] * coef
         ux += coef * cx
         uy += coef * cy
         uz += coef * cz
@@ -353,13 +357,17 @@ def _run_velocity(x1, y1, z1, i1, x2, y2, z2, i2, ex, ey, ez, thr, gamma):
 
 
 @nb.njit(cache=True, inline="always", fastmath=FASTMATH, error_model="numpy")
-def _run_projection(x1, y1, z1, i1, x2, y2, z2, i2, ex, ey, ez, thr, dx, dy, dz, a):
-    """``a_s = d . (coef_s (r0 x r1)_s)`` for the segments of one run (slices as
-    :func:`_run_velocity`'s; ``a`` the run's slice of the output)."""
-    for k in range(ex.shape[0]):
-        cx, cy, cz, coef = _segment_coefficient(x1[k], y1[k], z1[k], i1[k], x2[k], y2[k],
-                                                z2[k], i2[k], ex[k], ey[k], ez[k], thr[k])
-        a[k] = coef * (dx * cx + dy * cy + dz * cz)
+def _run_projection(rx, ry, rz, ri, a, b, s0, n, ex, ey, ez, thr, dx, dy, dz, out):
+    """``out_s = d . (coef_s (r0 x r1)_s)`` for one run's segments (arguments as
+    :func:`_run_velocity`'s)."""
+    for kk in range(n):
+        k = np.uint64(kk)
+        i = a + k
+        j = b + k
+        s = s0 + k
+        cx, cy, cz, coef = _segment_coefficient(rx[i], ry[i], rz[i], ri[i], rx[j], ry[j],
+                                                rz[j], ri[j], ex[s], ey[s], ez[s], thr[s])
+        out[s] = coef * (dx * cx + dy * cy + dz * cz)
 
 
 @nb.njit(cache=True, inline="always", fastmath=FASTMATH, error_model="numpy")
@@ -371,14 +379,9 @@ def _velocity_at(px, py, pz, vx, vy, vz, rx, ry, rz, ri, ptr, start1, start2, ex
     uy = 0.0
     uz = 0.0
     for r in range(ptr.shape[0] - 1):
-        s0 = ptr[r]
-        s1 = ptr[r + 1]
-        a = start1[r]
-        b = start2[r]
-        n = s1 - s0
-        wx, wy, wz = _run_velocity(rx[a:a + n], ry[a:a + n], rz[a:a + n], ri[a:a + n],
-                                   rx[b:b + n], ry[b:b + n], rz[b:b + n], ri[b:b + n],
-                                   ex[s0:s1], ey[s0:s1], ez[s0:s1], thr[s0:s1], gamma[s0:s1])
+        wx, wy, wz = _run_velocity(rx, ry, rz, ri, np.uint64(start1[r]), np.uint64(start2[r]),
+                                   np.uint64(ptr[r]), np.uint64(ptr[r + 1] - ptr[r]), ex, ey,
+                                   ez, thr, gamma)
         ux += wx
         uy += wy
         uz += wz
@@ -463,6 +466,17 @@ def _sub_slice(row, a):
         row[k] -= a[k]
 
 
+@nb.njit(cache=True, inline="always", fastmath=FASTMATH, error_model="numpy")
+def _ring_run(out, t, q0, n, a, p0, p1, m0, m1):
+    """``out[t, q0 + k] = a[p0 + k] + a[p1 + k] - a[m0 + k] - a[m1 + k]`` for ``k < n``: a
+    ring run with two segments traversed each way (unsigned indices, vectorised)."""
+    row = np.uint64(q0)
+    for kk in range(n):
+        k = np.uint64(kk)
+        out[t, row + k] = (a[np.uint64(p0) + k] + a[np.uint64(p1) + k]) - (
+            a[np.uint64(m0) + k] + a[np.uint64(m1) + k])
+
+
 @nb.njit(cache=True, parallel=True, fastmath=FASTMATH, error_model="numpy")
 def vertex_influence_matrix(targets, directions, vx, vy, vz, ptr, start1, start2, ex, ey, ez,
                             thr, ring_ptr, ring_add, ring_sub):
@@ -506,18 +520,16 @@ def vertex_influence_matrix(targets, directions, vx, vy, vz, ptr, start1, start2
             dy = FOUR_PI_INV * directions[t, 1]
             dz = FOUR_PI_INV * directions[t, 2]
             for r in range(ptr.shape[0] - 1):  # no scatter here: these loops vectorise
-                s0 = ptr[r]
-                s1 = ptr[r + 1]
-                i = start1[r]
-                j = start2[r]
-                n = s1 - s0
-                _run_projection(rx[i:i + n], ry[i:i + n], rz[i:i + n], ri[i:i + n],
-                                rx[j:j + n], ry[j:j + n], rz[j:j + n], ri[j:j + n],
-                                ex[s0:s1], ey[s0:s1], ez[s0:s1], thr[s0:s1], dx, dy, dz,
-                                a[s0:s1])
+                _run_projection(rx, ry, rz, ri, np.uint64(start1[r]), np.uint64(start2[r]),
+                                np.uint64(ptr[r]), np.uint64(ptr[r + 1] - ptr[r]), ex, ey, ez,
+                                thr, dx, dy, dz, a)
             for q in range(ring_ptr.shape[0] - 1):
                 q0 = ring_ptr[q]
                 n = ring_ptr[q + 1] - q0
+                if wa == 2 and ws == 2:  # a lattice's rings: one pass
+                    _ring_run(out, t, q0, n, a, ring_add[q, 0], ring_add[q, 1], ring_sub[q, 0],
+                              ring_sub[q, 1])
+                    continue
                 row = out[t, q0:q0 + n]
                 first = ring_add[q, 0]
                 row[:] = a[first:first + n]
