@@ -334,21 +334,29 @@ def _segment_coefficient(x1, y1, z1, i1, x2, y2, z2, i2, r0x, r0y, r0z, thr):
 
 
 @nb.njit(cache=True, inline="always", fastmath=FASTMATH, error_model="numpy")
+def _run_term(rx, ry, rz, ri, a, b, s0, kk, ex, ey, ez, thr):
+    """:func:`_segment_coefficient` of segment ``kk`` of a run (arguments as
+    :func:`_run_velocity`'s); unsigned indices: no wrap-around test, so the callers' loops
+    vectorise (as slices would, without their per-run set-up)."""
+    k = np.uint64(kk)
+    i = a + k
+    j = b + k
+    s = s0 + k
+    return _segment_coefficient(rx[i], ry[i], rz[i], ri[i], rx[j], ry[j], rz[j], ri[j], ex[s],
+                                ey[s], ez[s], thr[s])
+
+
+@nb.njit(cache=True, inline="always", fastmath=FASTMATH, error_model="numpy")
 def _run_velocity(rx, ry, rz, ri, a, b, s0, n, ex, ey, ez, thr, gamma):
     """``sum_s gamma_s coef_s (r0 x r1)_s`` over one run's ``n`` segments from ``s0`` whose
     start and end vertices' scratch entries (``x - v``, ``1 / |x - v|``) begin at ``a`` and
-    ``b`` (without the factor 1 / 4 pi).  Unsigned indices: no wrap-around test, so the loop
-    vectorises (as slices would, without their per-run set-up)."""
+    ``b`` (unsigned; without the factor 1 / 4 pi)."""
     ux = 0.0
     uy = 0.0
     uz = 0.0
     for kk in range(n):
-        k = np.uint64(kk)
-        i = a + k
-        j = b + k
-        s = s0 + k
-        cx, cy, cz, coef = _segment_coefficient(rx[i], ry[i], rz[i], ri[i], rx[j], ry[j],
-                                                rz[j], ri[j], ex[s], ey[s], ez[s], thr[s])
+        s = s0 + np.uint64(kk)
+        cx, cy, cz, coef = _run_term(rx, ry, rz, ri, a, b, s0, kk, ex, ey, ez, thr)
         coef = gamma[s] * coef
         ux += coef * cx
         uy += coef * cy
@@ -361,13 +369,8 @@ def _run_projection(rx, ry, rz, ri, a, b, s0, n, ex, ey, ez, thr, dx, dy, dz, ou
     """``out_s = d . (coef_s (r0 x r1)_s)`` for one run's segments (arguments as
     :func:`_run_velocity`'s)."""
     for kk in range(n):
-        k = np.uint64(kk)
-        i = a + k
-        j = b + k
-        s = s0 + k
-        cx, cy, cz, coef = _segment_coefficient(rx[i], ry[i], rz[i], ri[i], rx[j], ry[j],
-                                                rz[j], ri[j], ex[s], ey[s], ez[s], thr[s])
-        out[s] = coef * (dx * cx + dy * cy + dz * cz)
+        cx, cy, cz, coef = _run_term(rx, ry, rz, ri, a, b, s0, kk, ex, ey, ez, thr)
+        out[s0 + np.uint64(kk)] = coef * (dx * cx + dy * cy + dz * cz)
 
 
 @nb.njit(cache=True, inline="always", fastmath=FASTMATH, error_model="numpy")
