@@ -32,7 +32,8 @@ import numpy as np
 from numba import njit
 
 from .._kernel_cache import activate as _keyed_kernel_cache
-from .scatter import newmark_correct, system_band
+from .points import NO_REFCOUNT
+from .scatter import new_band_work, newmark_correct, system_band_into
 
 _keyed_kernel_cache()  # Numba imported: its keyed cache locator installed (even past import hooks)
 
@@ -40,7 +41,7 @@ CONVERGED, NOT_CONVERGED, SINGULAR = 0, 1, 2
 """Status codes of :func:`newton_band`."""
 
 
-@njit(cache=True)
+@njit(**NO_REFCOUNT)  # allocation-free: no reference counting
 def band_lu(ab, kl, ku, piv):
     """LU factorisation with partial pivoting of a band matrix in place (LAPACK ``dgbtf2``).
 
@@ -101,7 +102,7 @@ def band_lu(ab, kl, ku, piv):
     return 0
 
 
-@njit(cache=True)
+@njit(**NO_REFCOUNT)  # allocation-free: no reference counting
 def band_lu_solve(lu, kl, ku, piv, b):
     """Solve ``A x = b`` in place with the factors of :func:`band_lu` (LAPACK ``dgbtrs``).
 
@@ -223,19 +224,28 @@ def newton_band(conn, node_dof, ndof, kl, ku, pos0, crv0, vel0, crvr0, acc0, crv
     lu, piv = shared_lu, shared_piv
     have = use_shared
     da = np.empty(ndof)
-    # "with the matrix" as a plain bool, not a literal: the argument types of system_band's
-    # calls from Python, one specialisation (a literal True would compile it and its callees
-    # again, ~35 s of CPU)
+    # the residual and the element scratch allocated once for all iterations; a matrix in a
+    # new array each time it is built (the first one's factors are returned)
+    r = np.empty(ndof)
+    bw = new_band_work(conn.shape[1])
+    nab = 2 * kl + ku + 1
+    ab = np.zeros((1, 1))
+    # "with the matrix" as a plain bool, not a literal: the argument types of
+    # system_band_into's other call, one specialisation (a literal True would compile it and
+    # its callees again, ~35 s of CPU)
     with_matrix = np.bool_(True)
     r0 = 0.0
     status = NOT_CONVERGED
     n_hist = 0
     info = 0
     for it in range(max_iterations + 1):
-        r, ab = system_band(conn, node_dof, ndof, kl, ku, pos, crv, vel, crvr, acc, crva, g,
-                            nk, dnk, wk, stiff, gamma0, kappa0, nm, wm, mass, cg, inertia,
-                            lumped_node, lumped_mass, lumped_cg, lumped_inertia, dead,
-                            follower, inertia_mode, ck, cc, 1.0, not have)
+        build = not have
+        if build:
+            ab = np.zeros((nab, ndof))
+        system_band_into(r, ab, bw, conn, node_dof, kl, ku, pos, crv, vel, crvr, acc, crva, g,
+                         nk, dnk, wk, stiff, gamma0, kappa0, nm, wm, mass, cg, inertia,
+                         lumped_node, lumped_mass, lumped_cg, lumped_inertia, dead, follower,
+                         inertia_mode, ck, cc, 1.0, build)
         if use_offset:
             for i in range(ndof):
                 r[i] = r[i] + offset[i]
@@ -260,10 +270,11 @@ def newton_band(conn, node_dof, ndof, kl, ku, pos0, crv0, vel0, crvr0, acc0, crv
             break
         if it > 0 and have and res > 0.25 * history[it - 1]:
             have = False  # rebuild the iteration matrix at this iterate
-            r, ab = system_band(conn, node_dof, ndof, kl, ku, pos, crv, vel, crvr, acc, crva,
-                                g, nk, dnk, wk, stiff, gamma0, kappa0, nm, wm, mass, cg,
-                                inertia, lumped_node, lumped_mass, lumped_cg, lumped_inertia,
-                                dead, follower, inertia_mode, ck, cc, 1.0, with_matrix)
+            ab = np.zeros((nab, ndof))
+            system_band_into(r, ab, bw, conn, node_dof, kl, ku, pos, crv, vel, crvr, acc,
+                             crva, g, nk, dnk, wk, stiff, gamma0, kappa0, nm, wm, mass, cg,
+                             inertia, lumped_node, lumped_mass, lumped_cg, lumped_inertia,
+                             dead, follower, inertia_mode, ck, cc, 1.0, with_matrix)
             if use_offset:
                 for i in range(ndof):
                     r[i] = r[i] + offset[i]

@@ -132,11 +132,14 @@ def _make_element(fixed_only):
         npe = conn.shape[1]
         ngk = nk.shape[0]
         ngm = nm.shape[0]
-        zero3 = np.zeros(3)
         rb = 6 * npe
-        rp = np.empty(3)
-        ps = np.empty(3)
-        psp = np.empty(3)
+        # the point values in the work space's element vectors (no allocation: the kernel of a
+        # frame at rest runs without reference counting)
+        ev = work.e
+        rp, ps, psp, r, rd, psd, rdd, psdd, zero3 = (ev[0], ev[1], ev[2], ev[3], ev[4], ev[5],
+                                                     ev[6], ev[7], ev[8])
+        for i in range(3):
+            zero3[i] = 0.0
         wk_ = work
         rows = work.rows
         p = work.p9
@@ -191,11 +194,6 @@ def _make_element(fixed_only):
         if inertia_mode == 0:
             return
         # --- inertial / gravity
-        r = np.empty(3)
-        rd = np.empty(3)
-        psd = np.empty(3)
-        rdd = np.empty(3)
-        psdd = np.empty(3)
         for q in range(ngm):
             for i in range(3):
                 r[i] = 0.0
@@ -273,7 +271,10 @@ def _make_element(fixed_only):
                         cel[slot, ro + i, rb + j] += cc * w * na * jp[po + i, 18 + j]
                         mel[slot, ro + i, rb + j] += cm * w * na * jp[po + i, 24 + j]
 
-    return njit(cache=True)(_element)
+    # a frame at rest allocates nothing (its point kernels work in ``work``): no reference
+    # counting (:data:`~aeroctrl.beam.points.NO_REFCOUNT`); the moving frame's inertial point
+    # kernel returns new arrays, which need it
+    return njit(**NO_REFCOUNT)(_element) if fixed_only else njit(cache=True)(_element)
 
 
 _element = _make_element(False)

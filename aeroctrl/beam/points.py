@@ -57,7 +57,7 @@ The residual assembled from these is ``Q_inertial + Q_elastic - Q_applied`` (the
 motion, eq 3.24, are residual = 0); see :mod:`aeroctrl.beam.elements` for the element loops.
 
 *Implementation.*  The ``*_into`` kernels write into caller-provided arrays and use a
-:class:`Work` of scratch 3-vectors and 3x3 matrices allocated once per element, so that a point
+:class:`Work` of scratch 3-vectors and 3x3 matrices allocated once per call, so that a point
 costs no heap allocation (small allocations dominated the run time); the plain versions
 allocate and are kept for tests and the less frequent paths.
 """
@@ -103,10 +103,14 @@ from .rotations import (
 
 _keyed_kernel_cache()  # Numba imported: its keyed cache locator installed (even past import hooks)
 
-Work = namedtuple("Work", ["m", "v", "b", "sb", "p9", "kp", "eps", "p6", "jp", "rows"])
-"""Scratch arrays: ``m`` 24 (3, 3) matrices, ``v`` 16 (3,) vectors, ``b``/``sb`` (6, 9), the
-outputs of the point kernels ``p9`` (9,), ``kp`` (9, 9), ``eps`` (6,), ``p6`` (6,), ``jp``
-(6, 12), and ``rows`` (6, 9) for the element loops."""
+Work = namedtuple("Work", ["m", "v", "b", "sb", "p9", "kp", "eps", "p6", "jp", "rows", "e"])
+"""Scratch arrays: ``m`` (24, 3, 3) (``m[k]`` a 3x3 matrix), ``v`` (16, 3) (``v[k]`` a 3-vector),
+``b``/``sb`` (6, 9), the outputs of the point kernels ``p9`` (9,), ``kp`` (9, 9), ``eps`` (6,),
+``p6`` (6,), ``jp`` (6, 12), and for the element loops ``rows`` (6, 9) and ``e`` (9, 3) (the
+point values interpolated from the nodes and a zero vector; the point kernels never touch
+them).  The matrices and vectors are rows of one array each, not tuples of arrays: 11
+allocations for a work space, and a small value to pass to a kernel (a tuple of 24 arrays is
+passed as their 168 fields)."""
 
 NO_REFCOUNT = {"cache": True, "_nrt": False}
 """``njit`` options of the point kernels that work in a :class:`Work` and allocate nothing: Numba's
@@ -124,17 +128,9 @@ counts the runtime's allocations and frees around them."""
 @njit(cache=True)
 def new_work() -> Work:
     """A fresh :class:`Work`."""
-    m = (np.empty((3, 3)), np.empty((3, 3)), np.empty((3, 3)), np.empty((3, 3)),
-         np.empty((3, 3)), np.empty((3, 3)), np.empty((3, 3)), np.empty((3, 3)),
-         np.empty((3, 3)), np.empty((3, 3)), np.empty((3, 3)), np.empty((3, 3)),
-         np.empty((3, 3)), np.empty((3, 3)), np.empty((3, 3)), np.empty((3, 3)),
-         np.empty((3, 3)), np.empty((3, 3)), np.empty((3, 3)), np.empty((3, 3)),
-         np.empty((3, 3)), np.empty((3, 3)), np.empty((3, 3)), np.empty((3, 3)))
-    v = (np.empty(3), np.empty(3), np.empty(3), np.empty(3), np.empty(3), np.empty(3),
-         np.empty(3), np.empty(3), np.empty(3), np.empty(3), np.empty(3), np.empty(3),
-         np.empty(3), np.empty(3), np.empty(3), np.empty(3))
-    return Work(m, v, np.zeros((6, 9)), np.zeros((6, 9)), np.zeros(9), np.zeros((9, 9)),
-                np.zeros(6), np.zeros(6), np.zeros((6, 12)), np.zeros((6, 9)))
+    return Work(np.zeros((24, 3, 3)), np.zeros((16, 3)), np.zeros((6, 9)), np.zeros((6, 9)),
+                np.zeros(9), np.zeros((9, 9)), np.zeros(6), np.zeros(6), np.zeros((6, 12)),
+                np.zeros((6, 9)), np.zeros((9, 3)))
 
 
 @njit(**NO_REFCOUNT)

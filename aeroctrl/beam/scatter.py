@@ -8,12 +8,14 @@ when present, the six rigid-body DOFs ``[v, omega]`` are last.  Band matrices us
 
 from __future__ import annotations
 
+from collections import namedtuple
+
 import numpy as np
 from numba import njit
 
 from .._kernel_cache import activate as _keyed_kernel_cache
 from .elements import _element_fixed, _has_load, _lumped, _node_load
-from .points import new_work
+from .points import NO_REFCOUNT, new_work
 
 _keyed_kernel_cache()  # Numba imported: its keyed cache locator installed (even past import hooks)
 
@@ -138,6 +140,21 @@ def assemble_band(conn, node_dof, ndof, kl, ku, res_e, kel, cel, mel, res_n, kn,
     return r, ab
 
 
+BandWork = namedtuple("BandWork", ["res1", "mat1", "res12", "mat12", "idx", "zero3", "work"])
+"""Scratch of :func:`system_band_into`: one element's residual (1, nd) and matrix (1, nd, nd)
+(``nd = 6 npe + 6``), one node's (1, 12) and (1, 12, 12), the element's global DOFs (6 npe,),
+a zero 3-vector and the point kernels' :class:`~aeroctrl.beam.points.Work`."""
+
+
+@njit(cache=True)
+def new_band_work(npe: int) -> BandWork:
+    """A fresh :class:`BandWork` for elements of ``npe`` nodes."""
+    nd = 6 * npe + 6
+    return BandWork(np.zeros((1, nd)), np.zeros((1, nd, nd)), np.zeros((1, 12)),
+                    np.zeros((1, 12, 12)), np.empty(6 * npe, dtype=np.int64), np.zeros(3),
+                    new_work())
+
+
 @njit(cache=True)
 def system_band(conn, node_dof, ndof, kl, ku, pos, crv, vel, crv_rate, acc, crv_acc, g,
                 nk, dnk, wk, stiff, gamma0, kappa0, nm, wm, mass, cg, inertia,
@@ -149,9 +166,8 @@ def system_band(conn, node_dof, ndof, kl, ku, pos, crv, vel, crv_rate, acc, crv_
     ``gbsv`` band storage (``A[i, j] = ab[kl + ku + i - j, j]``): what the Newton iterations
     of the static and dynamic solvers of clamped/free structures need, without the element
     arrays of :func:`~aeroctrl.beam.elements.element_terms`.  Without ``want_jac`` only the
-    residual is computed (``ab`` is returned empty, shape (1, 1)).  The point and nodal-load
-    kernels it calls run without reference counting (:data:`aeroctrl.beam.points.NO_REFCOUNT`)
-    and allocate nothing (they write into the :class:`~aeroctrl.beam.points.Work` it passes).
+    residual is computed (``ab`` is returned empty, shape (1, 1)).  The outputs and the scratch
+    are allocated here, the work is :func:`system_band_into`'s.
 
     Parameters
     ----------
@@ -170,24 +186,75 @@ def system_band(conn, node_dof, ndof, kl, ku, pos, crv, vel, crv_rate, acc, crv_
     ck, cc, cm : float
         Weights of ``K``, ``C``, ``M`` in the band matrix.
     """
-    ne, npe = conn.shape
-    nd = 6 * npe + 6
     r = np.zeros(ndof)
     ab = np.zeros((2 * kl + ku + 1, ndof)) if want_jac else np.zeros((1, 1))
+    system_band_into(r, ab, new_band_work(conn.shape[1]), conn, node_dof, kl, ku, pos, crv,
+                     vel, crv_rate, acc, crv_acc, g, nk, dnk, wk, stiff, gamma0, kappa0, nm, wm,
+                     mass, cg, inertia, lumped_node, lumped_mass, lumped_cg, lumped_inertia,
+                     dead, follower, inertia_mode, ck, cc, cm, want_jac)
+    return r, ab
+
+
+@njit(cache=True)
+def system_band_into(r, ab, bw, conn, node_dof, kl, ku, pos, crv, vel, crv_rate, acc, crv_acc,
+                     g, nk, dnk, wk, stiff, gamma0, kappa0, nm, wm, mass, cg, inertia,
+                     lumped_node, lumped_mass, lumped_cg, lumped_inertia, dead, follower,
+                     inertia_mode, ck, cc, cm, want_jac):
+    """:func:`system_band` into given outputs and scratch (allocates nothing itself).
+
+    ``r`` (ndof,) is overwritten by the residual; with ``want_jac`` ``ab``
+    (2 kl + ku + 1, ndof) by the band matrix (untouched without); ``bw`` is a
+    :class:`BandWork` of :func:`new_band_work` (not shared between threads); the other
+    arguments are :func:`system_band`'s.  The elements and the applied loads are scattered by
+    kernels without reference counting (:data:`aeroctrl.beam.points.NO_REFCOUNT`), as the
+    element, point and nodal-load kernels they call, which allocate nothing either (they
+    write into ``bw``); the lumped masses between them keep it (their kernel allocates).  The
+    arithmetic is :func:`system_band`'s, in the same order (a Newton loop that calls this with
+    buffers reused over its iterations gets the same results bit for bit).
+    """
+    res1, mat1, res12, mat12, idx, zero3, work = bw
+    r.fill(0.0)
+    if want_jac:
+        ab.fill(0.0)
+    _band_elements_into(r, ab, res1, mat1, idx, zero3, work, conn, node_dof, kl, ku, pos, crv,
+                        vel, crv_rate, acc, crv_acc, g, nk, dnk, wk, stiff, gamma0, kappa0, nm,
+                        wm, mass, cg, inertia, inertia_mode, ck, cc, cm, want_jac)
     off = kl + ku
-    res1 = np.zeros((1, nd))
-    mat1 = np.zeros((1, nd, nd) if want_jac else (1, 1, 1))
-    zero3 = np.zeros(3)
-    idx = np.empty(6 * npe, dtype=np.int64)
-    work = new_work()
-    # row 0 and "frame at rest" as plain int64 / bool, not literals: the element and nodal-load
-    # kernels then have the argument types the element drivers give them, one compilation
-    # each (literals would be further specialisations, 5.5 s of compile CPU)
+    if inertia_mode > 0:
+        for k in range(lumped_node.shape[0]):
+            d0 = node_dof[lumped_node[k]]
+            if d0 < 0:
+                continue
+            res12.fill(0.0)
+            mat12.fill(0.0)
+            _lumped(k, 0, res12, mat12, mat12, mat12, ck, cc, cm, pos, crv, vel, crv_rate, acc,
+                    crv_acc, zero3, zero3, zero3, zero3, g, lumped_node, lumped_mass, lumped_cg,
+                    lumped_inertia, inertia_mode, want_jac)
+            for i in range(6):
+                r[d0 + i] += res12[0, i]
+                if want_jac:
+                    for j in range(6):
+                        ab[off + i - j, d0 + j] += mat12[0, i, j]
+    _band_loads_into(r, ab, res12, mat12, work, node_dof, kl, ku, pos, crv, dead, follower, ck,
+                     want_jac)
+
+
+@njit(**NO_REFCOUNT)  # allocation-free (works in the given scratch): no reference counting
+def _band_elements_into(r, ab, res1, mat1, idx, zero3, work, conn, node_dof, kl, ku, pos, crv,
+                        vel, crv_rate, acc, crv_acc, g, nk, dnk, wk, stiff, gamma0, kappa0, nm,
+                        wm, mass, cg, inertia, inertia_mode, ck, cc, cm, want_jac):
+    """The elements of :func:`system_band_into`, added into ``r`` and (``want_jac``) ``ab``."""
+    ne, npe = conn.shape
+    off = kl + ku
+    # row 0 and "frame at rest" as plain int64 / bool, not literals: the element kernel then
+    # has the argument types the element drivers give it, one compilation (literals would be
+    # further specialisations, 5.5 s of compile CPU)
     slot0 = np.int64(0)
-    at_rest, no_rigid = np.bool_(True), np.bool_(False)
+    at_rest = np.bool_(True)
     for e in range(ne):
         res1.fill(0.0)
-        mat1.fill(0.0)
+        if want_jac:
+            mat1.fill(0.0)
         _element_fixed(e, slot0, res1, mat1, mat1, mat1, ck, cc, cm, conn, pos, crv, vel,
                        crv_rate, acc, crv_acc, zero3, zero3, zero3, zero3, g, nk, dnk, wk, stiff,
                        gamma0, kappa0, nm, wm, mass, cg, inertia, inertia_mode, want_jac,
@@ -207,23 +274,15 @@ def system_band(conn, node_dof, ndof, kl, ku, pos, crv, vel, crv_rate, acc, crv_
                 gj = idx[j]
                 if gj >= 0:
                     ab[off + gi - gj, gj] += mat1[0, i, j]
-    res12 = np.zeros((1, 12))
-    mat12 = np.zeros((1, 12, 12) if want_jac else (1, 1, 1))
-    if inertia_mode > 0:
-        for k in range(lumped_node.shape[0]):
-            d0 = node_dof[lumped_node[k]]
-            if d0 < 0:
-                continue
-            res12.fill(0.0)
-            mat12.fill(0.0)
-            _lumped(k, 0, res12, mat12, mat12, mat12, ck, cc, cm, pos, crv, vel, crv_rate, acc,
-                    crv_acc, zero3, zero3, zero3, zero3, g, lumped_node, lumped_mass, lumped_cg,
-                    lumped_inertia, inertia_mode, want_jac)
-            for i in range(6):
-                r[d0 + i] += res12[0, i]
-                if want_jac:
-                    for j in range(6):
-                        ab[off + i - j, d0 + j] += mat12[0, i, j]
+
+
+@njit(**NO_REFCOUNT)  # allocation-free (works in the given scratch): no reference counting
+def _band_loads_into(r, ab, res12, mat12, work, node_dof, kl, ku, pos, crv, dead, follower, ck,
+                     want_jac):
+    """The applied nodal loads of :func:`system_band_into`, added into ``r`` and ``ab``."""
+    off = kl + ku
+    slot0 = np.int64(0)
+    no_rigid = np.bool_(False)
     for n in range(pos.shape[0]):
         d0 = node_dof[n]
         if d0 < 0 or not _has_load(dead, follower, n):
@@ -237,10 +296,9 @@ def system_band(conn, node_dof, ndof, kl, ku, pos, crv, vel, crv_rate, acc, crv_
             if want_jac:
                 for j in range(6):
                     ab[off + i - j, d0 + j] += mat12[0, i, j]
-    return r, ab
 
 
-@njit(cache=True)
+@njit(**NO_REFCOUNT)  # allocation-free: no reference counting
 def newmark_correct(acc, crva, vel, crvr, pos, crv, node_dof, da, c_vel, c_pos):
     """In place: add the acceleration correction ``da`` (structural DOF vector) to the nodal
     accelerations, ``c_vel da`` to the rates and ``c_pos da`` to the positions/CRVs (Newmark).
