@@ -12,18 +12,21 @@ same message and residual history) and wraps the arrays in a
 
 The band LU (:func:`band_lu`, :func:`band_lu_solve`) is LAPACK's unblocked ``dgbtf2`` /
 ``dgbtrs`` (partial pivoting by rows within the band, multipliers scaled by the pivot's
-reciprocal, rank-1 updates) on the same ``gbsv`` storage ``A[i, j] = ab[kl + ku + i - j, j]``
-with the 0-based pivots of scipy's wrappers: its factors are interchangeable with
-``scipy.linalg.lapack.dgbtrf``'s (``dgbtrf`` itself calls ``dgbtf2`` when ``kl`` is below its
-block size, 32: the beams' ``kl = 6 npe - 1``).  Free-flying models, full Newton and the
+reciprocal, rank-1 updates) with the 0-based pivots of scipy's wrappers, on the transpose of
+LAPACK's ``gbsv`` storage (``A[i, j] = ab[kl + ku + i - j, j] = abt[j, kl + ku + i - j]``: each
+column contiguous, the inner loops over unit-stride slices): the same operations in the same
+order, so its factors transposed are ``scipy.linalg.lapack.dgbtrf``'s (``dgbtrf`` itself calls
+``dgbtf2`` when ``kl`` is below its block size, 32: the beams' ``kl = 6 npe - 1``).  The loop
+assembles the matrix through ``abt.T`` (the ``gbsv`` storage as a Fortran-ordered view), the
+residual and the element scratch are allocated once per call
+(:func:`aeroctrl.beam.scatter.system_band_into`).  Free-flying models, full Newton and the
 prescribed-frame-motion path keep the Python loop of :mod:`aeroctrl.beam.dynamic`.
 
-Numba's on-disk cache keys a kernel on its own source file only: the code of the kernels it
-calls (``system_band`` and, through it, the element and point kernels) is the one compiled
-with it, so a change of theirs that must reach this loop in an existing cache needs a change
-here too (the loop holds the point kernels without reference counting,
-:data:`aeroctrl.beam.points.NO_REFCOUNT`, which allocate nothing: an array created in a callee
-of theirs would never be freed).
+Compilation: the kernels it calls (``system_band_into`` and, through it, the element and point
+kernels) are compiled into it; the package's keyed kernel cache (:mod:`aeroctrl._kernel_cache`)
+recompiles it when any of their sources changes.  The loop holds the scatter, element, point
+and LU kernels without reference counting (:data:`aeroctrl.beam.points.NO_REFCOUNT`), which
+allocate nothing: an array created in a callee of theirs would never be freed.
 """
 
 from __future__ import annotations
@@ -42,15 +45,20 @@ CONVERGED, NOT_CONVERGED, SINGULAR = 0, 1, 2
 
 
 @njit(**NO_REFCOUNT)  # allocation-free: no reference counting
-def band_lu(ab, kl, ku, piv):
+def band_lu(abt, kl, ku, piv):
     """LU factorisation with partial pivoting of a band matrix in place (LAPACK ``dgbtf2``).
+
+    The storage is the transpose of LAPACK's ``gbsv`` storage ``ab`` (``abt = ab.T``, C order:
+    each column of ``ab`` contiguous), so that the column scaling, the row interchanges'
+    partners and the rank-1 updates of ``dgbtf2`` run over contiguous memory; the operations
+    and their order are ``dgbtf2``'s, and ``abt.T`` is what ``dgbtrf`` returns.
 
     Parameters
     ----------
-    ab : (2 kl + ku + 1, n) float64
-        The matrix in ``gbsv`` storage (``A[i, j] = ab[kl + ku + i - j, j]``, the first
-        ``kl`` rows free for the fill-in); overwritten by ``U`` (rows ``0 .. kl + ku``) and
-        the multipliers of ``L`` (rows ``kl + ku + 1 ..``), as ``dgbtrf``.
+    abt : (n, 2 kl + ku + 1) float64
+        The matrix, ``A[i, j] = abt[j, kl + ku + i - j]`` (the first ``kl`` entries of each
+        row free for the fill-in); overwritten by ``U`` (entries ``0 .. kl + ku`` of each row)
+        and the multipliers of ``L`` (entries ``kl + ku + 1 ..``), as ``dgbtrf``'s ``ab``.
     kl, ku : int
         Lower and upper bandwidth.
     piv : (n,) int32
@@ -63,53 +71,62 @@ def band_lu(ab, kl, ku, piv):
         0, or ``j + 1`` for the first column ``j`` whose pivot is exactly zero (LAPACK's
         ``info``; the factorisation stops there).
     """
-    n = ab.shape[1]
+    n = abt.shape[0]
     kv = ku + kl
     for j in range(ku + 1, min(kv, n)):  # fill-in of the first columns
         for i in range(kv - j, kl):
-            ab[i, j] = 0.0
+            abt[j, i] = 0.0
     ju = 0
     for j in range(n):
         if j + kv < n:
             for i in range(kl):
-                ab[i, j + kv] = 0.0
+                abt[j + kv, i] = 0.0
         km = min(kl, n - 1 - j)
+        cj = abt[j]  # column j of A's band
         jp = 0
-        big = abs(ab[kv, j])
+        big = abs(cj[kv])
         for i in range(1, km + 1):
-            v = abs(ab[kv + i, j])
+            v = abs(cj[kv + i])
             if v > big:
                 big = v
                 jp = i
         piv[j] = jp + j
-        if ab[kv + jp, j] == 0.0:
+        if cj[kv + jp] == 0.0:
             return j + 1
         ju = max(ju, min(j + ku + jp, n - 1))
         if jp != 0:  # rows j and j + jp over columns j .. ju
             for k in range(ju - j + 1):
-                t = ab[kv + jp - k, j + k]
-                ab[kv + jp - k, j + k] = ab[kv - k, j + k]
-                ab[kv - k, j + k] = t
+                ck = abt[j + k]
+                t = ck[kv + jp - k]
+                ck[kv + jp - k] = ck[kv - k]
+                ck[kv - k] = t
         if km > 0:
-            rp = 1.0 / ab[kv, j]
-            for i in range(1, km + 1):
-                ab[kv + i, j] *= rp
+            rp = 1.0 / cj[kv]
+            m = cj[kv + 1:kv + 1 + km]  # the multipliers (slices: unit-stride loops from 0)
+            for i in range(km):
+                m[i] *= rp
             for q in range(1, ju - j + 1):  # trailing update within the band
-                t = -ab[kv - q, j + q]
+                cq = abt[j + q]
+                t = -cq[kv - q]
                 if t != 0.0:
-                    for p in range(1, km + 1):
-                        ab[kv + p - q, j + q] += ab[kv + p, j] * t
+                    d = cq[kv - q + 1:kv - q + 1 + km]
+                    for p in range(km):
+                        d[p] += m[p] * t
     return 0
 
 
 @njit(**NO_REFCOUNT)  # allocation-free: no reference counting
-def band_lu_solve(lu, kl, ku, piv, b):
+def band_lu_solve(lut, kl, ku, piv, b):
     """Solve ``A x = b`` in place with the factors of :func:`band_lu` (LAPACK ``dgbtrs``).
+
+    The same operations as ``dgbtrs`` on ``lut.T``: each entry of ``b`` receives the same
+    updates in the same order (the back substitution's inner loop runs upwards in memory
+    instead of downwards; its updates are to distinct entries).
 
     Parameters
     ----------
-    lu : (2 kl + ku + 1, n) float64
-        Factors of :func:`band_lu` (or ``dgbtrf``).
+    lut : (n, 2 kl + ku + 1) float64
+        Factors of :func:`band_lu` (the transpose of ``dgbtrf``'s).
     kl, ku : int
         Lower and upper bandwidth.
     piv : (n,) int32
@@ -117,7 +134,7 @@ def band_lu_solve(lu, kl, ku, piv, b):
     b : (n,) float64
         Right-hand side, overwritten by the solution.
     """
-    n = lu.shape[1]
+    n = lut.shape[0]
     kv = kl + ku
     if kl > 0:  # L: interchanges and eliminations column by column
         for j in range(n - 1):
@@ -129,14 +146,19 @@ def band_lu_solve(lu, kl, ku, piv, b):
                 b[j] = t
             t = -b[j]
             if t != 0.0:
-                for i in range(1, lm + 1):
-                    b[j + i] += lu[kv + i, j] * t
+                m = lut[j, kv + 1:kv + 1 + lm]
+                bj = b[j + 1:j + 1 + lm]
+                for i in range(lm):
+                    bj[i] += m[i] * t
     for j in range(n - 1, -1, -1):  # U: upper band of width kl + ku
         if b[j] != 0.0:
-            b[j] /= lu[kv, j]
+            b[j] /= lut[j, kv]
             t = b[j]
-            for i in range(j - 1, max(0, j - kv) - 1, -1):
-                b[i] -= t * lu[kv + i - j, j]
+            i0 = max(0, j - kv)
+            u = lut[j, kv + i0 - j:kv]
+            bu = b[i0:j]
+            for i in range(j - i0):
+                bu[i] -= t * u[i]
 
 
 @njit(cache=True)
@@ -182,8 +204,8 @@ def newton_band(conn, node_dof, ndof, kl, ku, pos0, crv0, vel0, crvr0, acc0, crv
     max_iterations : int
         Newton iterations allowed.
     shared_lu, shared_piv
-        Factors of the predictor's matrix from an earlier solve (:func:`band_lu`), used when
-        ``use_shared``.
+        Factors of the predictor's matrix from an earlier solve, used when ``use_shared``:
+        ``shared_lu`` (ndof, 2 kl + ku + 1) in :func:`band_lu`'s storage (as ``lu0``).
     use_shared : bool
         Whether the predictor's matrix is taken from ``shared_lu`` / ``shared_piv`` instead of
         being built.
@@ -201,8 +223,10 @@ def newton_band(conn, node_dof, ndof, kl, ku, pos0, crv0, vel0, crvr0, acc0, crv
     pos, crv, vel, crvr, acc, crva : (nn, 3) float64
         The state at ``t + dt``.
     lu0, piv0, built0
-        The factors of the matrix built at the predictor and whether it was built there (not
-        shared): what a :class:`~aeroctrl.beam.dynamic.SharedTangent` keeps.
+        The factors of the matrix built at the predictor, ``lu0`` (ndof, 2 kl + ku + 1) in
+        :func:`band_lu`'s storage (``lu0.T`` is what ``dgbtrf`` returns), and whether it was
+        built there (not shared): what a
+        :class:`~aeroctrl.beam.dynamic.SharedTangent` keeps.
     """
     nn = pos0.shape[0]
     acc = acc0.copy()
@@ -225,11 +249,13 @@ def newton_band(conn, node_dof, ndof, kl, ku, pos0, crv0, vel0, crvr0, acc0, crv
     have = use_shared
     da = np.empty(ndof)
     # the residual and the element scratch allocated once for all iterations; a matrix in a
-    # new array each time it is built (the first one's factors are returned)
+    # new array each time it is built (the first one's factors are returned).  The band is
+    # held transposed, abt[j, kl + ku + i - j] = A[i, j], as band_lu wants it, and assembled
+    # through its transpose abt.T, the gbsv storage as a Fortran-ordered view
     r = np.empty(ndof)
     bw = new_band_work(conn.shape[1])
     nab = 2 * kl + ku + 1
-    ab = np.zeros((1, 1))
+    abt = np.zeros((1, 1))
     # "with the matrix" as a plain bool, not a literal: the argument types of
     # system_band_into's other call, one specialisation (a literal True would compile it and
     # its callees again, ~35 s of CPU)
@@ -241,8 +267,8 @@ def newton_band(conn, node_dof, ndof, kl, ku, pos0, crv0, vel0, crvr0, acc0, crv
     for it in range(max_iterations + 1):
         build = not have
         if build:
-            ab = np.zeros((nab, ndof))
-        system_band_into(r, ab, bw, conn, node_dof, kl, ku, pos, crv, vel, crvr, acc, crva, g,
+            abt = np.zeros((ndof, nab))
+        system_band_into(r, abt.T, bw, conn, node_dof, kl, ku, pos, crv, vel, crvr, acc, crva, g,
                          nk, dnk, wk, stiff, gamma0, kappa0, nm, wm, mass, cg, inertia,
                          lumped_node, lumped_mass, lumped_cg, lumped_inertia, dead, follower,
                          inertia_mode, ck, cc, 1.0, build)
@@ -270,8 +296,8 @@ def newton_band(conn, node_dof, ndof, kl, ku, pos0, crv0, vel0, crvr0, acc0, crv
             break
         if it > 0 and have and res > 0.25 * history[it - 1]:
             have = False  # rebuild the iteration matrix at this iterate
-            ab = np.zeros((nab, ndof))
-            system_band_into(r, ab, bw, conn, node_dof, kl, ku, pos, crv, vel, crvr, acc,
+            abt = np.zeros((ndof, nab))
+            system_band_into(r, abt.T, bw, conn, node_dof, kl, ku, pos, crv, vel, crvr, acc,
                              crva, g, nk, dnk, wk, stiff, gamma0, kappa0, nm, wm, mass, cg,
                              inertia, lumped_node, lumped_mass, lumped_cg, lumped_inertia,
                              dead, follower, inertia_mode, ck, cc, 1.0, with_matrix)
@@ -279,7 +305,7 @@ def newton_band(conn, node_dof, ndof, kl, ku, pos0, crv0, vel0, crvr0, acc0, crv
                 for i in range(ndof):
                     r[i] = r[i] + offset[i]
         if not have:
-            lu, piv = ab, np.zeros(ndof, dtype=np.int32)  # factorised in place
+            lu, piv = abt, np.zeros(ndof, dtype=np.int32)  # factorised in place
             if it == 0:
                 lu0, piv0 = lu, piv
             info = band_lu(lu, kl, ku, piv)

@@ -203,7 +203,7 @@ def system_band_into(r, ab, bw, conn, node_dof, kl, ku, pos, crv, vel, crv_rate,
     """:func:`system_band` into given outputs and scratch (allocates nothing itself).
 
     ``r`` (ndof,) is overwritten by the residual; with ``want_jac`` ``ab``
-    (2 kl + ku + 1, ndof) by the band matrix (untouched without); ``bw`` is a
+    (2 kl + ku + 1, ndof), C or Fortran order, by the band matrix (untouched without); ``bw`` is a
     :class:`BandWork` of :func:`new_band_work` (not shared between threads); the other
     arguments are :func:`system_band`'s.  The elements and the applied loads are scattered by
     kernels without reference counting (:data:`aeroctrl.beam.points.NO_REFCOUNT`), as the

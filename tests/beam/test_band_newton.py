@@ -106,11 +106,11 @@ def test_band_lu_equals_lapack():
     for ab, kl, ku in mats:
         n = ab.shape[1]
         lu_s, piv_s, info_s = lapack.dgbtrf(ab.copy(), kl, ku)
-        lu_m = ab.copy()
+        lu_m = np.ascontiguousarray(ab.T)  # band_lu's storage: gbsv's transposed
         piv_m = np.zeros(n, dtype=np.int32)
         assert band_lu(lu_m, kl, ku, piv_m) == info_s == 0
         assert np.array_equal(piv_m, piv_s)
-        assert np.abs(lu_m - lu_s).max() <= 1e-14 * np.abs(lu_s).max()
+        assert np.abs(lu_m.T - lu_s).max() <= 1e-14 * np.abs(lu_s).max()
         b = rng.standard_normal(n)
         x_s = lapack.dgbtrs(lu_s, kl, ku, b.reshape(-1, 1), piv_s)[0].ravel()
         x_m = b.copy()
@@ -127,7 +127,109 @@ def test_band_lu_equals_lapack():
     sing = ab.copy()
     sing[:, 4] = 0.0
     info_s = lapack.dgbtrf(sing.copy(), kl, ku)[2]
-    assert band_lu(sing.copy(), kl, ku, np.zeros(sing.shape[1], dtype=np.int32)) == info_s == 5
+    assert band_lu(np.ascontiguousarray(sing.T), kl, ku,
+                   np.zeros(sing.shape[1], dtype=np.int32)) == info_s == 5
+
+
+def _dgbtf2(ab, kl, ku, piv):
+    """LAPACK's dgbtf2 on gbsv storage in plain Python floats (the reference of
+    test_band_lu_is_dgbtf2_bit_for_bit; IEEE double arithmetic, one operation at a time)."""
+    n = ab.shape[1]
+    kv = ku + kl
+    a = ab.tolist()
+    for j in range(ku + 1, min(kv, n)):
+        for i in range(kv - j, kl):
+            a[i][j] = 0.0
+    ju = 0
+    for j in range(n):
+        if j + kv < n:
+            for i in range(kl):
+                a[i][j + kv] = 0.0
+        km = min(kl, n - 1 - j)
+        jp = 0
+        big = abs(a[kv][j])
+        for i in range(1, km + 1):
+            if abs(a[kv + i][j]) > big:
+                big, jp = abs(a[kv + i][j]), i
+        piv[j] = jp + j
+        if a[kv + jp][j] == 0.0:
+            return j + 1, np.array(a)
+        ju = max(ju, min(j + ku + jp, n - 1))
+        if jp != 0:
+            for k in range(ju - j + 1):
+                a[kv + jp - k][j + k], a[kv - k][j + k] = a[kv - k][j + k], a[kv + jp - k][j + k]
+        if km > 0:
+            rp = 1.0 / a[kv][j]
+            for i in range(1, km + 1):
+                a[kv + i][j] *= rp
+            for q in range(1, ju - j + 1):
+                t = -a[kv - q][j + q]
+                if t != 0.0:
+                    for p in range(1, km + 1):
+                        a[kv + p - q][j + q] += a[kv + p][j] * t
+    return 0, np.array(a)
+
+
+def _dgbtrs(lu, kl, ku, piv, b):
+    """LAPACK's dgbtrs (one right-hand side) on gbsv storage in plain Python floats."""
+    n = lu.shape[1]
+    kv = kl + ku
+    a = lu.tolist()
+    x = b.tolist()
+    for j in range(n - 1):
+        lm = min(kl, n - 1 - j)
+        p = int(piv[j])
+        x[p], x[j] = x[j], x[p]
+        t = -x[j]
+        if t != 0.0:
+            for i in range(1, lm + 1):
+                x[j + i] += a[kv + i][j] * t
+    for j in range(n - 1, -1, -1):
+        if x[j] != 0.0:
+            x[j] /= a[kv][j]
+            t = x[j]
+            for i in range(j - 1, max(0, j - kv) - 1, -1):
+                x[i] -= t * a[kv + i - j][j]
+    return np.array(x)
+
+
+def test_band_lu_is_dgbtf2_bit_for_bit():
+    """:func:`band_lu` / :func:`band_lu_solve` on their transposed storage against
+    ``dgbtf2`` / ``dgbtrs`` transcribed in plain Python on LAPACK's storage: the same IEEE
+    operations in the same order, so factors, pivots and solution are equal exactly (no
+    tolerance: a reordered sum or a fused multiply-add would show), on a random band matrix
+    that needs row interchanges (kl = 3, ku = 2), on the GLA beam's Newton matrix, and the
+    zero-pivot stop."""
+    rng = np.random.default_rng(3)
+    n, kl, ku = 15, 3, 2
+    ab = np.zeros((2 * kl + ku + 1, n))
+    for j in range(n):
+        for i in range(max(0, j - ku), min(n, j + kl + 1)):
+            ab[kl + ku + i - j, j] = rng.standard_normal()
+    model, state = _gla()
+    from aeroctrl.beam.assembly import band_system
+
+    t1, t2 = 0.5 + ALPHA, (1.0 + ALPHA) ** 2 / 4.0
+    _, ab2 = band_system(model, state.positions, state.crv, state.velocities, state.crv_rates,
+                         state.accelerations, state.crv_accelerations, np.zeros(3),
+                         _loads(model, 0, rng), 2, t2 * DT**2, t1 * DT, 1.0)
+    sing = ab.copy()
+    sing[:, 6] = 0.0
+    for m, kl_, ku_ in ((ab, kl, ku), (ab2, model.kl, model.ku), (sing, kl, ku)):
+        nn = m.shape[1]
+        piv_r = np.zeros(nn, dtype=np.int32)
+        info_r, lu_r = _dgbtf2(m, kl_, ku_, piv_r)
+        lut = np.ascontiguousarray(m.T)
+        piv = np.zeros(nn, dtype=np.int32)
+        assert band_lu(lut, kl_, ku_, piv) == info_r
+        assert np.array_equal(piv, piv_r) and np.array_equal(lut.T, lu_r)
+        if info_r:
+            assert info_r == 7
+            continue
+        b = rng.standard_normal(nn)
+        x = b.copy()
+        band_lu_solve(lut, kl_, ku_, piv, x)
+        assert np.array_equal(x, _dgbtrs(lu_r, kl_, ku_, piv_r, b))
 
 
 def test_one_step_and_a_sequence_equal_the_python_loop():
