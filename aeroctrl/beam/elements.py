@@ -50,7 +50,7 @@ from .points import (
     new_work,
 )
 from .rotations import (
-    coefficients,
+    coefficients_pair,
     dxtv_into,
     dxv_into,
     matTvec,
@@ -453,8 +453,7 @@ def _node_load(n, slot, res, kn, ck, pos, crv, dead, follower, want_jac, rigid, 
         has_ma = has_ma or ma[i] != 0.0
         has_fb = has_fb or fb[i] != 0.0
         has_mb = has_mb or mb[i] != 0.0
-    ca, ca1, _, cb, cb1, _ = coefficients(psi, 0)
-    ta, ta1, _, tb, tb1, _ = coefficients(psi, 1)
+    ca, ca1, _, cb, cb1, _, ta, ta1, _, tb, tb1, _ = coefficients_pair(psi)
     cab, t = w.m[0], w.m[1]
     xmat_into(cab, psi, ca, cb)
     xmat_into(t, psi, ta, tb)

@@ -71,7 +71,7 @@ from numba import njit
 
 from .._kernel_cache import activate as _keyed_kernel_cache
 from .rotations import (
-    coefficients,
+    coefficients_pair,
     cross,
     cross_into,
     dx_co,
@@ -108,9 +108,12 @@ Work = namedtuple("Work", ["m", "v", "b", "sb", "p9", "kp", "eps", "p6", "jp", "
 ``b``/``sb`` (6, 9), the outputs of the point kernels ``p9`` (9,), ``kp`` (9, 9), ``eps`` (6,),
 ``p6`` (6,), ``jp`` (6, 12), and for the element loops ``rows`` (6, 9) and ``e`` (9, 3) (the
 point values interpolated from the nodes and a zero vector; the point kernels never touch
-them).  The matrices and vectors are rows of one array each, not tuples of arrays: 11
-allocations for a work space, and a small value to pass to a kernel (a tuple of 24 arrays is
-passed as their 168 fields)."""
+them).  The matrices and vectors are rows of one array each, not tuples of arrays, and all
+are views of one array: one allocation for a work space, and a small value to pass to a kernel
+(a tuple of 24 arrays is passed as their 168 fields)."""
+
+_WORK_SIZES = (216, 48, 54, 54, 9, 81, 6, 6, 72, 54, 27)
+_WORK_SIZE = sum(_WORK_SIZES)
 
 NO_REFCOUNT = {"cache": True, "_nrt": False}
 """``njit`` options of the point kernels that work in a :class:`Work` and allocate nothing: Numba's
@@ -127,10 +130,17 @@ counts the runtime's allocations and frees around them."""
 
 @njit(cache=True)
 def new_work() -> Work:
-    """A fresh :class:`Work`."""
-    return Work(np.zeros((24, 3, 3)), np.zeros((16, 3)), np.zeros((6, 9)), np.zeros((6, 9)),
-                np.zeros(9), np.zeros((9, 9)), np.zeros(6), np.zeros(6), np.zeros((6, 12)),
-                np.zeros((6, 9)), np.zeros((9, 3)))
+    """A fresh :class:`Work`: views of one zeroed array (a single allocation)."""
+    buf = np.zeros(_WORK_SIZE)
+    parts = []
+    k = 0
+    for size in _WORK_SIZES:
+        parts.append(buf[k:k + size])
+        k += size
+    return Work(parts[0].reshape((24, 3, 3)), parts[1].reshape((16, 3)),
+                parts[2].reshape((6, 9)), parts[3].reshape((6, 9)), parts[4],
+                parts[5].reshape((9, 9)), parts[6], parts[7], parts[8].reshape((6, 12)),
+                parts[9].reshape((6, 9)), parts[10].reshape((9, 3)))
 
 
 @njit(**NO_REFCOUNT)
@@ -153,8 +163,7 @@ def elastic_point_into(rp, psi, psip, s, gamma0, kappa0, jac, p, kp, eps, w):
     w
         Scratch :class:`Work`.
     """
-    ca, ca1, ca2, cb, cb1, cb2 = coefficients(psi, 0)
-    ta, ta1, ta2, tb, tb1, tb2 = coefficients(psi, 1)
+    ca, ca1, ca2, cb, cb1, cb2, ta, ta1, ta2, tb, tb1, tb2 = coefficients_pair(psi)
     cab, t, g1, g2 = w.m[0], w.m[1], w.m[2], w.m[3]
     xmat_into(cab, psi, ca, cb)
     xmat_into(t, psi, ta, tb)
@@ -246,8 +255,7 @@ def inertial_point(r, psi, rd, psid, rdd, psidd, v, om, vd, omd, g, mass, xi, jm
         (12, 30) Jacobian with respect to
         ``[R, psi, R_dot, psi_dot, R_ddot, psi_ddot, v, omega, v_dot, omega_dot]``.
     """
-    ca, ca1, ca2, cb, cb1, cb2 = coefficients(psi, 0)
-    ta, ta1, ta2, tb, tb1, tb2 = coefficients(psi, 1)
+    ca, ca1, ca2, cb, cb1, cb2, ta, ta1, ta2, tb, tb1, tb2 = coefficients_pair(psi)
     cab = xmat_co(psi, ca, cb)
     cba = transpose3(cab)
     t = xmat_co(psi, ta, tb)
@@ -365,8 +373,7 @@ def inertial_point_fixed_into(psi, psid, rdd, psidd, g, mass, xi, jmat, jac, p, 
     w
         Scratch :class:`Work`.
     """
-    ca, ca1, ca2, cb, cb1, cb2 = coefficients(psi, 0)
-    ta, ta1, ta2, tb, tb1, tb2 = coefficients(psi, 1)
+    ca, ca1, ca2, cb, cb1, cb2, ta, ta1, ta2, tb, tb1, tb2 = coefficients_pair(psi)
     m_ = w.m
     v_ = w.v
     cab, t, a1d = m_[0], m_[1], m_[2]

@@ -112,6 +112,7 @@ __all__ = [
     "rot2crv",
     "rot2quat",
     "coefficients",
+    "coefficients_pair",
     "xmat_into",
     "xmat_co",
     "xmat",
@@ -192,6 +193,38 @@ def coefficients(u: np.ndarray, which: int) -> tuple[float, float, float, float,
             a, a1, a2 = _series(_T_ALPHA, x)
             b, b1, b2 = _series(_T_BETA, x)
         return a, a1, a2, b, b1, b2
+    sa, sa_d, sa_dd, cb, cb_d, cb_dd, tb, tb_d, tb_dd = _trig_terms(p, x)
+    if which == 0:
+        return _scaled(sa, sa_d, sa_dd, cb, cb_d, cb_dd, p, x)
+    return _scaled(-cb, -cb_d, -cb_dd, tb, tb_d, tb_dd, p, x)
+
+
+@njit(cache=True)
+def coefficients_pair(u: np.ndarray) -> tuple[float, float, float, float, float, float,
+                                               float, float, float, float, float, float]:
+    """:func:`coefficients` of ``C`` then of ``T`` (12 floats) from one evaluation of the
+    trigonometric functions: the same values as the two calls, bit for bit.
+
+    Parameters
+    ----------
+    u
+        CRV (3,), rad.
+    """
+    x = u[0] * u[0] + u[1] * u[1] + u[2] * u[2]
+    p = np.sqrt(x)
+    if p < _SERIES_LIMIT:
+        return coefficients(u, 0) + coefficients(u, 1)
+    sa, sa_d, sa_dd, cb, cb_d, cb_dd, tb, tb_d, tb_dd = _trig_terms(p, x)
+    return (_scaled(sa, sa_d, sa_dd, cb, cb_d, cb_dd, p, x)
+            + _scaled(-cb, -cb_d, -cb_dd, tb, tb_d, tb_dd, p, x))
+
+
+@njit(cache=True)
+def _trig_terms(p: float, x: float) -> tuple[float, float, float, float, float, float, float,
+                                             float, float]:
+    """Values and first two derivatives in ``phi = p`` (``x = p^2``) of ``sin(p)/p``,
+    ``(1 - cos(p))/p^2`` and ``1/p^2 - sin(p)/p^3`` (C's alpha and beta, T's beta; T's alpha
+    is minus C's beta)."""
     s = np.sin(p)
     c = np.cos(p)
     p2 = x
@@ -205,15 +238,18 @@ def coefficients(u: np.ndarray, which: int) -> tuple[float, float, float, float,
     cb = (1.0 - c) / p2
     cb_d = s / p2 - 2.0 * (1.0 - c) / p3
     cb_dd = c / p2 - 4.0 * s / p3 + 6.0 * (1.0 - c) / p4
-    if which == 0:
-        a, ad, add = sa, sa_d, sa_dd
-        b, bd, bdd = cb, cb_d, cb_dd
-    else:
-        # T: alpha = -(1 - c)/p^2, beta = 1/p^2 - s/p^3
-        a, ad, add = -cb, -cb_d, -cb_dd
-        b = 1.0 / p2 - s / p3
-        bd = -2.0 / p3 - c / p3 + 3.0 * s / p4
-        bdd = 6.0 / p4 + s / p3 + 6.0 * c / p4 - 12.0 * s / p5
+    # T: alpha = -(1 - c)/p^2, beta = 1/p^2 - s/p^3
+    tb = 1.0 / p2 - s / p3
+    tb_d = -2.0 / p3 - c / p3 + 3.0 * s / p4
+    tb_dd = 6.0 / p4 + s / p3 + 6.0 * c / p4 - 12.0 * s / p5
+    return sa, sa_d, sa_dd, cb, cb_d, cb_dd, tb, tb_d, tb_dd
+
+
+@njit(cache=True)
+def _scaled(a: float, ad: float, add: float, b: float, bd: float, bdd: float, p: float,
+            p2: float) -> tuple[float, float, float, float, float, float]:
+    """``alpha, alpha'/phi, (alpha'' - alpha'/phi)/phi^2`` and the same for ``beta`` from the
+    values and derivatives (``p = phi``, ``p2 = phi^2``)."""
     a1 = ad / p
     b1 = bd / p
     a2 = (add - a1) / p2

@@ -202,8 +202,9 @@ def system_band_into(r, ab, bw, conn, node_dof, kl, ku, pos, crv, vel, crv_rate,
                      inertia_mode, ck, cc, cm, want_jac):
     """:func:`system_band` into given outputs and scratch (allocates nothing itself).
 
-    ``r`` (ndof,) is overwritten by the residual; with ``want_jac`` ``ab``
-    (2 kl + ku + 1, ndof), C or Fortran order, by the band matrix (untouched without); ``bw`` is a
+    ``r`` (ndof,) is overwritten by the residual; with ``want_jac`` the band matrix is added
+    into ``ab`` (2 kl + ku + 1, ndof), C or Fortran order (zeros from the caller: a new array
+    needs no second pass; untouched without ``want_jac``); ``bw`` is a
     :class:`BandWork` of :func:`new_band_work` (not shared between threads); the other
     arguments are :func:`system_band`'s.  The elements and the applied loads are scattered by
     kernels without reference counting (:data:`aeroctrl.beam.points.NO_REFCOUNT`), as the
@@ -214,8 +215,6 @@ def system_band_into(r, ab, bw, conn, node_dof, kl, ku, pos, crv, vel, crv_rate,
     """
     res1, mat1, res12, mat12, idx, zero3, work = bw
     r.fill(0.0)
-    if want_jac:
-        ab.fill(0.0)
     _band_elements_into(r, ab, res1, mat1, idx, zero3, work, conn, node_dof, kl, ku, pos, crv,
                         vel, crv_rate, acc, crv_acc, g, nk, dnk, wk, stiff, gamma0, kappa0, nm,
                         wm, mass, cg, inertia, inertia_mode, ck, cc, cm, want_jac)
