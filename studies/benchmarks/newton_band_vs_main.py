@@ -157,6 +157,28 @@ def worker(part: str, path: str, warm: int, steps: int, replays: int, plant_step
     return out
 
 
+def coarse_run(steps: int) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """The coarse plant (:data:`SMOKE`) over ``steps`` steps: its outputs (steps, 3), the FSI
+    iterations of each step and the residual evaluations of each ``newton_band`` call."""
+    from aeroctrl.beam import dynamic as dyn
+
+    plant = _plant(SMOKE)
+    real = dyn.newton_band
+    counts: list[int] = []
+
+    def spy(*args):
+        res = real(*args)
+        counts.append(int(res[1]))
+        return res
+
+    dyn.newton_band = spy
+    try:
+        ys = np.array([np.asarray(plant.step()) for _ in range(steps)])
+    finally:
+        dyn.newton_band = real
+    return ys, np.array([r.iterations for r in plant.fsi_history]), np.array(counts)
+
+
 MODEL_ARRAYS = ("nk", "dnk", "wk", "stiff", "gamma0", "kappa0", "nm", "wm", "mass", "cg",
                 "inertia", "lumped_node", "lumped_mass", "lumped_cg", "lumped_inertia")
 """``newton_band``'s model arguments 12-26, in order (the reference keeps them)."""
@@ -167,7 +189,6 @@ def write_reference(path: str) -> None:
     ``newton_band`` calls of :data:`REFERENCE_STEPS` steps of the full-size plant after 30
     (their states, loads and results) and the coarse plant's outputs, FSI iterations and
     Newton residual counts over :data:`REFERENCE_PLANT_STEPS` steps."""
-    from aeroctrl.beam import dynamic as dyn
     from aeroctrl.io import atomic_write
 
     plant = _plant()
@@ -193,23 +214,8 @@ def write_reference(path: str) -> None:
         data[f"model_{name}"] = np.asarray(calls[0][0][i])
     for i, name in enumerate(MODEL_ARRAYS):
         data[f"model_{name}"] = np.asarray(calls[0][0][12 + i])
-    coarse = _plant(SMOKE)
-    real = dyn.newton_band
-    counts: list[int] = []
-
-    def spy(*args):
-        res = real(*args)
-        counts.append(int(res[1]))
-        return res
-
-    dyn.newton_band = spy
-    try:
-        ys = [np.asarray(coarse.step()) for _ in range(REFERENCE_PLANT_STEPS)]
-    finally:
-        dyn.newton_band = real
-    data["coarse_outputs"] = np.array(ys)
-    data["coarse_fsi"] = np.array([r.iterations for r in coarse.fsi_history])
-    data["coarse_newton_residuals"] = np.array(counts)
+    ys, fsi, counts = coarse_run(REFERENCE_PLANT_STEPS)
+    data["coarse_outputs"], data["coarse_fsi"], data["coarse_newton_residuals"] = ys, fsi, counts
     data["platform"] = np.array(f"{platform.machine()} {' '.join(platform.libc_ver())}")
     atomic_write(path, lambda fh: np.savez_compressed(fh, **data))
     print(f"wrote {path}: {len(calls)} calls, {len(counts)} coarse-plant solves")

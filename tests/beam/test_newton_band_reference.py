@@ -34,7 +34,6 @@ from pathlib import Path
 
 import numpy as np
 
-from aeroctrl.beam import dynamic as D
 from aeroctrl.beam.band_newton import CONVERGED, newton_band
 
 DATA = Path(__file__).parent / "data" / "gla_newton_band_reference.npz"
@@ -85,7 +84,7 @@ def test_recorded_plant_calls_give_the_same_bits():
                 assert np.abs(got - want).max() <= 1e-12 * np.abs(want).max(), (k, name)
 
 
-def test_coarse_gla_plant_run_is_unchanged(monkeypatch):
+def test_coarse_gla_plant_run_is_unchanged():
     """60 steps of the coarse GLA plant: every output within 1e-10 of its peak of the
     reference, the same FSI iterations per step and Newton residual evaluations per beam
     solve."""
@@ -95,19 +94,9 @@ def test_coarse_gla_plant_run_is_unchanged(monkeypatch):
     import newton_band_vs_main as bench
 
     ref = np.load(DATA)
-    real = D.newton_band
-    counts: list[int] = []
-
-    def spy(*args):
-        res = real(*args)
-        counts.append(int(res[1]))
-        return res
-
-    monkeypatch.setattr(D, "newton_band", spy)
-    plant = bench._plant(bench.SMOKE)
-    ys = np.array([np.asarray(plant.step()) for _ in range(bench.REFERENCE_PLANT_STEPS)])
+    ys, fsi, counts = bench.coarse_run(bench.REFERENCE_PLANT_STEPS)
     want = ref["coarse_outputs"]
     assert ys.shape == want.shape
-    assert np.array_equal([r.iterations for r in plant.fsi_history], ref["coarse_fsi"])
-    assert counts == ref["coarse_newton_residuals"].tolist()
+    assert np.array_equal(fsi, ref["coarse_fsi"])
+    assert np.array_equal(counts, ref["coarse_newton_residuals"])
     assert (np.abs(ys - want).max(axis=0) <= 1e-10 * np.abs(want).max(axis=0)).all()
