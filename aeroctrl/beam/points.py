@@ -116,9 +116,11 @@ _WORK_SIZES = (216, 48, 54, 54, 9, 81, 6, 6, 72, 54, 27)
 _WORK_SIZE = sum(_WORK_SIZES)
 
 NO_REFCOUNT = {"cache": True, "_nrt": False}
-"""``njit`` options of the point kernels that work in a :class:`Work` and allocate nothing: Numba's
-reference counting off (their arrays are the caller's, borrowed for the call).  With it on,
-each array taken out of the ``Work`` tuples or passed on is an atomic increment and decrement,
+"""``njit`` options of the point kernels that work in a :class:`Work` and allocate nothing (and of
+the frame-at-rest element kernel, the band scatter and the band LU that call them or work in
+given arrays): Numba's reference counting off (their arrays are the caller's, borrowed for the
+call).  With it on, each array taken out of the work space or passed on is an atomic increment
+and decrement,
 about 70 % of ``elastic_point_into``'s time (1.23 -> 0.34 us per residual, measured); the
 arithmetic, and so every result, is the same.  Numba refuses an allocation written in such a
 kernel itself, but not one inside a function it calls: an array a callee returns (``skew``,

@@ -1,6 +1,8 @@
 """The beam kernels compiled without reference counting (``aeroctrl.beam.points.NO_REFCOUNT``:
-``elastic_point_into``, ``inertial_point_fixed_into`` and the applied-load kernel
-``aeroctrl.beam.elements._node_load``) allocate nothing.
+``elastic_point_into``, ``inertial_point_fixed_into``, the applied-load kernel
+``aeroctrl.beam.elements._node_load``, the frame-at-rest element kernel ``_element_fixed``, the
+band scatter ``aeroctrl.beam.scatter._band_elements_into`` / ``_band_loads_into``, the Newmark
+correction and the band LU and solves of ``aeroctrl.beam.band_newton``) allocate nothing.
 
 Such a kernel borrows its arrays; an array created in a function it calls would never be
 freed, and, from an empty cache, such a callee fails to type when it is first compiled there.
