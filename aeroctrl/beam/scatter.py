@@ -148,7 +148,13 @@ a zero 3-vector and the point kernels' :class:`~aeroctrl.beam.points.Work`."""
 
 @njit(cache=True)
 def new_band_work(npe: int) -> BandWork:
-    """A fresh :class:`BandWork` for elements of ``npe`` nodes."""
+    """A fresh :class:`BandWork`.
+
+    Parameters
+    ----------
+    npe : int
+        Nodes per element.
+    """
     nd = 6 * npe + 6
     return BandWork(np.zeros((1, nd)), np.zeros((1, nd, nd)), np.zeros((1, 12)),
                     np.zeros((1, 12, 12)), np.empty(6 * npe, dtype=np.int64), np.zeros(3),
@@ -202,16 +208,26 @@ def system_band_into(r, ab, bw, conn, node_dof, kl, ku, pos, crv, vel, crv_rate,
                      inertia_mode, ck, cc, cm, want_jac):
     """:func:`system_band` into given outputs and scratch (allocates nothing itself).
 
-    ``r`` (ndof,) is overwritten by the residual; with ``want_jac`` the band matrix is added
-    into ``ab`` (2 kl + ku + 1, ndof), C or Fortran order (zeros from the caller: a new array
-    needs no second pass; untouched without ``want_jac``); ``bw`` is a
-    :class:`BandWork` of :func:`new_band_work` (not shared between threads); the other
-    arguments are :func:`system_band`'s.  The elements and the applied loads are scattered by
-    kernels without reference counting (:data:`aeroctrl.beam.points.NO_REFCOUNT`), as the
-    element, point and nodal-load kernels they call, which allocate nothing either (they
-    write into ``bw``); the lumped masses between them keep it (their kernel allocates).  The
-    arithmetic is :func:`system_band`'s, in the same order (a Newton loop that calls this with
-    buffers reused over its iterations gets the same results bit for bit).
+    The elements and the applied loads are scattered by kernels without reference counting
+    (:data:`aeroctrl.beam.points.NO_REFCOUNT`), as the element, point and nodal-load kernels
+    they call, which allocate nothing either (they write into ``bw``); the lumped masses
+    between them keep it (their kernel allocates).  The arithmetic is :func:`system_band`'s,
+    in the same order (a Newton loop that calls this with buffers reused over its iterations
+    gets the same results bit for bit).
+
+    Parameters
+    ----------
+    r : (ndof,) float64
+        Overwritten by the residual (N, N m).
+    ab : (2 kl + ku + 1, ndof) float64
+        With ``want_jac``, the band matrix is added into it (``gbsv`` storage, C or Fortran
+        order; zeros from the caller: a new array needs no second pass); untouched without.
+    bw : BandWork
+        Scratch of :func:`new_band_work` (not shared between threads).
+    conn, node_dof, kl, ku, pos, crv, vel, crv_rate, acc, crv_acc, g, nk, dnk, wk, stiff, gamma0,
+    kappa0, nm, wm, mass, cg, inertia, lumped_node, lumped_mass, lumped_cg, lumped_inertia,
+    dead, follower, inertia_mode, ck, cc, cm, want_jac
+        As :func:`system_band`.
     """
     res1, mat1, res12, mat12, idx, zero3, work = bw
     r.fill(0.0)
