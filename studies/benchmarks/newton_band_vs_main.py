@@ -79,9 +79,19 @@ def _copy(a):
     return c
 
 
+def _caller():
+    """The module whose ``newton_band`` the beam step calls: ``aeroctrl.beam.band_step`` since
+    the band path was split from ``dynamic``, ``aeroctrl.beam.dynamic`` in checkouts before."""
+    try:
+        from aeroctrl.beam import band_step as module
+    except ImportError:
+        from aeroctrl.beam import dynamic as module
+    return module
+
+
 def record_calls(plant, steps: int) -> list[tuple[list, list]]:
     """The arguments and results of every ``newton_band`` call of ``steps`` plant steps."""
-    from aeroctrl.beam import dynamic as dyn
+    dyn = _caller()
 
     real = dyn.newton_band
     calls: list[tuple[list, list]] = []
@@ -160,7 +170,7 @@ def worker(part: str, path: str, warm: int, steps: int, replays: int, plant_step
 def coarse_run(steps: int) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     """The coarse plant (:data:`SMOKE`) over ``steps`` steps: its outputs (steps, 3), the FSI
     iterations of each step and the residual evaluations of each ``newton_band`` call."""
-    from aeroctrl.beam import dynamic as dyn
+    dyn = _caller()
 
     plant = _plant(SMOKE)
     real = dyn.newton_band
