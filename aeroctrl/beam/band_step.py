@@ -87,25 +87,66 @@ def _singular(state: BeamState, dt: float, info: int, history: list[float]
 
 _NO_FACTORS = (np.zeros((1, 1)), np.zeros(1, dtype=np.int32))
 
-_MODEL_CONSTANTS: dict[int, tuple[weakref.ref, tuple[float, int, bool, bool]]] = {}
+ModelConstants = tuple[float, int, bool, bool, tuple, tuple, list]
+"""What :func:`_model_constants` returns: ``(floor, mode, band, no_gravity, head, arrays,
+gravity_a)``."""
+
+_MODEL_CONSTANTS: dict[int, tuple[weakref.ref, ModelConstants]] = {}
 
 
-def _model_constants(model: BeamModel) -> tuple[float, int, bool, bool]:
-    """What every step of ``model`` needs from its (read-only) arrays, computed once per model:
-    the round-off floor of the elastic forces ``1e2 eps max|S|`` (eps |S| |R'| per quadrature
-    point, summed over a few points; N, N m), the kernels' inertia mode, band storage or not
-    (:func:`~aeroctrl.beam.assembly.use_band`) and whether its gravity vector is zero.  Cached
-    by identity; the entry goes with the model (a weak reference)."""
+def _model_constants(model: BeamModel) -> ModelConstants:
+    """What every step of ``model`` needs from its (read-only) arrays, computed once per model.
+
+    Cached by identity; the entry goes with the model (a weak reference).
+
+    Returns
+    -------
+    floor : float
+        The round-off floor of the elastic forces ``1e2 eps max|S|`` (eps |S| |R'| per
+        quadrature point, summed over a few points; N, N m).
+    mode : int
+        The kernels' inertia mode.
+    band : bool
+        Band storage (:func:`~aeroctrl.beam.assembly.use_band`).
+    no_gravity : bool
+        Whether its gravity vector is zero.
+    head, arrays : tuple
+        The model's constant arguments of :func:`~aeroctrl.beam.band_newton.newton_band`, the
+        same objects as the model's attributes: ``head`` its first five (``connectivity,
+        node_dof, n_dof, kl, ku``), ``arrays`` its arguments 13-27 (``nk, dnk, wk, stiffness,
+        gamma0, kappa0, nm, wm, mass, cg, inertia, lumped_node, lumped_mass, lumped_cg,
+        lumped_inertia``): packed once here instead of read attribute by attribute per call.
+    gravity_a : list
+        ``[attitude, g_A]``: the last gravity vector in A of the compiled call
+        (:func:`_gravity_a`) and the bytes of the quaternion it is for (``None`` at first).
+    """
     key = id(model)
     hit = _MODEL_CONSTANTS.get(key)
     if hit is not None and hit[0]() is model:
         return hit[1]
-    floor = 1e2 * np.finfo(float).eps * float(np.abs(model.stiffness).max(initial=0.0))
-    values = (floor, inertia_mode_of(model, True, np.ones(3)), use_band(model),
-              not bool(np.any(model.gravity)))
-    _MODEL_CONSTANTS[key] = (weakref.ref(model, lambda _, k=key: _MODEL_CONSTANTS.pop(k, None)),
+    m = model
+    floor = 1e2 * np.finfo(float).eps * float(np.abs(m.stiffness).max(initial=0.0))
+    head = (m.connectivity, m.node_dof, m.n_dof, m.kl, m.ku)
+    arrays = (m.nk, m.dnk, m.wk, m.stiffness, m.gamma0, m.kappa0, m.nm, m.wm, m.mass, m.cg,
+              m.inertia, m.lumped_node, m.lumped_mass, m.lumped_cg, m.lumped_inertia)
+    values = (floor, inertia_mode_of(m, True, np.ones(3)), use_band(m),
+              not bool(np.any(m.gravity)), head, arrays, [None, None])
+    _MODEL_CONSTANTS[key] = (weakref.ref(m, lambda _, k=key: _MODEL_CONSTANTS.pop(k, None)),
                              values)
     return values
+
+
+def _gravity_a(model: BeamModel, constants: ModelConstants, q0: np.ndarray) -> np.ndarray:
+    """Gravity in A, ``C_GA(q0)^T g`` (3,) (m/s^2), for the attitude quaternion ``q0`` (4,):
+    computed again only when ``q0``'s bytes differ from the last call's (a clamped model's
+    attitude is that of every step), else the same array (not to be modified: the compiled
+    call only reads it)."""
+    slot = constants[6]
+    attitude = q0.tobytes()
+    if slot[0] != attitude:
+        slot[1] = np.ascontiguousarray(quat2rot(q0).T @ model.gravity)
+        slot[0] = attitude
+    return slot[1]
 
 
 def _frozen(a: np.ndarray) -> np.ndarray:
@@ -122,8 +163,8 @@ def _newton_step_band(model: BeamModel, state: BeamState, dt: float, loads: Load
                       inertial: np.ndarray | None, gravity: bool, mode: int, t1: float,
                       t2: float, tolerance: float, abs_tolerance: float, floor: float,
                       max_iterations: int, offset: np.ndarray | None,
-                      shared: SharedTangent | None, key: tuple
-                      ) -> tuple[BeamState, list[float], int]:
+                      shared: SharedTangent | None, key: tuple,
+                      constants: ModelConstants) -> tuple[BeamState, list[float], int]:
     """:func:`aeroctrl.beam.dynamic._newton_step` of a banded structure on an A frame at rest
     by modified Newton: the compiled loop :func:`aeroctrl.beam.band_newton.newton_band` (the
     same predictor, residuals, matrix reuse rule and convergence tests).  ``gravity``: a
@@ -131,14 +172,15 @@ def _newton_step_band(model: BeamModel, state: BeamState, dt: float, loads: Load
     round-off floor (N, N m); the rest as ``_newton_step``.  Its factors go into ``shared``
     under ``key`` + ``("compiled",)`` in :func:`~aeroctrl.beam.band_newton.band_lu`'s storage
     (the transpose of LAPACK ``gbtrf``'s: ``lu0.T`` is what ``dgbtrf`` returns; not mixed with
-    the Python loop's factors, which are ``gbtrf``'s own).  Returns the state, the residual
-    history and 0 line-search cuts."""
+    the Python loop's factors, which are ``gbtrf``'s own).  ``constants``: the model's
+    :func:`_model_constants` (its ``head`` and ``arrays`` are passed as they are).  Returns
+    the state, the residual history and 0 line-search cuts."""
     key = key + ("compiled",)
     if offset is not None:
         shared = None
     q0 = _frozen(state.quaternion)
     # gravity in A (zero without gravity: then the attitude is not needed)
-    g = np.ascontiguousarray(quat2rot(q0).T @ model.gravity) if gravity else np.zeros(3)
+    g = _gravity_a(model, constants, q0) if gravity else np.zeros(3)
     ld = to_body(loads, inertial, q0)
     lu, piv = _NO_FACTORS
     use_shared = False
@@ -151,15 +193,12 @@ def _newton_step_band(model: BeamModel, state: BeamState, dt: float, loads: Load
     if offset is not None and off.shape != (model.n_dof,):
         raise ValueError(f"offset of shape {off.shape}: allowed shape is ({model.n_dof},), the "
                          "number of DOFs")
-    m = model
     (status, n_hist, hist, info, pos, crv, vel, crvr, acc, crva, lu0, piv0,
      built0) = newton_band(
-        m.connectivity, m.node_dof, m.n_dof, m.kl, m.ku, _frozen(state.positions),
-        _frozen(state.crv), _frozen(state.velocities), _frozen(state.crv_rates),
-        _frozen(state.accelerations), _frozen(state.crv_accelerations),
-        g, m.nk, m.dnk, m.wk, m.stiffness, m.gamma0, m.kappa0, m.nm,
-        m.wm, m.mass, m.cg, m.inertia, m.lumped_node, m.lumped_mass, m.lumped_cg,
-        m.lumped_inertia, ld.dead, ld.follower, mode, float(dt), 0.5 * dt**2,
+        *constants[4], _frozen(state.positions), _frozen(state.crv),
+        _frozen(state.velocities), _frozen(state.crv_rates), _frozen(state.accelerations),
+        _frozen(state.crv_accelerations), g, *constants[5], ld.dead, ld.follower, mode,
+        float(dt), 0.5 * dt**2,
         t2 * dt**2, t1 * dt, t1 * dt, t2 * dt**2, off, offset is not None, float(tolerance),
         float(abs_tolerance), float(floor), int(max_iterations), lu, piv, use_shared)
     history = hist[:n_hist].tolist()
@@ -172,7 +211,7 @@ def _newton_step_band(model: BeamModel, state: BeamState, dt: float, loads: Load
         raise _no_convergence(state, dt, f"residual {res:.3e} > "
                               f"{max(tolerance * r0, abs_tolerance, floor):.3e}", history)
     for a in (pos, crv, vel, crvr, acc, crva):
-        a.flags.writeable = False
+        a.setflags(write=False)
     new = BeamState(pos, crv, vel, crvr, acc, crva, _frozen(state.beta),
                     _frozen(state.beta_dot), _frozen(state.quaternion), _frozen(state.origin),
                     state.time + dt)

@@ -301,13 +301,14 @@ def _newton_step(model: BeamModel, state: BeamState, dt: float, loads: Loads, al
     nd = model.n_dof
     ff = model.free_flying
     full = newton == "full" or ff
-    floor, mode, band, no_gravity = _model_constants(model)
+    constants = _model_constants(model)
+    floor, mode, band, no_gravity = constants[:4]
     key = (id(model), float(alpha), bool(gravity), bool(band))
     if (COMPILED_NEWTON and band and not full and not np.count_nonzero(state.beta)
             and not np.count_nonzero(state.beta_dot)):  # (the band kernel's case: A at rest)
         return _newton_step_band(model, state, dt, loads, inertial, gravity and not no_gravity,
                                  mode, t1, t2, tolerance, abs_tolerance, floor, max_iterations,
-                                 offset, shared, key)
+                                 offset, shared, key, constants)
     # predictor: accelerations kept constant over the step
     acc = np.array(state.accelerations)
     crva = np.array(state.crv_accelerations)
