@@ -92,7 +92,9 @@ the tips and the root chevron) and 100 check targets of 1008, no target off the 
 
 The nodes' bilinear map is a sparse matrix applied by the lattice's CSR kernel
 (:func:`~aeroctrl.aero.kernels.csr_apply`), the interpolation a dense ``(K + S, P)`` matrix
-product: no kernel of its own.
+product; the direct targets and the check are compiled passes
+(:func:`~aeroctrl.aero.step_kernels.interpolation_direct`,
+:func:`~aeroctrl.aero.step_kernels.interpolation_check`).
 """
 
 from __future__ import annotations
@@ -108,6 +110,7 @@ from scipy.spatial import cKDTree
 
 from ..lattice import Lattice
 from .kernels import box_point_distance, csr_apply
+from .step_kernels import interpolation_check, interpolation_direct
 
 CHECK_MARGIN = 0.5
 """The check accepts an interpolation when its error at the check targets is at most this
@@ -510,9 +513,9 @@ class FarWakeInterpolation:
         # the targets the interpolant cannot follow: the lattice's bilinear map departs from
         # the interpolant of its own nodes by more than tolerance d / 6 there (module
         # docstring): evaluated directly
-        e = np.ascontiguousarray(targets, dtype=np.float64) - self.interpolate(nodes)
-        off = np.sqrt((e * e).sum(axis=1)) > self.tolerance * self.distance / 6.0
-        direct = np.union1d(self.check, np.nonzero(off)[0])
+        targets = np.ascontiguousarray(targets, dtype=np.float64)
+        off, direct = interpolation_direct(targets, self.interpolate(nodes), self.check,
+                                           self.tolerance * self.distance / 6.0)
         nn = self.n_nodes
         if nn + direct.size >= targets.shape[0]:  # no fewer points than the targets
             self.counts.all_direct += 1
@@ -521,10 +524,9 @@ class FarWakeInterpolation:
             return evaluate(targets), None
         u = evaluate(np.concatenate([nodes, targets[direct]]))
         out = self.interpolate(u[:nn])
-        scale = float(np.abs(u).max(initial=0.0))
-        check = self.check[~off[self.check]]  # the check targets the interpolant would serve
-        err = float(np.abs(out[check] - u[nn + np.searchsorted(direct, check)]
-                           ).max(initial=0.0))
+        # at the check targets the interpolant would serve (not off it)
+        err, scale = interpolation_check(out, np.ascontiguousarray(u, dtype=np.float64), nn,
+                                         self.check, off, direct)
         err = err / scale if scale > 0 else 0.0
         self.counts.evaluations += 1
         self.last_error = err

@@ -25,7 +25,10 @@ agree with it to round-off:
   :meth:`aeroctrl.aero.uvlm.UVLM.convect_wake`, bit-identical to the numpy code it replaced
   (the same ``wake + dt vel`` per element);
 * :func:`gust_field` -- the free stream plus vertical gusts (uniform, '1 - cos', sinusoidal)
-  at many points, :class:`~aeroctrl.aero.gusts.Atmosphere`'s numpy expression bit for bit.
+  at many points, :class:`~aeroctrl.aero.gusts.Atmosphere`'s numpy expression bit for bit;
+* :func:`interpolation_direct`, :func:`interpolation_check` -- the far-wake interpolation's
+  direct targets and its check (:mod:`aeroctrl.aero.far_wake_interp`), its numpy passes bit
+  for bit.
 
 Also here, for the FSI sub-iterations of one step (:meth:`aeroctrl.aero.uvlm.UVLM.
 step_frozen_far_wake`): :class:`FarWake`, what they share, and :func:`refined_solve`, the AIC
@@ -527,6 +530,104 @@ def gust_field(points, speed, t, shapes, fronts, amplitudes, lengths):
     return v
 
 
+@nb.njit(cache=True)
+def interpolation_direct(targets, interpolated, check, threshold):
+    """The targets a far-wake interpolant is not used at
+    (:meth:`aeroctrl.aero.far_wake_interp.FarWakeInterpolation.velocity`), bit for bit
+    ``off = sqrt(((targets - interpolated)**2).sum(axis=1)) > threshold`` and
+    ``np.union1d(check, np.nonzero(off)[0])``.
+
+    Parameters
+    ----------
+    targets, interpolated : (T, 3) float64, m
+        The targets and the interpolant of the lattice's nodes at them.
+    check : (C,) int64
+        The check targets, sorted, unique, in ``0 .. T - 1``.
+    threshold : float, m
+        The largest offset ``|targets - interpolated|`` served by the interpolant.
+
+    Returns
+    -------
+    off : (T,) bool
+        Targets off the interpolant by more than ``threshold``.
+    direct : (D,) int64
+        The check targets and those off, sorted, unique.
+    """
+    t = targets.shape[0]
+    off = np.empty(t, dtype=np.bool_)
+    mark = np.zeros(t, dtype=np.bool_)
+    for c in range(check.shape[0]):
+        mark[check[c]] = True
+    count = 0
+    for i in range(t):
+        ex = targets[i, 0] - interpolated[i, 0]
+        ey = targets[i, 1] - interpolated[i, 1]
+        ez = targets[i, 2] - interpolated[i, 2]
+        off[i] = np.sqrt(ex * ex + ey * ey + ez * ez) > threshold
+        if off[i]:
+            mark[i] = True
+        if mark[i]:
+            count += 1
+    direct = np.empty(count, dtype=np.int64)
+    j = 0
+    for i in range(t):
+        if mark[i]:
+            direct[j] = i
+            j += 1
+    return off, direct
+
+
+@nb.njit(cache=True)
+def _max_abs(acc, x):
+    """``max(acc, |x|)`` with NaN kept once met (numpy's ``max``)."""
+    a = abs(x)
+    return a if a > acc or a != a else acc
+
+
+@nb.njit(cache=True)
+def interpolation_check(out, u, n_nodes, check, off, direct):
+    """The far-wake interpolant's check
+    (:meth:`aeroctrl.aero.far_wake_interp.FarWakeInterpolation.velocity`), bit for bit
+    ``np.abs(u).max(initial=0.0)`` and, with ``c = check[~off[check]]``,
+    ``np.abs(out[c] - u[n_nodes + np.searchsorted(direct, c)]).max(initial=0.0)`` (NaN
+    propagated as numpy's ``max`` does).
+
+    Parameters
+    ----------
+    out : (T, 3) float64, m/s
+        The interpolated velocity at the targets.
+    u : (P + D, 3) float64, m/s
+        The direct velocity at the nodes, then at the ``direct`` targets.
+    n_nodes : int
+        ``P``.
+    check : (C,) int64
+        The check targets (sorted; each in ``direct``).
+    off : (T,) bool
+        Targets off the interpolant (not checked).
+    direct : (D,) int64
+        The directly evaluated targets, sorted.
+
+    Returns
+    -------
+    error : float, m/s
+        The largest component difference at the checked targets.
+    scale : float, m/s
+        The largest component of ``u``.
+    """
+    scale = 0.0
+    for i in range(u.shape[0]):
+        for d in range(3):
+            scale = _max_abs(scale, u[i, d])
+    err = 0.0
+    for c in range(check.shape[0]):
+        r = check[c]
+        if not off[r]:
+            row = n_nodes + np.searchsorted(direct, r)
+            for d in range(3):
+                err = _max_abs(err, out[r, d] - u[row, d])
+    return err, scale
+
+
 def refined_solve(factor: tuple, a: np.ndarray, rhs: np.ndarray,
                   iterations: int = REFINE_ITERATIONS) -> np.ndarray | None:
     """``a^-1 rhs`` by iterative refinement with the LU ``factor`` of a nearby matrix, or
@@ -720,3 +821,5 @@ def warm_up() -> None:
                     targets, rel, *m, *mt, *ct, areas, normals, np.ones(1), 1.0, np.zeros(3))
     gust_field(zeta, 1.0, 0.0, np.ones(1, dtype=np.int64), np.zeros(1), np.ones(1),
                np.ones(1))
+    off, direct = interpolation_direct(targets, targets, np.zeros(1, dtype=np.int64), 1.0)
+    interpolation_check(targets, targets, 0, direct, off, direct)
