@@ -11,8 +11,7 @@ their stored entries, :func:`~aeroctrl.aero.kernels.csr_row`), so that the resul
 agree with it to round-off:
 
 * :func:`surface_geometry` -- unit normals, areas, ring centres and segment midpoints (the
-  targets of the wake's induced velocity) and the surface segments' ends in
-  structure-of-arrays form (the sources of the AIC and the surface's own velocity);
+  targets of the wake's induced velocity);
 * :func:`boundary_rhs` -- the relative velocity ``nu - zeta_dot`` at the vertices and at the
   ring centres and the right-hand side ``-(W (nu - zeta_dot) + u_wake) . n`` of eq 2.3;
 * :func:`net_circulation` -- the net circulation of each unique segment;
@@ -98,8 +97,8 @@ class FarWake:
 
 
 @nb.njit(cache=True)
-def surface_geometry(zeta, corners, c_ptr, c_idx, c_w, m_ptr, m_idx, m_w, seg_ends):
-    """Ring normals and areas, ring centres and segment midpoints, segment ends.
+def surface_geometry(zeta, corners, c_ptr, c_idx, c_w, m_ptr, m_idx, m_w):
+    """Ring normals and areas, ring centres and segment midpoints.
 
     Parameters
     ----------
@@ -111,8 +110,6 @@ def surface_geometry(zeta, corners, c_ptr, c_idx, c_w, m_ptr, m_idx, m_w, seg_en
         CSR arrays of the ``(K, Kz)`` vertex-to-centre operator (weights 1/4).
     m_ptr, m_idx, m_w : int32, int32, float64
         CSR arrays of the ``(S, Kz)`` vertex-to-midpoint operator (weights 1/2).
-    seg_ends : (S, 2) int64
-        Start and end vertex of each unique segment.
 
     Returns
     -------
@@ -123,15 +120,12 @@ def surface_geometry(zeta, corners, c_ptr, c_idx, c_w, m_ptr, m_idx, m_w, seg_en
         ``|d1 x d2| / 2``.
     targets : (K + S, 3) float64, m
         Ring centres, then segment midpoints.
-    seg : (6, S) float64, m
-        Segment ends ``x1, y1, z1, x2, y2, z2`` (rows contiguous).
     """
     k = corners.shape[0]
-    ns = seg_ends.shape[0]
+    ns = m_ptr.shape[0] - 1
     normals = np.empty((k, 3))
     areas = np.empty(k)
     targets = np.empty((k + ns, 3))
-    seg = np.empty((6, ns))
     for r in range(k):
         c0, c1, c2, c3 = corners[r, 0], corners[r, 1], corners[r, 2], corners[r, 3]
         ax = zeta[c2, 0] - zeta[c0, 0]
@@ -152,11 +146,7 @@ def surface_geometry(zeta, corners, c_ptr, c_idx, c_w, m_ptr, m_idx, m_w, seg_en
     for s in range(ns):
         targets[k + s, 0], targets[k + s, 1], targets[k + s, 2] = csr_row(m_ptr, m_idx, m_w,
                                                                            zeta, s)
-        e0, e1 = seg_ends[s, 0], seg_ends[s, 1]
-        for d in range(3):
-            seg[d, s] = zeta[e0, d]
-            seg[3 + d, s] = zeta[e1, d]
-    return normals, areas, targets, seg
+    return normals, areas, targets
 
 
 @nb.njit(cache=True)
@@ -707,12 +697,12 @@ class StepGlue:
 
         Returns
         -------
-        normals, areas, targets, seg
+        normals, areas, targets
             ``(K, 3)``, ``(K,)`` (m^2), ``(K + S, 3)`` (m) ring centres then segment
-            midpoints, ``(6, S)`` (m) segment ends.
+            midpoints.
         """
         return surface_geometry(np.ascontiguousarray(zeta, dtype=np.float64), self.corners,
-                                *self.centre, *self.midpoint, self.seg_ends)
+                                *self.centre, *self.midpoint)
 
     def rhs(self, nu: np.ndarray, zeta_dot: np.ndarray, u_wake: np.ndarray,
             normals: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
@@ -810,7 +800,7 @@ def warm_up() -> None:
     mt = (np.array([0, 2, 4, 6, 8], dtype=i32), np.array([0, 2, 0, 3, 1, 2, 1, 3], dtype=i32),
           np.full(8, 0.5))
     ct = (np.arange(5, dtype=i32), np.zeros(4, dtype=i32), np.full(4, 0.25))
-    normals, areas, targets, _ = surface_geometry(zeta, corners, *c, *m, ends)
+    normals, areas, targets = surface_geometry(zeta, corners, *c, *m)
     rel, _, _ = boundary_rhs(zeta, zeta, *c, targets, normals)
     g = net_circulation(np.ones(1), rings)
     gather_segments(zeta, ends[:, 0].copy(), ends[:, 1].copy(), np.ones(1), rings)

@@ -228,6 +228,9 @@ class UVLM(FrozenFarWakeStep):
         self.wake_first_vertices = np.concatenate([g.vertex(0, np.arange(g.n + 1))
                                                    for g in grids])
         self.wake_first_rings = np.concatenate([g.ring(0, np.arange(g.n)) for g in grids])
+        # the step's first wake row <- trailing edge: slices where the index sets are runs
+        self._first_row = (_run_or_index(self.wake_first_vertices),
+                           _run_or_index(self.te_vertices))
         # shift maps (eqs 2.4-2.5) as (destination, source) index pairs: row i+1 <- row i
         dst_v, src_v, dst_r, src_r = [], [], [], []
         for g in grids:
@@ -494,12 +497,17 @@ class UVLM(FrozenFarWakeStep):
         s = self.settings
         new_rows = min(state.wake_rows + 1, s.wake_rows)
         idx = self._shift.moved(new_rows)
-        vel = np.zeros_like(state.wake)
         m = idx.size
-        if m and idx[-1] == m - 1:  # the first m vertices (one wake surface): slices, no copy
+        if m == state.wake.shape[0] and type(self.atmosphere) is Atmosphere:
+            # every vertex moves: the field (a new array of Atmosphere's) is the velocity
+            pts = state.wake
+            vel = self.atmosphere(pts, state.time)
+        elif m and idx[-1] == m - 1:  # the first m vertices (one wake surface): slices
+            vel = np.zeros_like(state.wake)
             pts = state.wake[:m]
             vel[:m] = self.atmosphere(pts, state.time)
         else:
+            vel = np.zeros_like(state.wake)
             pts = state.wake[idx]
             vel[idx] = self.atmosphere(pts, state.time)
         if s.free_wake:
@@ -563,9 +571,10 @@ class UVLM(FrozenFarWakeStep):
         else:
             wake, wake_gamma, rows = self.convect_wake(state)
         convected = (wake.copy(), wake_gamma, rows) if near_rows is not None else None
-        wake[self.wake_first_vertices] = zeta[self.te_vertices]
+        first, te = self._first_row
+        wake[first] = zeta[te]
         glue = self._glue
-        normals, areas, targets, _ = glue.geometry(zeta)  # one kernel: the lattice's geometry
+        normals, areas, targets = glue.geometry(zeta)  # one kernel: the lattice's geometry
         k = self.lattice.n_rings
         colloc, mid = targets[:k], targets[k:]
         if near_rows is None or rows <= near_rows:
@@ -597,8 +606,9 @@ class UVLM(FrozenFarWakeStep):
                     self._aic(z, normals, colloc) if a is None else a,
                     check_finite=False))
             gamma = sla.lu_solve(factor, rhs, check_finite=False)
-        if far is not None and far.factor is None:
-            far = replace(far, factor=factor)
+        if far is not None and far.factor is None:  # made directly, not by replace
+            far = FarWake(far.step, far.near_rows, far.velocity, factor, far.convected,
+                          far.interpolation_error)
         gamma_dot = (gamma - state.gamma) / s.time_step
         args = (state.step + 1, t_new, zeta, zeta_dot, gamma, gamma_dot, wake, wake_gamma,
                 rows)
@@ -752,6 +762,15 @@ class UVLM(FrozenFarWakeStep):
             state, f = self.step(state, z, zd, factor if rigid else None)
             factor = f if rigid else None
             yield state
+
+
+def _run_or_index(idx: np.ndarray) -> slice | np.ndarray:
+    """``slice(a, b)`` for an index array that is the run ``a, a + 1, .., b - 1`` (the same
+    elements, without a gather), else the array itself."""
+    idx = np.asarray(idx, dtype=np.int64)
+    if idx.size and np.array_equal(idx, np.arange(idx[0], idx[0] + idx.size)):
+        return slice(int(idx[0]), int(idx[0]) + idx.size)
+    return idx
 
 
 def uvlm_from_case(case: Case, atmosphere: Atmosphere | None = None) -> tuple[UVLM, dict]:

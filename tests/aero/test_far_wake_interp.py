@@ -64,7 +64,7 @@ def _far(uv, wake, wg, rows, zeta):
     w = wake.copy()
     w[uv.wake_first_vertices] = zeta[uv.te_vertices]
     f1, f2, fg = uv._wake_segments(w, wg, rows, NEAR + 1)
-    _, _, targets, _ = uv._glue.geometry(zeta)
+    _, _, targets = uv._glue.geometry(zeta)
     return targets, f1, f2, fg
 
 
@@ -85,7 +85,7 @@ def test_interpolation_is_exact_for_polynomial_fields(setup):
     to round-off."""
     plant, uv, *_ = setup
     zeta = plant.reference_state.aero.zeta
-    _, _, targets, _ = uv._glue.geometry(zeta)
+    _, _, targets = uv._glue.geometry(zeta)
     fi = FarWakeInterpolation(uv.lattice, 1e-3, 2.4)
     p = fi.plans[0]
     x, y = zeta[:, 0].mean(), zeta[:, 1].mean()

@@ -42,20 +42,18 @@ def _rel(a, b):
 
 def test_geometry_equals_the_lattice_functions(setup):
     uv, _, zeta, _, _ = setup
-    normals, areas, targets, seg = uv._glue.geometry(zeta)
+    normals, areas, targets = uv._glue.geometry(zeta)
     lat = uv.lattice.with_vertices(zeta)
     n_ref, a_ref = lat.normals_and_areas()
     k = lat.n_rings
     assert _rel(normals, n_ref) < TOL and _rel(areas, a_ref) < TOL
     assert _rel(targets[:k], lat.operators.centre @ zeta) < TOL
     assert _rel(targets[k:], lat.operators.midpoint @ zeta) < TOL
-    assert np.array_equal(seg[:3].T, zeta[uv.seg_ends[:, 0]])  # gathers: exact
-    assert np.array_equal(seg[3:].T, zeta[uv.seg_ends[:, 1]])
 
 
 def test_rhs_equals_the_normalwash(setup):
     uv, st, zeta, zdot, rng = setup
-    normals, _, targets, _ = uv._glue.geometry(zeta)
+    normals, _, targets = uv._glue.geometry(zeta)
     nu = uv.atmosphere(zeta, st.time)
     u_wake = rng.standard_normal(targets.shape)
     rel, rel_c, rhs = uv._glue.rhs(nu, zdot, u_wake, normals)
@@ -70,7 +68,7 @@ def test_rhs_equals_the_normalwash(setup):
 def test_joukowski_loads_equal_the_forces_module(setup):
     uv, st, zeta, zdot, rng = setup
     g = uv._glue
-    normals, areas, targets, seg = g.geometry(zeta)
+    normals, areas, targets = g.geometry(zeta)
     k = uv.lattice.n_rings
     gamma = rng.standard_normal(k)
     gamma_dot = rng.standard_normal(k)

@@ -190,7 +190,7 @@ def test_goland_surface_near_rows_and_whole_wake(goland):
     collocation points, the wake's rows 0-2 and all rows at the step's targets (the whole
     wake: the parallel kernel), each within the bound (measured: a few ``eps U_abs``)."""
     uv, st, wake, wake_gamma = goland
-    normals, areas, targets, _ = uv._glue.geometry(st.zeta)
+    normals, areas, targets = uv._glue.geometry(st.zeta)
     seg_gamma = uv._glue.net(st.gamma)
     assert np.abs(seg_gamma).min() > 0 and st.wake_rows == 80
     e = uv.seg_ends
@@ -240,7 +240,7 @@ def test_goland_aic_and_surface_matrix(goland):
     (``UVLM.aic``) is the vertex kernel's."""
     uv, st, _, _ = goland
     zeta = st.zeta
-    normals, _, targets, _ = uv._glue.geometry(zeta)
+    normals, _, targets = uv._glue.geometry(zeta)
     k = uv.lattice.n_rings
     cut = uv.settings.cutoff
     new, runs = _check_influence(targets[:k], normals, zeta, uv.seg_ends, uv.seg_rings, k, cut)
