@@ -498,12 +498,9 @@ class UVLM(FrozenFarWakeStep):
         new_rows = min(state.wake_rows + 1, s.wake_rows)
         idx = self._shift.moved(new_rows)
         m = idx.size
-        if m == state.wake.shape[0] and type(self.atmosphere) is Atmosphere:
-            # every vertex moves: the field (a new array of Atmosphere's) is the velocity
-            pts = state.wake
-            vel = self.atmosphere(pts, state.time)
-        elif m and idx[-1] == m - 1:  # the first m vertices (one wake surface): slices
-            vel = np.zeros_like(state.wake)
+        if m and idx[-1] == m - 1:  # the first m vertices (one wake surface): slices, and
+            vel = np.empty_like(state.wake)  # zeros only where nothing moves
+            vel[m:] = 0.0
             pts = state.wake[:m]
             vel[:m] = self.atmosphere(pts, state.time)
         else:
