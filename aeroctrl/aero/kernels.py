@@ -621,7 +621,9 @@ def box_point_distance(targets, p1, p2):
     """The smallest distance (m) between the axis-aligned bounding box ``[lo, hi]`` of the
     ``targets`` ``(T >= 1, 3)`` (m) and the points ``p1`` and ``p2`` ``(S, 3)`` (m): ``inf``
     without points.  The arithmetic of ``sqrt(sum(max(lo - p, p - hi, 0)^2))`` in numpy's
-    order (bit-identical), in one pass without temporaries.
+    order (bit-identical), in one pass without temporaries; the square root taken once, of
+    the smallest sum (the correctly rounded root is monotone, so the minimum of the roots is
+    the root of the minimum, bit for bit).
 
     Parameters
     ----------
@@ -641,17 +643,16 @@ def box_point_distance(targets, p1, p2):
         for d in range(3):
             lo[d] = min(lo[d], targets[i, d])
             hi[d] = max(hi[d], targets[i, d])
-    out = np.inf
+    best = np.inf
     for p in (p1, p2):
         for i in range(p.shape[0]):
             s = 0.0
             for d in range(3):
                 g = max(max(lo[d] - p[i, d], p[i, d] - hi[d]), 0.0)
                 s = s + g * g if d else g * g
-            r = np.sqrt(s)
-            if r < out:
-                out = r
-    return out
+            if s < best:
+                best = s
+    return np.sqrt(best)
 
 
 def warm_up() -> None:
