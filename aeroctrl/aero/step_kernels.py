@@ -11,8 +11,7 @@ their stored entries, :func:`~aeroctrl.aero.kernels.csr_row`), so that the resul
 agree with it to round-off:
 
 * :func:`surface_geometry` -- unit normals, areas, ring centres and segment midpoints (the
-  targets of the wake's induced velocity) and the surface segments' ends in
-  structure-of-arrays form (the sources of the AIC and the surface's own velocity);
+  targets of the wake's induced velocity);
 * :func:`boundary_rhs` -- the relative velocity ``nu - zeta_dot`` at the vertices and at the
   ring centres and the right-hand side ``-(W (nu - zeta_dot) + u_wake) . n`` of eq 2.3;
 * :func:`net_circulation` -- the net circulation of each unique segment;
@@ -25,7 +24,10 @@ agree with it to round-off:
   :meth:`aeroctrl.aero.uvlm.UVLM.convect_wake`, bit-identical to the numpy code it replaced
   (the same ``wake + dt vel`` per element);
 * :func:`gust_field` -- the free stream plus vertical gusts (uniform, '1 - cos', sinusoidal)
-  at many points, :class:`~aeroctrl.aero.gusts.Atmosphere`'s numpy expression bit for bit.
+  at many points, :class:`~aeroctrl.aero.gusts.Atmosphere`'s numpy expression bit for bit;
+* :func:`interpolation_direct`, :func:`interpolation_check` -- the far-wake interpolation's
+  direct targets and its check (:mod:`aeroctrl.aero.far_wake_interp`), its numpy passes bit
+  for bit.
 
 Also here, for the FSI sub-iterations of one step (:meth:`aeroctrl.aero.uvlm.UVLM.
 step_frozen_far_wake`): :class:`FarWake`, what they share, and :func:`refined_solve`, the AIC
@@ -95,8 +97,8 @@ class FarWake:
 
 
 @nb.njit(cache=True)
-def surface_geometry(zeta, corners, c_ptr, c_idx, c_w, m_ptr, m_idx, m_w, seg_ends):
-    """Ring normals and areas, ring centres and segment midpoints, segment ends.
+def surface_geometry(zeta, corners, c_ptr, c_idx, c_w, m_ptr, m_idx, m_w):
+    """Ring normals and areas, ring centres and segment midpoints.
 
     Parameters
     ----------
@@ -108,8 +110,6 @@ def surface_geometry(zeta, corners, c_ptr, c_idx, c_w, m_ptr, m_idx, m_w, seg_en
         CSR arrays of the ``(K, Kz)`` vertex-to-centre operator (weights 1/4).
     m_ptr, m_idx, m_w : int32, int32, float64
         CSR arrays of the ``(S, Kz)`` vertex-to-midpoint operator (weights 1/2).
-    seg_ends : (S, 2) int64
-        Start and end vertex of each unique segment.
 
     Returns
     -------
@@ -120,15 +120,12 @@ def surface_geometry(zeta, corners, c_ptr, c_idx, c_w, m_ptr, m_idx, m_w, seg_en
         ``|d1 x d2| / 2``.
     targets : (K + S, 3) float64, m
         Ring centres, then segment midpoints.
-    seg : (6, S) float64, m
-        Segment ends ``x1, y1, z1, x2, y2, z2`` (rows contiguous).
     """
     k = corners.shape[0]
-    ns = seg_ends.shape[0]
+    ns = m_ptr.shape[0] - 1
     normals = np.empty((k, 3))
     areas = np.empty(k)
     targets = np.empty((k + ns, 3))
-    seg = np.empty((6, ns))
     for r in range(k):
         c0, c1, c2, c3 = corners[r, 0], corners[r, 1], corners[r, 2], corners[r, 3]
         ax = zeta[c2, 0] - zeta[c0, 0]
@@ -149,11 +146,7 @@ def surface_geometry(zeta, corners, c_ptr, c_idx, c_w, m_ptr, m_idx, m_w, seg_en
     for s in range(ns):
         targets[k + s, 0], targets[k + s, 1], targets[k + s, 2] = csr_row(m_ptr, m_idx, m_w,
                                                                            zeta, s)
-        e0, e1 = seg_ends[s, 0], seg_ends[s, 1]
-        for d in range(3):
-            seg[d, s] = zeta[e0, d]
-            seg[3 + d, s] = zeta[e1, d]
-    return normals, areas, targets, seg
+    return normals, areas, targets
 
 
 @nb.njit(cache=True)
@@ -527,6 +520,104 @@ def gust_field(points, speed, t, shapes, fronts, amplitudes, lengths):
     return v
 
 
+@nb.njit(cache=True)
+def interpolation_direct(targets, interpolated, check, threshold):
+    """The targets a far-wake interpolant is not used at
+    (:meth:`aeroctrl.aero.far_wake_interp.FarWakeInterpolation.velocity`), bit for bit
+    ``off = sqrt(((targets - interpolated)**2).sum(axis=1)) > threshold`` and
+    ``np.union1d(check, np.nonzero(off)[0])``.
+
+    Parameters
+    ----------
+    targets, interpolated : (T, 3) float64, m
+        The targets and the interpolant of the lattice's nodes at them.
+    check : (C,) int64
+        The check targets, sorted, unique, in ``0 .. T - 1``.
+    threshold : float, m
+        The largest offset ``|targets - interpolated|`` served by the interpolant.
+
+    Returns
+    -------
+    off : (T,) bool
+        Targets off the interpolant by more than ``threshold``.
+    direct : (D,) int64
+        The check targets and those off, sorted, unique.
+    """
+    t = targets.shape[0]
+    off = np.empty(t, dtype=np.bool_)
+    mark = np.zeros(t, dtype=np.bool_)
+    for c in range(check.shape[0]):
+        mark[check[c]] = True
+    count = 0
+    for i in range(t):
+        ex = targets[i, 0] - interpolated[i, 0]
+        ey = targets[i, 1] - interpolated[i, 1]
+        ez = targets[i, 2] - interpolated[i, 2]
+        off[i] = np.sqrt(ex * ex + ey * ey + ez * ez) > threshold
+        if off[i]:
+            mark[i] = True
+        if mark[i]:
+            count += 1
+    direct = np.empty(count, dtype=np.int64)
+    j = 0
+    for i in range(t):
+        if mark[i]:
+            direct[j] = i
+            j += 1
+    return off, direct
+
+
+@nb.njit(cache=True)
+def _max_abs(acc, x):
+    """``max(acc, |x|)`` with NaN kept once met (numpy's ``max``)."""
+    a = abs(x)
+    return a if a > acc or a != a else acc
+
+
+@nb.njit(cache=True)
+def interpolation_check(out, u, n_nodes, check, off, direct):
+    """The far-wake interpolant's check
+    (:meth:`aeroctrl.aero.far_wake_interp.FarWakeInterpolation.velocity`), bit for bit
+    ``np.abs(u).max(initial=0.0)`` and, with ``c = check[~off[check]]``,
+    ``np.abs(out[c] - u[n_nodes + np.searchsorted(direct, c)]).max(initial=0.0)`` (NaN
+    propagated as numpy's ``max`` does).
+
+    Parameters
+    ----------
+    out : (T, 3) float64, m/s
+        The interpolated velocity at the targets.
+    u : (P + D, 3) float64, m/s
+        The direct velocity at the nodes, then at the ``direct`` targets.
+    n_nodes : int
+        ``P``.
+    check : (C,) int64
+        The check targets (sorted; each in ``direct``).
+    off : (T,) bool
+        Targets off the interpolant (not checked).
+    direct : (D,) int64
+        The directly evaluated targets, sorted.
+
+    Returns
+    -------
+    error : float, m/s
+        The largest component difference at the checked targets.
+    scale : float, m/s
+        The largest component of ``u``.
+    """
+    scale = 0.0
+    for i in range(u.shape[0]):
+        for d in range(3):
+            scale = _max_abs(scale, u[i, d])
+    err = 0.0
+    for c in range(check.shape[0]):
+        r = check[c]
+        if not off[r]:
+            row = n_nodes + np.searchsorted(direct, r)
+            for d in range(3):
+                err = _max_abs(err, out[r, d] - u[row, d])
+    return err, scale
+
+
 def refined_solve(factor: tuple, a: np.ndarray, rhs: np.ndarray,
                   iterations: int = REFINE_ITERATIONS) -> np.ndarray | None:
     """``a^-1 rhs`` by iterative refinement with the LU ``factor`` of a nearby matrix, or
@@ -606,12 +697,12 @@ class StepGlue:
 
         Returns
         -------
-        normals, areas, targets, seg
+        normals, areas, targets
             ``(K, 3)``, ``(K,)`` (m^2), ``(K + S, 3)`` (m) ring centres then segment
-            midpoints, ``(6, S)`` (m) segment ends.
+            midpoints.
         """
         return surface_geometry(np.ascontiguousarray(zeta, dtype=np.float64), self.corners,
-                                *self.centre, *self.midpoint, self.seg_ends)
+                                *self.centre, *self.midpoint)
 
     def rhs(self, nu: np.ndarray, zeta_dot: np.ndarray, u_wake: np.ndarray,
             normals: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
@@ -709,7 +800,7 @@ def warm_up() -> None:
     mt = (np.array([0, 2, 4, 6, 8], dtype=i32), np.array([0, 2, 0, 3, 1, 2, 1, 3], dtype=i32),
           np.full(8, 0.5))
     ct = (np.arange(5, dtype=i32), np.zeros(4, dtype=i32), np.full(4, 0.25))
-    normals, areas, targets, _ = surface_geometry(zeta, corners, *c, *m, ends)
+    normals, areas, targets = surface_geometry(zeta, corners, *c, *m)
     rel, _, _ = boundary_rhs(zeta, zeta, *c, targets, normals)
     g = net_circulation(np.ones(1), rings)
     gather_segments(zeta, ends[:, 0].copy(), ends[:, 1].copy(), np.ones(1), rings)
@@ -720,3 +811,5 @@ def warm_up() -> None:
                     targets, rel, *m, *mt, *ct, areas, normals, np.ones(1), 1.0, np.zeros(3))
     gust_field(zeta, 1.0, 0.0, np.ones(1, dtype=np.int64), np.zeros(1), np.ones(1),
                np.ones(1))
+    off, direct = interpolation_direct(targets, targets, np.zeros(1, dtype=np.int64), 1.0)
+    interpolation_check(targets, targets, 0, direct, off, direct)
