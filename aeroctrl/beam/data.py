@@ -100,6 +100,11 @@ class Loads:
                     and a.flags.c_contiguous and a.ndim == 2 and a.shape[1] == 6):
                 object.__setattr__(self, name, _frozen(np.asarray(a, float).reshape(-1, 6)))
 
+    def __reduce__(self) -> tuple:
+        # pickle / copy / deepcopy rebuild from the two arrays: read-only copies again, and no
+        # attribute cached on this instance (the FSI load vector) is carried over
+        return (type(self), (np.array(self.dead), np.array(self.follower)))
+
     @classmethod
     def owning(cls, dead: np.ndarray, follower: np.ndarray) -> Loads:
         """Loads that take two new arrays as they are, made read-only (no copy): for arrays

@@ -478,6 +478,27 @@ def _solve(a: np.ndarray, b: np.ndarray) -> np.ndarray:
         return _lapack.solve1(a, b, signature="dd->d")
 
 
+def _private_gufuncs_agree() -> bool:
+    """Whether :func:`_qr` and :func:`_solve` through the private gufuncs give the public
+    functions' results bit for bit on a fixed small system (they rely on undocumented details,
+    e.g. ``qr_r_raw`` writing the factors into its input): checked once at import, else the
+    public functions are used."""
+    a = np.array([[4.0, -2.0, 1.0], [3.0, 6.0, -4.0], [2.0, 1.0, 8.0], [1.0, -1.0, 2.0]])
+    b = np.array([1.0, -2.0, 3.0])
+    try:
+        q, r = _qr(a)
+        q0, r0 = np.linalg.qr(a)
+        x = _solve(r[:, :3], b)
+        return (np.array_equal(q, q0) and np.array_equal(r, r0)
+                and np.array_equal(x, np.linalg.solve(r0[:, :3], b)))
+    except Exception:  # noqa: BLE001 - any failure of the private path: the public one
+        return False
+
+
+if _lapack is not None and not _private_gufuncs_agree():
+    _lapack = None  # pragma: no cover
+
+
 def accelerator(kind: str, weights: np.ndarray, reuse: int, omega: float) -> Relaxation:
     """The accelerator ``kind`` of :data:`ACCELERATIONS`.
 

@@ -387,6 +387,30 @@ def test_load_vectors_round_trip_exactly():
     assert not total.dead.flags.writeable and not total.follower.flags.writeable
 
 
+
+def test_copied_loads_are_read_only_and_carry_no_cached_vector():
+    """copy, deepcopy and a pickle round trip in memory rebuild a Loads from its two arrays:
+    read-only, equal, and without the original's cached load vector (which a writable copy
+    could otherwise contradict)."""
+    import copy
+    import pickle
+
+    space = fsi.LoadVector(3, 1.0)
+    loads = Loads(np.arange(18.0).reshape(3, 6), -np.arange(18.0).reshape(3, 6))
+    space.vector(loads)
+    for other in (copy.copy(loads), copy.deepcopy(loads), pickle.loads(pickle.dumps(loads))):
+        assert np.array_equal(other.dead, loads.dead)
+        assert np.array_equal(other.follower, loads.follower)
+        assert not other.dead.flags.writeable and not other.follower.flags.writeable
+        assert fsi._VECTOR not in other.__dict__
+        assert np.array_equal(space.vector(other), space.vector(loads))
+
+
+def test_private_gufuncs_agree_with_numpy_or_are_not_used():
+    """The QR / solve shortcut through numpy's private gufuncs is used only if its import-time
+    self-check (the public functions' bits on a fixed system) passes."""
+    assert fsi._lapack is None or fsi._private_gufuncs_agree()
+
 def test_thread_limit_sets_and_restores_the_counts():
     """Inside the block Numba and every BLAS library run ``n`` threads, as with
     threadpoolctl's own limiter; afterwards the counts are back, nested blocks included;
