@@ -514,7 +514,13 @@ class FarWakeInterpolation:
         # the interpolant of its own nodes by more than tolerance d / 6 there (module
         # docstring): evaluated directly
         targets = np.ascontiguousarray(targets, dtype=np.float64)
-        off, direct = interpolation_direct(targets, self.interpolate(nodes), self.check,
+        interpolated = self.interpolate(nodes)
+        # the compiled pass indexes without bounds checks: the targets must be this plan's
+        if targets.shape != interpolated.shape:
+            raise ValueError(f"FarWakeInterpolation.velocity: targets of shape "
+                             f"{targets.shape}; allowed: the plan's lattice targets, "
+                             f"{interpolated.shape}")
+        off, direct = interpolation_direct(targets, interpolated, self.check,
                                            self.tolerance * self.distance / 6.0)
         nn = self.n_nodes
         if nn + direct.size >= targets.shape[0]:  # no fewer points than the targets

@@ -62,6 +62,11 @@ from .uvlm_frozen import FrozenFarWakeStep
 from .vertex_kernels import VertexRuns, vertex_influence, vertex_velocity
 from .wake_tree import WakeForest
 
+KEPT_NEAR_ROWS = 16
+"""Wake index sets of rows ``0..rows`` with ``rows`` at most this whose vertex runs
+(:class:`~aeroctrl.aero.vertex_kernels.VertexRuns`) are kept between steps (the near rows of the
+frozen-far-wake step), besides the full wake's."""
+
 
 @dataclass(frozen=True)
 class UVLMSettings:
@@ -327,8 +332,12 @@ class UVLM(FrozenFarWakeStep):
         self._active_set(0, rows)
         e1, e2, rings = self._gathered[(0, rows)]
         runs = self._wake_runs.get((0, rows))
-        if runs is None:  # a handful of keys per run, as the index sets
-            runs = self._wake_runs[(0, rows)] = VertexRuns(e1, e2)
+        if runs is None:
+            runs = VertexRuns(e1, e2)
+            # kept for the keys used again (the full wake, the near rows); the wake's filling-up
+            # rows are each used once: caching them all would grow with wake_rows^2
+            if rows == self.settings.wake_rows or rows <= KEPT_NEAR_ROWS:
+                self._wake_runs[(0, rows)] = runs
         return vertex_velocity(targets, runs, wake, self._net(wake_gamma, rings),
                                self.settings.cutoff)
 

@@ -134,7 +134,7 @@ class VertexRuns:
         brk[1:] = (np.diff(l1) != 1) | (np.diff(l2) != 1)
         starts = np.nonzero(brk)[0]
         self.mean_run = e1.size / max(starts.size, 1)
-        ends = np.append(starts[1:], e1.size)
+        ends = np.append(starts[1:], e1.size) if starts.size else starts
         ptr, s1, s2, slot = [0], [], [], np.empty(e1.size, dtype=np.int64)
         pos = 0
         for a, b in zip(starts, ends, strict=True):

@@ -130,7 +130,7 @@ def _model_constants(model: BeamModel) -> ModelConstants:
     arrays = (m.nk, m.dnk, m.wk, m.stiffness, m.gamma0, m.kappa0, m.nm, m.wm, m.mass, m.cg,
               m.inertia, m.lumped_node, m.lumped_mass, m.lumped_cg, m.lumped_inertia)
     values = (floor, inertia_mode_of(m, True, np.ones(3)), use_band(m),
-              not bool(np.any(m.gravity)), head, arrays, [None, None])
+              not bool(np.any(m.gravity)), head, arrays, [None])
     _MODEL_CONSTANTS[key] = (weakref.ref(m, lambda _, k=key: _MODEL_CONSTANTS.pop(k, None)),
                              values)
     return values
@@ -141,12 +141,13 @@ def _gravity_a(model: BeamModel, constants: ModelConstants, q0: np.ndarray) -> n
     computed again only when ``q0``'s bytes differ from the last call's (a clamped model's
     attitude is that of every step), else the same array (not to be modified: the compiled
     call only reads it)."""
-    slot = constants[6]
+    slot = constants[6]  # [(attitude bytes, gravity)]: one tuple, read and replaced whole
     attitude = q0.tobytes()
-    if slot[0] != attitude:
-        slot[1] = np.ascontiguousarray(quat2rot(q0).T @ model.gravity)
-        slot[0] = attitude
-    return slot[1]
+    kept = slot[0]
+    if kept is None or kept[0] != attitude:
+        kept = (attitude, np.ascontiguousarray(quat2rot(q0).T @ model.gravity))
+        slot[0] = kept
+    return kept[1]
 
 
 def _frozen(a: np.ndarray) -> np.ndarray:

@@ -439,3 +439,22 @@ def test_box_distance_is_the_numpy_formula():
         box_distance(np.zeros((0, 3)), p1, p2)
     with pytest.raises(ValueError, match=r"^box_distance: p1 \(400, 3\) and p2 \(400, 2\)"):
         box_distance(targets, p1, p2[:, :2])
+
+
+def test_targets_of_another_shape_are_one_clear_error(setup):
+    """The compiled direct-target pass indexes without bounds checks: targets that are not the
+    plan's lattice targets (too few, too many) raise one clear error instead of reading or
+    writing outside the arrays."""
+    plant, uv, *_ = setup
+    zeta = plant.state.aero.zeta
+    _, _, targets = uv._glue.geometry(zeta)
+    fi = FarWakeInterpolation(uv.lattice, 1e-3, 2.4)
+
+    def evaluate(pts):
+        return np.zeros_like(pts)
+
+    for bad in (targets[:10], np.concatenate([targets, targets])):
+        with pytest.raises(ValueError, match="the plan's lattice targets"):
+            fi.velocity(zeta, bad, evaluate)
+    out, _ = fi.velocity(zeta, targets, evaluate)
+    assert out.shape == targets.shape and not out.any()

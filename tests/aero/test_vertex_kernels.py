@@ -296,3 +296,32 @@ def test_coarse_gla_plant_with_vertex_kernels_equals_per_segment_kernels(monkeyp
     err = np.abs(y_new - y_old).max(axis=0) / peak
     assert np.all(err < 1e-9), err
     assert it_new == it_old
+
+
+def test_empty_segment_list_and_no_near_rows():
+    """No segments: empty runs and a zero velocity; the frozen-far-wake step with no
+    re-evaluated near row (``near_rows = 0``) steps as before."""
+    runs = VertexRuns(np.zeros(0, int), np.zeros(0, int))
+    out = vertex_velocity(np.ones((4, 3)), runs, np.zeros((3, 3)), np.zeros(0), 1e-6)
+    assert out.shape == (4, 3) and not out.any()
+    uv, _ = uvlm_from_case(load_case(CASE, {"aero.chordwise_panels": 2,
+                                            "aero.spanwise_panels": 4, "aero.wake_chords": 2.0}))
+    st = uv.steady()
+    z = st.zeta
+    new, _, _ = uv.step_frozen_far_wake(st, z, 0 * z, 0)
+    ref, _ = uv.step(st, z, 0 * z)
+    assert np.allclose(new.gamma, ref.gamma, rtol=1e-12, atol=1e-14 * np.abs(ref.gamma).max())
+
+
+def test_wake_runs_kept_only_for_reused_row_counts():
+    """While the wake fills up each row count is used once: only the full wake's and the
+    near rows' vertex runs are kept (the cache does not grow with wake_rows^2)."""
+    uv, _ = uvlm_from_case(load_case(CASE, {"aero.chordwise_panels": 2,
+                                            "aero.spanwise_panels": 4, "aero.wake_chords": 12.0}))
+    z = uv.lattice.vertices
+    st = uv.initial_state(z)
+    for _ in range(uv.settings.wake_rows + 3):
+        st, _ = uv.step(st, z, 0 * z)
+    kept = sorted(r for _, r in uv._wake_runs)
+    assert uv.settings.wake_rows > uvlm_module.KEPT_NEAR_ROWS + 2
+    assert kept == [*range(1, uvlm_module.KEPT_NEAR_ROWS + 1), uv.settings.wake_rows]
