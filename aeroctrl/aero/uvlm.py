@@ -219,6 +219,7 @@ class UVLM(FrozenFarWakeStep):
         self.wake_seg_row = self.wake_vertex_row[self.wake_seg_ends].max(axis=1)
         self._active: dict[tuple[int, int], np.ndarray] = {}  # _wake_segments' index sets
         self._gathered: dict[tuple[int, int], tuple] = {}  # and their ends and rings
+        self._transient: dict[tuple[int, int], tuple[int, int]] = {}  # see _keep
         self.te_vertices = np.concatenate([s.trailing_edge_vertices() for s in lattice.surfaces])
         self.te_rings = np.concatenate([s.trailing_edge_rings() for s in lattice.surfaces])
         # Trailing-edge segments coincide with the first wake row's leading segments: for the
@@ -279,16 +280,30 @@ class UVLM(FrozenFarWakeStep):
             r = self.wake_seg_row
             active = (np.nonzero((r <= rows) & (r >= first))[0] if rows > 0
                       else np.zeros(0, int))
-            self._active[key] = active
+            self._keep(self._active, key, active)
         gathered = self._gathered.get(key)
         if gathered is None:  # the index sets' end vertices and rings, gathered once per key
             ends = self.wake_seg_ends[active]
             gathered = (np.ascontiguousarray(ends[:, 0]), np.ascontiguousarray(ends[:, 1]),
                         self.wake_seg_rings[active])
-            self._gathered[key] = gathered
+            self._keep(self._gathered, key, gathered)
         e1, e2, rings = gathered
         return (*gather_ends(np.ascontiguousarray(wake, dtype=np.float64), e1, e2),
                 self._net(wake_gamma, rings))
+
+    def _keep(self, cache: dict, key: tuple[int, int], value: object) -> None:
+        """``cache[key] = value`` for a wake index set's key ``(first, rows)``, bounded: the
+        keys used again (the full wake, rows up to :data:`KEPT_NEAR_ROWS`) are kept, of the
+        wake's filling-up row counts (each used once) only the latest per ``first`` (keeping
+        them all would grow with ``wake_rows^2``: gigabytes at 1000 rows)."""
+        first, rows = key
+        if not (rows == self.settings.wake_rows or rows <= KEPT_NEAR_ROWS):
+            slot = (id(cache), first)
+            stale = self._transient.get(slot)
+            if stale is not None and stale != key:
+                cache.pop(stale, None)
+            self._transient[slot] = key
+        cache[key] = value
 
     def _wake_velocity(self, targets: np.ndarray, p1: np.ndarray, p2: np.ndarray,
                        gamma: np.ndarray, cutoff: float, birth: np.ndarray | None = None
@@ -334,10 +349,7 @@ class UVLM(FrozenFarWakeStep):
         runs = self._wake_runs.get((0, rows))
         if runs is None:
             runs = VertexRuns(e1, e2)
-            # kept for the keys used again (the full wake, the near rows); the wake's filling-up
-            # rows are each used once: caching them all would grow with wake_rows^2
-            if rows == self.settings.wake_rows or rows <= KEPT_NEAR_ROWS:
-                self._wake_runs[(0, rows)] = runs
+            self._keep(self._wake_runs, (0, rows), runs)
         return vertex_velocity(targets, runs, wake, self._net(wake_gamma, rings),
                                self.settings.cutoff)
 

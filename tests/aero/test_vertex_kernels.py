@@ -314,8 +314,9 @@ def test_empty_segment_list_and_no_near_rows():
 
 
 def test_wake_runs_kept_only_for_reused_row_counts():
-    """While the wake fills up each row count is used once: only the full wake's and the
-    near rows' vertex runs are kept (the cache does not grow with wake_rows^2)."""
+    """While the wake fills up each row count is used once: the full wake's and the near
+    rows' vertex runs are kept, of the others only the latest (the caches do not grow with
+    wake_rows^2); the index sets likewise."""
     uv, _ = uvlm_from_case(load_case(CASE, {"aero.chordwise_panels": 2,
                                             "aero.spanwise_panels": 4, "aero.wake_chords": 12.0}))
     z = uv.lattice.vertices
@@ -324,4 +325,7 @@ def test_wake_runs_kept_only_for_reused_row_counts():
         st, _ = uv.step(st, z, 0 * z)
     kept = sorted(r for _, r in uv._wake_runs)
     assert uv.settings.wake_rows > uvlm_module.KEPT_NEAR_ROWS + 2
-    assert kept == [*range(1, uvlm_module.KEPT_NEAR_ROWS + 1), uv.settings.wake_rows]
+    n = uv.settings.wake_rows
+    assert kept == [*range(1, uvlm_module.KEPT_NEAR_ROWS + 1), n - 1, n]
+    assert sorted(r for f, r in uv._active if f == 0) == kept
+    assert sorted(r for f, r in uv._gathered if f == 0) == kept
