@@ -92,6 +92,18 @@ def test_coupling_kernels_warm_up_compiles_what_the_interface_calls():
                       "frame_nodal_loads": 2}, counts
 
 
+def cold_part_signatures(part: str, cache) -> dict:
+    """:func:`~aeroctrl.workflows.warmup.kernel_signatures` after the warm-up ``part`` ran in a
+    fresh interpreter with the Numba cache ``cache`` (empty: a kernel loaded from the cache does
+    not load its callees, so only a cold run shows what a part compiles)."""
+    code = ("import json; from aeroctrl.workflows import warmup as w; "
+            f"w.PARTS[{part!r}](); print(json.dumps(w.kernel_signatures()))")
+    env = dict(os.environ, NUMBA_CACHE_DIR=str(cache))
+    out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True,
+                         check=True, env=env)
+    return json.loads(out.stdout.splitlines()[-1])
+
+
 @pytest.mark.slow
 def test_clamped_dense_part_compiles_no_moving_frame_kernels(tmp_path):
     """The ``beam_dense`` part (clamped, dense storage: the GLA demo's beam) compiles the
@@ -99,12 +111,7 @@ def test_clamped_dense_part_compiles_no_moving_frame_kernels(tmp_path):
     lumped-mass kernel (which ``beam_free`` compiles). A fresh interpreter with an empty cache
     (a kernel loaded from the cache does not load its callees, so only a cold run shows what
     the part compiles): about a minute of compilation."""
-    code = ("import json; from aeroctrl.workflows import warmup as w; "
-            "w.PARTS['beam_dense'](); print(json.dumps(w.kernel_signatures()))")
-    env = dict(os.environ, NUMBA_CACHE_DIR=str(tmp_path))
-    out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True,
-                         check=True, env=env)
-    dense = json.loads(out.stdout.splitlines()[-1])
+    dense = cold_part_signatures("beam_dense", tmp_path)
     assert "aeroctrl.beam.elements._element_terms_fixed" in dense
     assert "aeroctrl.beam.points.inertial_point_fixed_into" in dense  # compiled, not loaded
     moving = ("aeroctrl.beam.points.inertial_point", "aeroctrl.beam.elements._lumped",

@@ -634,14 +634,21 @@ def vertex_influence(targets: np.ndarray, directions: np.ndarray, runs: VertexRu
                                    ey, ez, thr, runs.ring_ptr, runs.ring_add, runs.ring_sub)
 
 
-def warm_up() -> None:
-    """Compile (or load from the on-disk cache) every kernel of this module once."""
+def warm_up(parallel: bool = True) -> None:
+    """Compile (or load from the on-disk cache) the kernels of this module once.
+
+    Parameters
+    ----------
+    parallel
+        Also the ``prange`` velocity kernel, which only problems above
+        :data:`~aeroctrl.aero.kernels.PARALLEL_THRESHOLD` call (not the GLA demo's).
+    """
     v = np.array([[0.0, 0.0, 0.0], [1.0, 0.0, 0.0], [2.0, 0.0, 0.0], [3.0, 0.0, 0.0]])
     runs = VertexRuns(np.arange(3), np.arange(1, 4), np.array([[0, -1]] * 3), 1)
     t = np.array([[0.5, 1.0, 0.0], [1.5, 0.0, 1.0]])
     vx, vy, vz, ex, ey, ez, thr = runs.inputs(v, 1e-6)
     g = padded_gamma(np.ones(3), runs.slot, runs.padded)
-    for kernel in (vertex_velocity_serial, vertex_velocity_parallel):
+    for kernel in (vertex_velocity_serial, vertex_velocity_parallel)[:2 if parallel else 1]:
         kernel(t, vx, vy, vz, runs.ptr, runs.start1, runs.start2, ex, ey, ez, thr, g)
     vertex_influence_matrix(t, t, vx, vy, vz, runs.ptr, runs.start1, runs.start2, ex, ey, ez,
                             thr, runs.ring_ptr, runs.ring_add, runs.ring_sub)

@@ -173,7 +173,10 @@ def system_band(conn, node_dof, ndof, kl, ku, pos, crv, vel, crv_rate, acc, crv_
     of the static and dynamic solvers of clamped/free structures need, without the element
     arrays of :func:`~aeroctrl.beam.elements.element_terms`.  Without ``want_jac`` only the
     residual is computed (``ab`` is returned empty, shape (1, 1)).  The outputs and the scratch
-    are allocated here, the work is :func:`system_band_into`'s.
+    are allocated here, the work is :func:`system_band_into`'s, into a Fortran-ordered view
+    of the band (the layout in which :func:`~aeroctrl.beam.band_newton.newton_band` assembles
+    its matrix, so that both calls share one specialisation of :func:`system_band_into` and
+    its callees, ~5 s of compile CPU), returned as a C-ordered copy (as before).
 
     Parameters
     ----------
@@ -193,12 +196,14 @@ def system_band(conn, node_dof, ndof, kl, ku, pos, crv, vel, crv_rate, acc, crv_
         Weights of ``K``, ``C``, ``M`` in the band matrix.
     """
     r = np.zeros(ndof)
-    ab = np.zeros((2 * kl + ku + 1, ndof)) if want_jac else np.zeros((1, 1))
-    system_band_into(r, ab, new_band_work(conn.shape[1]), conn, node_dof, kl, ku, pos, crv,
+    # assembled into the gbsv storage as the Fortran-ordered transpose of a C array, as
+    # newton_band builds it (one specialisation of system_band_into), returned in C order
+    abf = (np.zeros((ndof, 2 * kl + ku + 1)) if want_jac else np.zeros((1, 1))).T
+    system_band_into(r, abf, new_band_work(conn.shape[1]), conn, node_dof, kl, ku, pos, crv,
                      vel, crv_rate, acc, crv_acc, g, nk, dnk, wk, stiff, gamma0, kappa0, nm, wm,
                      mass, cg, inertia, lumped_node, lumped_mass, lumped_cg, lumped_inertia,
                      dead, follower, inertia_mode, ck, cc, cm, want_jac)
-    return r, ab
+    return r, np.ascontiguousarray(abf)
 
 
 @njit(cache=True)

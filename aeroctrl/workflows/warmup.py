@@ -99,7 +99,8 @@ def _aero() -> None:
     """UVLM kernels with a prescribed wake: direct calls of the ring, influence and step
     kernels with plain arrays (serial and ``prange`` twins: which one the library calls depends
     on the problem's size), a steady solution, one step, the linearisation -- what the GLA
-    demo's UVLM uses."""
+    demo's UVLM uses (the ``prange`` vertex velocity kernel, which the demo's sizes never call,
+    is in ``aero_free``)."""
     from ..aero import kernels, linear_kernels, rigid, step_kernels, vertex_kernels
     from ..aero.linear import LinearUVLM
     from ..aero.uvlm import uvlm_from_case
@@ -108,7 +109,7 @@ def _aero() -> None:
     kernels.warm_up()
     linear_kernels.warm_up()
     step_kernels.warm_up()
-    vertex_kernels.warm_up()
+    vertex_kernels.warm_up(parallel=False)
     rigid.matvec(np.eye(2), np.ones(2))
     case = load_case(_wing_case(wake="prescribed"))
     uv, _ = uvlm_from_case(case)
@@ -119,12 +120,14 @@ def _aero() -> None:
 
 def _aero_free() -> None:
     """The free wake: the treecode far field's kernels and a free-wake step (not used by the
-    GLA demo's prescribed wake)."""
-    from ..aero import farfield
+    GLA demo's prescribed wake), and the ``prange`` vertex velocity kernel of larger problems
+    (the GLA demo's sizes call its serial twin, which ``aero`` compiles)."""
+    from ..aero import farfield, vertex_kernels
     from ..aero.uvlm import uvlm_from_case
     from ..case import load_case
 
     farfield.warm_up()
+    vertex_kernels.warm_up()  # the serial twin and the matrix kernel loaded (aero compiled them)
     uv, _ = uvlm_from_case(load_case(_wing_case(wake="free")))
     st = uv.steady()
     uv.step(st, st.zeta, st.zeta_dot)
