@@ -18,9 +18,11 @@ def test_aero_paths_and_public_calls_share_one_specialisation():
     """The UVLM, its linearisation and the public kernel calls with plain arrays (the aero
     part) pass the same argument types: each ring kernel is compiled once. Before the library
     passed column views of its read-only index arrays, a second specialisation each (a third
-    for a test's writable view). A fresh interpreter, so that nothing else ran in it."""
-    code = ("import json; from aeroctrl.workflows import warmup as w; w.warm_up(['aero']); "
-            "print(json.dumps(w.kernel_signatures()))")
+    for a test's writable view). With ``aero_free`` (the velocity-matrix kernel, which the
+    library never calls, is warmed there). A fresh interpreter, so that nothing else ran in
+    it."""
+    code = ("import json; from aeroctrl.workflows import warmup as w; "
+            "w.warm_up(['aero', 'aero_free']); print(json.dumps(w.kernel_signatures()))")
     out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True,
                          check=True)
     sigs = json.loads(out.stdout.splitlines()[-1])

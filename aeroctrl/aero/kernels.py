@@ -655,8 +655,15 @@ def box_point_distance(targets, p1, p2):
     return np.sqrt(best)
 
 
-def warm_up() -> None:
-    """Compile (or load from the on-disk cache) every kernel once in this process."""
+def warm_up(unused: bool = True) -> None:
+    """Compile (or load from the on-disk cache) the kernels once in this process.
+
+    Parameters
+    ----------
+    unused
+        Also :func:`velocity_matrix_soa`, a public kernel that the library itself (the GLA
+        demo included) never calls.
+    """
     t = np.zeros((2, 3))
     t[1, 2] = 1.0
     x = (np.zeros(1), np.zeros(1), np.zeros(1), np.ones(1), np.zeros(1), np.zeros(1))
@@ -669,6 +676,7 @@ def warm_up() -> None:
         kernel(*t4, *x4, np.ones(1, dtype=np.float32), np.float32(1e-12))
     influence_matrix_soa(t, t, *x, ring, ring - 1, 1, 1e-6)
     csr_apply(np.array([0, 1], dtype=np.int32), np.array([0], dtype=np.int32), np.ones(1), t)
-    velocity_matrix_soa(t, *x, ring, ring - 1, 1, 1e-6)
+    if unused:
+        velocity_matrix_soa(t, *x, ring, ring - 1, 1, 1e-6)
     box_point_distance(t, t, t)
     single_inputs(t, t, t, np.ones(2))

@@ -100,13 +100,14 @@ def _aero() -> None:
     kernels with plain arrays (serial and ``prange`` twins: which one the library calls depends
     on the problem's size), a steady solution, one step, the linearisation -- what the GLA
     demo's UVLM uses (the ``prange`` vertex velocity kernel, which the demo's sizes never call,
-    is in ``aero_free``)."""
+    and the public velocity-matrix kernel, which the library never calls, are in
+    ``aero_free``)."""
     from ..aero import kernels, linear_kernels, rigid, step_kernels, vertex_kernels
     from ..aero.linear import LinearUVLM
     from ..aero.uvlm import uvlm_from_case
     from ..case import load_case
 
-    kernels.warm_up()
+    kernels.warm_up(unused=False)
     linear_kernels.warm_up()
     step_kernels.warm_up()
     vertex_kernels.warm_up(parallel=False)
@@ -120,14 +121,18 @@ def _aero() -> None:
 
 def _aero_free() -> None:
     """The free wake: the treecode far field's kernels and a free-wake step (not used by the
-    GLA demo's prescribed wake), and the ``prange`` vertex velocity kernel of larger problems
-    (the GLA demo's sizes call its serial twin, which ``aero`` compiles)."""
-    from ..aero import farfield, vertex_kernels
+    GLA demo's prescribed wake), the ``prange`` vertex velocity kernel of larger problems
+    (the GLA demo's sizes call its serial twin, which ``aero`` compiles) and the public
+    velocity-matrix kernel (:func:`aeroctrl.aero.kernels.velocity_matrix_soa`), which the
+    library never calls."""
+    from ..aero import farfield, kernels, vertex_kernels
     from ..aero.uvlm import uvlm_from_case
     from ..case import load_case
 
     farfield.warm_up()
-    vertex_kernels.warm_up()  # the serial twin and the matrix kernel loaded (aero compiled them)
+    # what aero compiled is loaded from the cache (the serial twin, the other ring kernels)
+    kernels.warm_up()
+    vertex_kernels.warm_up()
     uv, _ = uvlm_from_case(load_case(_wing_case(wake="free")))
     st = uv.steady()
     uv.step(st, st.zeta, st.zeta_dot)
