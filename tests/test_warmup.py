@@ -18,9 +18,11 @@ def test_aero_paths_and_public_calls_share_one_specialisation():
     """The UVLM, its linearisation and the public kernel calls with plain arrays (the aero
     part) pass the same argument types: each ring kernel is compiled once. Before the library
     passed column views of its read-only index arrays, a second specialisation each (a third
-    for a test's writable view). A fresh interpreter, so that nothing else ran in it."""
-    code = ("import json; from aeroctrl.workflows import warmup as w; w.warm_up(['aero']); "
-            "print(json.dumps(w.kernel_signatures()))")
+    for a test's writable view). With ``aero_free`` (the velocity-matrix kernel, which the
+    library never calls, is warmed there). A fresh interpreter, so that nothing else ran in
+    it."""
+    code = ("import json; from aeroctrl.workflows import warmup as w; "
+            "w.warm_up(['aero', 'aero_free']); print(json.dumps(w.kernel_signatures()))")
     out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True,
                          check=True)
     sigs = json.loads(out.stdout.splitlines()[-1])
@@ -92,6 +94,18 @@ def test_coupling_kernels_warm_up_compiles_what_the_interface_calls():
                       "frame_nodal_loads": 2}, counts
 
 
+def cold_part_signatures(part: str, cache) -> dict:
+    """:func:`~aeroctrl.workflows.warmup.kernel_signatures` after the warm-up ``part`` ran in a
+    fresh interpreter with the Numba cache ``cache`` (empty: a kernel loaded from the cache does
+    not load its callees, so only a cold run shows what a part compiles)."""
+    code = ("import json; from aeroctrl.workflows import warmup as w; "
+            f"w.PARTS[{part!r}](); print(json.dumps(w.kernel_signatures()))")
+    env = dict(os.environ, NUMBA_CACHE_DIR=str(cache))
+    out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True,
+                         check=True, env=env)
+    return json.loads(out.stdout.splitlines()[-1])
+
+
 @pytest.mark.slow
 def test_clamped_dense_part_compiles_no_moving_frame_kernels(tmp_path):
     """The ``beam_dense`` part (clamped, dense storage: the GLA demo's beam) compiles the
@@ -99,12 +113,7 @@ def test_clamped_dense_part_compiles_no_moving_frame_kernels(tmp_path):
     lumped-mass kernel (which ``beam_free`` compiles). A fresh interpreter with an empty cache
     (a kernel loaded from the cache does not load its callees, so only a cold run shows what
     the part compiles): about a minute of compilation."""
-    code = ("import json; from aeroctrl.workflows import warmup as w; "
-            "w.PARTS['beam_dense'](); print(json.dumps(w.kernel_signatures()))")
-    env = dict(os.environ, NUMBA_CACHE_DIR=str(tmp_path))
-    out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True,
-                         check=True, env=env)
-    dense = json.loads(out.stdout.splitlines()[-1])
+    dense = cold_part_signatures("beam_dense", tmp_path)
     assert "aeroctrl.beam.elements._element_terms_fixed" in dense
     assert "aeroctrl.beam.points.inertial_point_fixed_into" in dense  # compiled, not loaded
     moving = ("aeroctrl.beam.points.inertial_point", "aeroctrl.beam.elements._lumped",
