@@ -63,9 +63,9 @@ from .vertex_kernels import VertexRuns, vertex_influence, vertex_velocity
 from .wake_tree import WakeForest
 
 KEPT_NEAR_ROWS = 16
-"""Wake index sets of rows ``0..rows`` with ``rows`` at most this whose vertex runs
-(:class:`~aeroctrl.aero.vertex_kernels.VertexRuns`) are kept between steps (the near rows of the
-frozen-far-wake step), besides the full wake's."""
+"""Wake index sets ``(first, rows)`` with ``rows`` at most this are kept between steps with their
+gathered ends and vertex runs (:class:`~aeroctrl.aero.vertex_kernels.VertexRuns`; the near rows
+of the frozen-far-wake step), besides the full wake's (:meth:`UVLM._keep`)."""
 
 
 @dataclass(frozen=True)

@@ -73,12 +73,6 @@ for line in sys.stdin:
 """
 
 
-def _stats(t: list[float]) -> dict[str, float]:
-    a = np.asarray(t) * 1e3
-    return {"min": float(a.min()), "median": float(np.median(a)),
-            "p99": float(np.percentile(a, 99)), "max": float(a.max())}
-
-
 def _current_plants() -> dict:
     """This checkout's plants (names as in the module docstring)."""
     from aeroctrl import load_case
@@ -152,7 +146,9 @@ def measure(tree: Path, steps: int) -> dict:
     finally:
         child.stdin.close()
         child.wait(timeout=60)
-    cases = {k: {**_stats(times[k]), "total_s": float(np.sum(times[k])),
+    from aeroctrl.benchmarks import common
+
+    cases = {k: {**common.stats(times[k], "ms"), "total_s": float(np.sum(times[k])),
                  "peak_outputs": np.abs(np.array(ys[k])).max(axis=0).tolist()} for k in names}
     for k in plants:
         cases[k]["fsi_evaluations_per_step"] = float(np.mean(
@@ -161,8 +157,6 @@ def measure(tree: Path, steps: int) -> dict:
     r1 = cases["round one"]
     ratios = {k: {"median": r1["median"] / cases[k]["median"],
                   "total": r1["total_s"] / cases[k]["total_s"]} for k in plants}
-    from aeroctrl.benchmarks import common
-
     return {"benchmark": "plant_round_one", "round_one_commit": ROUND_ONE, "steps": steps,
             "unit": "ms", "round_one_child": head, "cases": cases,
             "round_one_over_this": ratios,
