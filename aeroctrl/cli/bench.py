@@ -11,10 +11,14 @@ from typing import Any
 from ..errors import CaseError
 from .common import emit, json_flag, overwrite_flag, show_progress
 
-BENCHMARKS = ("uvlm", "linear", "beam", "plant", "free_flight", "rom", "rom_band", "flutter",
-              "mpc", "scaling")
-"""The benchmarks; ``rom_band`` is frequency-limited balancing of the GLA demo's model, low-rank
-against dense (:mod:`aeroctrl.benchmarks.rom_band`); ``scaling`` is the scaling laws of the
+BENCHMARKS = ("uvlm", "linear", "beam", "beam_step", "plant", "free_flight", "rom", "rom_band",
+              "flutter", "mpc", "mpc_c", "scaling")
+"""The benchmarks: every module of :mod:`aeroctrl.benchmarks` with a ``main(argv)`` (a test
+checks the two agree). ``beam_step`` is the beam's Newton step in the GLA plant, compiled
+against the Python loop (:mod:`aeroctrl.benchmarks.beam_step`); ``rom_band`` is
+frequency-limited balancing of the GLA demo's model, low-rank against dense
+(:mod:`aeroctrl.benchmarks.rom_band`); ``mpc_c`` is the exported C MPC against the generated
+code of its peers (:mod:`aeroctrl.benchmarks.mpc_c`); ``scaling`` is the scaling laws of the
 others (cost vs size, fitted exponents: :mod:`aeroctrl.benchmarks.scaling`)."""
 
 

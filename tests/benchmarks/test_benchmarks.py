@@ -181,6 +181,32 @@ def test_cli_bench_writes_only_to_output(tmp_path, monkeypatch, capsys):
     assert not (tmp_path / "results").exists()
 
 
+def _top_level_functions(path: Path) -> dict[str, ast.FunctionDef]:
+    tree = ast.parse(path.read_text())
+    return {n.name: n for n in tree.body if isinstance(n, ast.FunctionDef)}
+
+
+def test_every_benchmark_module_with_a_main_is_an_aeroctrl_bench_choice():
+    """``aeroctrl bench NAME`` accepts exactly the modules of ``aeroctrl/benchmarks`` whose
+    ``main`` takes ``argv`` (a helper such as ``ptera_peer.main()`` takes none), and each has
+    the ``run`` and ``format_table`` that the command calls; read from the source, not by
+    importing the modules."""
+    from aeroctrl.cli import bench, build_parser
+
+    with_main = set()
+    for path in sorted((PACKAGE / "benchmarks").glob("*.py")):
+        funcs = _top_level_functions(path)
+        main_ = funcs.get("main")
+        if main_ is not None and [a.arg for a in main_.args.args][:1] == ["argv"]:
+            with_main.add(path.stem)
+            assert {"run", "format_table"} <= set(funcs), path.stem
+    assert {"beam_step", "mpc_c", "rom_band", "scaling"} <= with_main  # the scan finds them
+    assert set(bench.BENCHMARKS) == with_main
+    parser = build_parser()
+    for name in sorted(with_main):
+        assert parser.parse_args(["bench", name]).name == name
+
+
 # --- nothing loads files by path or edits sys.path ---------------------------------------------
 _PATH_LOADERS = {"spec_from_file_location", "SourceFileLoader", "run_path", "load_source"}
 _MUTATORS = {"insert", "append", "extend", "remove", "pop", "clear"}
