@@ -42,7 +42,7 @@ Sizes: full (551 / 551 / 612 steps), quick (60 steps), smoke (the GLA comparison
 M = 4, N = 8 with a 5-chord wake, 10 steps; the tests' size).
 
 Run:  python -m aeroctrl.benchmarks.plant [--quick | --smoke]   (the full run writes
-      studies/benchmarks/results/plant.json), or aeroctrl bench plant [--quick] [--json]
+      studies/benchmarks/results/plant.json), or aeroctrl bench plant [--quick | --smoke] [--json]
 """
 
 from __future__ import annotations
