@@ -42,7 +42,9 @@ class Field:
     choices
         Allowed values of a ``"str"`` field.
     length
-        Allowed lengths of a ``"floats"`` list, e.g. ``(1, 2)``.
+        Allowed lengths of a ``"floats"`` list, e.g. ``(1, 2)``. Without it a ``"floats"``
+        field takes one number or a non-empty list, and an empty list only if its default is
+        the empty tuple (its "none", e.g. a controller spec's ``limits.input_max_deg``).
     """
 
     kind: str
@@ -168,6 +170,8 @@ def convert(value: Any, f: Field, key: str, source: str) -> Any:
         if lengths is not None and len(items) not in lengths:
             allowed = " or ".join(str(n) for n in lengths)
             raise CaseError(f"{source}: {key} = {_fmt(value)}: must be a list of {allowed} numbers")
+        if not items and f.default != ():
+            raise CaseError(f"{source}: {key} = []: must be one number or a non-empty list")
         return tuple(_number(v, f, key, source, integer=False) for v in items)
     if f.kind == "table":
         if not isinstance(value, Mapping):
