@@ -71,7 +71,7 @@ def run(args: argparse.Namespace) -> int:
     from ..control.spec import build_controller, load_controller_spec
     from ..errors import CaseError
     from ..io import check_output
-    from ..workflows.gla import full_order_model, gust_case, reduced_model
+    from ..workflows.gla import check_spec, gust_case, spec_models
 
     if args.max_iterations is not None and args.max_iterations < 1:
         raise CaseError(f"--max-iterations = {args.max_iterations}: must be a positive integer")
@@ -88,7 +88,8 @@ def run(args: argparse.Namespace) -> int:
                      overwrite=getattr(args, "overwrite", False), what="generated C file")
     case = gust_case(args.case, None, None, args.set)
     check_size(args, case, ("beam", "linear"))
-    rom = reduced_model(full_order_model(case), spec.rom_order)
+    check_spec(case, spec)
+    rom = spec_models(case, spec)[1]
     law = build_controller(spec, rom.model)
     if not isinstance(law, MPC):  # pragma: no cover - kind checked above
         raise CaseError(f"{args.controller}: not an MPC spec")

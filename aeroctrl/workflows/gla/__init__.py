@@ -56,6 +56,8 @@ _EXPORTS = {
     "turbulence": "plants",
     "gust_run": "runs",
     "check_spec": "runs",
+    "check_rom_order": "runs",
+    "spec_models": "runs",
     "make_plant": "runs",
     "nonlinear_plant": "plants",
     "run_one": "runs",

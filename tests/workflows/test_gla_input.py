@@ -1,0 +1,90 @@
+"""Bad input to the gust-load alleviation pipeline (``aeroctrl gust``, ``export-controller``,
+:func:`aeroctrl.workflows.gla.gust_run`): one-line CaseErrors naming the key and the allowed
+values, raised before the expensive stage they guard (checked with spies on that stage), on the
+coarse Goland model of conftest.py (442 states)."""
+
+from __future__ import annotations
+
+import tomllib
+from pathlib import Path
+from types import SimpleNamespace
+
+import pytest
+
+from aeroctrl import CaseError
+from aeroctrl.cli import main
+from aeroctrl.control.spec import load_controller_spec
+from aeroctrl.workflows import gla
+from aeroctrl.workflows.gla import runs
+
+from .conftest import COARSE
+
+LQR_SPEC = Path("controllers/goland_gla_lqr.toml")
+MPC_SPEC = Path("controllers/goland_gla_mpc.toml")
+
+
+def spec_dict(path: Path, **model) -> dict:
+    d = tomllib.loads(path.read_text())
+    d["model"].update(model)
+    return d
+
+
+def spec_file(tmp_path: Path, path: Path, rom_order: int) -> Path:
+    out = tmp_path / path.name
+    text = path.read_text().replace("rom_order = 8", f"rom_order = {rom_order}")
+    assert f"rom_order = {rom_order}" in text
+    out.write_text(text)
+    return out
+
+
+def no_reduction(*args, **kwargs):
+    raise AssertionError("the reduction ran although the order was known to be bad")
+
+
+def test_rom_order_above_the_real_states_is_refused_before_the_reduction(gla_case, gla_full,
+                                                                         monkeypatch):
+    assert gla_full.n_states == 442
+    spec = load_controller_spec(spec_dict(LQR_SPEC, rom_order=450))
+    gla.check_spec(gla_case, spec)  # the size estimate (an upper bound) lets 450 through
+    monkeypatch.setattr(runs, "reduced_model", no_reduction)
+    for order in (450, 442):
+        spec = load_controller_spec(spec_dict(LQR_SPEC, rom_order=order))
+        with pytest.raises(CaseError) as err:
+            gla.gust_run(gla_case, spec, "rom", full=gla_full)
+        assert str(err.value) == (f"<dict>: model.rom_order = {order}: must lie between 1 and "
+                                  "441 (the full-order model has 442 states)")
+
+
+def test_rom_order_above_what_the_reduction_gives_names_the_key():
+    full, rom = SimpleNamespace(n_states=442), SimpleNamespace(order=18)
+    runs.check_rom_order(18, full, "s.toml: model.rom_order", rom)  # what it gives: accepted
+    with pytest.raises(CaseError) as err:
+        runs.check_rom_order(300, full, "s.toml: model.rom_order", rom)
+    assert str(err.value) == ("s.toml: model.rom_order = 300: the balanced reduction of the "
+                              "442-state model gives only 18 states (its other Hankel singular "
+                              "values are at round-off); allowed 1 to 18")
+
+
+def test_setup_names_the_order_it_was_given(gla_case, gla_full, monkeypatch):
+    monkeypatch.setattr(runs, "reduced_model", no_reduction)
+    with pytest.raises(CaseError, match=r"^rom_order = -1: the GLA pipeline synthesises on a "
+                       r"balanced ROM; give an order >= 1$"):
+        gla.setup(gla_case, "rom", -1, full=gla_full)
+    with pytest.raises(CaseError, match=r"^rom_order = 500: must lie between 1 and 441 "):
+        gla.setup(gla_case, "rom", 500, full=gla_full)
+
+
+@pytest.mark.parametrize("command", ["gust", "export-controller"])
+def test_cli_rom_order_above_the_real_states(command, tmp_path, gla_full, gla_root, capsys,
+                                             monkeypatch):
+    monkeypatch.setenv("AEROCTRL_CACHE", str(gla_root / "models" / "generated"))
+    monkeypatch.setattr(runs, "reduced_model", no_reduction)
+    spec = spec_file(tmp_path, LQR_SPEC if command == "gust" else MPC_SPEC, 450)
+    args = [command, "models/goland_gla.toml", "--controller", str(spec)]
+    args += ["--plant", "rom"] if command == "gust" else ["--c", str(tmp_path / "c")]
+    for k, v in COARSE.items():
+        args += ["--set", f"{k}={v}"]
+    assert main(args) == 2
+    err = capsys.readouterr().err.strip().splitlines()
+    assert err == [f"aeroctrl: error: {spec}: model.rom_order = 450: must lie between 1 and "
+                   "441 (the full-order model has 442 states)"]
