@@ -687,12 +687,12 @@ def run_summary(run: GustRun, open_loop: GustRun | None = None) -> dict[str, Any
 def check_spec(case: Case, spec: Any) -> None:
     """Check, before any model is built, that a controller spec fits the case's pipeline: the
     disturbance input is the gust (``[1]``) and ``model.rom_order`` lies between 1 and the
-    full-order model's states, estimated from the case's sizes. The estimate is an upper bound
-    (``2 K + K_w`` aerodynamic states, ``12`` structural states per beam node, up to one gust
-    delay state per wake row and two of input history); the exact count depends on the
-    reference geometry (the gust delay line spans the deformed lattice of a loaded wing) and is
-    checked, before the reduction runs, by :func:`spec_models` once the full-order model is
-    built or loaded.
+    full-order model's states, estimated from the case's sizes: ``2 K + K_w`` aerodynamic
+    states, 12 structural states per beam node, one gust delay state per wake row and two of
+    input history, which over-counts the Goland models (476 for 442 states at M = 6, N = 8;
+    2254 for 2172 at M = 8, N = 20). The exact count depends on the reference geometry (the
+    gust delay line spans the lattice, deformed for a loaded wing) and is checked, before the
+    reduction runs, by :func:`spec_models` once the full-order model is built or loaded.
 
     Parameters
     ----------
