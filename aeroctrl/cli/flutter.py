@@ -78,6 +78,7 @@ def run(args: argparse.Namespace) -> int:
         speeds = parse_speeds(args.speeds)
     except ValueError as exc:
         raise CaseError(str(exc)) from None
+    check_speeds(args.speeds, speeds)
     if not args.threshold > 0:
         raise CaseError(f"--threshold = {args.threshold}: must be positive")
     check_size(args, case, ("beam", "linear"))
@@ -105,3 +106,30 @@ def run(args: argparse.Namespace) -> int:
                             static_check=args.static_check)
     emit(result, args.json, text.flutter_text)
     return 0
+
+
+def check_speeds(text: str, speeds: Any) -> None:
+    """Refuse sweep speeds outside the range a case's ``flight.velocity`` allows
+    (:data:`aeroctrl.case.sections.FLIGHT_FIELDS`): every speed of the sweep is a flight
+    condition of the case.
+
+    Parameters
+    ----------
+    text
+        The ``--speeds`` argument, for the message.
+    speeds
+        ``(n,)`` the speeds it gives (m/s).
+
+    Raises
+    ------
+    CaseError
+        One line naming ``--speeds``, the first speed out of range and the range.
+    """
+    from ..case.sections import FLIGHT_FIELDS
+    from ..errors import CaseError
+
+    f = FLIGHT_FIELDS["velocity"]
+    for v in speeds:
+        if not f.low <= v <= f.high:
+            raise CaseError(f"--speeds {text!r}: speed {v:.6g} m/s: every speed must lie in "
+                            f"[{f.low:g}, {f.high:g}] m/s (the range of flight.velocity)")

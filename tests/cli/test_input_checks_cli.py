@@ -1,0 +1,50 @@
+"""Bad command-line input: one line on stderr naming the option (or key) and the allowed values,
+exit status 2, before any model is built (the flutter sweep's speeds, the gust options); and
+``python -m aeroctrl``."""
+
+from __future__ import annotations
+
+import pytest
+
+from aeroctrl.cli import main
+
+
+@pytest.fixture(autouse=True)
+def _cache(tmp_path, monkeypatch):
+    monkeypatch.setenv("AEROCTRL_CACHE", str(tmp_path / "cache"))
+
+
+def _no_sweep(*args, **kwargs):
+    raise AssertionError("the sweep ran although a speed was out of range")
+
+
+@pytest.mark.parametrize("speeds,first", [
+    ("1e-200,1", "1e-200"),         # was an OverflowError traceback
+    ("1e-30,1", "1e-30"),           # was LAPACK's geev ValueError
+    ("1e7:2e7:5e6", "1e+07"),       # ran, at speeds no case may fly
+    ("0.0005:1:0.1", "0.0005"),
+    ("100,200000", "200000"),
+])
+def test_flutter_speeds_outside_the_flight_velocity_range(speeds, first, capsys, monkeypatch):
+    import aeroctrl.workflows.flutter as wf
+
+    monkeypatch.setattr(wf, "flutter_report", _no_sweep)
+    assert main(["flutter", "models/goland.toml", "--speeds", speeds, "--no-plot"]) == 2
+    err = capsys.readouterr().err.strip().splitlines()
+    assert err == [f"aeroctrl: error: --speeds {speeds!r}: speed {first} m/s: every speed must "
+                   "lie in [0.001, 100000] m/s (the range of flight.velocity)"]
+
+
+def test_flutter_speeds_at_the_range_ends_reach_the_sweep(capsys, monkeypatch):
+    import aeroctrl.workflows.flutter as wf
+
+    seen = {}
+
+    def spy(case, speeds, *args, **kwargs):
+        seen["speeds"] = list(speeds)
+        return {}
+
+    monkeypatch.setattr(wf, "flutter_report", spy)
+    monkeypatch.setattr("aeroctrl.cli.flutter.emit", lambda *a: None)
+    assert main(["flutter", "models/goland.toml", "--speeds", "0.001,100000", "--no-plot"]) == 0
+    assert seen["speeds"] == [0.001, 100000.0]
