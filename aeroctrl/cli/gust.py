@@ -6,7 +6,7 @@ import argparse
 from typing import Any
 
 from . import text
-from .common import case_parser, check_size, emit, native_stdout_silenced
+from .common import case_parser, check_size, emit, native_stdout_silenced, show_progress
 
 
 def add_parser(sub: Any) -> None:
@@ -73,7 +73,7 @@ def run(args: argparse.Namespace) -> int:
     try:
         with native_stdout_silenced():
             result = gust_run(case, spec, args.plant, settings=settings, with_lqr=args.lqr,
-                              rebuild=args.rebuild)
+                              rebuild=args.rebuild, progress=show_progress(args))
     except RuntimeError as exc:  # CasADi reports a plugin that fails on the problem this way
         if spec.mpc.get("backend") != "casadi":
             raise

@@ -88,3 +88,46 @@ def test_cli_rom_order_above_the_real_states(command, tmp_path, gla_full, gla_ro
     err = capsys.readouterr().err.strip().splitlines()
     assert err == [f"aeroctrl: error: {spec}: model.rom_order = 450: must lie between 1 and "
                    "441 (the full-order model has 442 states)"]
+
+
+@pytest.mark.parametrize("progress", [True, False])
+def test_gust_run_passes_progress_to_the_setup_and_every_run(progress, gla_case, gla_full,
+                                                              gla_rom, monkeypatch):
+    seen = []
+    real_setup, real_run_one = runs.setup, runs.run_one
+
+    def setup_spy(*args, **kwargs):
+        seen.append(("setup", kwargs["progress"]))
+        return real_setup(*args, **kwargs)
+
+    def run_spy(plant, law, steps, measure, label, preview=None, progress=False):
+        seen.append((label, progress))
+        return real_run_one(plant, law, steps, measure, label, preview, progress)
+
+    monkeypatch.setattr(runs, "setup", setup_spy)
+    monkeypatch.setattr(runs, "run_one", run_spy)
+    spec = load_controller_spec(MPC_SPEC)
+    r = gla.gust_run(gla_case, spec, "rom", full=gla_full, rom=gla_rom, with_lqr=True,
+                     settings=gla.GlaSettings(duration=0.05), progress=progress)
+    assert seen == [("setup", progress), ("open loop", progress), (spec.name, progress),
+                    ("LQR", progress)]
+    assert r["steps"] == round(0.05 / gla_case.aero.time_step) + 1
+
+
+def test_cli_gust_shows_progress_as_the_other_commands(monkeypatch):
+    import aeroctrl.cli.gust as cli_gust
+
+    seen = {}
+
+    def gust_run_spy(case, spec, plant, **kwargs):
+        seen.update(kwargs)
+        return {}
+
+    monkeypatch.setattr(gla, "gust_run", gust_run_spy)
+    monkeypatch.setattr(cli_gust, "emit", lambda *args: None)
+    for shown in (True, False):
+        monkeypatch.setattr(cli_gust, "show_progress", lambda args, shown=shown: shown)
+        assert main(["gust", "models/goland_gla.toml", "--controller", str(LQR_SPEC),
+                     "--plant", "rom", *[a for k, v in COARSE.items()
+                                         for a in ("--set", f"{k}={v}")]]) == 0
+        assert seen["progress"] is shown

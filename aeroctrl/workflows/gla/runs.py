@@ -723,7 +723,7 @@ def gust_run(case: Case, spec: Any, plant: str = "nonlinear", *,
              settings: GlaSettings | None = None, full: FullOrder | None = None,
              rom: Reduced | None = None, with_lqr: bool = False, histories: bool = False,
              cache: bool = True, root: str | Path | None = None,
-             rebuild: bool = False) -> dict[str, Any]:
+             rebuild: bool = False, progress: bool = False) -> dict[str, Any]:
     """Open and closed loop of one controller on the case's gust (the ``aeroctrl gust`` job).
 
     Parameters
@@ -747,6 +747,8 @@ def gust_run(case: Case, spec: Any, plant: str = "nonlinear", *,
         As :func:`full_order_model`.
     rebuild
         Rebuild the full-order model and the ROM even if their artifacts exist.
+    progress
+        Progress bars of the model building, the reduction and every run (``tqdm.auto``).
 
     Returns
     -------
@@ -762,12 +764,13 @@ def gust_run(case: Case, spec: Any, plant: str = "nonlinear", *,
     """
     check_spec(case, spec)
     full, rom = spec_models(case, spec, settings, full=full, rom=rom, cache=cache, root=root,
-                            rebuild=rebuild)
+                            progress=progress, rebuild=rebuild)
     su = setup(case, plant, spec.rom_order, settings=settings, full=full, rom=rom,
-               cache=cache, root=root, rebuild=rebuild)
-    runs = {"open_loop": su.open_loop(), "closed_loop": su.closed_loop(spec)}
+               cache=cache, root=root, progress=progress, rebuild=rebuild)
+    runs = {"open_loop": su.open_loop(progress=progress),
+            "closed_loop": su.closed_loop(spec, progress=progress)}
     if with_lqr and spec.kind != "lqr":
-        runs["lqr"] = su.closed_loop(spec, lqr=True)
+        runs["lqr"] = su.closed_loop(spec, lqr=True, progress=progress)
     out: dict[str, Any] = {
         "case": case.name, "controller": spec.name, "kind": spec.kind, "plant": plant,
         "gust": {"shape": case.gust.shape, "amplitude": case.gust.amplitude,
