@@ -229,6 +229,18 @@ def _depth(value: Any) -> int:
     return deepest
 
 
+def _plain(value: Any) -> Any:
+    """``value`` with numpy scalars and arrays (given in a dict or an override) as the Python
+    numbers and lists TOML gives, so that the validation and the case's digest see one form."""
+    if isinstance(value, dict):
+        return {k: _plain(v) for k, v in value.items()}
+    if isinstance(value, list | tuple):
+        return [_plain(v) for v in value]
+    if type(value).__module__ == "numpy" and hasattr(value, "tolist"):
+        return value.tolist()
+    return value
+
+
 def read_toml(path: str | Path, what: str = "case file") -> dict[str, Any]:
     """Read a TOML input file; every problem is a one-line :class:`CaseError`.
 
@@ -292,6 +304,7 @@ def load_case(
     else:
         raw, source = read_toml(case), str(case)
     apply_overrides(raw, overrides)
+    raw = _plain(raw)
     top = parse_table(raw, TOP_FIELDS, "", source)
     check_name(top["name"], source, "name")
     if not top["surfaces"]:

@@ -10,6 +10,7 @@ from __future__ import annotations
 
 import difflib
 import math
+import numbers
 from collections.abc import Mapping
 from dataclasses import dataclass
 from typing import Any
@@ -104,13 +105,29 @@ def _bound_text(f: Field) -> str:
     return "a"
 
 
+def is_number(value: Any, integer: bool = False) -> bool:
+    """Whether ``value`` is a real number (an integer with ``integer``): any
+    :class:`numbers.Real` (:class:`numbers.Integral`), numpy scalars included, but not a bool.
+
+    Parameters
+    ----------
+    value
+        The value.
+    integer
+        Require an integer.
+    """
+    kind = numbers.Integral if integer else numbers.Real
+    return isinstance(value, kind) and not isinstance(value, bool)
+
+
 def _number(value: Any, f: Field, key: str, source: str, integer: bool) -> float | int:
-    bad_type = isinstance(value, bool) or not isinstance(value, int | float)
-    if integer and isinstance(value, float):
-        bad_type = True
+    bad_type = not is_number(value, integer)
     noun = "integer" if integer else "number"
     if bad_type:
-        raise CaseError(f"{source}: {key} = {_fmt(value)}: must be {_bound_text(f)} {noun}")
+        article = _bound_text(f)
+        if article == "a" and integer:
+            article = "an"
+        raise CaseError(f"{source}: {key} = {_fmt(value)}: must be {article} {noun}")
     if not math.isfinite(value):
         raise CaseError(f"{source}: {key} = {_fmt(value)}: must be finite")
     if f.positive and value <= 0:

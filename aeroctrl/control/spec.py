@@ -25,7 +25,7 @@ from typing import Any
 
 import numpy as np
 
-from ..case.schema import Field, check, describe, parse_table
+from ..case.schema import Field, check, describe, is_number, parse_table
 from ..errors import CaseError
 
 TOP = {
@@ -223,9 +223,9 @@ def load_controller_spec(spec: str | Path | Mapping[str, Any]) -> ControllerSpec
     check(not (w["outputs"] and w["output_weights"]), source, "weights.output_weights",
           dict(w["output_weights"]), "give weights.outputs or weights.output_weights, not both")
     for name, value in w["output_weights"].items():
-        check(isinstance(value, int | float) and not isinstance(value, bool)
-              and np.isfinite(value) and value >= 0, source, f"weights.output_weights.{name}",
-              value, "must be a non-negative number (per squared output unit)")
+        check(is_number(value) and np.isfinite(value) and value >= 0, source,
+              f"weights.output_weights.{name}", value,
+              "must be a non-negative number (per squared output unit)")
     check(bool(w["states"]) or bool(w["outputs"]) or bool(w["output_weights"]), source,
           "weights.states", list(w["states"]), "give state weights (weights.states) or output "
           "weights (weights.outputs or weights.output_weights)")

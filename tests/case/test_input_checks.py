@@ -51,3 +51,61 @@ def test_chord_stations_still_interpolate():
     d["surfaces"][0]["chord"] = [2.0, 1.0]
     s = load_case(d).surfaces[0]
     assert s.chord_at(0.5) == pytest.approx(1.5, rel=1e-15)  # linear between the stations
+
+
+def test_numpy_numbers_are_numbers():
+    import numpy as np
+
+    plain = load_case(MODELS / "goland.toml", {"aero.chordwise_panels": 4,
+                                               "flight.velocity": 120.0})
+    np_case = load_case(MODELS / "goland.toml", {"aero.chordwise_panels": np.int64(4),
+                                                 "flight.velocity": np.float32(120.0)})
+    assert np_case.aero.chordwise_panels == 4 and type(np_case.aero.chordwise_panels) is int
+    assert np_case.flight.velocity == 120.0  # exact in float32
+    assert np_case.digest() == plain.digest()  # one artifact key for one case
+    d = copy.deepcopy(WING)
+    d["surfaces"][0]["chord"] = np.array([2.0, 1.0])
+    assert load_case(d).surfaces[0].chord == (2.0, 1.0)
+
+
+@pytest.mark.parametrize("value,needle", [
+    (True, "must be a positive integer"),
+    (4.0, "must be a positive integer"),
+    ("4", "must be a positive integer"),
+])
+def test_integers_still_refuse_bools_floats_and_strings(value, needle):
+    with pytest.raises(CaseError, match=f"aero.chordwise_panels = .*: {needle}$"):
+        load_case(MODELS / "goland.toml", {"aero.chordwise_panels": value})
+
+
+def test_schema_numbers_accept_numbers_integral_and_real():
+    import fractions
+
+    import numpy as np
+
+    assert convert(np.int64(3), Field("int", positive=True), "k", "<dict>") == 3
+    assert convert(np.uint8(3), Field("int"), "k", "<dict>") == 3
+    assert convert(fractions.Fraction(1, 2), Field("float"), "k", "<dict>") == 0.5
+    assert convert(np.float32(0.5), Field("float"), "k", "<dict>") == 0.5
+    for bad in (np.float64(3.0), np.bool_(True), True):
+        with pytest.raises(CaseError, match="must be an integer$"):
+            convert(bad, Field("int"), "k", "<dict>")
+
+
+def test_spec_output_weights_accept_numpy_numbers():
+    import tomllib
+
+    import numpy as np
+
+    from aeroctrl.control.spec import load_controller_spec
+
+    d = tomllib.loads((CONTROLLERS / "goland_gla_mpc_bending.toml").read_text())
+    d["mpc"]["horizon"] = np.int64(40)
+    d["weights"]["output_weights"] = {"root_bending_strain": np.float32(2.0)}
+    spec = load_controller_spec(d)
+    assert spec.mpc["horizon"] == 40 and spec.weights["output_weights"] == {
+        "root_bending_strain": 2.0}
+    d["weights"]["output_weights"] = {"root_bending_strain": True}
+    with pytest.raises(CaseError, match="weights.output_weights.root_bending_strain = True: "
+                       "must be a non-negative number"):
+        load_controller_spec(d)
