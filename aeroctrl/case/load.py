@@ -31,6 +31,7 @@ from .sections import (
     AERO_FIELDS,
     FLIGHT_FIELDS,
     GUST_FIELDS,
+    GUST_MAX_RATIO,
     AeroSettings,
     Flight,
     GustSpec,
@@ -333,6 +334,11 @@ def load_case(
     gust = None
     if top["gust"] is not None:
         g = parse_table(top["gust"], GUST_FIELDS, "gust", source)
+        top_w = GUST_MAX_RATIO * flight.velocity
+        check(abs(g["amplitude"]) <= top_w, source, "gust.amplitude", g["amplitude"],
+              f"must lie in [-{top_w:.6g}, {top_w:.6g}] m/s: at most {GUST_MAX_RATIO} x "
+              f"flight.velocity = {flight.velocity:.6g} m/s (a gust incidence of at most "
+              f"{math.degrees(math.atan(GUST_MAX_RATIO)):.1f} deg)")
         if g["length"] is None and g["shape"] != "uniform":
             raise CaseError(f"{source}: missing key gust.length (required for shape = "
                             f"{g['shape']!r})")

@@ -125,12 +125,21 @@ TRIM_FIELDS: dict[str, Field] = {
 GUST_FIELDS: dict[str, Field] = {
     "shape": Field("str", doc="vertical gust profile",
                    choices=("uniform", "one_minus_cos", "sinusoidal")),
-    "amplitude": Field("float", doc="peak vertical velocity, positive up (m/s)"),
+    "amplitude": Field("float", doc="peak vertical velocity, positive up (m/s); |amplitude| "
+                       "<= 0.5 flight.velocity (a gust incidence atan(w/V) of at most 26.6 "
+                       "deg)"),
     "length": Field("float", None, "gust length (1-cos) or wavelength (sinusoidal) (m); "
                     "required unless shape = 'uniform'", positive=True),
     "front": Field("float", None, "x of the gust front at t = 0 (m); default: the most "
                    "upstream leading edge"),
 }
+
+
+GUST_MAX_RATIO = 0.5
+"""Largest ``|gust.amplitude| / flight.velocity``. The gust changes the incidence by
+``atan(w / V)``, 26.6 deg at 0.5: beyond the stall of any wing, where attached-flow potential
+theory (the UVLM) and the linear models' small-disturbance gust input ``w / V`` mean nothing.
+The design gust of the Goland study is 17.07 m/s at 140 m/s (0.12, 7 deg)."""
 
 
 @dataclass(frozen=True)

@@ -109,3 +109,22 @@ def test_spec_output_weights_accept_numpy_numbers():
     with pytest.raises(CaseError, match="weights.output_weights.root_bending_strain = True: "
                        "must be a non-negative number"):
         load_controller_spec(d)
+
+
+def test_gust_amplitude_bounded_by_half_the_flight_speed():
+    from aeroctrl.case.sections import GUST_MAX_RATIO
+
+    gla = MODELS / "goland_gla.toml"  # 140 m/s: |amplitude| <= 70 m/s
+    assert GUST_MAX_RATIO == 0.5
+    for ok in (70.0, -70.0, 17.07):
+        assert load_case(gla, {"gust.amplitude": ok}).gust.amplitude == ok
+    for bad in (70.001, -70.001, 1e300):
+        with pytest.raises(CaseError) as err:
+            load_case(gla, {"gust.amplitude": bad})
+        assert str(err.value) == (f"{gla}: gust.amplitude = {bad}: must lie in [-70, 70] m/s: "
+                                  "at most 0.5 x flight.velocity = 140 m/s (a gust incidence of "
+                                  "at most 26.6 deg)")
+    # the bound is documented in the [gust] table of models/README.md
+    row = next(line for line in (MODELS / "README.md").read_text().splitlines()
+               if line.startswith("| `amplitude` |"))
+    assert f"<= {GUST_MAX_RATIO} flight.velocity" in row

@@ -48,3 +48,15 @@ def test_flutter_speeds_at_the_range_ends_reach_the_sweep(capsys, monkeypatch):
     monkeypatch.setattr("aeroctrl.cli.flutter.emit", lambda *a: None)
     assert main(["flutter", "models/goland.toml", "--speeds", "0.001,100000", "--no-plot"]) == 0
     assert seen["speeds"] == [0.001, 100000.0]
+
+
+def test_gust_u_design_bounded(capsys, monkeypatch):
+    from aeroctrl.workflows import gla
+
+    monkeypatch.setattr(gla, "gust_run", _no_sweep)
+    assert main(["gust", "models/goland_gla.toml", "--controller",
+                 "controllers/goland_gla_lqr.toml", "--u-design", "1e300"]) == 2
+    err = capsys.readouterr().err.strip().splitlines()
+    assert err == ["aeroctrl: error: models/goland_gla.toml: gust.amplitude = 1e+300: must lie "
+                   "in [-70, 70] m/s: at most 0.5 x flight.velocity = 140 m/s (a gust incidence "
+                   "of at most 26.6 deg)"]
