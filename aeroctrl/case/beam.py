@@ -44,6 +44,10 @@ if TYPE_CHECKING:  # pragma: no cover
 
 _PROP = dict(positive=True, length=(1, 2))
 
+MAX_NODES = 20_000
+"""Most nodes of a member after its root node: 10000 three-noded or 20000 two-noded
+elements."""
+
 BEAM_FIELDS: dict[str, Field] = {
     "surface": Field("str", None, "follow the elastic axis of this surface (its name)"),
     "start": Field("vector3", None, "root point of a straight reference line (m)"),
@@ -291,7 +295,8 @@ def _points(raw: Any, source: str) -> tuple[tuple[float, float, float], ...]:
 
 
 def parse_beam(table: Mapping[str, Any], source: str,
-               surfaces: Sequence[SurfaceSpec] = ()) -> BeamSpec:
+               surfaces: Sequence[SurfaceSpec] = (), panel_keys: Sequence[str] = ()
+               ) -> BeamSpec:
     """Validate a ``[beam]`` table and return the :class:`BeamSpec` (SI units).
 
     Parameters
@@ -302,6 +307,10 @@ def parse_beam(table: Mapping[str, Any], source: str,
         File name used in error messages.
     surfaces
         The case's validated surfaces (for ``beam.surface``).
+    panel_keys
+        Per surface, the key that set its spanwise panels (``"aero.spanwise_panels"`` or
+        ``"surfaces.N.spanwise_panels"``), named when a surface beam's element count, which
+        follows them, is too large; default ``surfaces.N.spanwise_panels``.
 
     Raises
     ------
@@ -344,7 +353,8 @@ def parse_beam(table: Mapping[str, Any], source: str,
                             f"(surfaces: {allowed})")
         check(b["twist_deg"] == (0.0,), source, "beam.twist_deg", list(b["twist_deg"]),
               "a surface beam takes the twist of its surface (surfaces.twist_deg)")
-        s = surfaces[names.index(b["surface"])]
+        index = names.index(b["surface"])
+        s = surfaces[index]
         if b["elements"] is None:
             # one beam node per spanwise lattice station (the coupling's rigid sections)
             per = b["nodes_per_element"] - 1
@@ -356,6 +366,12 @@ def parse_beam(table: Mapping[str, Any], source: str,
                     "station); give beam.elements, an even spanwise_panels, or "
                     "nodes_per_element = 2")
             b["elements"] = s.spanwise_panels // per
+            key = (panel_keys[index] if index < len(panel_keys)
+                   else f"surfaces.{index}.spanwise_panels")
+            check(b["elements"] <= MAX_NODES // per, source, key, s.spanwise_panels,
+                  f"the beam following surface {s.name!r} would have {b['elements']} "
+                  f"{per + 1}-noded elements; at most {MAX_NODES // 2} three-noded or "
+                  f"{MAX_NODES} two-noded elements per member (or give beam.elements)")
         x0 = s.origin[0] + s.elastic_axis * s.chord[0]
         root = (x0, s.origin[1], s.origin[2])
         tip = (x0 + s.span * math.tan(math.radians(s.sweep_deg)), s.origin[1] + s.span,
@@ -425,8 +441,8 @@ def parse_beam(table: Mapping[str, Any], source: str,
         lumped.append(LumpedMassSpec(lm["member"], lm["span_fraction"], lm["mass"],
                                      lm["offset"], lm["inertia"], lm["offset_frame"]))
     n_nodes = b["elements"] * (b["nodes_per_element"] - 1) + 1
-    check(n_nodes <= 20001, source, "beam.elements", b["elements"],
-          "at most 10000 three-noded or 20000 two-noded elements per member")
+    check(n_nodes <= MAX_NODES + 1, source, "beam.elements", b["elements"],
+          f"at most {MAX_NODES // 2} three-noded or {MAX_NODES} two-noded elements per member")
     return BeamSpec(
         lines=tuple(lines), elements=b["elements"], nodes_per_element=b["nodes_per_element"],
         EA=_pair(b["EA"]), GA2=ga2, GA3=ga3, GJ=_pair(b["GJ"]), EI2=ei2, EI3=ei3,

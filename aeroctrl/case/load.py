@@ -352,7 +352,10 @@ def load_case(
         aero=aero,
         surfaces=surfaces,
         gust=gust,
-        beam=None if top["beam"] is None else parse_beam(top["beam"], source, surfaces),
+        beam=None if top["beam"] is None else parse_beam(
+            top["beam"], source, surfaces,
+            [f"surfaces.{i}.spanwise_panels" if "spanwise_panels" in t
+             else "aero.spanwise_panels" for i, t in enumerate(top["surfaces"])]),
         source=source,
         raw=raw,
         trim=parse_trim(top["trim"], surfaces, source),

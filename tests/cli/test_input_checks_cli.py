@@ -60,3 +60,22 @@ def test_gust_u_design_bounded(capsys, monkeypatch):
     assert err == ["aeroctrl: error: models/goland_gla.toml: gust.amplitude = 1e+300: must lie "
                    "in [-70, 70] m/s: at most 0.5 x flight.velocity = 140 m/s (a gust incidence "
                    "of at most 26.6 deg)"]
+
+
+@pytest.mark.parametrize("override,key", [
+    ("aero.spanwise_panels=100000", "aero.spanwise_panels"),
+    ("surfaces.0.spanwise_panels=100000", "surfaces.0.spanwise_panels"),
+])
+def test_derived_beam_elements_name_the_key_that_was_set(override, key, capsys):
+    assert main(["info", "models/goland.toml", "--set", override]) == 2
+    err = capsys.readouterr().err.strip().splitlines()
+    assert err == [f"aeroctrl: error: models/goland.toml: {key} = 100000: the beam following "
+                   "surface 'wing' would have 50000 3-noded elements; at most 10000 three-noded "
+                   "or 20000 two-noded elements per member (or give beam.elements)"]
+
+
+def test_explicit_beam_elements_still_named(capsys):
+    assert main(["info", "models/goland.toml", "--set", "beam.elements=10001"]) == 2
+    assert capsys.readouterr().err.strip().splitlines() == [
+        "aeroctrl: error: models/goland.toml: beam.elements = 10001: at most 10000 three-noded "
+        "or 20000 two-noded elements per member"]
