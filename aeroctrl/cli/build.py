@@ -6,7 +6,7 @@ import argparse
 from typing import Any
 
 from . import text
-from .common import case_parser, check_size, emit, show_progress
+from .common import case_parser, check_size, emit, option_names, show_progress
 
 
 def add_parser(sub: Any) -> None:
@@ -46,6 +46,7 @@ def run(args: argparse.Namespace) -> int:
 
     case = load_case(args.case, args.set)
     check_size(args, case, ("beam", "linear"))
-    result = build_report(case, args.model, args.modes, args.rebuild, show_progress(args))
+    with option_names(n_modes="--modes"):
+        result = build_report(case, args.model, args.modes, args.rebuild, show_progress(args))
     emit(result, args.json, text.build_text)
     return 0

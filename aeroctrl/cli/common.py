@@ -114,6 +114,29 @@ def check_size(args: argparse.Namespace, case: Any, stages: tuple[str, ...],
 
 
 @contextlib.contextmanager
+def option_names(**names: str) -> Iterator[None]:
+    """Name the command-line option in a library's one-line error about the parameter it set:
+    within the block, a :class:`~aeroctrl.errors.CaseError` reading ``n_modes = 9: ...`` is
+    raised again as ``--modes = 9: ...`` for ``option_names(n_modes="--modes")``.
+
+    Parameters
+    ----------
+    **names
+        Library parameter -> the option that sets it.
+    """
+    from ..errors import CaseError
+
+    try:
+        yield
+    except CaseError as exc:
+        text = str(exc)
+        for param, option in names.items():
+            if text.startswith(f"{param} = "):
+                raise CaseError(option + text[len(param):]) from None
+        raise
+
+
+@contextlib.contextmanager
 def native_stdout_silenced() -> Iterator[None]:
     """Send what native libraries write to file descriptor 1 (CasADi's solver plugins print
     their matrices there when they fail) to ``/dev/null`` for the duration, so that it never

@@ -6,7 +6,7 @@ import argparse
 from typing import Any
 
 from . import text
-from .common import case_parser, check_size, emit, overwrite_flag, show_progress
+from .common import case_parser, check_size, emit, option_names, overwrite_flag, show_progress
 
 
 def add_parser(sub: Any) -> None:
@@ -100,10 +100,11 @@ def run(args: argparse.Namespace) -> int:
         rom = "" if args.rom is None else f"_rom{args.rom}"
         figure = cache_file(f"flutter_{safe_name(case.name)}{rom}_{key}.png")
         check_writable(figure.parent)
-    result = flutter_report(case, speeds, args.modes, args.rom, args.method, not args.no_refine,
-                            figure, show_progress(args), symmetry=not args.no_symmetry,
-                            converge=args.converge, threshold=args.threshold,
-                            static_check=args.static_check)
+    with option_names(n_modes="--modes"):
+        result = flutter_report(case, speeds, args.modes, args.rom, args.method,
+                                not args.no_refine, figure, show_progress(args),
+                                symmetry=not args.no_symmetry, converge=args.converge,
+                                threshold=args.threshold, static_check=args.static_check)
     emit(result, args.json, text.flutter_text)
     return 0
 

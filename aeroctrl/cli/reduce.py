@@ -6,7 +6,7 @@ import argparse
 from typing import Any
 
 from . import text
-from .common import case_parser, check_size, emit, show_progress
+from .common import case_parser, check_size, emit, option_names, show_progress
 
 
 def add_parser(sub: Any) -> None:
@@ -56,7 +56,8 @@ def run(args: argparse.Namespace) -> int:
 
     case = load_case(args.case, args.set)
     check_size(args, case, ("beam", "linear"))
-    result = reduce_report(case, args.order, args.method, args.algorithm, args.model,
-                           args.modes, figure=not args.no_plot, progress=show_progress(args))
+    with option_names(n_modes="--modes"):
+        result = reduce_report(case, args.order, args.method, args.algorithm, args.model,
+                               args.modes, figure=not args.no_plot, progress=show_progress(args))
     emit(result, args.json, text.reduce_text)
     return 0

@@ -79,3 +79,18 @@ def test_explicit_beam_elements_still_named(capsys):
     assert capsys.readouterr().err.strip().splitlines() == [
         "aeroctrl: error: models/goland.toml: beam.elements = 10001: at most 10000 three-noded "
         "or 20000 two-noded elements per member"]
+
+
+@pytest.mark.parametrize("command", [
+    ["build", "models/goland_gla.toml"],
+    ["flutter", "models/goland.toml", "--speeds", "100,200", "--no-plot"],
+    ["reduce", "models/goland.toml", "--order", "4", "--no-plot"],
+])
+@pytest.mark.parametrize("modes,says", [
+    ("100000", "the beam has only 120 DOFs; allowed 1 to 120"),  # 20 nodes x 6, clamped
+    ("0", "must be a positive integer"),
+])
+def test_modes_errors_name_the_option(command, modes, says, capsys):
+    assert main([*command, "--modes", modes]) == 2
+    assert capsys.readouterr().err.strip().splitlines() == [
+        f"aeroctrl: error: --modes = {modes}: {says}"]

@@ -345,7 +345,8 @@ def build_linear(case: Case, settings: LinearSettings | None = None,
                         "reference = 'trim' or flight.gravity = false")
     nd = model.n_dof
     if s.n_modes > nd:
-        raise CaseError(f"n_modes = {s.n_modes}: the beam has only {nd} DOFs")
+        raise CaseError(f"n_modes = {s.n_modes}: the beam has only {nd} DOFs; allowed 1 to "
+                        f"{nd}")
     trim = None
     flaps_ref = None
     if s.reference == "trim":
