@@ -8,6 +8,10 @@ from typing import Any
 from . import text
 from .common import case_parser, check_size, emit, native_stdout_silenced, show_progress
 
+MIN_STEPS = 10
+"""Fewest time steps of a gust run: the peaks and norms of a shorter one describe no response
+(``--duration 1e-9`` would run one step, with zero peaks)."""
+
 
 def add_parser(sub: Any) -> None:
     """Register the ``aeroctrl gust`` subcommand.
@@ -65,7 +69,11 @@ def run(args: argparse.Namespace) -> int:
     spec = load_controller_spec(args.controller)
     if not (args.duration > 0 and math.isfinite(args.duration)):
         raise CaseError(f"--duration = {args.duration}: must be a positive number (s)")
-    steps = int(round(args.duration / case.aero.time_step)) + 1
+    dt = case.aero.time_step
+    if round(args.duration / dt) < MIN_STEPS:
+        raise CaseError(f"--duration = {args.duration:g}: must be at least {MIN_STEPS} time steps "
+                        f"of the case ({MIN_STEPS} x {dt:.6g} s = {MIN_STEPS * dt:.6g} s)")
+    steps = int(round(args.duration / dt)) + 1
     check_size(args, case, ("beam", "linear") + (("nonlinear",) if args.plant == "nonlinear"
                                                   else ()), steps=steps)
     check_spec(case, spec)

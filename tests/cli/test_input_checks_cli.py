@@ -94,3 +94,16 @@ def test_modes_errors_name_the_option(command, modes, says, capsys):
     assert main([*command, "--modes", modes]) == 2
     assert capsys.readouterr().err.strip().splitlines() == [
         f"aeroctrl: error: --modes = {modes}: {says}"]
+
+
+@pytest.mark.parametrize("duration", ["1e-9", "0.0155"])
+def test_gust_duration_of_fewer_than_ten_steps_refused(duration, capsys, monkeypatch):
+    from aeroctrl.workflows import gla
+
+    monkeypatch.setattr(gla, "gust_run", _no_sweep)
+    assert main(["gust", "models/goland_gla.toml", "--controller",
+                 "controllers/goland_gla_lqr.toml", "--duration", duration]) == 2
+    # dt = c / (M V) = 1.8288 / (8 x 140) s
+    assert capsys.readouterr().err.strip().splitlines() == [
+        f"aeroctrl: error: --duration = {float(duration):g}: must be at least 10 time steps of "
+        "the case (10 x 0.00163286 s = 0.0163286 s)"]
