@@ -107,3 +107,20 @@ def test_gust_duration_of_fewer_than_ten_steps_refused(duration, capsys, monkeyp
     assert capsys.readouterr().err.strip().splitlines() == [
         f"aeroctrl: error: --duration = {float(duration):g}: must be at least 10 time steps of "
         "the case (10 x 0.00163286 s = 0.0163286 s)"]
+
+
+def test_python_dash_m_aeroctrl_runs_the_command_line(tmp_path):
+    import os
+    import subprocess
+    import sys
+    from pathlib import Path
+
+    root = Path(__file__).resolve().parents[2]
+    env = {**os.environ, "PYTHONPATH": str(root), "PYTHONDONTWRITEBYTECODE": "1"}
+    out = subprocess.run([sys.executable, "-m", "aeroctrl", "--help"], capture_output=True,
+                         text=True, cwd=tmp_path, env=env, timeout=120)
+    assert out.returncode == 0, out.stderr
+    assert out.stdout.startswith("usage: aeroctrl ")
+    bad = subprocess.run([sys.executable, "-m", "aeroctrl", "flutter"], capture_output=True,
+                         text=True, cwd=tmp_path, env=env, timeout=120)
+    assert bad.returncode == 2 and "the following arguments are required" in bad.stderr
