@@ -16,8 +16,9 @@ The rules:
   ``errors``); ``sim`` only ``control``, ``lti`` and the leaves;
 * ``coupling`` and ``analysis`` may use ``aero``, ``beam``, ``case``, ``lattice``, ``lti``,
   ``rom`` (analysis) and the leaves;
-* no core module imports ``cli``, ``plotting``, ``workflows`` or ``benchmarks`` (figures are
-  drawn from results, the command line only parses and prints);
+* no core module imports ``cli``, ``plotting``, ``workflows``, ``benchmarks`` or
+  ``__main__`` (``python -m aeroctrl``: the command line) (figures are drawn from results, the
+  command line only parses and prints);
 * no import cycles between modules.
 """
 
@@ -30,7 +31,7 @@ import pytest
 
 PACKAGE = Path(__file__).resolve().parents[1] / "aeroctrl"
 LEAVES = {"errors", "scaling", "io", "_exports", "_kernel_cache", "_progress"}
-FRONT = {"cli", "plotting", "workflows", "benchmarks"}
+FRONT = {"cli", "plotting", "workflows", "benchmarks", "__main__"}
 ALLOWED = {
     "errors": set(),
     "_exports": set(),
