@@ -41,7 +41,9 @@ TOP = {
 
 MODEL = {
     "rom_order": Field("int", 8, nonnegative=True,
-                       doc="order of the balanced ROM the controller uses (0: full order)"),
+                       doc="order of the balanced ROM the controller is synthesised on; 0: no "
+                           "reduction, the full-order model (build_controller takes a model "
+                           "of any size; a non-zero order must be its state count)"),
     "disturbance_inputs": Field("floats", (), nonnegative=True,
                                 doc="indices of the model inputs that are disturbances (gust)"),
 }
@@ -289,8 +291,8 @@ def build_controller(spec: ControllerSpec, model: Any, *, lqr: bool = False) -> 
         The validated specification (:func:`load_controller_spec`); its limits in degrees
         and deg/s become rad and rad/s.
     model
-        The controller's :class:`~aeroctrl.lti.DiscreteLTI`, e.g. the ROM of order
-        ``spec.rom_order``.
+        The controller's :class:`~aeroctrl.lti.DiscreteLTI`: the ROM of ``spec.rom_order``
+        states, or any model for ``model.rom_order = 0`` (full order).
     lqr
         Build the saturated LQR with the spec's weights and limits, whatever its ``kind``.
     """
@@ -305,6 +307,9 @@ def build_controller(spec: ControllerSpec, model: Any, *, lqr: bool = False) -> 
         cm = ControlModel.of(model, dist)
     except ValueError as exc:
         raise CaseError(f"{src}: model.disturbance_inputs = {list(dist)}: {exc}") from None
+    check(spec.rom_order in (0, cm.n), src, "model.rom_order", spec.rom_order,
+          f"the model has {cm.n} states; give a model of {spec.rom_order} states, or "
+          "model.rom_order = 0 (full order: any model)")
     w = spec.weights
     q = _vector(w["states"], cm.n, src, "weights.states") if w["states"] else None
     qy = _vector(w["outputs"], cm.p, src, "weights.outputs") if w["outputs"] else None

@@ -15,7 +15,7 @@ from aeroctrl import CaseError
 from aeroctrl.cli import main
 from aeroctrl.control.spec import load_controller_spec
 from aeroctrl.workflows import gla
-from aeroctrl.workflows.gla import runs
+from aeroctrl.workflows.gla import models, runs
 
 from .conftest import COARSE
 
@@ -46,31 +46,33 @@ def test_rom_order_above_the_real_states_is_refused_before_the_reduction(gla_cas
     assert gla_full.n_states == 442
     spec = load_controller_spec(spec_dict(LQR_SPEC, rom_order=450))
     gla.check_spec(gla_case, spec)  # the size estimate (an upper bound) lets 450 through
-    monkeypatch.setattr(runs, "reduced_model", no_reduction)
+    monkeypatch.setattr(models, "reduced_model", no_reduction)
     for order in (450, 442):
         spec = load_controller_spec(spec_dict(LQR_SPEC, rom_order=order))
         with pytest.raises(CaseError) as err:
             gla.gust_run(gla_case, spec, "rom", full=gla_full)
-        assert str(err.value) == (f"<dict>: model.rom_order = {order}: must lie between 1 and "
-                                  "441 (the full-order model has 442 states)")
+        assert str(err.value) == (f"<dict>: model.rom_order = {order}: must be 0 (no "
+                                  "reduction: the full-order model) or lie between 1 and 441 "
+                                  "(the full-order model has 442 states)")
 
 
 def test_rom_order_above_what_the_reduction_gives_names_the_key():
     full, rom = SimpleNamespace(n_states=442), SimpleNamespace(order=18)
-    runs.check_rom_order(18, full, "s.toml: model.rom_order", rom)  # what it gives: accepted
+    gla.check_rom_order(18, full, "s.toml: model.rom_order", rom)  # what it gives: accepted
     with pytest.raises(CaseError) as err:
-        runs.check_rom_order(300, full, "s.toml: model.rom_order", rom)
+        gla.check_rom_order(300, full, "s.toml: model.rom_order", rom)
     assert str(err.value) == ("s.toml: model.rom_order = 300: the balanced reduction of the "
                               "442-state model gives only 18 states (its other Hankel singular "
-                              "values are at round-off); allowed 1 to 18")
+                              "values are at round-off); allowed 1 to 18, or 0 (no reduction)")
 
 
 def test_setup_names_the_order_it_was_given(gla_case, gla_full, monkeypatch):
-    monkeypatch.setattr(runs, "reduced_model", no_reduction)
-    with pytest.raises(CaseError, match=r"^rom_order = -1: the GLA pipeline synthesises on a "
-                       r"balanced ROM; give an order >= 1$"):
+    monkeypatch.setattr(models, "reduced_model", no_reduction)
+    with pytest.raises(CaseError, match=r"^rom_order = -1: must be 0 \(no reduction: the "
+                       r"full-order model\) or a ROM order >= 1$"):
         gla.setup(gla_case, "rom", -1, full=gla_full)
-    with pytest.raises(CaseError, match=r"^rom_order = 500: must lie between 1 and 441 "):
+    with pytest.raises(CaseError, match=r"^rom_order = 500: must be 0 .* or lie between 1 and "
+                       r"441 "):
         gla.setup(gla_case, "rom", 500, full=gla_full)
 
 
@@ -78,7 +80,7 @@ def test_setup_names_the_order_it_was_given(gla_case, gla_full, monkeypatch):
 def test_cli_rom_order_above_the_real_states(command, tmp_path, gla_full, gla_root, capsys,
                                              monkeypatch):
     monkeypatch.setenv("AEROCTRL_CACHE", str(gla_root / "models" / "generated"))
-    monkeypatch.setattr(runs, "reduced_model", no_reduction)
+    monkeypatch.setattr(models, "reduced_model", no_reduction)
     spec = spec_file(tmp_path, LQR_SPEC if command == "gust" else MPC_SPEC, 450)
     args = [command, "models/goland_gla.toml", "--controller", str(spec)]
     args += ["--plant", "rom"] if command == "gust" else ["--c", str(tmp_path / "c")]
@@ -86,8 +88,9 @@ def test_cli_rom_order_above_the_real_states(command, tmp_path, gla_full, gla_ro
         args += ["--set", f"{k}={v}"]
     assert main(args) == 2
     err = capsys.readouterr().err.strip().splitlines()
-    assert err == [f"aeroctrl: error: {spec}: model.rom_order = 450: must lie between 1 and "
-                   "441 (the full-order model has 442 states)"]
+    assert err == [f"aeroctrl: error: {spec}: model.rom_order = 450: must be 0 (no reduction: "
+                   "the full-order model) or lie between 1 and 441 (the full-order model has 442 "
+                   "states)"]
 
 
 @pytest.mark.parametrize("progress", [True, False])
@@ -131,3 +134,42 @@ def test_cli_gust_shows_progress_as_the_other_commands(monkeypatch):
                      "--plant", "rom", *[a for k, v in COARSE.items()
                                          for a in ("--set", f"{k}={v}")]]) == 0
         assert seen["progress"] is shown
+
+
+def test_rom_order_zero_designs_on_the_full_order_model(gla_case, gla_full, monkeypatch):
+    """``model.rom_order = 0``: no reduction; the controller is designed on the full-order
+    design model (442 states), which as the "rom" plant flies the gust as the full-order
+    linear plant does."""
+    monkeypatch.setattr(models, "reduced_model", no_reduction)
+    spec = load_controller_spec(spec_dict(LQR_SPEC, rom_order=0))
+    settings = gla.GlaSettings(duration=0.1)
+    r = gla.gust_run(gla_case, spec, "rom", full=gla_full, settings=settings)
+    assert (r["rom_order"], r["full_order_states"], r["rom_method"]) == (442, 442, "full_order")
+    lin = gla.setup(gla_case, "linear", 0, full=gla_full, settings=settings).open_loop()
+    for key in ("peak_root_bending_strain", "peak_root_torsion_strain"):
+        # the same model, explicit against descriptor form: equal to round-off (1e-9 relative)
+        assert r["open_loop"][key] == pytest.approx(lin.peaks()[key], rel=1e-9)
+    # the LQR on the full state acts: the flap moves and the bending peak changes
+    assert r["peak_flap_deg"] > 0.01
+    assert r["closed_loop"]["change_vs_open_loop"]["peak_root_bending_strain"] != 0.0
+
+
+def test_build_controller_checks_a_nonzero_rom_order_against_the_model():
+    from aeroctrl.control import LQR
+    from aeroctrl.control.spec import build_controller
+    from aeroctrl.sim.synthetic import modal_model
+
+    model = modal_model(3, seed=1)  # 6 states, inputs [u, w]
+    assert model.n_states == 6
+    base = {"name": "t", "kind": "lqr", "model": {"disturbance_inputs": [1]},
+            "weights": {"states": 1.0}}
+    with pytest.raises(CaseError) as err:
+        build_controller(load_controller_spec({**base, "model": {"rom_order": 8,
+                                                                 "disturbance_inputs": [1]}}),
+                         model)
+    assert str(err.value) == ("<dict>: model.rom_order = 8: the model has 6 states; give a model "
+                              "of 8 states, or model.rom_order = 0 (full order: any model)")
+    for order in (0, 6):
+        spec = load_controller_spec({**base, "model": {"rom_order": order,
+                                                       "disturbance_inputs": [1]}})
+        assert isinstance(build_controller(spec, model), LQR)

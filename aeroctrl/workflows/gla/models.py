@@ -375,6 +375,25 @@ def design_model(full: FullOrder) -> DiscreteLTI:
     return strain_model(full).command_form()
 
 
+def full_order_design(full: FullOrder) -> Reduced:
+    """The design model at full order, as a :class:`Reduced` of the full model's states (no
+    reduction; a controller spec's ``model.rom_order = 0``): :func:`design_model` made explicit
+    (dense ``E^-1 A``, ``E^-1 B``), ``W = I`` (the controller's state is the full descriptor
+    state), no Hankel singular values, ``method = "full_order"``.
+
+    Parameters
+    ----------
+    full
+        The pipeline's full-order model.
+    """
+    model = design_model(full).explicit()
+    n = model.n_states
+    if n != full.n_states:  # command form adds delay states only for a direct feedthrough
+        raise ValueError(f"the design model has {n} states, the full model {full.n_states}")
+    return Reduced(model, np.eye(n), None, np.zeros(0), "full_order", "none",
+                   {"full_order": True})
+
+
 def rom_scales(full: FullOrder) -> tuple[np.ndarray, np.ndarray]:
     """Input and output scales of the ``"weighted"`` balancing.
 
@@ -663,3 +682,91 @@ def reduced_model(full: FullOrder, order: int = 8, method: str = "residualise", 
     """
     return reduced_models(full, [order], method, balancing=balancing, cache=cache,
                           root=root, progress=progress, rebuild=rebuild)[0]
+
+
+def check_rom_order(order: int, full: FullOrder, key: str = "rom_order",
+                    rom: Reduced | None = None) -> None:
+    """Check a ROM order against the full-order model (before the reduction) and, with
+    ``rom``, against the ROM the reduction gave (after it).
+
+    The balanced reduction keeps at most the numerically minimal order (the Hankel singular
+    values above ``n eps sigma_1``, :func:`aeroctrl.rom.core.minimal_order`), which only the
+    reduction itself computes: an order above it gives a smaller ROM, refused here.
+
+    Parameters
+    ----------
+    order
+        The requested order.
+    full
+        The full-order model (its ``n_states``).
+    key
+        How the order was given, for the message (``"rom_order"``, or
+        ``"<spec>: model.rom_order"``).
+    rom
+        The reduced model of ``order``, or ``None`` (check before reducing).
+
+    Raises
+    ------
+    CaseError
+        One line naming ``key``, the order and the allowed orders.
+    """
+    n = full.n_states
+    if order == 0:  # no reduction
+        if rom is not None and rom.order != n:
+            raise CaseError(f"{key} = 0 (full order): the model given has {rom.order} states, "
+                            f"the full-order model {n}")
+        return
+    if not 1 <= order < n:
+        raise CaseError(f"{key} = {order}: must be 0 (no reduction: the full-order model) or "
+                        f"lie between 1 and {n - 1} (the full-order model has {n} states)")
+    if rom is not None and rom.order != order:
+        raise CaseError(f"{key} = {order}: the balanced reduction of the {n}-state model gives "
+                        f"only {rom.order} states (its other Hankel singular values are at "
+                        f"round-off); allowed 1 to {rom.order}, or 0 (no reduction)")
+
+
+def rom_of(full: FullOrder, order: int, key: str, settings: GlaSettings, **kw: Any) -> Reduced:
+    """The ROM of ``order`` (0: the full-order design model), its order checked before and
+    after the reduction (:func:`check_rom_order`)."""
+    check_rom_order(order, full, key)
+    if order == 0:
+        return full_order_design(full)
+    rom = reduced_model(full, order, settings.rom_method, **kw)
+    check_rom_order(order, full, key, rom)
+    return rom
+
+
+def spec_models(case: Case, spec: Any, settings: GlaSettings | None = None, *,
+                full: FullOrder | None = None, rom: Reduced | None = None, cache: bool = True,
+                root: str | Path | None = None, progress: bool = False,
+                rebuild: bool = False) -> tuple[FullOrder, Reduced]:
+    """The full-order model and the ROM of a controller spec (``model.rom_order``), with the
+    order checked against the model's real state count before the reduction runs and against
+    the ROM it gave after (:func:`check_rom_order`).
+
+    Parameters
+    ----------
+    case
+        The gust case (:func:`gust_case`).
+    spec
+        A :class:`~aeroctrl.control.spec.ControllerSpec`.
+    settings
+        :class:`GlaSettings` (its ``rom_method``).
+    full, rom
+        Models already built (default: built or loaded from the cache).
+    cache, root, progress, rebuild
+        As :func:`setup`.
+
+    Raises
+    ------
+    CaseError
+        ``model.rom_order`` not below the full-order model's states, or above what the
+        balanced reduction gives (one line naming the spec's key).
+    """
+    settings = settings or GlaSettings()
+    full = full or full_order_model(case, settings, cache=cache, root=root, progress=progress,
+                                    rebuild=rebuild)
+    if rom is None:
+        rom = rom_of(full, spec.rom_order, f"{spec.source}: model.rom_order", settings,
+                     cache=cache, root=root, progress=progress, rebuild=rebuild)
+    return full, rom

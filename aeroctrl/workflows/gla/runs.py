@@ -48,7 +48,8 @@ from .models import (
     GlaSettings,
     Reduced,
     full_order_model,
-    reduced_model,
+    rom_of,
+    spec_models,
 )
 from .plants import GustLike, StateMap, gust_field, nonlinear_plant
 
@@ -496,7 +497,7 @@ class Setup:
                    preview: Any, progress: bool) -> GustRun:
         from ...control.spec import build_controller
 
-        if spec.rom_order != self.rom.order:
+        if (spec.rom_order or self.full.n_states) != self.rom.order:
             raise CaseError(f"{spec.source}: model.rom_order = {spec.rom_order}, but the setup's "
                             f"ROM has {self.rom.order} states")
         law = build_controller(spec, self.rom.model, lqr=lqr)
@@ -540,7 +541,8 @@ def setup(case: Case, plant: str = "nonlinear", rom_order: int = 8, *,
     plant
         ``"nonlinear"``, ``"linear"`` or ``"rom"``.
     rom_order
-        ROM order (>= 1).
+        ROM order (>= 1), or 0: no reduction, the controllers are designed on the full-order
+        design model (:func:`~aeroctrl.workflows.gla.models.full_order_design`).
     settings
         :class:`GlaSettings` (default: residualisation, 0.9 s).
     full, rom
@@ -562,97 +564,20 @@ def setup(case: Case, plant: str = "nonlinear", rom_order: int = 8, *,
     if plant not in PLANTS:
         raise CaseError(f"--plant = {plant!r}: allowed values are {', '.join(PLANTS)}")
     settings = settings or GlaSettings()
-    if rom is None and rom_order < 1:
-        raise CaseError(f"rom_order = {rom_order}: the GLA pipeline synthesises on a balanced "
-                        "ROM; give an order >= 1")
+    if rom is None and rom_order < 0:
+        raise CaseError(f"rom_order = {rom_order}: must be 0 (no reduction: the full-order "
+                        "model) or a ROM order >= 1")
     with compile_notice("gust-alleviation setup"):
         full = full or full_order_model(case, settings, cache=cache, root=root,
                                         progress=progress, rebuild=rebuild)
         if rom is None:
-            check_rom_order(rom_order, full)
-            rom = reduced_model(full, rom_order, settings.rom_method, cache=cache, root=root,
-                                progress=progress, rebuild=rebuild)
-            check_rom_order(rom_order, full, rom=rom)
+            rom = rom_of(full, rom_order, "rom_order", settings, cache=cache, root=root,
+                         progress=progress, rebuild=rebuild)
         steps = int(round(settings.duration / case.aero.time_step)) + 1
         field_ = gust_field(case, gust, full.gust_reference)
         g = gust_input(case, steps + 1, full.gust_reference, field_)
         return Setup(case, full, rom, settings, plant,
                      make_plant(plant, case, full, rom, settings, g, field_), steps, g, field_)
-
-
-def check_rom_order(order: int, full: FullOrder, key: str = "rom_order",
-                    rom: Reduced | None = None) -> None:
-    """Check a ROM order against the full-order model (before the reduction) and, with
-    ``rom``, against the ROM the reduction gave (after it).
-
-    The balanced reduction keeps at most the numerically minimal order (the Hankel singular
-    values above ``n eps sigma_1``, :func:`aeroctrl.rom.core.minimal_order`), which only the
-    reduction itself computes: an order above it gives a smaller ROM, refused here.
-
-    Parameters
-    ----------
-    order
-        The requested order.
-    full
-        The full-order model (its ``n_states``).
-    key
-        How the order was given, for the message (``"rom_order"``, or
-        ``"<spec>: model.rom_order"``).
-    rom
-        The reduced model of ``order``, or ``None`` (check before reducing).
-
-    Raises
-    ------
-    CaseError
-        One line naming ``key``, the order and the allowed orders.
-    """
-    n = full.n_states
-    if not 1 <= order < n:
-        raise CaseError(f"{key} = {order}: must lie between 1 and {n - 1} (the full-order model "
-                        f"has {n} states)")
-    if rom is not None and rom.order != order:
-        raise CaseError(f"{key} = {order}: the balanced reduction of the {n}-state model gives "
-                        f"only {rom.order} states (its other Hankel singular values are at "
-                        f"round-off); allowed 1 to {rom.order}")
-
-
-def spec_models(case: Case, spec: Any, settings: GlaSettings | None = None, *,
-                full: FullOrder | None = None, rom: Reduced | None = None, cache: bool = True,
-                root: str | Path | None = None, progress: bool = False,
-                rebuild: bool = False) -> tuple[FullOrder, Reduced]:
-    """The full-order model and the ROM of a controller spec (``model.rom_order``), with the
-    order checked against the model's real state count before the reduction runs and against
-    the ROM it gave after (:func:`check_rom_order`).
-
-    Parameters
-    ----------
-    case
-        The gust case (:func:`gust_case`).
-    spec
-        A :class:`~aeroctrl.control.spec.ControllerSpec`.
-    settings
-        :class:`GlaSettings` (its ``rom_method``).
-    full, rom
-        Models already built (default: built or loaded from the cache).
-    cache, root, progress, rebuild
-        As :func:`setup`.
-
-    Raises
-    ------
-    CaseError
-        ``model.rom_order`` not below the full-order model's states, or above what the
-        balanced reduction gives (one line naming the spec's key).
-    """
-    settings = settings or GlaSettings()
-    full = full or full_order_model(case, settings, cache=cache, root=root, progress=progress,
-                                    rebuild=rebuild)
-    if rom is None:
-        key = f"{spec.source}: model.rom_order"
-        check_rom_order(spec.rom_order, full, key)
-        rom = reduced_model(full, spec.rom_order, settings.rom_method, cache=cache, root=root,
-                            progress=progress, rebuild=rebuild)
-        check_rom_order(spec.rom_order, full, key, rom)
-    return full, rom
 
 
 def run_summary(run: GustRun, open_loop: GustRun | None = None) -> dict[str, Any]:
@@ -686,11 +611,11 @@ def run_summary(run: GustRun, open_loop: GustRun | None = None) -> dict[str, Any
 
 def check_spec(case: Case, spec: Any) -> None:
     """Check, before any model is built, that a controller spec fits the case's pipeline: the
-    disturbance input is the gust (``[1]``) and ``model.rom_order`` lies between 1 and the
-    full-order model's states, estimated from the case's sizes: ``2 K + K_w`` aerodynamic
-    states, 12 structural states per beam node, one gust delay state per wake row and two of
-    input history, which over-counts the Goland models (476 for 442 states at M = 6, N = 8;
-    2254 for 2172 at M = 8, N = 20). The exact count depends on the reference geometry (the
+    disturbance input is the gust (``[1]``) and ``model.rom_order`` is 0 (no reduction) or lies
+    between 1 and the full-order model's states, estimated from the case's sizes: ``2 K + K_w``
+    aerodynamic states, 12 structural states per beam node, one gust delay state per wake row
+    and two of input history, which over-counts the Goland models (476 for 442 states at M = 6,
+    N = 8; 2254 for 2172 at M = 8, N = 20). The exact count depends on the reference geometry (the
     gust delay line spans the lattice, deformed for a loaded wing) and is checked, before the
     reduction runs, by :func:`spec_models` once the full-order model is built or loaded.
 
@@ -713,10 +638,10 @@ def check_spec(case: Case, spec: Any) -> None:
     from ...case.budget import beam_nodes
 
     states = 2 * case.panels + case.wake_rings + 12 * beam_nodes(case) + case.aero.wake_panels + 2
-    if not 1 <= spec.rom_order < states:
-        raise CaseError(f"{spec.source}: model.rom_order = {spec.rom_order}: must lie between 1 "
-                        f"and the full-order model's states (fewer than {states} for "
-                        f"{case.source})")
+    if not 0 <= spec.rom_order < states:
+        raise CaseError(f"{spec.source}: model.rom_order = {spec.rom_order}: must be 0 (no "
+                        "reduction: the full-order model) or lie between 1 and the full-order "
+                        f"model's states (fewer than {states} for {case.source})")
 
 
 def gust_run(case: Case, spec: Any, plant: str = "nonlinear", *,
