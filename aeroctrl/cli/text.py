@@ -97,10 +97,13 @@ def gust_text(r: dict[str, Any]) -> str:
     r
         The result of :func:`aeroctrl.workflows.gla.gust_run`.
     """
+    model = (f"the full-order model ({r['full_order_states']} states, no reduction)"
+             if r["rom_method"] == "full_order" else
+             f"a {r['rom_order']}-state {r['rom_method']}d ROM of {r['full_order_states']} "
+             "states")
     lines = [f"{r['case']}: {r['gust']['length']:g} m '1 - cos' gust of "
              f"{r['gust']['amplitude']:g} m/s, {r['plant']} plant, {r['steps']} steps; "
-             f"controller {r['controller']} ({r['kind']}) on a {r['rom_order']}-state "
-             f"{r['rom_method']}d ROM of {r['full_order_states']} states",
+             f"controller {r['controller']} ({r['kind']}) on {model}",
              f"  {'run':<12} {'torsion 1/m':>12} {'bending 1/m':>12} {'tip m':>9} "
              f"{'flap deg':>9} {'rate deg/s':>11}"]
     for name in ("open_loop", "closed_loop", "lqr"):

@@ -145,6 +145,10 @@ def test_rom_order_zero_designs_on_the_full_order_model(gla_case, gla_full, monk
     settings = gla.GlaSettings(duration=0.1)
     r = gla.gust_run(gla_case, spec, "rom", full=gla_full, settings=settings)
     assert (r["rom_order"], r["full_order_states"], r["rom_method"]) == (442, 442, "full_order")
+    from aeroctrl.cli.text import gust_text
+
+    assert gust_text(r).splitlines()[0].endswith(
+        "controller goland_gla_lqr (lqr) on the full-order model (442 states, no reduction)")
     lin = gla.setup(gla_case, "linear", 0, full=gla_full, settings=settings).open_loop()
     for key in ("peak_root_bending_strain", "peak_root_torsion_strain"):
         # the same model, explicit against descriptor form: equal to round-off (1e-9 relative)
