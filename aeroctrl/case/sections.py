@@ -7,6 +7,7 @@ Frames: x downstream (chordwise, leading edge to trailing edge), y spanwise (sta
 
 from __future__ import annotations
 
+import math
 from collections.abc import Mapping, Sequence
 from dataclasses import dataclass
 from typing import Any
@@ -122,24 +123,24 @@ TRIM_FIELDS: dict[str, Field] = {
 }
 
 
-GUST_FIELDS: dict[str, Field] = {
-    "shape": Field("str", doc="vertical gust profile",
-                   choices=("uniform", "one_minus_cos", "sinusoidal")),
-    "amplitude": Field("float", doc="peak vertical velocity, positive up (m/s); |amplitude| "
-                       "<= 0.5 flight.velocity (a gust incidence atan(w/V) of at most 26.6 "
-                       "deg)"),
-    "length": Field("float", None, "gust length (1-cos) or wavelength (sinusoidal) (m); "
-                    "required unless shape = 'uniform'", positive=True),
-    "front": Field("float", None, "x of the gust front at t = 0 (m); default: the most "
-                   "upstream leading edge"),
-}
-
-
 GUST_MAX_RATIO = 0.5
 """Largest ``|gust.amplitude| / flight.velocity``. The gust changes the incidence by
 ``atan(w / V)``, 26.6 deg at 0.5: beyond the stall of any wing, where attached-flow potential
 theory (the UVLM) and the linear models' small-disturbance gust input ``w / V`` mean nothing.
 The design gust of the Goland study is 17.07 m/s at 140 m/s (0.12, 7 deg)."""
+
+
+GUST_FIELDS: dict[str, Field] = {
+    "shape": Field("str", doc="vertical gust profile",
+                   choices=("uniform", "one_minus_cos", "sinusoidal")),
+    "amplitude": Field("float", doc="peak vertical velocity, positive up (m/s); |amplitude| "
+                       f"<= {GUST_MAX_RATIO} flight.velocity (a gust incidence atan(w/V) of at "
+                       f"most {math.degrees(math.atan(GUST_MAX_RATIO)):.1f} deg)"),
+    "length": Field("float", None, "gust length (1-cos) or wavelength (sinusoidal) (m); "
+                    "required unless shape = 'uniform'", positive=True),
+    "front": Field("float", None, "x of the gust front at t = 0 (m); default: the most "
+                   "upstream leading edge"),
+}
 
 
 @dataclass(frozen=True)
