@@ -31,6 +31,7 @@ from .sections import (
     AERO_FIELDS,
     FLIGHT_FIELDS,
     GUST_FIELDS,
+    GUST_MAX_RATIO,
     AeroSettings,
     Flight,
     GustSpec,
@@ -229,6 +230,18 @@ def _depth(value: Any) -> int:
     return deepest
 
 
+def _plain(value: Any) -> Any:
+    """``value`` with numpy scalars and arrays (given in a dict or an override) as the Python
+    numbers and lists TOML gives, so that the validation and the case's digest see one form."""
+    if isinstance(value, dict):
+        return {k: _plain(v) for k, v in value.items()}
+    if isinstance(value, list | tuple):
+        return [_plain(v) for v in value]
+    if type(value).__module__ == "numpy" and hasattr(value, "tolist"):
+        return value.tolist()
+    return value
+
+
 def read_toml(path: str | Path, what: str = "case file") -> dict[str, Any]:
     """Read a TOML input file; every problem is a one-line :class:`CaseError`.
 
@@ -292,6 +305,7 @@ def load_case(
     else:
         raw, source = read_toml(case), str(case)
     apply_overrides(raw, overrides)
+    raw = _plain(raw)
     top = parse_table(raw, TOP_FIELDS, "", source)
     check_name(top["name"], source, "name")
     if not top["surfaces"]:
@@ -320,6 +334,11 @@ def load_case(
     gust = None
     if top["gust"] is not None:
         g = parse_table(top["gust"], GUST_FIELDS, "gust", source)
+        top_w = GUST_MAX_RATIO * flight.velocity
+        check(abs(g["amplitude"]) <= top_w, source, "gust.amplitude", g["amplitude"],
+              f"must lie in [-{top_w:.6g}, {top_w:.6g}] m/s: at most {GUST_MAX_RATIO} x "
+              f"flight.velocity = {flight.velocity:.6g} m/s (a gust incidence of at most "
+              f"{math.degrees(math.atan(GUST_MAX_RATIO)):.1f} deg)")
         if g["length"] is None and g["shape"] != "uniform":
             raise CaseError(f"{source}: missing key gust.length (required for shape = "
                             f"{g['shape']!r})")
@@ -333,7 +352,10 @@ def load_case(
         aero=aero,
         surfaces=surfaces,
         gust=gust,
-        beam=None if top["beam"] is None else parse_beam(top["beam"], source, surfaces),
+        beam=None if top["beam"] is None else parse_beam(
+            top["beam"], source, surfaces,
+            [f"surfaces.{i}.spanwise_panels" if "spanwise_panels" in t
+             else "aero.spanwise_panels" for i, t in enumerate(top["surfaces"])]),
         source=source,
         raw=raw,
         trim=parse_trim(top["trim"], surfaces, source),

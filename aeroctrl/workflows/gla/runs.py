@@ -48,7 +48,8 @@ from .models import (
     GlaSettings,
     Reduced,
     full_order_model,
-    reduced_model,
+    rom_of,
+    spec_models,
 )
 from .plants import GustLike, StateMap, gust_field, nonlinear_plant
 
@@ -496,7 +497,7 @@ class Setup:
                    preview: Any, progress: bool) -> GustRun:
         from ...control.spec import build_controller
 
-        if spec.rom_order != self.rom.order:
+        if (spec.rom_order or self.full.n_states) != self.rom.order:
             raise CaseError(f"{spec.source}: model.rom_order = {spec.rom_order}, but the setup's "
                             f"ROM has {self.rom.order} states")
         law = build_controller(spec, self.rom.model, lqr=lqr)
@@ -540,7 +541,8 @@ def setup(case: Case, plant: str = "nonlinear", rom_order: int = 8, *,
     plant
         ``"nonlinear"``, ``"linear"`` or ``"rom"``.
     rom_order
-        ROM order (>= 1).
+        ROM order (>= 1), or 0: no reduction, the controllers are designed on the full-order
+        design model (:func:`~aeroctrl.workflows.gla.models.full_order_design`).
     settings
         :class:`GlaSettings` (default: residualisation, 0.9 s).
     full, rom
@@ -562,14 +564,15 @@ def setup(case: Case, plant: str = "nonlinear", rom_order: int = 8, *,
     if plant not in PLANTS:
         raise CaseError(f"--plant = {plant!r}: allowed values are {', '.join(PLANTS)}")
     settings = settings or GlaSettings()
-    if rom_order < 1:
-        raise CaseError("model.rom_order = 0: the GLA pipeline synthesises on a balanced ROM; "
-                        "give an order >= 1")
+    if rom is None and rom_order < 0:
+        raise CaseError(f"rom_order = {rom_order}: must be 0 (no reduction: the full-order "
+                        "model) or a ROM order >= 1")
     with compile_notice("gust-alleviation setup"):
         full = full or full_order_model(case, settings, cache=cache, root=root,
                                         progress=progress, rebuild=rebuild)
-        rom = rom or reduced_model(full, rom_order, settings.rom_method, cache=cache, root=root,
-                                   progress=progress, rebuild=rebuild)
+        if rom is None:
+            rom = rom_of(full, rom_order, "rom_order", settings, cache=cache, root=root,
+                         progress=progress, rebuild=rebuild)
         steps = int(round(settings.duration / case.aero.time_step)) + 1
         field_ = gust_field(case, gust, full.gust_reference)
         g = gust_input(case, steps + 1, full.gust_reference, field_)
@@ -608,8 +611,13 @@ def run_summary(run: GustRun, open_loop: GustRun | None = None) -> dict[str, Any
 
 def check_spec(case: Case, spec: Any) -> None:
     """Check, before any model is built, that a controller spec fits the case's pipeline: the
-    disturbance input is the gust (``[1]``) and ``model.rom_order`` lies between 1 and the
-    full-order model's states (estimated from the case's sizes).
+    disturbance input is the gust (``[1]``) and ``model.rom_order`` is 0 (no reduction) or lies
+    between 1 and the full-order model's states, estimated from the case's sizes: ``2 K + K_w``
+    aerodynamic states, 12 structural states per beam node, one gust delay state per wake row
+    and two of input history, which over-counts the Goland models (476 for 442 states at M = 6,
+    N = 8; 2254 for 2172 at M = 8, N = 20). The exact count depends on the reference geometry (the
+    gust delay line spans the lattice, deformed for a loaded wing) and is checked, before the
+    reduction runs, by :func:`spec_models` once the full-order model is built or loaded.
 
     Parameters
     ----------
@@ -630,17 +638,17 @@ def check_spec(case: Case, spec: Any) -> None:
     from ...case.budget import beam_nodes
 
     states = 2 * case.panels + case.wake_rings + 12 * beam_nodes(case) + case.aero.wake_panels + 2
-    if not 1 <= spec.rom_order < states:
-        raise CaseError(f"{spec.source}: model.rom_order = {spec.rom_order}: must lie between 1 "
-                        f"and the full-order model's states (fewer than {states} for "
-                        f"{case.source})")
+    if not 0 <= spec.rom_order < states:
+        raise CaseError(f"{spec.source}: model.rom_order = {spec.rom_order}: must be 0 (no "
+                        "reduction: the full-order model) or lie between 1 and the full-order "
+                        f"model's states (fewer than {states} for {case.source})")
 
 
 def gust_run(case: Case, spec: Any, plant: str = "nonlinear", *,
              settings: GlaSettings | None = None, full: FullOrder | None = None,
              rom: Reduced | None = None, with_lqr: bool = False, histories: bool = False,
              cache: bool = True, root: str | Path | None = None,
-             rebuild: bool = False) -> dict[str, Any]:
+             rebuild: bool = False, progress: bool = False) -> dict[str, Any]:
     """Open and closed loop of one controller on the case's gust (the ``aeroctrl gust`` job).
 
     Parameters
@@ -664,6 +672,8 @@ def gust_run(case: Case, spec: Any, plant: str = "nonlinear", *,
         As :func:`full_order_model`.
     rebuild
         Rebuild the full-order model and the ROM even if their artifacts exist.
+    progress
+        Progress bars of the model building, the reduction and every run (``tqdm.auto``).
 
     Returns
     -------
@@ -678,11 +688,14 @@ def gust_run(case: Case, spec: Any, plant: str = "nonlinear", *,
         sizes.
     """
     check_spec(case, spec)
+    full, rom = spec_models(case, spec, settings, full=full, rom=rom, cache=cache, root=root,
+                            progress=progress, rebuild=rebuild)
     su = setup(case, plant, spec.rom_order, settings=settings, full=full, rom=rom,
-               cache=cache, root=root, rebuild=rebuild)
-    runs = {"open_loop": su.open_loop(), "closed_loop": su.closed_loop(spec)}
+               cache=cache, root=root, progress=progress, rebuild=rebuild)
+    runs = {"open_loop": su.open_loop(progress=progress),
+            "closed_loop": su.closed_loop(spec, progress=progress)}
     if with_lqr and spec.kind != "lqr":
-        runs["lqr"] = su.closed_loop(spec, lqr=True)
+        runs["lqr"] = su.closed_loop(spec, lqr=True, progress=progress)
     out: dict[str, Any] = {
         "case": case.name, "controller": spec.name, "kind": spec.kind, "plant": plant,
         "gust": {"shape": case.gust.shape, "amplitude": case.gust.amplitude,
