@@ -140,7 +140,10 @@ class MPC(ControlLaw):
         One of :data:`BACKENDS`, or a :class:`~aeroctrl.control.backends.base.Backend`
         subclass.
     backend_options
-        Keyword arguments of the backend (e.g. ``{"solver": "qpoases"}`` for CasADi).
+        Keyword arguments of the backend (e.g. ``{"solver": "qpoases"}`` for CasADi); for a
+        named backend checked against the spec's tables
+        (:func:`~aeroctrl.control.spec.check_backend_options`: the ``[mpc.options]`` keys, a
+        few Python-only ones, any OSQP setting for the OSQP backends).
     prediction_enhancement, estimator, tracked_outputs
         Offset-free variants and output feedback (:class:`~aeroctrl.control.law.ControlLaw`).
     fallback
@@ -227,7 +230,15 @@ class MPC(ControlLaw):
             raise ValueError("MPC: the condensed QP is not finite: the weights Q, Qy, R, P (or "
                              "the model over the horizon H) are too large for double "
                              "precision; scale them down")
-        self.backend_options = dict(backend_options or {})
+        if isinstance(backend, str):
+            from .spec import check_backend_options
+
+            if backend not in BACKENDS:
+                raise ValueError(f"backend = {backend!r}: allowed values are "
+                                 f"{', '.join(BACKENDS)}")
+            self.backend_options = check_backend_options(backend, backend_options)
+        else:
+            self.backend_options = dict(backend_options or {})
         self.backend = self._make_backend(backend, dict(self.backend_options))
         lay = self.problem.layout
         self._theta = np.zeros(lay.size)

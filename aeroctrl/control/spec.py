@@ -137,6 +137,74 @@ BACKEND_OPTIONS["osqp_sparse"] = {
                      "succeeds on the sparse QP: the ADMM iterate must be accurate itself)"),
     "eps_rel": Field("float", 1e-8, positive=True, doc="relative tolerance")}
 
+API_ONLY_OPTIONS: dict[str, dict[str, Field]] = {
+    "fast": {"dual_tol": Field("float", 1e-12, positive=True,
+                               doc="relative tolerance on negative multipliers"),
+             "structured_rows": Field("bool", True, doc="certify pair (rate) rows in the "
+                                      "primal warm-start check")},
+    "casadi": {"options": Field("table", {}, doc="options of the CasADi conic plugin")},
+}
+"""Backend keywords the Python API accepts besides :data:`BACKEND_OPTIONS` (not in a spec file);
+the OSQP backends also take any other OSQP setting by name (checked by OSQP itself)."""
+
+
+def _osqp_settings() -> tuple[str, ...]:
+    """Names of OSQP's settings (``osqp.OSQP().update_settings`` keywords)."""
+    from osqp import ext_builtin
+
+    return tuple(k for k in vars(ext_builtin.OSQPSettings) if not k.startswith("_"))
+
+
+def check_backend_options(backend: str, options: object, source: str = "MPC") -> dict[str, Any]:
+    """Validate the keyword options of a named QP backend (:class:`~aeroctrl.control.mpc.MPC`
+    ``backend_options``) against the spec's tables.
+
+    Keys of :data:`BACKEND_OPTIONS` (the ``[mpc.options]`` keys of a spec file) are checked for
+    type and range like the file's; :data:`API_ONLY_OPTIONS` likewise; the OSQP backends also
+    pass any other OSQP setting through by name. The fast backend's ``max_iterations = 0``
+    means its default ``4 (nv + nc)`` and is dropped.
+
+    Parameters
+    ----------
+    backend
+        A name of :data:`~aeroctrl.control.mpc.BACKENDS`.
+    options
+        Mapping of option name to value (NumPy scalars are taken as Python numbers).
+    source
+        Prefix of error messages.
+
+    Returns
+    -------
+    dict
+        The given options, converted (floats for float keys).
+
+    Raises
+    ------
+    CaseError
+        One line naming ``backend_options.<key>``, the value and what is allowed.
+    """
+    if options is None:
+        return {}
+    if not isinstance(options, Mapping):
+        raise CaseError(f"{source}: backend_options = {options!r}: must be a mapping of "
+                        "option names to values (or None)")
+    if any(not isinstance(k, str) for k in options):
+        bad = next(k for k in options if not isinstance(k, str))
+        raise CaseError(f"{source}: backend_options key {bad!r}: option names are strings")
+    fields = {**BACKEND_OPTIONS.get(backend, {}), **API_ONLY_OPTIONS.get(backend, {})}
+    passed: dict[str, Any] = {}
+    if backend in ("osqp", "osqp_sparse"):
+        names = _osqp_settings()
+        passed = {k: v for k, v in options.items() if k not in fields and k in names}
+    table = {k: (v.item() if isinstance(v, np.generic) else v)
+             for k, v in options.items() if k not in passed}
+    given = parse_table(table, fields, "backend_options", source)
+    out = {k: given[k] for k in table}
+    if backend == "fast" and out.get("max_iterations") == 0:
+        out.pop("max_iterations")
+    return {**out, **passed}
+
+
 SECTIONS = {"": TOP, "model": MODEL, "weights": WEIGHTS, "limits": LIMITS, "mpc": MPC_FIELDS,
             "estimator": ESTIMATOR}
 
@@ -348,12 +416,10 @@ def build_controller(spec: ControllerSpec, model: Any, *, lqr: bool = False) -> 
         if w["terminal"] == "stage":
             p_term = q if q is not None else 0.0
         m = spec.mpc
-        opts = dict(spec.backend_options)
-        if m["backend"] == "fast" and opts.get("max_iterations", None) == 0:
-            opts.pop("max_iterations")
         return MPC(cm, q, r, m["horizon"], P=p_term, y_max=ymax, y_min=ymin,
                    soft_weights=(lim["soft_linear"], lim["soft_quadratic"]),
-                   preview=m["preview"], backend=m["backend"], backend_options=opts,
+                   preview=m["preview"], backend=m["backend"],
+                   backend_options=dict(spec.backend_options),
                    fallback=Fallback(m["fallback"]), **common)
     except ValueError as exc:
         raise CaseError(f"{src}: {exc}") from None
@@ -382,4 +448,5 @@ def describe_spec() -> str:
     return "\n".join(out)
 
 
-__all__ = ["ControllerSpec", "build_controller", "describe_spec", "load_controller_spec"]
+__all__ = ["ControllerSpec", "build_controller", "check_backend_options", "describe_spec",
+           "load_controller_spec"]

@@ -457,6 +457,8 @@ class FastBackend(Backend):
     working_set
         The active constraints of the last solution (row indices of ``qp.A``), part of the
         warm start.
+    max_iterations
+        The active-set iteration limit per attempt in use.
     """
 
     name = "fast"
@@ -469,6 +471,16 @@ class FastBackend(Backend):
         super().__init__(qp, problem)
         if qp.n_variables == 0:
             raise ValueError("FastBackend: the QP has no variables")
+        if max_iterations is not None and (
+                isinstance(max_iterations, bool)
+                or not isinstance(max_iterations, int | np.integer) or max_iterations < 1):
+            raise ValueError(f"FastBackend: max_iterations = {max_iterations!r}: allowed values "
+                             "are None (4 (nv + nc)) or an integer >= 1")
+        for key, tol in (("primal_tol", primal_tol), ("dual_tol", dual_tol)):
+            if isinstance(tol, bool) or not isinstance(tol, int | float | np.number) \
+                    or not 0 < tol < np.inf:
+                raise ValueError(f"FastBackend: {key} = {tol!r}: allowed values are finite "
+                                 "numbers > 0")
         h = np.asarray(qp.P, float)
         a = np.asarray(qp.A, float)
         nv, nc, nt = h.shape[0], a.shape[0], qp.Q.shape[1]
@@ -494,6 +506,7 @@ class FastBackend(Backend):
         up, ui, uv = _csc_by_column(np.asarray(qp.U, float))
         bwd = np.asarray(qp.con_shift, np.int64)  # new row <- old row one step earlier
         maxit = 4 * (nv + nc) if max_iterations is None else int(max_iterations)
+        self.max_iterations = maxit
         floats = [("uu0", uu0), ("uth", uth.T), ("c0", c0), ("cth", cth.T),
                   ("l0", qp.l0), ("u0", qp.u0), ("lv", lv), ("uv", uv), ("g", gram),
                   ("kt", hinv_at.T),

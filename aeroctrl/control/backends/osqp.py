@@ -169,8 +169,15 @@ class OSQPBackend(Backend):
         self._L = sp.csr_matrix(qp.L)
         self._U = sp.csr_matrix(qp.U)
         self._solver = osqp.OSQP()
-        self._solver.setup(self._P, qp.q0.copy(), self._A, _finite(qp.l0), _finite(qp.u0),
-                           **self.settings)
+        try:
+            with _QuietStdout():  # OSQP prints its reasons for refusing settings on C stdout
+                self._solver.setup(self._P, qp.q0.copy(), self._A, _finite(qp.l0),
+                                   _finite(qp.u0), **self.settings)
+        except (osqp.OSQPException, TypeError, ValueError) as exc:
+            why = f"{type(exc).__name__} {str(exc).splitlines()[0] if str(exc) else ''}"
+            raise ValueError(f"backend_options = {dict(settings)}: OSQP refused these settings "
+                             f"({why.strip()}); allowed: OSQP's settings within their ranges "
+                             "(e.g. rho > 0, 0 < alpha < 2)") from None
         self._rho0 = float(self._solver.settings.rho)
         self._rho_moved = False
         self.shift_warm_start = bool(shift_warm_start)

@@ -1,0 +1,76 @@
+"""Bad arguments of the controllers' Python API are one-line errors naming the argument and
+the allowed values, before any work: backend options (checked against the controller spec's
+tables), the horizon's memory, disturbance input lists and the fallback."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+
+from aeroctrl.control import MPC
+from aeroctrl.control.spec import BACKEND_OPTIONS
+from aeroctrl.errors import CaseError
+
+U_MAX = np.radians(10.0)
+
+
+def one_line(exc: pytest.ExceptionInfo) -> str:
+    text = str(exc.value)
+    assert "\n" not in text, text
+    return text
+
+
+@pytest.mark.parametrize(("backend", "options", "words"), [
+    ("osqp", {"eps_abs": -1.0}, ("backend_options.eps_abs = -1.0", "positive")),
+    ("osqp", {"eps_abs": float("nan")}, ("backend_options.eps_abs = nan", "finite")),
+    ("osqp", {"max_iter": 0}, ("backend_options.max_iter = 0", "positive integer")),
+    ("osqp", {"eps_abs": "abc"}, ("backend_options.eps_abs = 'abc'", "number")),
+    ("osqp", {"bogus": 1}, ("unknown key 'backend_options.bogus'", "eps_abs")),
+    ("osqp_sparse", {"max_iter": 2.5}, ("backend_options.max_iter = 2.5", "integer")),
+    ("fast", {"max_iterations": -1}, ("backend_options.max_iterations = -1",
+                                      "non-negative integer")),
+    ("fast", {"primal_tol": float("nan")}, ("backend_options.primal_tol = nan", "finite")),
+    ("fast", {"eps_abs": 1e-6}, ("unknown key 'backend_options.eps_abs'", "max_iterations")),
+    ("fast", {"warm_start": 1}, ("backend_options.warm_start = 1", "true or false")),
+    ("fast", [("primal_tol", 1e-9)], ("backend_options", "mapping")),
+])
+def test_bad_backend_options_are_one_line_errors(modal, backend, options, words):
+    with pytest.raises(CaseError) as exc:
+        MPC(modal, Q=1.0, H=5, u_max=U_MAX, disturbance_inputs=[1], backend=backend,
+            backend_options=options)
+    text = one_line(exc)
+    for w in words:
+        assert w in text, text
+
+
+def test_the_api_checks_every_key_a_spec_file_may_give(modal):
+    # every [mpc.options] key of the spec's tables is known to the API's check (a key the
+    # file accepts and the API refused, or the other way round, would fail here)
+    from aeroctrl.control.spec import check_backend_options
+
+    for backend, fields in BACKEND_OPTIONS.items():
+        given = {k: f.default for k, f in fields.items()}
+        out = check_backend_options(backend, given)
+        assert set(out) <= set(given)
+
+
+def test_good_backend_options_reach_the_backend(modal):
+    kw = {"Q": 1.0, "H": 5, "u_max": U_MAX, "disturbance_inputs": [1]}
+    osqp = MPC(modal, backend="osqp", backend_options={"eps_abs": np.float64(1e-5), "rho": 0.2},
+               **kw)
+    assert osqp.backend.settings["eps_abs"] == 1e-5  # NumPy scalar taken as a float
+    assert osqp.backend.settings["rho"] == 0.2       # any other OSQP setting passes by name
+    # max_iterations = 0 is the spec's "default 4 (nv + nc)": the same backend as no option
+    nv, nc = osqp.qp.n_variables, osqp.qp.n_constraints
+    fast = MPC(modal, backend="fast", backend_options={"max_iterations": 0, "dual_tol": 1e-11},
+               **kw)
+    assert fast.backend_options == {"dual_tol": 1e-11}
+    assert fast.backend.max_iterations == 4 * (nv + nc)
+
+
+def test_osqp_settings_it_refuses_are_one_line_errors(modal):
+    with pytest.raises(ValueError) as exc:
+        MPC(modal, Q=1.0, H=5, u_max=U_MAX, disturbance_inputs=[1], backend="osqp",
+            backend_options={"rho": -1.0})
+    text = one_line(exc)
+    assert "'rho': -1.0" in text and "OSQP refused" in text, text
