@@ -50,15 +50,76 @@ def _matmul(a: Matrix, b: Matrix) -> Matrix:
     return sp.csr_matrix(out) if sp.issparse(out) else np.asarray(out)
 
 
+_SINGULAR = ("DiscreteLTI.E is singular{detail}: allowed values are a non-singular descriptor "
+             "matrix (a model with algebraic states, E x[n+1] = A x[n] + B u with rank(E) < n, "
+             "is not supported: eliminate those states first)")
+
+
+def _checked_matrix(value: Any, name: str) -> Matrix:
+    """``value`` as a real, finite 2-D float matrix (dense: a float64 array; scipy sparse kept
+    sparse); else a one-line ``ValueError`` naming ``DiscreteLTI.<name>``."""
+    if sp.issparse(value):
+        if np.iscomplexobj(value.data) or not np.issubdtype(value.dtype, np.number):
+            raise ValueError(f"DiscreteLTI.{name}: dtype {value.dtype}: allowed values are "
+                             "real matrices (float)")
+        if not np.all(np.isfinite(value.data)):
+            raise ValueError(f"DiscreteLTI.{name} has non-finite entries (NaN or inf): allowed "
+                             "values are finite real matrices")
+        return value
+    try:
+        arr = np.asarray(value)
+    except (TypeError, ValueError):  # ragged nested lists
+        raise ValueError(f"DiscreteLTI.{name} is not a matrix ({type(value).__name__}): "
+                         "allowed values are 2-D real arrays or scipy sparse matrices") from None
+    if not (np.issubdtype(arr.dtype, np.number) or arr.dtype == np.bool_):
+        raise ValueError(f"DiscreteLTI.{name} is not a numeric matrix ({type(value).__name__}"
+                         f", dtype {arr.dtype}): allowed values are 2-D real arrays or scipy "
+                         "sparse matrices")
+    if np.iscomplexobj(arr):
+        raise ValueError(f"DiscreteLTI.{name}: dtype {arr.dtype}: allowed values are real "
+                         "matrices (float)")
+    if arr.ndim != 2:
+        raise ValueError(f"DiscreteLTI.{name} has shape {arr.shape} ({arr.ndim}-D): allowed "
+                         "values are 2-D matrices (e.g. np.atleast_2d or reshape(n, m))")
+    arr = np.asarray(arr, dtype=float)
+    if not np.all(np.isfinite(arr)):
+        raise ValueError(f"DiscreteLTI.{name} has non-finite entries (NaN or inf): allowed "
+                         "values are finite real matrices")
+    return arr
+
+
+def _check_no_zero_row(e: Matrix) -> None:
+    """Refuse a descriptor matrix with a zero row or column (an algebraic state: singular)."""
+    if sp.issparse(e):
+        nz = abs(sp.csr_matrix(e))
+        rows, cols = np.asarray(nz.max(axis=1).todense()).ravel(), \
+            np.asarray(nz.max(axis=0).todense()).ravel()
+    else:
+        rows, cols = np.abs(e).max(axis=1, initial=0.0), np.abs(e).max(axis=0, initial=0.0)
+    for what, v in (("row", rows), ("column", cols)):
+        if v.size and v.min() == 0.0:
+            raise ValueError(_SINGULAR.format(detail=f" (zero {what} {int(np.argmin(v))})"))
+
+
 class _Solver:
-    """Factorisation of one square matrix, dense or sparse."""
+    """Factorisation of one square matrix, dense or sparse (the descriptor matrix ``E``);
+    a singular one is a one-line ``ValueError``."""
 
     def __init__(self, m: Matrix) -> None:
         self.sparse = sp.issparse(m)
         if self.sparse:
-            self.lu = spla.splu(sp.csc_matrix(m))
+            try:
+                self.lu = spla.splu(sp.csc_matrix(m))
+            except RuntimeError as exc:  # "Factor is exactly singular"
+                raise ValueError(_SINGULAR.format(detail=f" ({exc})")) from None
         else:
-            self.lu = sla.lu_factor(np.asarray(m), check_finite=False)
+            with warnings.catch_warnings():
+                warnings.simplefilter("ignore", sla.LinAlgWarning)
+                self.lu = sla.lu_factor(np.asarray(m), check_finite=False)
+            piv = np.abs(np.diag(self.lu[0]))
+            if piv.size and piv.min() <= piv.size * np.finfo(float).eps * piv.max():
+                raise ValueError(_SINGULAR.format(
+                    detail=f" (LU pivot ratio {piv.min() / piv.max():.3g})"))
 
     def solve(self, b: Matrix) -> np.ndarray:
         b = _dense(b)
@@ -100,12 +161,22 @@ class DiscreteLTI:
     Parameters
     ----------
     A, B, C, D
-        ``(n, n)``, ``(n, m)``, ``(p, n)``, ``(p, m)`` (numpy or scipy sparse).
+        ``(n, n)``, ``(n, m)``, ``(p, n)``, ``(p, m)``, real and finite: array-likes (kept as
+        float64 arrays) or scipy sparse matrices (kept sparse).
     dt
         Sample time in the model's time unit (nondimensional ``2 V dt_s / c`` for the
-        aerodynamics, seconds for dimensional models).
+        aerodynamics, seconds for dimensional models), finite and ``> 0``.
     E
-        ``(n, n)`` non-singular descriptor matrix, or ``None`` for the identity.
+        ``(n, n)`` non-singular descriptor matrix, or ``None`` for the identity. Algebraic
+        states (a singular ``E``) are not supported: a zero row or column is refused here, any
+        other singular ``E`` where it is factorised (:meth:`explicit`, :meth:`simulate`).
+
+    Raises
+    ------
+    ValueError
+        One line naming the matrix (``DiscreteLTI.A`` ...) or ``dt`` and what is allowed:
+        complex, non-finite, not 2-D, inconsistent shapes, a non-positive or non-finite
+        ``dt``, a singular ``E``.
     inputs_at_next_step
         ``True`` when the state equation takes ``u[n+1]`` (thesis eq 2.32).
     scaling
@@ -126,6 +197,16 @@ class DiscreteLTI:
     output_names: tuple[str, ...] = ()
 
     def __post_init__(self) -> None:
+        for name in _MATRICES:
+            value = getattr(self, name)
+            if value is not None or name != "E":
+                object.__setattr__(self, name, _checked_matrix(value, name))
+        dt = self.dt
+        if isinstance(dt, bool) or not isinstance(dt, int | float | np.integer | np.floating) \
+                or not 0 < dt < np.inf:
+            raise ValueError(f"DiscreteLTI.dt = {dt!r}: allowed values are finite numbers > 0 "
+                             "(the sample time in the model's time unit)")
+        object.__setattr__(self, "dt", float(dt))
         n = self.A.shape[0]
         shapes = {"A": (n, n), "B": (n, None), "C": (None, n)}
         if self.E is not None:
@@ -138,8 +219,8 @@ class DiscreteLTI:
         if self.D.shape != (self.C.shape[0], self.B.shape[1]):
             raise ValueError(f"DiscreteLTI.D has shape {self.D.shape}, expected "
                              f"{(self.C.shape[0], self.B.shape[1])}")
-        if not self.dt > 0:
-            raise ValueError(f"DiscreteLTI.dt = {self.dt}: must be positive")
+        if self.E is not None:
+            _check_no_zero_row(self.E)
         for name, size in (("input_names", self.n_inputs), ("output_names", self.n_outputs)):
             names = getattr(self, name)
             if names and len(names) != size:
@@ -490,8 +571,10 @@ class DiscreteLTI:
                                        arrays[key + "_indptr"]), shape=shape)
                     m.check_format(full_check=True)
                     mats[name] = m
-                else:
+                elif name == "E":
                     mats[name] = arrays.get(key)
+                else:
+                    mats[name] = arrays[key]
             sc = Scaling(*meta["scaling"]) if meta.get("scaling") else None
             return cls(A=mats["A"], B=mats["B"], C=mats["C"], D=mats["D"],
                        dt=float(meta["dt"]), E=mats["E"],

@@ -254,3 +254,76 @@ def test_repr_is_short_and_says_sizes_time_and_names():
     assert len(text) < 300, text
     for part in ("3000 states", "'flap'", "'root_torsion_strain'", "1.959 ms", "sparse"):
         assert part in text, (part, text)
+
+
+def _bad_lti(**kw):
+    s = random_model(n=3, m=2, p=2, descriptor=False, next_step=False)
+    args = {"A": s.A, "B": s.B, "C": s.C, "D": s.D, "dt": 0.1}
+    args.update(kw)
+    with pytest.raises(ValueError) as exc:
+        DiscreteLTI(**args)
+    text = str(exc.value)
+    assert "\n" not in text, text
+    return text
+
+
+def test_bad_matrices_and_sample_times_are_one_line_errors():
+    a = random_model(n=3, m=2, p=2, descriptor=False).A
+    nan = a.copy()
+    nan[1, 2] = np.nan
+    assert "DiscreteLTI.A has non-finite" in _bad_lti(A=nan)
+    assert "DiscreteLTI.B has non-finite" in _bad_lti(B=np.full((3, 2), np.inf))
+    assert "DiscreteLTI.C: dtype complex128" in _bad_lti(C=np.ones((2, 3)) * 1j)
+    assert "DiscreteLTI.A has shape (3,) (1-D)" in _bad_lti(A=a[0])
+    assert "DiscreteLTI.D is not a numeric matrix" in _bad_lti(D=None)
+    assert "DiscreteLTI.A is not a matrix" in _bad_lti(A=[[1.0, 2.0], [3.0]])
+    assert "inconsistent with A (3, 3)" in _bad_lti(B=np.ones((2, 2)))
+    sparse_nan = sp.csr_matrix(nan)
+    assert "DiscreteLTI.A has non-finite" in _bad_lti(A=sparse_nan)
+    assert "DiscreteLTI.A: dtype complex128" in _bad_lti(A=sp.csr_matrix(a * 1j))
+    for dt in (np.inf, np.nan, 0.0, -0.1, "0.01", True, None):
+        assert f"DiscreteLTI.dt = {dt!r}: allowed values are finite numbers > 0" in \
+            _bad_lti(dt=dt), dt
+
+
+def test_array_likes_become_float_arrays_and_sparse_stays_sparse():
+    s = random_model(n=3, m=2, p=2, descriptor=False, next_step=False)
+    listed = DiscreteLTI(s.A.tolist(), s.B.tolist(), s.C.tolist(), s.D.tolist(), 1)
+    assert isinstance(listed.A, np.ndarray) and listed.A.dtype == np.float64
+    assert isinstance(listed.dt, float) and listed.dt == 1.0
+    np.testing.assert_array_equal(listed.simulate(np.ones((4, 2)))[0],
+                                  s.simulate(np.ones((4, 2)))[0])  # the same arithmetic
+    sparse = DiscreteLTI(sp.csr_matrix(s.A), s.B, s.C, s.D, 0.1, E=sp.identity(3, format="csr"))
+    assert sp.issparse(sparse.A) and sp.issparse(sparse.E)
+    # an empty (static gain) model is still a model
+    gain = DiscreteLTI(np.zeros((0, 0)), np.zeros((0, 2)), np.zeros((1, 0)), np.ones((1, 2)),
+                       0.1)
+    assert gain.n_states == 0
+
+
+def test_a_singular_descriptor_matrix_is_refused():
+    s = random_model(n=3, m=2, p=2, descriptor=False, next_step=False)
+    # a zero row (an algebraic state) at construction
+    assert "DiscreteLTI.E is singular (zero row 0)" in _bad_lti(E=np.zeros((3, 3)))
+    e = np.array([[1.0, 0.0, 0.0], [0.0, 1.0, 0.0], [0.0, 1.0, 0.0]])  # rows non-zero
+    assert "zero column 2" in _bad_lti(E=sp.csr_matrix(e))
+    # rank 2 without a zero row or column: refused where E is factorised, dense and sparse
+    low = np.array([[1.0, 1.0, 0.0], [1.0, 1.0, 0.0], [0.0, 0.0, 1.0]])
+    for e in (low, sp.csr_matrix(low)):
+        m = DiscreteLTI(s.A, s.B, s.C, s.D, 0.1, E=e)
+        for call in (m.explicit, lambda m=m: m.simulate(np.ones((3, 2)))):
+            with pytest.raises(ValueError, match=r"DiscreteLTI.E is singular .*not supported"):
+                call()
+
+
+def test_an_artifact_missing_an_array_names_it(tmp_path):
+    from aeroctrl.errors import ArtifactError
+    from aeroctrl.io import load_artifact, save_artifact
+
+    s = random_model(n=3, m=2, p=2)
+    arrays, meta = load_artifact(s.save(tmp_path / "m.npz"))
+    del arrays["C"]
+    meta = {k: v for k, v in meta.items() if k not in ("checksum", "artifact_format")}
+    save_artifact(tmp_path / "forged.npz", arrays, meta)  # a valid checksum
+    with pytest.raises(ArtifactError, match=r"forged.npz: .*missing entry 'C'"):
+        DiscreteLTI.load(tmp_path / "forged.npz")
