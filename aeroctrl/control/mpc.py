@@ -44,7 +44,7 @@ from .backends.base import Backend, Status
 from .law import ControlLaw
 from .lqr import dare
 from .model import ControlModel, _names, bound_vector, weight
-from .qp import MPCProblem, ParametricQP, condense, sparse_qp
+from .qp import MPCProblem, ParametricQP, condense, condensed_bytes, sparse_qp
 
 if TYPE_CHECKING:  # pragma: no cover
     from .codegen import CExport
@@ -101,6 +101,36 @@ class SolveInfo:
     fallback: Fallback | None = None
 
 
+def _check_horizon_memory(cm: ControlModel, horizon: int, cost_outputs: int) -> None:
+    """Refuse a horizon whose condensed QP cannot fit in memory, before anything is allocated
+    (:func:`~aeroctrl.control.qp.condensed_bytes`, a lower bound, against
+    :func:`~aeroctrl.case.budget.memory_budget`: ``$AEROCTRL_MEMORY`` or the available memory).
+
+    Raises
+    ------
+    TooLargeError
+        One line naming ``H``, the estimate, the machine's memory and the longest horizon that
+        fits.
+    """
+    from ..case.budget import _gib, memory_budget
+    from ..errors import TooLargeError
+
+    sizes = (cm.n, cm.m, cm.nw)
+    need = condensed_bytes(*sizes, horizon, cost_outputs)
+    budget, machine = memory_budget()
+    if need <= budget:
+        return
+    lo, hi = 0, horizon  # the longest fitting horizon: need is increasing in H
+    while hi - lo > 1:
+        mid = (lo + hi) // 2
+        lo, hi = (mid, hi) if condensed_bytes(*sizes, mid, cost_outputs) <= budget \
+            else (lo, mid)
+    fits = f"H <= {lo}" if lo else "no horizon of this model"
+    raise TooLargeError(f"H = {horizon}: the condensed QP needs at least {_gib(need)} "
+                        f"({cm.n} states, {cm.m} commanded and {cm.nw} disturbance inputs); "
+                        f"{machine}; allowed: {fits} here (or set AEROCTRL_MEMORY)")
+
+
 class MPC(ControlLaw):
     """Model predictive controller (thesis eqs 6.5-6.9).
 
@@ -114,7 +144,9 @@ class MPC(ControlLaw):
     R
         Input weight: scalar, ``(m,)`` or ``(m, m)``, positive definite.
     H
-        Prediction horizon (steps, ``>= 1``).
+        Prediction horizon (steps, ``>= 1``); one whose condensed QP cannot fit in memory
+        (:func:`~aeroctrl.control.qp.condensed_bytes` against ``$AEROCTRL_MEMORY`` or the
+        available memory) is a one-line :class:`~aeroctrl.errors.TooLargeError`.
     Qy
         Output weight ``(p,)`` or ``(p, p)`` on ``y = C x + D u``, or ``None``.
     P
@@ -188,6 +220,8 @@ class MPC(ControlLaw):
         if np.linalg.eigvalsh(r).min() <= 0:
             raise ValueError("R: must be positive definite (allowed values: a scalar > 0, "
                              f"({cm.m},) positive diagonal or positive definite matrix)")
+        _check_horizon_memory(cm, H, (cm.n if q is not None else 0)
+                              + (cm.p if qy is not None else 0))
         super().__init__(cm, q, qy, r, u_max=u_max, u_min=u_min, rate_max=rate_max,
                          prediction_enhancement=prediction_enhancement, estimator=estimator,
                          tracked_outputs=tracked_outputs)

@@ -390,6 +390,30 @@ def _predictions(pr: MPCProblem) -> dict[str, np.ndarray]:
     return {"phi": phi, "gam": gam, "gamw": gamw, "game": game}
 
 
+def condensed_bytes(n: int, m: int, nw: int, horizon: int, cost_outputs: int = 0) -> float:
+    """A lower bound of the peak memory :func:`condense` allocates (bytes, float64).
+
+    At the Hessian's copy into ``P`` these are alive together: the prediction blocks ``Gam``
+    and ``GamW`` (``(H+1) n x H (m + nw)``), the residual map's blocks, their stack and its
+    weighted copy (three times ``(H (nz + m) + n) x H m``), the Hessian and ``P`` (at least
+    ``(H m)^2`` each). Parameter maps and constraint rows come on top.
+
+    Parameters
+    ----------
+    n, m, nw
+        States, commanded inputs and disturbance inputs of the controller's model.
+    horizon
+        Prediction horizon ``H`` (steps).
+    cost_outputs
+        Weighted outputs ``nz`` per step: ``n`` with a state weight, plus ``p`` with an output
+        weight (:meth:`MPCProblem.cost_outputs`).
+    """
+    h, n, m, nw, nz = float(horizon), float(n), float(m), float(nw), float(cost_outputs)
+    nu = h * m
+    return 8.0 * ((h + 1.0) * n * h * (m + nw) + 3.0 * (h * (nz + m) + n) * nu
+                  + 2.0 * nu * nu)
+
+
 def condense(pr: MPCProblem) -> ParametricQP:
     """The condensed QP in ``v = [u_0 .. u_{H-1}, s]`` (dense ``P`` and ``A``).
 

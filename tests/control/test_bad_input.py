@@ -74,3 +74,46 @@ def test_osqp_settings_it_refuses_are_one_line_errors(modal):
             backend_options={"rho": -1.0})
     text = one_line(exc)
     assert "'rho': -1.0" in text and "OSQP refused" in text, text
+
+
+def test_a_horizon_too_large_for_memory_is_refused_before_allocating(modal, monkeypatch):
+    from aeroctrl.control.qp import condensed_bytes
+    from aeroctrl.errors import TooLargeError
+
+    monkeypatch.setenv("AEROCTRL_MEMORY", "1G")
+    with pytest.raises(TooLargeError) as exc:
+        MPC(modal, Q=1.0, R=1.0, H=100000, u_max=U_MAX, disturbance_inputs=[1])
+    text = one_line(exc)
+    assert text.startswith("H = 100000: the condensed QP needs at least ")
+    assert "8 states, 1 commanded and 1 disturbance inputs" in text
+    assert "AEROCTRL_MEMORY is 1 GiB" in text
+    # the longest horizon named is the last one whose estimate fits in the budget
+    longest = int(text.split("allowed: H <= ")[1].split()[0])
+    # (Q = 1: the 8 states are the cost outputs)
+    assert condensed_bytes(8, 1, 1, longest, 8) <= 2.0 ** 30 \
+        < condensed_bytes(8, 1, 1, longest + 1, 8)
+    # the closed form at H = 100000: (H+1) n H (m + nw) + 3 (H (nz + m) + n) H m + 2 (H m)^2
+    # floats of 8 bytes
+    h = 100000
+    assert condensed_bytes(8, 1, 1, h, 8) == \
+        8.0 * ((h + 1) * 8 * h * 2 + 3 * (h * 9 + 8) * h + 2 * h * h)
+
+
+def test_the_memory_estimate_is_a_lower_bound_of_condense(modal):
+    import tracemalloc
+
+    from aeroctrl.control.qp import condense, condensed_bytes
+
+    # numpy reports its allocations to tracemalloc: the measured peak of condense must reach
+    # the estimate (a lower bound) -- with and without rate bounds and a preview
+    for kw in ({}, {"rate_max": np.radians(60.0), "preview": True}):
+        mpc = MPC(modal, Q=1.0, R=1.0, H=40, u_max=U_MAX, disturbance_inputs=[1], **kw)
+        tracemalloc.start()
+        try:
+            condense(mpc.problem)
+            peak = tracemalloc.get_traced_memory()[1]
+        finally:
+            tracemalloc.stop()
+        estimate = condensed_bytes(8, 1, 1, 40, 8)  # Q = 1: 8 cost outputs
+        assert estimate <= peak, (estimate, peak)
+        assert estimate >= 0.2 * peak, (estimate, peak)  # and not a vacuous one
