@@ -47,6 +47,32 @@ from .step_kernels import GUST_SHAPES, gust_field
 VelocityField = Callable[[np.ndarray, float], np.ndarray]
 
 
+def _real(value: object) -> bool:
+    return not isinstance(value, bool) and isinstance(value, int | float | np.integer
+                                                       | np.floating)
+
+
+def _finite(value: object, key: str, what: str, positive: bool = False) -> float:
+    """``value`` as a float if it is a finite real number (``> 0`` with ``positive``), else a
+    one-line ``ValueError`` naming ``key``."""
+    if not _real(value) or not np.isfinite(value) or (positive and not value > 0):
+        allowed = "finite numbers > 0" if positive else "finite numbers"
+        raise ValueError(f"{key} = {value!r}: allowed values are {allowed} ({what})")
+    return float(value)
+
+
+def _history(steps: object, dt: object, speed: object, x: object, where: str
+             ) -> tuple[int, float, float, float]:
+    """Checked arguments of a gust history (``samples``): ``steps`` an integer ``>= 1`` (a
+    history has a first sample), ``dt`` and ``speed`` finite and ``> 0``, ``x`` finite."""
+    if isinstance(steps, bool) or not isinstance(steps, int | np.integer) or steps < 1:
+        raise ValueError(f"{where}: steps = {steps!r}: allowed values are integers >= 1 "
+                         "(samples)")
+    return (int(steps), _finite(dt, f"{where}: dt", "sample time, s", positive=True),
+            _finite(speed, f"{where}: speed", "free-stream speed, m/s", positive=True),
+            _finite(x, f"{where}: x", "streamwise station, m"))
+
+
 @dataclass(frozen=True)
 class VerticalGust:
     """A frozen vertical gust convected with the free stream.
@@ -74,8 +100,9 @@ class VerticalGust:
         if self.shape not in ("uniform", "one_minus_cos", "sinusoidal"):
             raise ValueError(f"gust shape {self.shape!r}: allowed values are uniform, "
                              "one_minus_cos, sinusoidal")
-        if self.shape != "uniform" and not self.length > 0:
-            raise ValueError(f"gust length {self.length}: must be positive")
+        _finite(self.amplitude, "gust amplitude", "peak vertical velocity, m/s")
+        _finite(self.length, "gust length", "m", positive=True)
+        _finite(self.front, "gust front", "x of the front at t = 0, m")
 
     def vertical(self, x: np.ndarray, t: float, speed: float) -> np.ndarray:
         """Vertical velocity of the gust, positive up (m/s).
@@ -122,8 +149,15 @@ class VerticalGust:
         -------
         np.ndarray
             ``(steps,)`` vertical velocity (m/s) at times ``k dt``, ``k = 0..steps-1``.
+
+        Raises
+        ------
+        ValueError
+            ``steps`` not an integer ``>= 1``, ``dt`` or ``speed`` not finite and ``> 0``,
+            ``x`` not finite.
         """
-        t = np.arange(int(steps)) * float(dt)
+        steps, dt, speed, x = _history(steps, dt, speed, x, "VerticalGust.samples")
+        t = np.arange(steps) * dt
         return np.array([float(self.vertical(np.array([x]), tk, speed)[0]) for tk in t])
 
 
@@ -229,8 +263,8 @@ class SampledGust:
                              ">= 1 (m/s)")
         if not np.all(np.isfinite(p)):
             raise ValueError("SampledGust: the profile has NaN or infinite values")
-        if not self.spacing > 0:
-            raise ValueError(f"SampledGust: spacing = {self.spacing}: must be positive (m)")
+        _finite(self.spacing, "SampledGust: spacing", "m", positive=True)
+        _finite(self.front, "SampledGust: front", "x of the front at t = 0, m")
         object.__setattr__(self, "profile", p)
 
     @property
@@ -283,8 +317,14 @@ class SampledGust:
         -------
         np.ndarray
             ``(steps,)`` vertical velocity (m/s) at times ``k dt``.
+
+        Raises
+        ------
+        ValueError
+            As :meth:`VerticalGust.samples`.
         """
-        t = np.arange(int(steps)) * float(dt)
+        steps, dt, speed, x = _history(steps, dt, speed, x, "SampledGust.samples")
+        t = np.arange(steps) * dt
         return self.vertical(x - speed * t, 0.0, speed)
 
     def __repr__(self) -> str:
@@ -312,8 +352,8 @@ def gust_series(w: np.ndarray, dt: float, speed: float, front: float = 0.0) -> S
     w = np.asarray(w, dtype=float)
     if w.ndim != 1:
         raise ValueError(f"gust_series: w has shape {w.shape}, expected (N,) (m/s)")
-    if not (dt > 0 and speed > 0):
-        raise ValueError(f"gust_series: dt = {dt}, speed = {speed}: both must be positive")
+    _finite(dt, "gust_series: dt", "sample time, s", positive=True)
+    _finite(speed, "gust_series: speed", "free-stream speed, m/s", positive=True)
     return SampledGust(w, float(speed) * float(dt), float(front), "series",
                        {"dt_s": float(dt), "speed_m_s": float(speed)})
 
@@ -560,14 +600,24 @@ def one_minus_cos(u_design: float, length: float, *, lattice: Lattice | None = N
     Returns
     -------
     VerticalGust
+
+    Raises
+    ------
+    ValueError
+        ``u_design``, ``front`` or ``delay`` not finite, ``length`` (or the ``speed`` of a
+        delay) not finite and ``> 0``.
     """
-    if not length > 0:
-        raise ValueError(f"gust length = {length}: must be positive (m)")
+    _finite(u_design, "one_minus_cos: u_design", "design gust velocity, m/s")
+    _finite(length, "one_minus_cos: length", "gust length L_g, m", positive=True)
+    if front is not None:
+        _finite(front, "one_minus_cos: front", "x of the front at t = 0, m")
+    _finite(delay, "one_minus_cos: delay", "s")
     x0 = front if front is not None else (float(lattice.vertices[:, 0].min())
                                           if lattice is not None else 0.0)
     if delay:
         if speed is None:
             raise ValueError("one_minus_cos: a delay needs the free-stream speed")
+        _finite(speed, "one_minus_cos: speed", "free-stream speed, m/s", positive=True)
         x0 -= speed * delay
     return VerticalGust("one_minus_cos", float(u_design), float(length), float(x0))
 
