@@ -48,3 +48,68 @@ def test_missing_and_foreign(tmp_path):
 def test_key_is_order_independent():
     assert artifact_key({"a": 1, "b": 2}, "x") == artifact_key({"b": 2, "a": 1}, "x")
     assert artifact_key({"a": 1}) != artifact_key({"a": 2})
+
+
+def _refused(path) -> str:
+    with pytest.raises(ArtifactError) as exc:
+        load_artifact(path)
+    text = str(exc.value)
+    assert "\n" not in text and "allow_pickle" not in text, text
+    return text
+
+
+def test_what_is_not_an_npz_is_named(tmp_path):
+    spec = tmp_path / "goland_gla_mpc.toml"
+    spec.write_text('name = "x"\n')
+    assert "not an .npz artifact (a TOML file: a controller spec? use load_controller_spec " \
+        "+ build_controller" in _refused(spec)
+    np.save(tmp_path / "a.npy", np.eye(2))
+    assert "not an .npz artifact (a single .npy array)" in _refused(tmp_path / "a.npy")
+    (tmp_path / "empty.npz").write_bytes(b"")
+    assert "not an .npz artifact (an empty file)" in _refused(tmp_path / "empty.npz")
+    (tmp_path / "text.npz").write_text("hello")
+    assert "not an .npz artifact (no zip header)" in _refused(tmp_path / "text.npz")
+    assert "is a directory, not an .npz artifact" in _refused(tmp_path)
+    np.savez(tmp_path / "pickled.npz", a=np.array([object()], dtype=object))
+    assert "holds pickled (object) arrays" in _refused(tmp_path / "pickled.npz")
+
+
+def _forged(tmp_path, meta) -> object:
+    """An artifact whose metadata is ``meta`` as JSON, written as save_artifact lays it out."""
+    import json
+
+    from aeroctrl.io import cache
+
+    arr = np.frombuffer(json.dumps(meta).encode(), dtype=np.uint8)
+    path = tmp_path / "forged.npz"
+    np.savez(path, A=np.ones(2), **{cache._META_KEY: arr})
+    return path
+
+
+def test_newer_and_forged_metadata_are_one_line_errors(tmp_path):
+    from aeroctrl.io import cache
+
+    newer = {"kind": "test", "artifact_format": cache.ARTIFACT_FORMAT + 1}
+    newer["checksum"] = cache._checksum({"A": np.ones(2)}, newer)  # a valid checksum
+    assert f"written by a newer aeroctrl (format {cache.ARTIFACT_FORMAT + 1} > " \
+        f"{cache.ARTIFACT_FORMAT})" in _refused(_forged(tmp_path, newer))
+    assert "corrupt metadata (a JSON list, not an object)" in _refused(_forged(tmp_path, [1]))
+    older = {"kind": "test", "artifact_format": 1}
+    assert "artifact format 1, expected" in _refused(_forged(tmp_path, older))
+
+
+def test_a_controller_design_with_a_valid_checksum_but_missing_parts(tmp_path):
+    from aeroctrl.control import LQR
+    from aeroctrl.control.persist import load_controller
+    from aeroctrl.sim.synthetic import modal_model
+
+    law = LQR(modal_model(2, seed=1), Q=1.0, R=1.0, disturbance_inputs=[1])
+    arrays, meta = load_artifact(law.save(tmp_path / "lqr.npz"))
+    meta = {k: v for k, v in meta.items() if k not in ("checksum", "artifact_format")}
+    save_artifact(tmp_path / "no_r.npz", {k: v for k, v in arrays.items() if k != "R"}, meta)
+    with pytest.raises(ArtifactError, match=r"no_r.npz: the design is incomplete or malformed "
+                                            r"\(KeyError: missing entry 'R'\)"):
+        load_controller(tmp_path / "no_r.npz")
+    save_artifact(tmp_path / "no_law.npz", arrays, dict(meta, controller=[1, 2]))
+    with pytest.raises(ArtifactError, match=r"controller.law = None; allowed values are 'MPC'"):
+        load_controller(tmp_path / "no_law.npz")

@@ -539,12 +539,27 @@ class ControlLaw:
         """
         from ..errors import ArtifactError
         from ..io import load_artifact
-        from .estimation import DisturbanceObserver, KalmanFilter
 
         a, meta = load_artifact(path)
         if meta.get("kind") != DESIGN_KIND:
             raise ArtifactError(f"{path}: holds a {meta.get('kind')!r} artifact, not a "
                                 f"controller design ({DESIGN_KIND!r})")
+        try:
+            return cls._load_design(path, a, meta)
+        except (KeyError, TypeError, IndexError, AttributeError) as exc:
+            what = f"missing entry {exc}" if isinstance(exc, KeyError) else \
+                (str(exc).splitlines() or [""])[0]
+            raise ArtifactError(f"{path}: the design is incomplete or malformed "
+                                f"({type(exc).__name__}: {what})") from None
+
+    @classmethod
+    def _load_design(cls, path: str | Path, a: dict[str, np.ndarray], meta: dict[str, Any]
+                     ) -> ControlLaw:
+        """:meth:`load` after the artifact's kind is checked (a missing entry raises
+        ``KeyError``)."""
+        from ..errors import ArtifactError
+        from .estimation import DisturbanceObserver, KalmanFilter
+
         d = meta["controller"]
         law = cls
         if d["law"] != cls.__name__:
@@ -594,7 +609,12 @@ def design_law(path: str | Path) -> str:
     if meta.get("kind") != DESIGN_KIND:
         raise ArtifactError(f"{path}: holds a {meta.get('kind')!r} artifact, not a "
                             f"controller design ({DESIGN_KIND!r})")
-    return str(meta["controller"]["law"])
+    law = meta.get("controller")
+    law = law.get("law") if isinstance(law, dict) else None
+    if law not in ("MPC", "LQR"):
+        raise ArtifactError(f"{path}: the design names no controller class (controller.law "
+                            f"= {law!r}; allowed values are 'MPC', 'LQR')")
+    return str(law)
 
 
 def _check_estimator(est: object, cm: ControlModel) -> None:

@@ -237,6 +237,40 @@ def save_artifact(path: str | Path, arrays: dict[str, np.ndarray], meta: dict[st
     return atomic_write(path, lambda fh: np.savez(fh, **arrays, **{_META_KEY: meta_arr}))
 
 
+_ZIP_MAGIC = (b"PK\x03\x04", b"PK\x05\x06")  # a zip's first local header, an empty zip
+
+
+def _first_line(exc: BaseException) -> str:
+    text = str(exc)
+    return text.splitlines()[0] if text else ""
+
+
+def _check_npz(path: Path) -> None:
+    """Refuse what is not an ``.npz`` (zip) file before NumPy reads it, naming what it is."""
+    if path.is_dir():
+        raise ArtifactError(f"{path}: is a directory, not an .npz artifact")
+    try:
+        with open(path, "rb") as fh:
+            head = fh.read(6)
+    except FileNotFoundError:
+        raise ArtifactError(f"{path}: no such artifact") from None
+    except OSError as exc:
+        raise ArtifactError(f"{path}: unreadable artifact ({type(exc).__name__}: "
+                            f"{_first_line(exc)})") from None
+    if head[:4] in _ZIP_MAGIC:
+        return
+    if path.suffix.lower() == ".toml":
+        what = ("a TOML file: a controller spec? use load_controller_spec + build_controller; "
+                "a case? use load_case")
+    elif head == b"\x93NUMPY":
+        what = "a single .npy array"
+    elif not head:
+        what = "an empty file"
+    else:
+        what = "no zip header"
+    raise ArtifactError(f"{path}: not an .npz artifact ({what})")
+
+
 def load_artifact(path: str | Path) -> tuple[dict[str, np.ndarray], dict[str, Any]]:
     """Load an artifact written by :func:`save_artifact`, verifying format and checksum.
 
@@ -254,22 +288,37 @@ def load_artifact(path: str | Path) -> tuple[dict[str, np.ndarray], dict[str, An
         Name -> array, and the metadata (with ``artifact_format`` and ``checksum``).
     """
     path = Path(path)
+    _check_npz(path)
     try:
         with np.load(path, allow_pickle=False) as npz:
             arrays = {k: npz[k] for k in npz.files}
     except FileNotFoundError:
         raise ArtifactError(f"{path}: no such artifact") from None
-    except Exception as exc:  # zipfile/ValueError on truncated or foreign files
-        raise ArtifactError(f"{path}: unreadable artifact ({type(exc).__name__}: {exc})") from None
+    except ValueError as exc:
+        if "pickle" in str(exc):  # numpy's text invites allow_pickle=True: never
+            raise ArtifactError(f"{path}: holds pickled (object) arrays, which aeroctrl never "
+                                "writes or loads: not an aeroctrl artifact") from None
+        raise ArtifactError(f"{path}: unreadable artifact ({type(exc).__name__}: "
+                            f"{_first_line(exc)})") from None
+    except Exception as exc:  # zipfile errors on truncated files
+        raise ArtifactError(f"{path}: unreadable artifact ({type(exc).__name__}: "
+                            f"{_first_line(exc)})") from None
     if _META_KEY not in arrays:
         raise ArtifactError(f"{path}: not an aeroctrl artifact (no metadata)")
     try:
         meta = json.loads(arrays.pop(_META_KEY).tobytes().decode())
     except (UnicodeDecodeError, json.JSONDecodeError) as exc:
         raise ArtifactError(f"{path}: corrupt metadata ({exc})") from None
-    if meta.get("artifact_format") != ARTIFACT_FORMAT:
-        raise ArtifactError(f"{path}: artifact format {meta.get('artifact_format')!r}, "
-                            f"expected {ARTIFACT_FORMAT}; rebuild it")
+    if not isinstance(meta, dict):
+        raise ArtifactError(f"{path}: corrupt metadata (a JSON {type(meta).__name__}, not an "
+                            "object): not an aeroctrl artifact")
+    fmt = meta.get("artifact_format")
+    if isinstance(fmt, int) and not isinstance(fmt, bool) and fmt > ARTIFACT_FORMAT:
+        raise ArtifactError(f"{path}: written by a newer aeroctrl (format {fmt} > "
+                            f"{ARTIFACT_FORMAT}); update aeroctrl or rebuild it")
+    if fmt != ARTIFACT_FORMAT:
+        raise ArtifactError(f"{path}: artifact format {fmt!r}, expected {ARTIFACT_FORMAT}; "
+                            "rebuild it")
     checksum = meta.pop("checksum", None)
     if checksum != _checksum(arrays, meta):
         raise ArtifactError(f"{path}: checksum mismatch (file corrupted or edited); rebuild it")
