@@ -71,6 +71,31 @@ def _dense(m: object) -> np.ndarray:
     return m.toarray() if hasattr(m, "toarray") else np.asarray(m, dtype=float)
 
 
+def _index_list(values: object, names: tuple[str, ...], m: int) -> list[int | str]:
+    """``disturbance_inputs`` as a list of input indices (ints) and names: a bare name or
+    index is one item; booleans, non-integral numbers and other types are one-line
+    ``ValueError`` s naming the allowed values."""
+    allowed = (f"allowed values are input indices 0..{m - 1}"
+               f"{' or names ' + _names(names) if names else ''}, one or a list")
+    if isinstance(values, str | int | float | np.integer | np.floating):
+        values = [values]
+    try:
+        items = list(values)  # type: ignore[call-overload]
+    except TypeError:
+        raise ValueError(f"disturbance_inputs = {values!r}: {allowed}") from None
+    out: list[int | str] = []
+    for i in items:
+        if isinstance(i, str):
+            out.append(i)
+        elif isinstance(i, bool | np.bool_) or not isinstance(
+                i, int | float | np.integer | np.floating) or not np.isfinite(i) \
+                or int(i) != i:
+            raise ValueError(f"disturbance_inputs: {i!r} is not an input: {allowed}")
+        else:
+            out.append(int(i))
+    return out
+
+
 @dataclass(frozen=True)
 class ControlModel:
     """Standard-form matrices of a model split into controlled and disturbance inputs.
@@ -115,7 +140,8 @@ class ControlModel:
             ``.model``, a ``ReductionResult`` as ``.rom``), or a ``ControlModel``, returned as
             it is.
         disturbance_inputs
-            The model's inputs that are disturbances, by index or by name; all others are
+            The model's inputs that are disturbances, by index or by name (one, or a list;
+            whole-number floats are indices, booleans are refused); all others are
             controlled. ``None`` (default) means none -- but an input named as a gust
             (``"gust w/V"``) is then an error, since no controller can command a gust: pass
             its index (or name), or ``()`` to command every input on purpose.
@@ -144,16 +170,16 @@ class ControlModel:
                     f"every input {_names(names)})")
             disturbance_inputs = ()
         dist_set = set()
-        for i in disturbance_inputs:
+        for i in _index_list(disturbance_inputs, names, m_all):
             if isinstance(i, str):
                 if i not in names:
                     raise ValueError(f"disturbance_inputs: no input named {i!r}; the model's "
                                      f"inputs are {_names(names)}")
                 i = names.index(i)
-            if int(i) != i or not 0 <= int(i) < m_all:
+            if not 0 <= i < m_all:
                 raise ValueError(f"disturbance_inputs: input {i} out of range: the model has "
                                  f"{m_all} inputs {_names(names)}")
-            dist_set.add(int(i))
+            dist_set.add(i)
         dist = tuple(sorted(dist_set))
         ctrl = tuple(i for i in range(m_all) if i not in dist)
         if not ctrl:

@@ -117,3 +117,29 @@ def test_the_memory_estimate_is_a_lower_bound_of_condense(modal):
         estimate = condensed_bytes(8, 1, 1, 40, 8)  # Q = 1: 8 cost outputs
         assert estimate <= peak, (estimate, peak)
         assert estimate >= 0.2 * peak, (estimate, peak)  # and not a vacuous one
+
+
+def test_disturbance_inputs_take_one_or_a_list_of_indices_or_names(modal):
+    from aeroctrl.control.model import ControlModel
+    from aeroctrl.lti import DiscreteLTI
+
+    named = DiscreteLTI(modal.A, modal.B, modal.C, modal.D, modal.dt,
+                        input_names=("flap", "gust"))
+    # a bare name or index is one input, not a sequence of characters
+    for given in ("gust", ["gust"], 1, [1], (np.int64(1),), [1.0], np.array([1])):
+        cm = ControlModel.of(named, given)
+        assert cm.disturbances == (1,) and cm.inputs == (0,), given
+    for given, words in (([True], "True is not an input"),
+                         (True, "True is not an input"),
+                         ([1.5], "1.5 is not an input"),
+                         ([np.nan], "nan is not an input"),
+                         ([None], "None is not an input"),
+                         (object(), "disturbance_inputs = <object"),
+                         ("g", "no input named 'g'"),
+                         ([2], "input 2 out of range")):
+        with pytest.raises(ValueError) as exc:
+            ControlModel.of(named, given)
+        text = one_line(exc)
+        assert words in text, (given, text)
+        if "is not an input" in words:
+            assert "allowed values are input indices 0..1 or names ['flap', 'gust']" in text
