@@ -244,7 +244,12 @@ class MPC(ControlLaw):
             raise ValueError("terminal_set: entries must be finite (the polyhedron F x_H <= 1)")
         self.horizon = H
         self.preview = bool(preview)
-        self.fallback = Fallback(fallback)
+        try:
+            self.fallback = Fallback(fallback)
+        except ValueError:
+            raise ValueError(f"fallback = {fallback!r}: allowed values are "
+                             f"{', '.join(repr(f.value) for f in Fallback)} (or Fallback."
+                             f"{', Fallback.'.join(f.name for f in Fallback)})") from None
         soft = {}
         for lo_name, hi_name, lo_v, hi_v, size in (("y_min", "y_max", y_min, y_max, cm.p),
                                                    ("x_min", "x_max", x_min, x_max, cm.n)):

@@ -17,7 +17,7 @@ controller. ``controllers/README.md`` documents every key (generated from :data:
 
 from __future__ import annotations
 
-import tomllib
+import warnings
 from collections.abc import Mapping
 from dataclasses import dataclass, field
 from pathlib import Path
@@ -27,6 +27,7 @@ import numpy as np
 
 from ..case.schema import Field, check, describe, parse_table
 from ..errors import CaseError
+from .model import ControlWarning
 
 TOP = {
     "name": Field("str", doc="controller name"),
@@ -63,8 +64,10 @@ WEIGHTS = {
 }
 
 LIMITS = {
-    "input_max_deg": Field("floats", (), positive=True,
-                           doc="hard input bound |u| <= value (deg); [] for none"),
+    "input_max_deg": Field("floats", (), positive=True, high=90,
+                           doc="hard input bound |u| <= value (deg), in (0, 90] (a surface "
+                               "at right angles to the flow is the end of any flap's travel); "
+                               "[] for none"),
     "rate_max_deg_s": Field("floats", (), positive=True,
                             doc="hard input-rate bound (deg/s); [] for none"),
     "output_max": Field("floats", (), doc="soft upper bound per output (output units)"),
@@ -272,14 +275,18 @@ def load_controller_spec(spec: str | Path | Mapping[str, Any]) -> ControllerSpec
     if isinstance(spec, Mapping):
         data, source = dict(spec), "<dict>"
     else:
+        from ..case.load import read_toml
+
         path = Path(spec)
         source = str(path)
         try:
-            data = tomllib.loads(path.read_text())
-        except FileNotFoundError:
-            raise CaseError(f"{source}: no such controller specification") from None
-        except tomllib.TOMLDecodeError as exc:
-            raise CaseError(f"{source}: invalid TOML ({exc})") from None
+            missing = not path.exists()
+        except (OSError, ValueError):  # a name with NUL bytes: read_toml says so
+            missing = False
+        if missing:
+            raise CaseError(f"{source}: no such controller specification")
+        # a directory, FIFO, oversized or non-UTF-8 file, invalid TOML: one line each
+        data = read_toml(path, "controller specification")
     top = parse_table(data, TOP, "", source)
     sec = {name: parse_table(top[name], fields, name, source)
            for name, fields in SECTIONS.items() if name}
@@ -400,29 +407,36 @@ def build_controller(spec: ControllerSpec, model: Any, *, lqr: bool = False) -> 
               f"the model has {cm.p} outputs")
     pe = est["kind"] == "prediction_enhancement"
     estimator = None
-    try:
-        if est["kind"] == "kalman":
-            estimator = KalmanFilter(cm, *_noise_model(est, cm, src))
-        elif est["kind"] == "disturbance_observer":
-            estimator = DisturbanceObserver(
-                cm, DisturbanceModel(est["disturbance_model"]),
-                process_noise=est["process_noise"], disturbance_noise=est["disturbance_noise"],
-                measurement_noise=est["measurement_noise"])
-        common = {"Qy": qy, "u_max": umax, "rate_max": rate, "prediction_enhancement": pe,
-                  "estimator": estimator, "tracked_outputs": tracked}
-        if lqr or spec.kind == "lqr":
-            return LQR(cm, q, r, **common)
-        p_term = None
-        if w["terminal"] == "stage":
-            p_term = q if q is not None else 0.0
-        m = spec.mpc
-        return MPC(cm, q, r, m["horizon"], P=p_term, y_max=ymax, y_min=ymin,
-                   soft_weights=(lim["soft_linear"], lim["soft_quadratic"]),
-                   preview=m["preview"], backend=m["backend"],
-                   backend_options=dict(spec.backend_options),
-                   fallback=Fallback(m["fallback"]), **common)
-    except ValueError as exc:
-        raise CaseError(f"{src}: {exc}") from None
+    with warnings.catch_warnings():
+        # the file's limits are degrees by name (limits.input_max_deg <= 90): the API's
+        # "degrees passed as radians?" warning on |u| > 1 rad would be wrong advice here
+        warnings.filterwarnings("ignore", ".*degrees( per second)? passed as radians",
+                                ControlWarning)
+        try:
+            if est["kind"] == "kalman":
+                estimator = KalmanFilter(cm, *_noise_model(est, cm, src))
+            elif est["kind"] == "disturbance_observer":
+                estimator = DisturbanceObserver(
+                    cm, DisturbanceModel(est["disturbance_model"]),
+                    process_noise=est["process_noise"], disturbance_noise=est["disturbance_noise"],
+                    measurement_noise=est["measurement_noise"])
+            common = {"Qy": qy, "u_max": umax, "rate_max": rate, "prediction_enhancement": pe,
+                      "estimator": estimator, "tracked_outputs": tracked}
+            if lqr or spec.kind == "lqr":
+                return LQR(cm, q, r, **common)
+            p_term = None
+            if w["terminal"] == "stage":
+                p_term = q if q is not None else 0.0
+            m = spec.mpc
+            return MPC(cm, q, r, m["horizon"], P=p_term, y_max=ymax, y_min=ymin,
+                       soft_weights=(lim["soft_linear"], lim["soft_quadratic"]),
+                       preview=m["preview"], backend=m["backend"],
+                       backend_options=dict(spec.backend_options),
+                       fallback=Fallback(m["fallback"]), **common)
+        except CaseError:  # already "<source>: <key> = ...": not prefixed twice
+            raise
+        except ValueError as exc:
+            raise CaseError(f"{src}: {exc}") from None
 
 
 def describe_spec() -> str:

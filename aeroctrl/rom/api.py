@@ -40,6 +40,21 @@ def _check_algorithm(algorithm: str) -> str:
     return algorithm
 
 
+def _check_tolerances(tol: object, margin: object) -> None:
+    """``tol`` finite and ``> 0``, ``margin`` finite in ``[0, 1)``, else a one-line
+    ``ValueError`` (a negative margin counts poles outside the unit circle as stable, which
+    the Lyapunov solvers then refuse in many lines)."""
+    def real(v: object) -> bool:
+        return not isinstance(v, bool) and isinstance(v, int | float | np.integer | np.floating)
+
+    if not (real(tol) and 0 < tol < np.inf):
+        raise ValueError(f"tol = {tol!r}: allowed values are finite numbers > 0 (the low-rank "
+                         "iterations' relative tolerance)")
+    if not (real(margin) and 0 <= margin < 1):
+        raise ValueError(f"margin = {margin!r}: allowed values are numbers in [0, 1) (poles "
+                         "with |z| >= 1 - margin are unstable and kept exactly)")
+
+
 def reduce(model: DiscreteLTI, order: int, method: str = "residualise", *,
            algorithm: str = "auto", solves: DescriptorSolves | None = None,
            tol: float = 1e-10, margin: float = 1e-8, hsv_count: int | None = None,
@@ -74,7 +89,7 @@ def reduce(model: DiscreteLTI, order: int, method: str = "residualise", *,
     tol
         Low-rank: relative decay of the impulse responses at which to stop.
     margin
-        Poles with ``|z| >= 1 - margin`` are unstable and kept exactly.
+        Poles with ``|z| >= 1 - margin`` are unstable and kept exactly (``0 <= margin < 1``).
     hsv_count
         Low-rank: number of leading HSVs to compute (default ``max(order + 10, 50)``).
     memory_gb
@@ -166,6 +181,7 @@ def reduce_orders(model: DiscreteLTI, orders: Sequence[int], method: str = "resi
     """
     check_method(method)
     _check_algorithm(algorithm)
+    _check_tolerances(tol, margin)
     su = check_scale(input_scale, model.n_inputs, "input_scale")
     sy = check_scale(output_scale, model.n_outputs, "output_scale")
     if su is not None or sy is not None:
@@ -232,6 +248,7 @@ def hankel_singular_values(model: DiscreteLTI, *, algorithm: str = "auto",
         ``(count,)`` HSVs of the standard form (thesis fig 6.1 plots them over ``sigma_1``).
     """
     _check_algorithm(algorithm)
+    _check_tolerances(tol, margin)
     if algorithm == "dense" or (algorithm == "auto" and model.n_states <= DENSE_LIMIT):
         hsv = hankel_singular_values_dense(model, margin)
         return hsv if count is None else hsv[:count]

@@ -254,7 +254,11 @@ class ZeroInput:
     preview = False
 
     def __init__(self, n_inputs: int = 1) -> None:
-        self._u = np.zeros(n_inputs)
+        if isinstance(n_inputs, bool) or not isinstance(n_inputs, int | np.integer) \
+                or n_inputs < 1:
+            raise ValueError(f"ZeroInput: n_inputs = {n_inputs!r}: allowed values are integers "
+                             ">= 1 (the commanded inputs)")
+        self._u = np.zeros(int(n_inputs))
 
     def step(self, measurement: np.ndarray, preview: np.ndarray | None = None) -> np.ndarray:
         """Zero ``(m,)``, whatever the arguments.

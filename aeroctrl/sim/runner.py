@@ -277,6 +277,11 @@ class ClosedLoopResult:
         return json.dumps(self.to_dict(histories))
 
 
+def _short(value: object) -> str:
+    text = repr(value).replace("\n", " ")
+    return text if len(text) <= 60 else text[:55] + "..."
+
+
 def run_closed_loop(plant: Any, controller: Any, gust: np.ndarray | int | None = None,
                     steps: int | None = None, *, dt: float | None = None,
                     preview: bool | np.ndarray | None = None,
@@ -344,16 +349,24 @@ def run_closed_loop(plant: Any, controller: Any, gust: np.ndarray | int | None =
         if steps is not None:
             raise ValueError("run_closed_loop: steps given twice (as gust and as steps)")
         gust, steps = None, int(gust)
-    g = None if gust is None else np.asarray(gust, float)
+    try:
+        g = None if gust is None else np.asarray(gust, float)
+    except (TypeError, ValueError):
+        g = np.full((), np.nan)
+    if g is not None and g.ndim not in (1, 2):
+        raise ValueError(f"run_closed_loop: gust = {_short(gust)}: allowed values are (N,) or "
+                         "(N, nw) disturbance samples, an integer number of steps, or None "
+                         "(pass steps= by keyword with a gust)")
     if g is not None and g.ndim == 1:
         g = g[:, None]
     if steps is None:
         if g is None:
             raise ValueError("run_closed_loop: give the gust samples or the number of steps")
         steps = len(g)
+    if isinstance(steps, bool) or not isinstance(steps, int | float | np.integer | np.floating) \
+            or not np.isfinite(steps) or int(steps) != steps or steps < 1:
+        raise ValueError(f"run_closed_loop: steps = {steps!r}: allowed values are integers >= 1")
     steps = int(steps)
-    if steps < 1:
-        raise ValueError(f"run_closed_loop: steps = {steps}: must be positive")
     if g is not None and hasattr(plant, "set_disturbance"):
         plant.set_disturbance(g)
     if isinstance(preview, np.ndarray):

@@ -143,3 +143,51 @@ def test_disturbance_inputs_take_one_or_a_list_of_indices_or_names(modal):
         assert words in text, (given, text)
         if "is not an input" in words:
             assert "allowed values are input indices 0..1 or names ['flap', 'gust']" in text
+
+
+def test_an_unknown_fallback_names_the_allowed_values(modal):
+    with pytest.raises(ValueError) as exc:
+        MPC(modal, Q=1.0, H=5, disturbance_inputs=[1], fallback="bogus")
+    assert "fallback = 'bogus': allowed values are 'shifted_plan', 'lqr'" in one_line(exc)
+
+
+def _spec(**over):
+    d = {"name": "t", "kind": "mpc", "model": {"disturbance_inputs": [1]},
+         "weights": {"states": 1.0}, "limits": {"input_max_deg": 10.0}, "mpc": {"horizon": 5}}
+    d.update(over)
+    return d
+
+
+def test_spec_input_limits_are_degrees_up_to_90_and_never_warned_as_radians(modal):
+    import warnings
+
+    from aeroctrl.control.spec import build_controller, load_controller_spec
+
+    with pytest.raises(CaseError) as exc:
+        load_controller_spec(_spec(limits={"input_max_deg": 1000.0}))
+    assert "limits.input_max_deg = 1000.0: must lie in (0, 90]" in one_line(exc)
+    # 80 deg = 1.4 rad is beyond the API's "degrees passed as radians?" threshold (1 rad),
+    # which would be wrong advice for a file in degrees: no warning, the bound in radians
+    with warnings.catch_warnings():
+        warnings.simplefilter("error")
+        law = build_controller(load_controller_spec(_spec(limits={
+            "input_max_deg": 80.0, "rate_max_deg_s": 720.0})), modal)
+    np.testing.assert_allclose(law.u_max, np.radians(80.0), rtol=1e-15)
+    np.testing.assert_allclose(law.rate_max, np.radians(720.0), rtol=1e-15)
+
+
+def test_spec_errors_name_the_source_once_and_a_directory_is_no_spec(modal, tmp_path):
+    from aeroctrl.control.spec import build_controller, load_controller_spec
+
+    spec = load_controller_spec(_spec(estimator={"kind": "kalman",
+                                                 "measurement_std": [1.0, 2.0, 3.0]}))
+    with pytest.raises(CaseError) as exc:
+        build_controller(spec, modal)
+    text = one_line(exc)
+    assert text.startswith("<dict>: estimator.measurement_std = [1.0, 2.0, 3.0]: must be one "
+                           "number or 2 numbers"), text
+    with pytest.raises(CaseError) as exc:
+        load_controller_spec(tmp_path)
+    assert f"{tmp_path}: is a directory, expected a controller specification" in one_line(exc)
+    with pytest.raises(CaseError, match="no such controller specification"):
+        load_controller_spec(tmp_path / "none.toml")

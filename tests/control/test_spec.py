@@ -81,7 +81,7 @@ def test_missing_file_and_bad_toml(tmp_path):
         load_controller_spec(tmp_path / "nope.toml")
     bad = tmp_path / "bad.toml"
     bad.write_text("name = \n")
-    with pytest.raises(CaseError, match="invalid TOML"):
+    with pytest.raises(CaseError, match="not valid TOML"):
         load_controller_spec(bad)
 
 

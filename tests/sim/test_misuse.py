@@ -183,3 +183,25 @@ def test_the_result_lists_what_did_not_run_as_designed(model, gust):
         res = run_closed_loop(plant, mpc, gust, measure="state", preview=False)
     assert len(res.warnings) == 1 and "no preview" in res.warnings[0]
     assert res.to_dict(histories=False)["warnings"] == list(res.warnings)
+
+
+def test_a_number_that_is_not_a_step_count_is_a_one_line_error(model):
+    law = LQR(model, Q=1.0, R=1.0, disturbance_inputs=[1])
+    plant = LinearPlant(model, disturbance_inputs=[1])
+    for args, kw, words in (((2.5,), {}, "gust = 2.5: allowed values are (N,) or (N, nw)"),
+                            ((np.float64(3.0),), {}, "gust = np.float64(3.0)"),
+                            ((None,), {"steps": 2.5}, "steps = 2.5: allowed values are "
+                                                      "integers >= 1"),
+                            ((None,), {"steps": True}, "steps = True"),
+                            ((np.ones((2, 2, 2)),), {}, "gust = array(")):
+        with pytest.raises(ValueError) as exc:
+            run_closed_loop(plant, law, *args, **kw)
+        text = str(exc.value)
+        assert "\n" not in text and words in text, text
+    # an integer (and a whole-number float given as steps) is the step count
+    assert len(run_closed_loop(plant, law, 5, measure="state").time) == 5
+    assert len(run_closed_loop(plant, law, None, steps=5.0, measure="state").time) == 5
+    for bad in (-1, 0, 1.5, True):
+        with pytest.raises(ValueError, match=r"ZeroInput: n_inputs = .*: allowed values are "
+                                             r"integers >= 1"):
+            ZeroInput(bad)
