@@ -44,8 +44,9 @@ studies/sfw_bff_aileron.py [--steps 600] [--order 100] [--lattices 4x8 4x10 6x8 
 minutes on the loaded machine with the models cached in ``models/generated``, the finer
 lattices' dense eigenproblems most of it; ``--lattices-from`` takes the lattice rows, which do
 not depend on the law, from an earlier result; ``--work`` keeps the design and each flight in
-a directory outside the source tree, so that a run stopped on a loaded machine goes on where
-it stopped).
+a directory outside the source tree as checksummed artifacts whose names hash the arguments
+they depend on (``stages.py``: no pickle; other arguments compute again), so that a run
+stopped on a loaded machine goes on where it stopped).
 """
 
 from __future__ import annotations
@@ -62,6 +63,7 @@ import numpy as np
 import scipy.linalg as sla
 import sfw_bff_control as bc
 from sfw_modes import classify
+from stages import stage_path, staged
 
 from aeroctrl.beam.rigid import free_modes
 from aeroctrl.io import write_json_atomic
@@ -377,26 +379,6 @@ def design_record(c: Combined, s_open: np.ndarray, gains: tuple[float, ...] = (0
             "margins_at_plant_input": mg, "z_full": z_full}
 
 
-def staged(work: Path | None, name: str, fn):
-    """``fn()``, or with a work directory its result pickled there as ``name.pkl`` once and
-    loaded from it on later calls: a run too long for one sitting on a loaded machine goes
-    on where the last one stopped (same arguments, same ``--work``)."""
-    import os
-    import pickle
-
-    if work is None:
-        return fn()
-    path = work / f"{name}.pkl"
-    if path.is_file():
-        return pickle.loads(path.read_bytes())
-    value = fn()
-    work.mkdir(parents=True, exist_ok=True)
-    tmp = path.with_suffix(".tmp")
-    tmp.write_bytes(pickle.dumps(value))
-    os.replace(tmp, path)
-    return value
-
-
 def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__.split("\n")[0])
     ap.add_argument("--velocity", type=float, default=45.0)
@@ -427,7 +409,7 @@ def main() -> None:
             ap.error(f"--lattices-from = {a.lattices_from}: velocity {prev.get('velocity')} "
                      f"is not --velocity {a.velocity}")
         lattices = prev["lattices"]
-    shape = staged(work, "mode_shape", lambda: mode_shape(a.velocity))
+    shape = staged(work, "mode_shape", [a.velocity], lambda: mode_shape(a.velocity))
     case = bc.case_at(a.velocity)
     full = ff.full_model(case)
 
@@ -436,7 +418,7 @@ def main() -> None:
         s_open = ff.continuous_roots(np.asarray(comb.dm.A), comb.dm.time_step_seconds)
         return comb.rom, s_open, design_record(comb, s_open), comb.dm.time_step_seconds
 
-    rom, s_open, rec, dt = staged(work, "design", design_stage)
+    rom, s_open, rec, dt = staged(work, "design", [a.velocity, a.order], design_stage)
     z_full = rec.pop("z_full")
     print(f"design {time.perf_counter() - t0:.0f} s", flush=True)
     rate = np.radians(bc.RATE_MAX_DEG_S)
@@ -452,7 +434,7 @@ def main() -> None:
             return reduce(hid_e.model, 60, "residualise", algorithm="dense",
                           output_scale=[ff.Q_SCALE, ff.STRAIN_SCALE])[0]
 
-    rom_e = staged(work, "elevator_rom", elevator_rom)
+    rom_e = staged(work, "elevator_rom", [a.velocity], elevator_rom)
     elev = fr.RateDesign.on(rom_e, bc.OUTPUT_SCALES, bc.FLAP_MAX,
                             np.radians(bc.RATE_SCALE_DEG_S), bc.FLAP_MAX, rate)
     f_anti = None if shape["root"] is None else shape["root"][1]
@@ -463,7 +445,7 @@ def main() -> None:
             "LQR, elevator pulse": (design.lqr, {**kw, "pulse_input": "outer"})}
     runs = {}
     for k, (law, kws) in plan.items():
-        runs[k] = staged(work, f"run {k}",
+        runs[k] = staged(work, f"run {k}", [a.velocity, a.order, a.steps],
                          lambda law=law, kws=kws, k=k: ff.fly(case, a.steps, law, PULSE, k,
                                                               **kws))
         print(f"{k}: {time.perf_counter() - t0:.0f} s", flush=True)
@@ -480,8 +462,9 @@ def main() -> None:
            "time_s": time.perf_counter() - t0,
            "time_note": "this invocation's; with --work the stages already in the work "
                         "directory were loaded, not computed" if work is not None else None}
-    prev = None if work is None or not (work / "without_bank_run.pkl").is_file() else \
-        staged(work, "without_bank_run", lambda: None)
+    wb_key = [a.velocity, a.order, a.steps]
+    prev = None if work is None or not stage_path(work, "without_bank_run", wb_key).is_file() \
+        else staged(work, "without_bank_run", wb_key, lambda: None)
     if prev is not None:
         old = json.loads((OUT / "sfw_bff_aileron.json").read_text()).get("without_bank")
         if old is not None:  # keep the earlier law's record of the same work directory
@@ -521,13 +504,13 @@ def without_bank(a: argparse.Namespace) -> None:
         s_open = ff.continuous_roots(np.asarray(c.dm.A), c.dm.time_step_seconds)
         return c.rom, design_record(c, s_open, gains=()), c.dm.time_step_seconds
 
-    rom, rec, dt = staged(a.work, "without_bank_design", design_stage)
+    rom, rec, dt = staged(a.work, "without_bank_design", [a.velocity, a.order], design_stage)
     rec.pop("z_full")
     law = fr.RateDesign.on(rom, SCALES, bc.FLAP_MAX, np.radians(bc.RATE_SCALE_DEG_S),
                            bc.FLAP_MAX, np.radians(bc.RATE_MAX_DEG_S)).lqr
     f_anti = (res.get("mode_shape_4x8") or {}).get("root")
     f_anti = None if f_anti is None else f_anti[1]
-    r = staged(a.work, "without_bank_run", lambda: ff.fly(
+    r = staged(a.work, "without_bank_run", [a.velocity, a.order, a.steps], lambda: ff.fly(
         case, a.steps, law, PULSE, "LQR without bank", inputs=INPUTS, measured=OUTPUTS,
         pulse_input="inner"))
     nl = {"LQR": run_summary(r, dt, np.radians(bc.RATE_MAX_DEG_S), f_anti)}

@@ -32,7 +32,6 @@ from __future__ import annotations
 import argparse
 import json
 import os
-import pickle
 import platform
 import subprocess
 import sys
@@ -135,8 +134,36 @@ def replay(calls: list, newton_band, rounds: int) -> dict:
     return {"built": built, "shared": shared, "all": built + shared, "equal_to_record": equal}
 
 
+def _stages():
+    """``studies/stages.py`` (the calls' artifact encoding), importable in either checkout's
+    child: it lies next to this script's directory."""
+    sys.path.insert(0, str(HERE.parent))
+    try:
+        import stages
+    finally:
+        sys.path.pop(0)
+    return stages
+
+
+def save_calls(path: str, calls: list) -> None:
+    """The recorded calls as a checksummed ``.npz`` artifact (arrays with their writeable
+    flags, scalars with their NumPy types; no pickle)."""
+    from aeroctrl.io import save_artifact
+
+    arrays, tree = _stages().to_artifact(calls)
+    save_artifact(path, arrays, {"kind": "newton_band_calls", "tree": tree})
+
+
+def load_calls(path: str) -> list:
+    """The calls saved by :func:`save_calls` (checksum verified)."""
+    from aeroctrl.io import load_artifact
+
+    arrays, meta = load_artifact(path)
+    return _stages().from_artifact(arrays, meta["tree"])
+
+
 def worker(part: str, path: str, warm: int, steps: int, replays: int, plant_steps: int) -> dict:
-    """One child process: ``record`` (pickled to ``path``), ``replay`` or ``plant``."""
+    """One child process: ``record`` (saved to ``path``), ``replay`` or ``plant``."""
     from aeroctrl.beam.band_newton import newton_band
 
     out: dict = {"load": list(os.getloadavg())}
@@ -146,13 +173,10 @@ def worker(part: str, path: str, warm: int, steps: int, replays: int, plant_step
         for _ in range(warm):
             plant.step()
         calls = record_calls(plant, steps)
-        with open(path, "wb") as fh:
-            pickle.dump(calls, fh)
+        save_calls(path, calls)
         out["calls"] = len(calls)
     elif part == "replay":
-        with open(path, "rb") as fh:
-            calls = pickle.load(fh)
-        out.update(replay(calls, newton_band, replays))
+        out.update(replay(load_calls(path), newton_band, replays))
     else:
         plant = _plant()
         plant.warm_up()
@@ -264,7 +288,7 @@ def main() -> None:
     common = ["--warm", str(a.warm), "--steps", str(a.steps), "--replays", str(a.replays),
               "--plant-steps", str(a.plant_steps)]
     with tempfile.TemporaryDirectory() as tmp:
-        calls_path = str(Path(tmp) / "calls.pkl")
+        calls_path = str(Path(tmp) / "calls.npz")
         rec = _child(roots["before"], ["record", calls_path, *common])
         print(f"recorded {rec['calls']} calls", flush=True)
         runs: dict[str, dict[str, list]] = {n: {"replay": [], "plant": []} for n in roots}
