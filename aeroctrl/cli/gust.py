@@ -55,12 +55,14 @@ def run(args: argparse.Namespace) -> int:
     """
     import math
 
+    from ..case import read_toml
     from ..control.spec import load_controller_spec
     from ..errors import CaseError
     from ..workflows.gla import GlaSettings, check_spec, gust_case, gust_run
 
     case = gust_case(args.case, args.gust_length, args.u_design, args.set)
-    spec = load_controller_spec(args.controller)  # read_toml: size, type, encoding, nesting
+    read_toml(args.controller, "controller specification")  # size, type, encoding, nesting
+    spec = load_controller_spec(args.controller)
     if not (args.duration > 0 and math.isfinite(args.duration)):
         raise CaseError(f"--duration = {args.duration}: must be a positive number (s)")
     steps = int(round(args.duration / case.aero.time_step)) + 1
