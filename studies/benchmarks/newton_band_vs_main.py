@@ -9,7 +9,8 @@ order alternating round by round so that both see the machine's load alike):
 * ``record`` (a child of the previous implementation): the plant warmed and stepped
   ``--warm`` steps, then the arguments and results of every ``newton_band`` call of the next
   ``--steps`` steps (two per step: the FSI sub-iterations, the second one on the first one's
-  factors);
+  factors), handed to the replaying children as a checksummed ``.npz`` artifact
+  (``studies/stages.py``, no pickle);
 * ``replay``: each implementation replays the recorded calls ``--replays`` times (a call that
   starts from shared factors gets those of its own replay of the call that built them, in the
   implementation's layout); per call min / median / p99 / max (us), split into calls that
