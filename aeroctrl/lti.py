@@ -117,9 +117,10 @@ class _Solver:
                 warnings.simplefilter("ignore", sla.LinAlgWarning)
                 self.lu = sla.lu_factor(np.asarray(m), check_finite=False)
             piv = np.abs(np.diag(self.lu[0]))
-            if piv.size and piv.min() <= piv.size * np.finfo(float).eps * piv.max():
-                raise ValueError(_SINGULAR.format(
-                    detail=f" (LU pivot ratio {piv.min() / piv.max():.3g})"))
+            if piv.size and not (piv.min() > 0 and np.isfinite(piv.max())):
+                # an exactly zero pivot, as LAPACK reports it (a nearly singular E is the
+                # model's conditioning, not refused here)
+                raise ValueError(_SINGULAR.format(detail=f" (zero LU pivot {int(np.argmin(piv))})"))
 
     def solve(self, b: Matrix) -> np.ndarray:
         b = _dense(b)
@@ -170,6 +171,12 @@ class DiscreteLTI:
         ``(n, n)`` non-singular descriptor matrix, or ``None`` for the identity. Algebraic
         states (a singular ``E``) are not supported: a zero row or column is refused here, any
         other singular ``E`` where it is factorised (:meth:`explicit`, :meth:`simulate`).
+    inputs_at_next_step
+        ``True`` when the state equation takes ``u[n+1]`` (thesis eq 2.32).
+    scaling
+        The :class:`~aeroctrl.scaling.Scaling` of a nondimensional model, else ``None``.
+    input_names, output_names
+        Optional channel names.
 
     Raises
     ------
@@ -177,12 +184,6 @@ class DiscreteLTI:
         One line naming the matrix (``DiscreteLTI.A`` ...) or ``dt`` and what is allowed:
         complex, non-finite, not 2-D, inconsistent shapes, a non-positive or non-finite
         ``dt``, a singular ``E``.
-    inputs_at_next_step
-        ``True`` when the state equation takes ``u[n+1]`` (thesis eq 2.32).
-    scaling
-        The :class:`~aeroctrl.scaling.Scaling` of a nondimensional model, else ``None``.
-    input_names, output_names
-        Optional channel names.
     """
 
     A: Matrix
