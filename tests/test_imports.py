@@ -12,8 +12,9 @@ The rules:
 * ``aero`` and ``beam`` build on ``case``, ``lattice``, ``lti`` and the leaves and never import
   each other;
 * ``rom`` imports only ``lti`` and the leaves; ``control`` the same plus the generic schema
-  machinery ``case.schema`` (which controller specs validate with; it imports only
-  ``errors``); ``sim`` only ``control``, ``lti`` and the leaves;
+  machinery ``case.schema`` (which controller specs validate with) and the memory budget
+  ``case.budget`` (which an MPC's condensed QP is checked against); both import only
+  ``errors``; ``sim`` only ``control``, ``lti`` and the leaves;
 * ``coupling`` and ``analysis`` may use ``aero``, ``beam``, ``case``, ``lattice``, ``lti``,
   ``rom`` (analysis) and the leaves;
 * no core module imports ``cli``, ``plotting``, ``workflows``, ``benchmarks`` or
@@ -32,6 +33,8 @@ import pytest
 PACKAGE = Path(__file__).resolve().parents[1] / "aeroctrl"
 LEAVES = {"errors", "scaling", "io", "_exports", "_kernel_cache", "_progress"}
 FRONT = {"cli", "plotting", "workflows", "benchmarks", "__main__"}
+CASE_LEAVES = {"case.schema", "case.budget"}
+"""Modules of ``case`` that import only ``errors``, layered on their own."""
 ALLOWED = {
     "errors": set(),
     "_exports": set(),
@@ -42,11 +45,12 @@ ALLOWED = {
     "lti": LEAVES,
     "case": LEAVES,
     "case.schema": {"errors"},
+    "case.budget": {"errors"},
     "lattice": LEAVES | {"case"},
     "aero": LEAVES | {"case", "lattice", "lti"},
     "beam": LEAVES | {"case", "lti"},
     "rom": LEAVES | {"lti"},
-    "control": LEAVES | {"lti", "case.schema"},
+    "control": LEAVES | {"lti", "case.schema", "case.budget"},
     "sim": LEAVES | {"lti", "control"},
     "coupling": LEAVES | {"case", "lattice", "lti", "aero", "beam"},
     "analysis": LEAVES | {"case", "lattice", "lti", "aero", "beam", "coupling", "rom"},
@@ -96,12 +100,13 @@ def imports() -> dict[str, set[str]]:
 
 
 def _area(module: str) -> str:
-    """``aeroctrl.case.schema`` -> ``case.schema`` if listed, else the first component."""
+    """``aeroctrl.case.schema`` -> ``case.schema`` if listed (:data:`CASE_LEAVES`), else the
+    first component."""
     rest = module.split(".")[1:]
     if not rest:
         return ""
     two = ".".join(rest[:2])
-    return two if two in {"case.schema"} else rest[0]
+    return two if two in CASE_LEAVES else rest[0]
 
 
 def violations() -> list[str]:
@@ -112,12 +117,12 @@ def violations() -> list[str]:
             continue
         for dep in sorted(deps):
             target = _area(dep)
-            if target == area or (target == "case.schema" and area == "case"):
+            if target == area or (target in CASE_LEAVES and area == "case"):
                 continue
             if target in FRONT:
                 bad.append(f"{mod} imports {dep}: no core module imports {target}")
             elif area in ALLOWED and target not in ALLOWED[area] and not (
-                    target == "case.schema" and "case" in ALLOWED[area]):
+                    target in CASE_LEAVES and "case" in ALLOWED[area]):
                 bad.append(f"{mod} imports {dep}: {area} may import only "
                            f"{', '.join(sorted(ALLOWED[area])) or 'nothing'}")
             elif area not in ALLOWED:

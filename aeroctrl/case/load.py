@@ -24,6 +24,7 @@ from pathlib import Path
 from typing import Any
 
 from ..errors import CaseError
+from ..io.files import MAX_DEPTH, _depth, read_toml
 from ..scaling import Scaling
 from .beam import BeamSpec, parse_beam
 from .schema import Field, check, check_name, parse_table
@@ -213,23 +214,6 @@ def apply_overrides(raw: dict[str, Any], overrides: Mapping[str, Any] | Sequence
             raise CaseError(f"override {key}: parent of {last!r} is not a table")
 
 
-MAX_DEPTH = 16
-"""Deepest nesting of tables and arrays accepted in a TOML input (the shipped files use 4)."""
-
-
-def _depth(value: Any) -> int:
-    """Nesting depth of parsed TOML (iterative: safe on any depth)."""
-    deepest, stack = 0, [(value, 0)]
-    while stack:
-        v, d = stack.pop()
-        deepest = max(deepest, d)
-        if isinstance(v, dict):
-            stack.extend((x, d + 1) for x in v.values())
-        elif isinstance(v, list):
-            stack.extend((x, d + 1) for x in v)
-    return deepest
-
-
 def _plain(value: Any) -> Any:
     """``value`` with numpy scalars and arrays (given in a dict or an override) as the Python
     numbers and lists TOML gives, so that the validation and the case's digest see one form."""
@@ -240,37 +224,6 @@ def _plain(value: Any) -> Any:
     if type(value).__module__ == "numpy" and hasattr(value, "tolist"):
         return value.tolist()
     return value
-
-
-def read_toml(path: str | Path, what: str = "case file") -> dict[str, Any]:
-    """Read a TOML input file; every problem is a one-line :class:`CaseError`.
-
-    Missing, unreadable, non-regular (directory, FIFO, device), oversized (more than
-    :data:`aeroctrl.io.MAX_INPUT_BYTES`) or non-UTF-8 files (:func:`aeroctrl.io.read_text_file`),
-    malformed TOML and nesting deeper than :data:`MAX_DEPTH` are refused.
-
-    Parameters
-    ----------
-    path
-        The file.
-    what
-        What the file is, for messages (``"case file"``, ``"controller specification"``).
-    """
-    from ..io import read_text_file
-
-    p = Path(path)
-    text = read_text_file(p, what)
-    try:
-        data = tomllib.loads(text)
-    except tomllib.TOMLDecodeError as exc:
-        raise CaseError(f"{p}: not valid TOML: {exc}") from None
-    except RecursionError:
-        raise CaseError(f"{p}: not valid TOML here: nested deeper than Python's parser allows; "
-                        f"a {what} nests at most {MAX_DEPTH} levels") from None
-    if _depth(data) > MAX_DEPTH:
-        raise CaseError(f"{p}: tables and arrays nested {_depth(data)} levels deep; a {what} "
-                        f"nests at most {MAX_DEPTH}")
-    return data
 
 
 def load_case(

@@ -23,7 +23,8 @@ File-system rules:
   the process), so that two processes or threads asking for the same uncached key (workers of
   a Dask sweep) build it once: the second waits and loads the first one's file;
 * :func:`read_text_file` reads input files (case files, controller specs) with a size limit and
-  refuses directories, FIFOs and devices; :func:`cache_dir` checks ``$AEROCTRL_CACHE``.
+  refuses directories, FIFOs and devices, :func:`read_toml` parses them (nesting at most
+  :data:`MAX_DEPTH`); :func:`cache_dir` checks ``$AEROCTRL_CACHE``.
 """
 
 from __future__ import annotations
@@ -44,6 +45,7 @@ from .cache import (
 )
 from .cache import _checksum as _checksum
 from .files import (
+    MAX_DEPTH,
     MAX_INPUT_BYTES,
     MAX_NAME,
     ORPHAN_AGE_S,
@@ -56,6 +58,7 @@ from .files import (
     json_safe,
     read_json,
     read_text_file,
+    read_toml,
     safe_name,
     save_mat,
     write_json_atomic,
@@ -71,6 +74,8 @@ __all__ = [
     "check_output",
     "MAX_INPUT_BYTES",
     "read_text_file",
+    "MAX_DEPTH",
+    "read_toml",
     "ORPHAN_AGE_S",
     "clean_orphans",
     "check_writable",

@@ -16,6 +16,7 @@ import re
 import secrets
 import stat
 import time
+import tomllib
 from collections.abc import Callable, Sequence
 from pathlib import Path
 from typing import IO, Any
@@ -409,3 +410,49 @@ def save_mat(path: str | Path, data: dict[str, Any]) -> Path:
 
     return atomic_write(path, lambda fh: scipy.io.savemat(fh, data, do_compression=True,
                                                           oned_as="column"))
+
+
+MAX_DEPTH = 16
+"""Deepest nesting of tables and arrays accepted in a TOML input (the shipped files use 4)."""
+
+
+def _depth(value: Any) -> int:
+    """Nesting depth of parsed TOML (iterative: safe on any depth)."""
+    deepest, stack = 0, [(value, 0)]
+    while stack:
+        v, d = stack.pop()
+        deepest = max(deepest, d)
+        if isinstance(v, dict):
+            stack.extend((x, d + 1) for x in v.values())
+        elif isinstance(v, list):
+            stack.extend((x, d + 1) for x in v)
+    return deepest
+
+
+def read_toml(path: str | Path, what: str = "case file") -> dict[str, Any]:
+    """Read a TOML input file; every problem is a one-line :class:`CaseError`.
+
+    Missing, unreadable, non-regular (directory, FIFO, device), oversized (more than
+    :data:`aeroctrl.io.MAX_INPUT_BYTES`) or non-UTF-8 files (:func:`aeroctrl.io.read_text_file`),
+    malformed TOML and nesting deeper than :data:`MAX_DEPTH` are refused.
+
+    Parameters
+    ----------
+    path
+        The file.
+    what
+        What the file is, for messages (``"case file"``, ``"controller specification"``).
+    """
+    p = Path(path)
+    text = read_text_file(p, what)
+    try:
+        data = tomllib.loads(text)
+    except tomllib.TOMLDecodeError as exc:
+        raise CaseError(f"{p}: not valid TOML: {exc}") from None
+    except RecursionError:
+        raise CaseError(f"{p}: not valid TOML here: nested deeper than Python's parser allows; "
+                        f"a {what} nests at most {MAX_DEPTH} levels") from None
+    if _depth(data) > MAX_DEPTH:
+        raise CaseError(f"{p}: tables and arrays nested {_depth(data)} levels deep; a {what} "
+                        f"nests at most {MAX_DEPTH}")
+    return data

@@ -727,7 +727,26 @@ def check_rom_order(order: int, full: FullOrder, key: str = "rom_order",
 
 def rom_of(full: FullOrder, order: int, key: str, settings: GlaSettings, **kw: Any) -> Reduced:
     """The ROM of ``order`` (0: the full-order design model), its order checked before and
-    after the reduction (:func:`check_rom_order`)."""
+    after the reduction (:func:`check_rom_order`).
+
+    Parameters
+    ----------
+    full
+        The full-order model.
+    order
+        States of the ROM; 0 for the full-order design model (no reduction).
+    key
+        How the order was given, for messages (as :func:`check_rom_order`).
+    settings
+        The workflow's settings (its ``rom_method``).
+    **kw
+        Passed to :func:`reduced_model` (e.g. ``progress``).
+
+    Returns
+    -------
+    Reduced
+        The reduced (or full-order design) model.
+    """
     check_rom_order(order, full, key)
     if order == 0:
         return full_order_design(full)
