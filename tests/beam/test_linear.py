@@ -4,6 +4,7 @@ from pathlib import Path
 
 import numpy as np
 import pytest
+import scipy.linalg
 
 from aeroctrl import load_case
 from aeroctrl.beam import (
@@ -75,11 +76,26 @@ def test_free_free_beam_has_six_rigid_modes(boundary):
 
 def test_free_and_free_flying_elastic_frequencies_agree():
     # the two unconstrained formulations are the same structure: their eigenvalues differ by
-    # round-off only, whose relative size is ~ eps lambda_max / lambda ~ 1e-16 * 1e14 / 1e4
-    # (stiff axial/shear terms against bending); tolerance 1e-7
-    f1, _ = natural_modes(_uniform("free", elements=6), n=14)
-    f2, _ = natural_modes(_uniform("free_flying", elements=6), n=14)
-    assert np.abs(f1[6:] / f2[6:] - 1).max() < 1e-7
+    # round-off only.  A backward-stable symmetric-definite eigensolver perturbs each eigenvalue
+    # by ~ eps lambda_max (absolute), i.e. by eps lambda_max / lambda_i relative to mode i;
+    # here lambda_max ~ 1e14 (stiff axial/shear terms) against lambda_i ~ 3e4..8e5 (bending),
+    # so the bound is 3e-8..9e-7 and grows for the lower modes.  The frequencies (sqrt lambda)
+    # of the two models are compared per mode against c eps lambda_max / lambda_i with c = 10:
+    # measured ratios to eps lambda_max / lambda_i are at most 0.52 with the native, Sandybridge
+    # and Prescott OpenBLAS kernels (a margin of 20), and the largest bound, 8.5e-6, is ten
+    # times below the 1e-4 that a real formulation difference (a mass or stiffness term
+    # missing in one of them) produces.
+    eps = np.finfo(float).eps
+    models = [_uniform(b, elements=6) for b in ("free", "free_flying")]
+    lam_max = max(np.abs(scipy.linalg.eigvalsh(0.5 * (lin.K + lin.K.T),
+                                               0.5 * (lin.M + lin.M.T))).max()
+                  for lin in map(linearise, models))
+    f1, _ = natural_modes(models[0], n=14)
+    f2, _ = natural_modes(models[1], n=14)
+    lam_i = (2 * np.pi * f1[6:]) ** 2
+    bound = 10.0 * eps * lam_max / lam_i
+    assert np.all(bound < 1e-5)  # the bound still separates round-off from a real difference
+    assert np.all(np.abs(f1[6:] / f2[6:] - 1) < bound)
 
 
 @pytest.mark.parametrize("alpha", [0.0, 0.02])
