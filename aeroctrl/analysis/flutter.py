@@ -661,7 +661,13 @@ def modal_flutter(aero: ModalAerodynamics | DiscreteLTI, speeds: Sequence[float]
         Structural integration (:func:`~aeroctrl.coupling.linear.coupled.modal_structure`).
     symmetry
         Solve a mirrored wing as its symmetric and antisymmetric halves
-        (:func:`~aeroctrl.analysis.symmetry.symmetric_split`; modal aerodynamics only).
+        (:func:`~aeroctrl.analysis.symmetry.symmetric_split`; modal aerodynamics only). The
+        branches of a pair are then labelled by their parity, the same on every machine.
+        Without the split (``False``, or an aerodynamic ``DiscreteLTI``) the in-vacuo modes of
+        a pair of equal frequency are whichever orthonormal combination the eigensolver
+        returned, which can differ between BLAS builds and CPUs; the pair's eigenvalues are
+        the same, but which of the two columns (``Branch.mode``) carries which member may
+        swap between machines.
     divergence
         Compute the divergence point and its check (:mod:`aeroctrl.analysis.divergence`).
     """

@@ -19,6 +19,7 @@ from __future__ import annotations
 
 import numpy as np
 import pytest
+from scipy.optimize import linear_sum_assignment
 
 from aeroctrl import load_case
 from aeroctrl.analysis.flutter import ModalPencil, eig_dense, modal_flutter
@@ -118,9 +119,17 @@ def test_hale_edgewise_pair_is_undamped_not_flutter(hale_4x8):
 def test_mirrored_wing_dense_and_sparse_branches_agree():
     """HALE wing 2 x 4, 5-chord wake, 6 modes (three pairs): dense with no symmetry, sparse in
     symmetric and antisymmetric halves, and sparse with the pairs solved together give the same
-    eigenvalues (1e-9 relative: the eigensolvers' accuracy), and the two members of each pair
-    are two branches (apart by 0.03-1 % at the last speed, four orders above that accuracy:
-    never one eigenvalue twice)."""
+    eigenvalues at each speed (1e-9 relative: the eigensolvers' accuracy), and in each path
+    the two members of each pair are two branches (apart by 0.03-1 % at the last speed, four
+    orders above that accuracy: never one eigenvalue twice) tracked continuously.
+
+    The eigenvalues are compared as sets at each speed (each matched to its nearest by an
+    optimal assignment), not column by column: without the split, the in-vacuo modes of a
+    mirrored pair are any orthonormal combination within their two-dimensional eigenspace
+    (the eigensolver's choice, which differs between BLAS builds), so which column of a path
+    carries which member of a pair is not machine-independent.  Each path's continuity is its
+    own: every step accepted by the tracker's tests (corrector within ``eps`` of the
+    predictor, eigenvector MAC) without a step flagged uncertain."""
     case = load_case("models/hale_wing.toml", {"flight.alpha_deg": 0.0,
                                                "aero.chordwise_panels": 2,
                                                "aero.spanwise_panels": 4,
@@ -134,10 +143,15 @@ def test_mirrored_wing_dense_and_sparse_branches_agree():
     assert split.symmetry == "split" and dense.symmetry == "none"
     scale = np.abs(dense.eigenvalues).max()
     for other in (split, joint):
-        assert np.abs(other.eigenvalues - dense.eigenvalues).max() < 1e-9 * scale
-    lam = dense.eigenvalues[-1]
-    for j in range(0, 6, 2):
-        assert abs(lam[j] - lam[j + 1]) > 1e-5 * abs(lam[j])
+        for a, b in zip(other.eigenvalues, dense.eigenvalues, strict=True):
+            rows, cols = linear_sum_assignment(np.abs(a[:, None] - b[None, :]))
+            assert np.abs(a[rows] - b[cols]).max() < 1e-9 * scale
+    for res in (dense, split, joint):
+        assert len(res.branches) == 6
+        assert not any(b.uncertain.any() for b in res.branches)
+        lam = res.eigenvalues[-1]
+        for j in range(0, 6, 2):
+            assert abs(lam[j] - lam[j + 1]) > 1e-5 * abs(lam[j])
     assert {b.parity for b in split.branches} == {1, -1}
 
 
