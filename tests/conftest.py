@@ -10,15 +10,44 @@ workers hash alike. With the stamp current (sources and versions unchanged) the 
 skipped. It runs only
 under xdist (``-n 0`` runs compile lazily, only what they use); ``AEROCTRL_NO_WARMUP=1``
 switches it off. The time it took is printed in the terminal summary.
+
+The user's environment is isolated at import, before any fixture, worker or subprocess
+(which inherit ``os.environ``):
+
+* ``AEROCTRL_COMPILE_NOTICE=0`` -- the first Numba compilation in a process would print a
+  notice on stderr (:mod:`aeroctrl._progress`, read at each compilation), which breaks the
+  tests that assert a CLI's exact stderr on a cold kernel cache; the test of the notice sets
+  it back to 1 itself;
+* ``AEROCTRL_CACHE`` removed -- when set, :func:`aeroctrl.io.cache.cache_dir` ignores the
+  ``root`` through which the tests isolate their artifact caches; tests that want it set it
+  with ``monkeypatch``;
+* Hypothesis's storage (its ``constants`` cache of the local modules' literals) in a
+  temporary directory removed at exit, not ``.hypothesis`` in the current directory (the
+  source tree).
 """
 
 from __future__ import annotations
 
+import atexit
 import os
+import shutil
+import tempfile
 import time
 from pathlib import Path
 
 import pytest
+
+os.environ["AEROCTRL_COMPILE_NOTICE"] = "0"
+os.environ.pop("AEROCTRL_CACHE", None)
+_HYPOTHESIS_HOME = tempfile.mkdtemp(prefix="aeroctrl-hypothesis-")
+atexit.register(shutil.rmtree, _HYPOTHESIS_HOME, True)
+os.environ["HYPOTHESIS_STORAGE_DIRECTORY"] = _HYPOTHESIS_HOME  # read at the first storage use
+try:
+    from hypothesis.configuration import set_hypothesis_home_dir
+except ImportError:  # pragma: no cover - a test dependency
+    pass
+else:  # the plugin has imported hypothesis already; set it there too
+    set_hypothesis_home_dir(_HYPOTHESIS_HOME)
 
 _TESTS = Path(__file__).resolve().parent
 # the warm-up parts a test directory needs (a missing part only means a worker compiles it);

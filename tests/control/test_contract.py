@@ -300,6 +300,25 @@ def _settings(n: int) -> settings:
                     print_blob=False)
 
 
+@pytest.fixture(scope="module", autouse=True)
+def _fixed_constant_pool() -> None:
+    """Every ``aeroctrl`` module imported before the first example is drawn.
+
+    Hypothesis (6.x) sometimes draws a literal found in the source of the local modules
+    imported so far (its constants pool, fixed per draw type at the first draw in a process);
+    no setting switches that off.  Importing the whole package first makes the package's share
+    of the pool, and so the derandomized examples, independent of which tests ran before in
+    the same process.  (The test modules collected by the run still contribute theirs.)"""
+    import importlib
+    import pkgutil
+
+    import aeroctrl
+
+    for mod in pkgutil.walk_packages(aeroctrl.__path__, "aeroctrl."):
+        if mod.name.rsplit(".", 1)[-1] != "__main__":  # __main__ would run the CLI
+            importlib.import_module(mod.name)
+
+
 EXAMPLES = {"fast": 200, "osqp": 80, "osqp_sparse": 60, "casadi": 25, "reference": 10,
             "lqr": 200}
 
