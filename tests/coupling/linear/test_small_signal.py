@@ -3,9 +3,16 @@ model about the same trim as the input tends to zero (studies/sfw_small_signal.p
 
 Case: the swept flying wing at 4 x 8 panels, 6-chord wake, 30 m/s, trimmed with gravity (as in
 tests/coupling/test_trim_flight.py); the plant tightened so its own convergence error is far
-below the response (beam tolerance 1e-10, FSI tolerance 1e-8 relative to the step's deviation,
+below the response (beam tolerance 1e-10, FSI tolerance 1e-6 relative to the step's deviation,
 every wake row in double precision on every sub-iteration) and its unforced trim drift
-subtracted.  Findings, each a test below:
+subtracted.  Every step must converge (``fsi_nonconvergence = "raise"``): at 1e-5 amplitude
+the relative FSI residual stalls at a round-off floor (multiples of 3.6e-9, 1.4e-8 ... 2e-7
+once converged, with isolated excursions to 5e-7 and 1.5e-6), so the former 1e-8 left step
+36 (and with Prescott OpenBLAS step 40) unconverged after 60 sub-iterations, an iteration
+path that depended on round-off; 1e-6 is five times the floor's band and is reached on the
+geometric descent (about ten-fold per sub-iteration) before it, after 13-25 sub-iterations.
+Every measured difference below moved by less than 1 % of its bound with it.  Findings,
+each a test below:
 
 * the tip displacement channel had a 0.59 % floor at every amplitude: the plant defines it in
   the reference attitude's axes (``C_GA,ref (R_tip - R_tip,ref)``, z row), the linear model
@@ -37,9 +44,9 @@ from aeroctrl.coupling.linear.coupled import physical_state_slices
 
 from ..test_trim_flight import CASE, COARSE, ELEVATOR, LINEAR_OUTS, PLANT_OUTS
 
-TIGHT = {"tolerance": 1e-10, "fsi_tolerance": 1e-8, "fsi_near_wake_rows": None,
+TIGHT = {"tolerance": 1e-10, "fsi_tolerance": 1e-6, "fsi_near_wake_rows": None,
          "fsi_far_wake_precision": "double", "fsi_max_iterations": 60,
-         "fsi_nonconvergence": "warn"}
+         "fsi_nonconvergence": "raise"}
 STEPS = 40  # 0.38 s: the doublet (20 samples) and the short period's first swing
 AMP = 1e-5  # rad, w/V: three decades below the 1e-2 where nonlinearity shows (study)
 
@@ -125,7 +132,7 @@ def test_doublet_difference_scales_with_the_amplitude(linear, model, doublet, do
     0.85 ``a`` over the study's 100 steps at 1e-3 and 1e-4 rad (0.62 ``a`` here), i.e.
     8.5e-6 at 1e-5, with a factor 2.4 for the plant's own convergence error (at 1e-6 the study's
     differences no longer fall, 1e-6 ... 7e-6).  The 1e-4 rad doublet's differences are 5 to 20
-    times the 1e-5 one's in every channel (measured 9.3-10.3; a floor gives 1: the former
+    times the 1e-5 one's in every channel (measured 8.6-10.7; a floor gives 1: the former
     model's 0.99-1.0).  The tip displacement in the A frame (the former linear output row,
     ``dz_A``) misses the plant's by more than 0.4 % (measured 0.59 %, the former floor)."""
     d, x = _relative(doublet, hold, model)
