@@ -10,7 +10,7 @@ the relative FSI residual stalls at a round-off floor (multiples of 3.6e-9, 1.4e
 once converged, with isolated excursions to 5e-7 and 1.5e-6), so the former 1e-8 left step
 36 (and with Prescott OpenBLAS step 40) unconverged after 60 sub-iterations, an iteration
 path that depended on round-off; 1e-6 is five times the floor's band and is reached on the
-geometric descent (about ten-fold per sub-iteration) before it, after 13-25 sub-iterations.
+geometric descent (about ten-fold per sub-iteration) before it, after 13-24 sub-iterations.
 Every measured difference below moved by less than 1 % of its bound with it.  Findings,
 each a test below:
 
