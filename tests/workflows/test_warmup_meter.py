@@ -97,13 +97,20 @@ def test_compile_share_adds_the_children_and_this_process():
                            "(54 %); parallel warm-up")
 
 
-def test_warm_up_reports_cpu_per_part_here_and_in_children():
+def test_warm_up_reports_cpu_per_part_here_and_in_children(tmp_path, monkeypatch):
     """The control part (already in the cache when the suite's warm-up ran; else compiled)
     in this process and then with the rotations part in two child processes: every part
     that ran has a CPU time, the children's positive (each is a Python interpreter that
-    imports numpy and numba, far above the clock's resolution)."""
+    imports numpy and numba, far above the clock's resolution).  This process's stamp (and
+    lock) is a temporary file, not the kernel cache's: it records exactly the parts run.  (The
+    child interpreters record their part in the stamp of the cache they compiled into, which
+    is then true of it.)"""
+    import json
+
     from aeroctrl.workflows import warmup
 
+    stamp = tmp_path / "aeroctrl-warm-up.json"
+    monkeypatch.setattr(warmup, "stamp_path", lambda: stamp)
     here: dict[str, float] = {}
     warmup.warm_up(["control"], cpu=here)
     assert set(here) == {"control"} and here["control"] >= 0.0
@@ -111,3 +118,4 @@ def test_warm_up_reports_cpu_per_part_here_and_in_children():
     times = warmup.warm_up(["control", "rotations"], processes=2, cpu=kids)
     assert set(kids) == {"control", "rotations"} and min(kids.values()) > 0.0
     assert times["cpu"] >= sum(kids.values()) - 1e-6
+    assert json.loads(stamp.read_text())["parts"] == ["control", "rotations"]
