@@ -1,6 +1,8 @@
 """The exported C controller (aeroctrl.control.codegen) against the Python MPC.
 
-The generated pair is compiled with the system C compiler (strict C99, -Werror) and called
+The generated pair is compiled with the system C compiler (strict C99; -Werror only in the
+test that the generated code compiles warning-free, so that a new compiler warning fails that
+one test and the others show it as a CompilerWarning) and called
 through ctypes along closed loops on a seeded 8-state modal ROM; each loop is driven by the
 Python controller's commands so that both see the same states. Stated tolerances: first move
 within 1e-9 rad in float64; in float32 1e-4 rad on the one-flap model (about 1e-6 measured) and,
@@ -11,10 +13,18 @@ round-off in every case, also when the iteration cap forces the fallback.
 
 from __future__ import annotations
 
+import warnings
+
 import numpy as np
 import pytest
 
-from aeroctrl.control.codegen import NativeController, compile_shared, export_c, find_compiler
+from aeroctrl.control.codegen import (
+    CompilerWarning,
+    NativeController,
+    compile_shared,
+    export_c,
+    find_compiler,
+)
 from aeroctrl.control.codegen.bound import (
     closed_loop,
     float32_tolerance,
@@ -75,6 +85,43 @@ def _check_bounds(cmds, dt, tol=1e-12):
     assert np.all(np.abs(cmds) <= U_MAX + tol)
     rates = np.abs(np.diff(np.vstack([np.zeros((1, cmds.shape[1])), cmds]), axis=0))
     assert np.all(rates <= RATE * dt + tol)
+
+
+@pytest.mark.parametrize("precision", ["double", "float"])
+@pytest.mark.parametrize("variant", ["plain", "prediction_enhancement", "kalman_preview",
+                                     "observer"])
+def test_generated_code_compiles_warning_free(model, tmp_path, precision, variant):
+    """Every template variant (state feedback, prediction enhancement, Kalman filter with
+    preview, disturbance observer; double and float) compiles under strict C99 ``-Wall
+    -Wextra -pedantic -Werror`` (the only build with -Werror) without a word on stderr."""
+    kw = {"prediction_enhancement": {"prediction_enhancement": True},
+          "kalman_preview": {"estimator": KalmanFilter(model, 1e-4, 1e-4,
+                                                       disturbance_inputs=[1]),
+                             "preview": True},
+          "observer": {"estimator": DisturbanceObserver(model, disturbance_inputs=[1])}}
+    exp = export_c(_mpc(model, **kw.get(variant, {})), tmp_path, name=f"ctl_{variant}",
+                   precision=precision)
+    with warnings.catch_warnings():
+        warnings.simplefilter("error", CompilerWarning)
+        lib = compile_shared(exp, warnings_as_errors=True)
+    assert lib.is_file()
+
+
+def test_a_compiler_warning_is_shown_not_fatal(model, tmp_path):
+    """A source that draws a warning (an unused variable, -Wall) builds with the warning
+    issued as a CompilerWarning carrying the compiler's message, and fails with
+    ``warnings_as_errors``."""
+    exp = export_c(_mpc(model), tmp_path, name="ctl_warn")
+    extra = tmp_path / "extra.c"
+    extra.write_text("int aeroctrl_extra(int x);\nint aeroctrl_extra(int x) { int unused; "
+                     "return x; }\n")
+    with pytest.warns(CompilerWarning, match="unused"):
+        lib = compile_shared(exp, extra_sources=[extra])
+    assert lib.is_file()
+    with pytest.raises(RuntimeError, match="unused"):
+        compile_shared(exp, tmp_path / "strict.so", extra_sources=[extra],
+                       warnings_as_errors=True)
+    assert not (tmp_path / "strict.so").exists()
 
 
 def test_float64_matches_fast_along_a_closed_loop(model, tmp_path):

@@ -3,7 +3,7 @@ builds through ctypes for verification and timing (:mod:`.native`) and the measu
 iteration bound of a design (:mod:`.bound`)."""
 
 from .export import PRECISIONS, CExport, export_c
-from .native import NativeController, compile_shared, find_compiler
+from .native import CompilerWarning, NativeController, compile_shared, find_compiler
 
-__all__ = ["PRECISIONS", "CExport", "NativeController", "compile_shared", "export_c",
-           "find_compiler"]
+__all__ = ["PRECISIONS", "CExport", "CompilerWarning", "NativeController", "compile_shared",
+           "export_c", "find_compiler"]

@@ -3,8 +3,13 @@
 For verification and timing on the host; the generated code itself needs neither.
 :func:`find_compiler` names the compiler (``$CC``, else ``cc``, ``gcc``, ``clang``), or
 ``None``; :func:`compile_shared` builds a shared library of the ``.c`` (strict C99,
-``-Wall -Wextra -pedantic -Werror``, no ``-lm``); :class:`NativeController` loads it and steps
-it like an :class:`~aeroctrl.control.mpc.MPC`.
+``-Wall -Wextra -pedantic``, no ``-lm``); :class:`NativeController` loads it and steps it like
+an :class:`~aeroctrl.control.mpc.MPC`.
+
+The compiler's warnings are shown (a :class:`CompilerWarning`) but do not fail the build: a
+newer compiler that adds a warning must not stop a user's export. The generated code is
+warning-free with these flags on the supported compilers; ``warnings_as_errors=True`` adds
+``-Werror``, which the test suite uses in one dedicated test.
 """
 
 from __future__ import annotations
@@ -14,6 +19,7 @@ import os
 import shutil
 import subprocess
 import tempfile
+import warnings
 from collections.abc import Sequence
 from pathlib import Path
 from typing import Any
@@ -22,9 +28,13 @@ import numpy as np
 
 from .export import CExport
 
-C_FLAGS = ("-std=c99", "-O2", "-Wall", "-Wextra", "-pedantic", "-Werror", "-fPIC",
-           "-fno-fast-math")
-"""Flags of every host build (strict C99; IEEE semantics kept for the infinite bounds)."""
+C_FLAGS = ("-std=c99", "-O2", "-Wall", "-Wextra", "-pedantic", "-fPIC", "-fno-fast-math")
+"""Flags of every host build (strict C99, warnings shown; IEEE semantics kept for the infinite
+bounds)."""
+
+
+class CompilerWarning(UserWarning):
+    """The C compiler warned about an exported controller's build (which succeeded)."""
 
 
 def find_compiler() -> str | None:
@@ -42,7 +52,8 @@ def find_compiler() -> str | None:
 
 def compile_shared(export: CExport, out: str | Path | None = None,
                    extra_sources: Sequence[str | Path] = (),
-                   extra_flags: Sequence[str] = ()) -> Path:
+                   extra_flags: Sequence[str] = (), *,
+                   warnings_as_errors: bool = False) -> Path:
     """Compile the exported source (and any extra sources) into a shared library.
 
     Parameters
@@ -55,6 +66,9 @@ def compile_shared(export: CExport, out: str | Path | None = None,
         More C files linked in (e.g. a timing driver).
     extra_flags
         More compiler flags.
+    warnings_as_errors
+        Add ``-Werror``: any compiler warning fails the build. Otherwise the compiler's
+        warnings are issued as one :class:`CompilerWarning` and the library is built.
 
     Raises
     ------
@@ -68,13 +82,17 @@ def compile_shared(export: CExport, out: str | Path | None = None,
     lib.parent.mkdir(parents=True, exist_ok=True)
     fd, tmp = tempfile.mkstemp(dir=lib.parent, prefix=f".{lib.name}.", suffix=".tmp")
     os.close(fd)
-    cmd = [cc, *C_FLAGS, *extra_flags, "-shared", "-I", str(export.source.parent), "-o", tmp,
-           str(export.source), *map(str, extra_sources)]
+    strict = ("-Werror",) if warnings_as_errors else ()
+    cmd = [cc, *C_FLAGS, *strict, *extra_flags, "-shared", "-I", str(export.source.parent),
+           "-o", tmp, str(export.source), *map(str, extra_sources)]
     res = subprocess.run(cmd, capture_output=True, text=True, check=False)
     if res.returncode != 0:
         Path(tmp).unlink(missing_ok=True)
         raise RuntimeError(f"C compilation failed ({' '.join(cmd)}):\n{res.stderr}")
     os.replace(tmp, lib)
+    if res.stderr.strip():
+        warnings.warn(f"the C compiler warned building {lib.name} ({' '.join(cmd)}):\n"
+                      f"{res.stderr.rstrip()}", CompilerWarning, stacklevel=2)
     return lib
 
 
