@@ -30,7 +30,7 @@ the swept range.
 from __future__ import annotations
 
 from collections.abc import Callable, Sequence
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, replace
 
 import numpy as np
 import scipy.sparse as sp
@@ -61,7 +61,7 @@ from .pencils import (
     eigs_near,
     mac,
 )
-from .symmetry import inert_modes, select_modes, symmetric_split
+from .symmetry import degenerate_order, inert_modes, select_modes, symmetric_split
 from .tracking import (
     CONTINUATION,
     Counter,
@@ -661,13 +661,9 @@ def modal_flutter(aero: ModalAerodynamics | DiscreteLTI, speeds: Sequence[float]
         Structural integration (:func:`~aeroctrl.coupling.linear.coupled.modal_structure`).
     symmetry
         Solve a mirrored wing as its symmetric and antisymmetric halves
-        (:func:`~aeroctrl.analysis.symmetry.symmetric_split`; modal aerodynamics only). The
-        branches of a pair are then labelled by their parity, the same on every machine.
-        Without the split (``False``, or an aerodynamic ``DiscreteLTI``) the in-vacuo modes of
-        a pair of equal frequency are whichever orthonormal combination the eigensolver
-        returned, which can differ between BLAS builds and CPUs; the pair's eigenvalues are
-        the same, but which of the two columns (``Branch.mode``) carries which member may
-        swap between machines.
+        (:func:`~aeroctrl.analysis.symmetry.symmetric_split`; modal aerodynamics only). Either
+        way, modes of equal frequency are numbered machine-independently
+        (:func:`~aeroctrl.analysis.symmetry.degenerate_order`).
     divergence
         Compute the divergence point and its check (:mod:`aeroctrl.analysis.divergence`).
     """
@@ -739,6 +735,12 @@ def _merge(results: list[tuple[np.ndarray, FlutterResult]], speeds: np.ndarray, 
         branches[j] = Branch(int(j), float(omega[j] / (2 * np.pi)), speeds.copy(),
                              np.full(speeds.size, 1j * omega[j]),
                              np.zeros(speeds.size, bool), "undamped", (), 0)
+    perm = degenerate_order(omega, lam[0], inert | np.array([b is None for b in branches]),
+                            parity)
+    lam, branches = lam[:, perm], [None if branches[p] is None else replace(
+        branches[p], mode=j, frequency_hz=float(omega[j] / (2 * np.pi)),
+        crossings=tuple(replace(c, mode=j) for c in branches[p].crossings))
+        for j, p in enumerate(perm)]
     crossings = [c for b in branches if b is not None for c in b.crossings]
     flutter = [c for c in crossings if c.kind == "flutter"]
     first = min(flutter, key=lambda c: c.speed) if flutter else None

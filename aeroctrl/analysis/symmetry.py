@@ -220,6 +220,80 @@ class SymmetrySplit:
         return idx, select_modes(self.model, idx)
 
 
+def _equal_frequency_groups(f: np.ndarray, skip: np.ndarray, degenerate: float
+                            ) -> list[list[int]]:
+    """Groups of the modes not in ``skip`` whose frequencies ``f`` (ascending) lie within
+    ``degenerate`` (relative) of the group's first."""
+    groups: list[list[int]] = []
+    for j in np.argsort(f, kind="stable"):
+        if skip[j]:
+            continue
+        if groups and abs(f[j] - f[groups[-1][0]]) <= degenerate * max(f[j], 1e-300):
+            groups[-1].append(int(j))
+        else:
+            groups.append([int(j)])
+    return groups
+
+
+TIE_TOLERANCE = 1e-8
+"""Relative difference below which two eigenvalues' parts count as equal in
+:func:`degenerate_order`."""
+
+
+def degenerate_order(frequencies_hz: np.ndarray, values: np.ndarray,
+                     skip: np.ndarray | None = None, parity: np.ndarray | None = None,
+                     degenerate: float = DEGENERATE_TOLERANCE) -> np.ndarray:
+    """Mode labels of a sweep that do not depend on the eigensolver's choice of in-vacuo modes.
+
+    The in-vacuo modes of a group of equal frequency (a mirrored wing's pairs) are any
+    orthonormal combination within their eigenspace, which differs between BLAS builds and
+    CPUs, and a branch tracked from vacuum follows whichever member its start mode resembles.
+    Within each group (frequencies within ``degenerate`` relative; of one ``parity`` if given)
+    the branches are therefore numbered in order of their coupled eigenvalue ``values`` at the
+    sweep's first speed: ascending imaginary part (frequency), then ascending real part
+    (parts equal within :data:`TIE_TOLERANCE` of ``|lambda|`` count as equal).
+
+    Parameters
+    ----------
+    frequencies_hz
+        ``(nm,)`` in-vacuo frequencies (Hz).
+    values
+        ``(nm,)`` each mode's coupled eigenvalue at the first speed (rad/s).
+    skip
+        ``(nm,)`` modes left where they are (e.g. the inert ones).
+    parity
+        ``(nm,)`` classes that are never mixed (e.g. the mirror parity), or ``None``.
+    degenerate
+        Relative frequency difference of one group.
+
+    Returns
+    -------
+    np.ndarray
+        ``(nm,)`` integer permutation: label ``j`` carries the branch tracked from mode
+        ``perm[j]`` (the identity where no group has two members).
+    """
+    import functools
+
+    f = np.asarray(frequencies_hz, float)
+    v = np.asarray(values, complex)
+    skip = np.zeros(f.size, bool) if skip is None else np.asarray(skip, bool)
+    cls = np.zeros(f.size, int) if parity is None else np.asarray(parity, int)
+
+    def before(a: int, b: int) -> int:
+        tol = TIE_TOLERANCE * max(abs(v[a]), abs(v[b]), 1e-300)
+        for pa, pb in ((v[a].imag, v[b].imag), (v[a].real, v[b].real)):
+            if abs(pa - pb) > tol:
+                return -1 if pa < pb else 1
+        return 0
+
+    perm = np.arange(f.size)
+    for c in np.unique(cls):
+        for g in _equal_frequency_groups(f, skip | (cls != c), degenerate):
+            if len(g) > 1:
+                perm[sorted(g)] = sorted(sorted(g), key=functools.cmp_to_key(before))
+    return perm
+
+
 def symmetric_split(ma: ModalAerodynamics, degenerate: float = DEGENERATE_TOLERANCE,
                     tol: float = SYMMETRY_TOLERANCE) -> SymmetrySplit | None:
     """Symmetric and antisymmetric modes of a mirrored wing (module docstring), or ``None`` if
@@ -244,15 +318,7 @@ def symmetric_split(ma: ModalAerodynamics, degenerate: float = DEGENERATE_TOLERA
     x = _coupling(ma)
     k = ma.n_rings
     px = np.vstack([x[rings], x[k + rings], x[2 * k + rings]])
-    order = np.argsort(f, kind="stable")
-    groups: list[list[int]] = []
-    for j in order:
-        if inert[j]:
-            continue
-        if groups and abs(f[j] - f[groups[-1][0]]) <= degenerate * max(f[j], 1e-300):
-            groups[-1].append(int(j))
-        else:
-            groups.append([int(j)])
+    groups = _equal_frequency_groups(f, inert, degenerate)
     r = np.eye(nm)
     parity = np.zeros(nm, dtype=int)
     freq = f.copy()

@@ -155,6 +155,55 @@ def test_mirrored_wing_dense_and_sparse_branches_agree():
     assert {b.parity for b in split.branches} == {1, -1}
 
 
+@pytest.mark.parametrize("method", ["dense", "sparse"])
+def test_mirrored_pair_labels_do_not_depend_on_the_in_vacuo_basis(method):
+    """The in-vacuo modes of each pair of equal frequency are any orthonormal combination
+    within their eigenspace (the eigensolver's choice, which differs between BLAS builds):
+    the HALE wing (as above, no symmetry split) in its modes rotated within each pair by 0,
+    0.7 rad and 90 degrees (the frequencies of a pair set to their mean, as
+    :func:`symmetric_split` does) gives the same eigenvalue in every column at every speed to
+    1e-9 of the largest (the eigensolvers' accuracy; before the labels were made independent
+    of the basis, 0.7 rad and 90 degrees swapped the first pair's columns, a 3.4e-3
+    difference), and the members of each pair are numbered by ascending frequency at the first
+    speed."""
+    from aeroctrl.analysis.symmetry import rotate_modes
+
+    case = load_case("models/hale_wing.toml", {"flight.alpha_deg": 0.0,
+                                               "aero.chordwise_panels": 2,
+                                               "aero.spanwise_panels": 4,
+                                               "aero.wake_chords": 5.0})
+    ma = build_linear(case, LinearSettings(n_modes=6, gust=False)).modal_aero()
+    f = ma.basis.frequencies_hz
+    mean = np.repeat(0.5 * (f[0::2] + f[1::2]), 2)
+    speeds = np.array([6.0, 14.0, 22.0])
+    runs = []
+    for angle in (0.0, 0.7, np.pi / 2):
+        c, s = np.cos(angle), np.sin(angle)
+        r = np.kron(np.eye(3), np.array([[c, -s], [s, c]]))
+        runs.append(modal_flutter(rotate_modes(ma, r, mean), speeds, case.flight.density,
+                                  method=method, symmetry=False))
+    ref = runs[0].eigenvalues
+    for other in runs[1:]:
+        assert np.abs(other.eigenvalues - ref).max() < 1e-9 * np.abs(ref).max()
+        assert [b.mode for b in other.branches] == list(range(6))
+    assert np.all(ref[0, 0::2].imag < ref[0, 1::2].imag)
+
+
+def test_degenerate_order_numbers_a_group_by_its_first_eigenvalues():
+    """Closed-form labels: modes 1 and 2 share a frequency (within 1e-5) and take the order
+    of their eigenvalues' imaginary parts; modes 3 and 4 have equal imaginary parts (to
+    1e-12, below the 1e-8 tie tolerance) and take the order of their real parts; mode 0 is
+    alone, mode 5 is skipped; with a parity that separates 1 and 2 they stay."""
+    from aeroctrl.analysis.symmetry import degenerate_order
+
+    f = np.array([1.0, 2.0, 2.0 + 1e-6, 3.0, 3.0, 3.0])
+    v = np.array([1j, -1 + 12.6j, -2 + 12.5j, -1 + 19j, -3 + 19j + 1e-11j, 19j])
+    skip = np.array([False] * 5 + [True])
+    assert degenerate_order(f, v, skip).tolist() == [0, 2, 1, 4, 3, 5]
+    assert degenerate_order(f, v, skip, parity=np.array([1, 1, -1, 1, 1, 1])).tolist() == \
+        [0, 1, 2, 4, 3, 5]
+
+
 def test_symmetry_split_of_a_mirrored_wing():
     """The lattice of a mirrored wing is its own image (AIC invariant), the in-vacuo pairs split
     into symmetric and antisymmetric modes, the halves do not couple (transfer between them
