@@ -79,8 +79,8 @@ KERNEL_IMPORTS = (
     "aeroctrl.case.schema", "aeroctrl.case.sections",
     "aeroctrl.control.backends.base", "aeroctrl.control.backends.fast_layout",
     "aeroctrl.control.estimation", "aeroctrl.control.law", "aeroctrl.control.model",
-    "aeroctrl.control.qp", "aeroctrl.errors", "aeroctrl.lattice", "aeroctrl.lti",
-    "aeroctrl.scaling",
+    "aeroctrl.control.qp", "aeroctrl.errors", "aeroctrl.io.files", "aeroctrl.lattice",
+    "aeroctrl.lti", "aeroctrl.scaling",
 )
 """The other modules of the package that the kernel modules import at module level, directly or
 through one another: their values (a layout's offsets, a constant) can be compiled in (this

@@ -308,15 +308,22 @@ def _fixed_constant_pool() -> None:
     imported so far (its constants pool, fixed per draw type at the first draw in a process);
     no setting switches that off.  Importing the whole package first makes the package's share
     of the pool, and so the derandomized examples, independent of which tests ran before in
-    the same process.  (The test modules collected by the run still contribute theirs.)"""
+    the same process.  (The test modules collected by the run still contribute theirs, and so
+    do the benchmarks' peer modules only where their optional package -- the ``bench`` extra --
+    is installed: without it they cannot be imported and are left out.)"""
     import importlib
     import pkgutil
 
     import aeroctrl
 
     for mod in pkgutil.walk_packages(aeroctrl.__path__, "aeroctrl."):
-        if mod.name.rsplit(".", 1)[-1] != "__main__":  # __main__ would run the CLI
+        if mod.name.rsplit(".", 1)[-1] == "__main__":  # __main__ would run the CLI
+            continue
+        try:
             importlib.import_module(mod.name)
+        except ModuleNotFoundError as exc:  # an optional peer package (the bench extra)
+            if exc.name is None or exc.name.split(".")[0] == "aeroctrl":
+                raise
 
 
 EXAMPLES = {"fast": 200, "osqp": 80, "osqp_sparse": 60, "casadi": 25, "reference": 10,
