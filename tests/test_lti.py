@@ -295,6 +295,14 @@ def test_array_likes_become_float_arrays_and_sparse_stays_sparse():
                                   s.simulate(np.ones((4, 2)))[0])  # the same arithmetic
     sparse = DiscreteLTI(sp.csr_matrix(s.A), s.B, s.C, s.D, 0.1, E=sp.identity(3, format="csr"))
     assert sp.issparse(sparse.A) and sp.issparse(sparse.E)
+    for fmt in ("lil", "dok"):  # entries in lists / a dict: checked through their CSR form
+        other = DiscreteLTI(sp.csr_matrix(s.A).asformat(fmt), s.B, s.C, s.D, 0.1)
+        np.testing.assert_allclose(other.simulate(np.ones((4, 2)))[0],
+                                   s.simulate(np.ones((4, 2)))[0], rtol=1e-12, atol=1e-14)
+        bad = sp.csr_matrix(s.A).asformat(fmt)
+        bad[0, 0] = np.nan
+        with pytest.raises(ValueError, match="non-finite entries"):
+            DiscreteLTI(bad, s.B, s.C, s.D, 0.1)
     # an empty (static gain) model is still a model
     gain = DiscreteLTI(np.zeros((0, 0)), np.zeros((0, 2)), np.zeros((1, 0)), np.ones((1, 2)),
                        0.1)

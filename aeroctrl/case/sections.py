@@ -123,11 +123,13 @@ TRIM_FIELDS: dict[str, Field] = {
 }
 
 
-GUST_MAX_RATIO = 0.5
-"""Largest ``|gust.amplitude| / flight.velocity``. The gust changes the incidence by
-``atan(w / V)``, 26.6 deg at 0.5: beyond the stall of any wing, where attached-flow potential
-theory (the UVLM) and the linear models' small-disturbance gust input ``w / V`` mean nothing.
-The design gust of the Goland study is 17.07 m/s at 140 m/s (0.12, 7 deg)."""
+GUST_MAX_RATIO = 1.0
+"""Largest ``|gust.amplitude| / flight.velocity``: a gust no faster than the flight (an incidence
+change ``atan(w / V)`` of at most 45 deg). Gusts well below it are already beyond attached
+flow, where the UVLM and the linear models' small-disturbance input ``w / V`` lose their
+meaning, but the thesis flies one such stress case (the extended Goland wing, 17.07 m/s at
+28 m/s: 0.61, 31 deg, section 6.3.4), so the bound refuses only the nonsensical; the Goland
+design gust is 17.07 m/s at 140 m/s (0.12, 7 deg)."""
 
 
 GUST_FIELDS: dict[str, Field] = {

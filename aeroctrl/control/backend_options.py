@@ -63,8 +63,9 @@ def check_backend_options(backend: str, options: object, source: str = "MPC") ->
 
     Keys of :data:`BACKEND_OPTIONS` (the ``[mpc.options]`` keys of a spec file) are checked for
     type and range like the file's; :data:`API_ONLY_OPTIONS` likewise; the OSQP backends also
-    pass any other OSQP setting through by name. The fast backend's ``max_iterations = 0``
-    means its default ``4 (nv + nc)`` and is dropped.
+    pass any other OSQP setting through by name, and the CasADi backend any conic plugin of the
+    installed CasADi (``casadi.has_conic``). The fast backend's ``max_iterations = 0`` or
+    ``None`` means its default ``4 (nv + nc)`` and is dropped.
 
     Parameters
     ----------
@@ -98,8 +99,17 @@ def check_backend_options(backend: str, options: object, source: str = "MPC") ->
     if backend in ("osqp", "osqp_sparse"):
         names = _osqp_settings()
         passed = {k: v for k, v in options.items() if k not in fields and k in names}
+    elif backend == "casadi" and isinstance(options.get("solver"), str):
+        import casadi
+
+        # any conic plugin of the installed CasADi (a spec file lists those it was tested with)
+        if options["solver"] not in fields["solver"].choices and casadi.has_conic(
+                options["solver"]):
+            passed = {"solver": options["solver"]}
     table = {k: (v.item() if isinstance(v, np.generic) else v)
              for k, v in options.items() if k not in passed}
+    if backend == "fast" and "max_iterations" in table and table["max_iterations"] is None:
+        table.pop("max_iterations")  # the backend's own default, as 0
     given = parse_table(table, fields, "backend_options", source)
     out = {k: given[k] for k in table}
     if backend == "fast" and out.get("max_iterations") == 0:

@@ -274,7 +274,9 @@ def build_controller(spec: ControllerSpec, model: Any, *, lqr: bool = False) -> 
         and deg/s become rad and rad/s.
     model
         The controller's :class:`~aeroctrl.lti.DiscreteLTI`: the ROM of ``spec.rom_order``
-        states, or any model for ``model.rom_order = 0`` (full order).
+        states, or any model for ``model.rom_order = 0`` (full order); another state count
+        gives a :class:`~aeroctrl.control.model.ControlWarning` (the default 8 of a spec that
+        does not say is not an error).
     lqr
         Build the saturated LQR with the spec's weights and limits, whatever its ``kind``.
     """
@@ -289,9 +291,10 @@ def build_controller(spec: ControllerSpec, model: Any, *, lqr: bool = False) -> 
         cm = ControlModel.of(model, dist)
     except ValueError as exc:
         raise CaseError(f"{src}: model.disturbance_inputs = {list(dist)}: {exc}") from None
-    check(spec.rom_order in (0, cm.n), src, "model.rom_order", spec.rom_order,
-          f"the model has {cm.n} states; give a model of {spec.rom_order} states, or "
-          "model.rom_order = 0 (full order: any model)")
+    if spec.rom_order not in (0, cm.n):  # 8 is also the default of a spec that does not say
+        warnings.warn(f"{src}: model.rom_order = {spec.rom_order} but the model has {cm.n} "
+                      "states: the controller is built on the model given (model.rom_order = 0 "
+                      "means any model)", ControlWarning, stacklevel=2)
     w = spec.weights
     q = _vector(w["states"], cm.n, src, "weights.states") if w["states"] else None
     qy = _vector(w["outputs"], cm.p, src, "weights.outputs") if w["outputs"] else None

@@ -75,7 +75,19 @@ WEIGHTING_COLUMNS = ("weight_kind", "weight") + COLUMNS
 WEIGHT_KINDS = ("input", "outputs")
 
 
+def _prewarm_rom(full: Any, spec: Any, root: str, progress: bool) -> None:
+    """Check a spec's ``model.rom_order`` against the full-order model and build the ROM its
+    tasks load, once, before the workers start (nothing to build for 0: the tasks design on the
+    full-order model)."""
+    from .gla.models import check_rom_order, reduced_model
+
+    check_rom_order(spec.rom_order, full, f"{spec.source}: model.rom_order")
+    if spec.rom_order:
+        reduced_model(full, spec.rom_order, root=root, progress=progress)
+
+
 # --- gust length -----------------------------------------------------------------------------
+
 def sweep_task(case: str, spec: str | Mapping[str, Any], length: float, plant: str,
                overrides: dict[str, Any], duration: float, root: str) -> dict[str, Any]:
     """One row (:data:`COLUMNS`): open and closed loop on the gust of ``length`` (m).
@@ -144,13 +156,13 @@ def gust_length_sweep(case: str | Path, spec: str | Path, lengths: Sequence[floa
         Progress bars of the model building and of the tasks (``tqdm.auto``).
     """
     from ..control.spec import load_controller_spec
-    from .gla import full_order_model, gust_case, reduced_model
+    from .gla import full_order_model, gust_case
 
     root = str(Path(root or ".").resolve())
     s = load_controller_spec(spec)
     c = gust_case(case, float(lengths[0]), overrides=overrides or None)
     full = full_order_model(c, root=root, progress=progress)  # built once; tasks load it
-    reduced_model(full, s.rom_order, root=root, progress=progress)
+    _prewarm_rom(full, s, root, progress)
     text, d = case_text(case), _spec_dict(spec)
     args = [(text, d, float(L), plant, dict(overrides or {}), float(duration), root)
             for L in lengths]
@@ -310,12 +322,12 @@ def _prepare(case: str | Path, spec: str | Path, length: float, overrides: dict 
              root: str | Path | None, progress: bool = False) -> str:
     """Build (or load) the full-order model and the spec's ROM once, in the caller."""
     from ..control.spec import load_controller_spec
-    from .gla import full_order_model, gust_case, reduced_model
+    from .gla import full_order_model, gust_case
 
     root = str(Path(root or ".").resolve())
     full = full_order_model(gust_case(str(case), float(length), overrides=overrides or None),
                             root=root, progress=progress)
-    reduced_model(full, load_controller_spec(spec).rom_order, root=root, progress=progress)
+    _prewarm_rom(full, load_controller_spec(spec), root, progress)
     return root
 
 
@@ -442,7 +454,7 @@ def gust_controller_horizon_sweep(case: str | Path, specs: Sequence[str | Path],
         Rows ordered controller, then horizon, then gust length.
     """
     from ..control.spec import load_controller_spec
-    from .gla import full_order_model, gust_case, reduced_model
+    from .gla import full_order_model, gust_case
 
     if not lengths:
         raise CaseError("lengths: give at least one gust length (m)")
@@ -452,7 +464,7 @@ def gust_controller_horizon_sweep(case: str | Path, specs: Sequence[str | Path],
     text, args = case_text(case), []
     for spec in specs:
         s = load_controller_spec(spec)
-        reduced_model(full, s.rom_order, root=root, progress=progress)
+        _prewarm_rom(full, s, root, progress)
         hs: list[int | None] = ([None] if s.kind == "lqr" or not horizons
                                 else [int(h) for h in horizons])
         args += [(text, _spec_dict(spec), s.name, h, float(L), plant, dict(overrides or {}),

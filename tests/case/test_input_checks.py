@@ -111,19 +111,23 @@ def test_spec_output_weights_accept_numpy_numbers():
         load_controller_spec(d)
 
 
-def test_gust_amplitude_bounded_by_half_the_flight_speed():
+def test_gust_amplitude_bounded_by_the_flight_speed():
     from aeroctrl.case.sections import GUST_MAX_RATIO
 
-    gla = MODELS / "goland_gla.toml"  # 140 m/s: |amplitude| <= 70 m/s
-    assert GUST_MAX_RATIO == 0.5
-    for ok in (70.0, -70.0, 17.07):
+    gla = MODELS / "goland_gla.toml"  # 140 m/s: |amplitude| <= 140 m/s
+    assert GUST_MAX_RATIO == 1.0
+    for ok in (140.0, -140.0, 17.07):
         assert load_case(gla, {"gust.amplitude": ok}).gust.amplitude == ok
-    for bad in (70.001, -70.001, 1e300):
+    for bad in (140.001, -140.001, 1e300):
         with pytest.raises(CaseError) as err:
             load_case(gla, {"gust.amplitude": bad})
-        assert str(err.value) == (f"{gla}: gust.amplitude = {bad}: must lie in [-70, 70] m/s: "
-                                  "at most 0.5 x flight.velocity = 140 m/s (a gust incidence of "
-                                  "at most 26.6 deg)")
+        assert str(err.value) == (f"{gla}: gust.amplitude = {bad}: must lie in [-140, 140] m/s: "
+                                  "at most 1.0 x flight.velocity = 140 m/s (a gust incidence of "
+                                  "at most 45.0 deg)")
+    # the thesis's extended Goland gust (17.07 m/s at 28 m/s, section 6.3.4) is accepted
+    ext = load_case(MODELS / "goland_extended.toml", {
+        "gust.shape": "one_minus_cos", "gust.amplitude": 17.07, "gust.length": 20.0})
+    assert ext.gust.amplitude == 17.07 and ext.flight.velocity == 28.0
     # the bound is documented in the [gust] table of models/README.md
     row = next(line for line in (MODELS / "README.md").read_text().splitlines()
                if line.startswith("| `amplitude` |"))

@@ -58,8 +58,8 @@ def test_gust_u_design_bounded(capsys, monkeypatch):
                  "controllers/goland_gla_lqr.toml", "--u-design", "1e300"]) == 2
     err = capsys.readouterr().err.strip().splitlines()
     assert err == ["aeroctrl: error: models/goland_gla.toml: gust.amplitude = 1e+300: must lie "
-                   "in [-70, 70] m/s: at most 0.5 x flight.velocity = 140 m/s (a gust incidence "
-                   "of at most 26.6 deg)"]
+                   "in [-140, 140] m/s: at most 1.0 x flight.velocity = 140 m/s (a gust incidence "
+                   "of at most 45.0 deg)"]
 
 
 @pytest.mark.parametrize("override,key", [

@@ -66,6 +66,26 @@ def test_good_backend_options_reach_the_backend(modal):
                **kw)
     assert fast.backend_options == {"dual_tol": 1e-11}
     assert fast.backend.max_iterations == 4 * (nv + nc)
+    # None, the backend's own documented default, likewise
+    assert MPC(modal, backend="fast", backend_options={"max_iterations": None},
+               **kw).backend.max_iterations == 4 * (nv + nc)
+
+
+def test_casadi_takes_any_conic_plugin_of_the_installed_casadi(modal):
+    """A spec file lists the plugins it was tested with; from Python any plugin CasADi has is
+    passed on, and a name it lacks is refused in one line naming the tested ones."""
+    import casadi
+
+    from aeroctrl.control.backend_options import check_backend_options
+
+    extra = next((n for n in ("ipqp", "highs", "superscs", "fatrop") if casadi.has_conic(n)),
+                 None)
+    if extra is not None:
+        assert check_backend_options("casadi", {"solver": extra}) == {"solver": extra}
+    with pytest.raises(CaseError) as err:
+        check_backend_options("casadi", {"solver": "no_such_plugin"})
+    assert str(err.value) == ("MPC: backend_options.solver = 'no_such_plugin': allowed values "
+                              "are qpoases, daqp, osqp, proxqp, piqp, qrqp, hpipm")
 
 
 def test_osqp_settings_it_refuses_are_one_line_errors(modal):
@@ -191,3 +211,15 @@ def test_spec_errors_name_the_source_once_and_a_directory_is_no_spec(modal, tmp_
     assert f"{tmp_path}: is a directory, expected a controller specification" in one_line(exc)
     with pytest.raises(CaseError, match="no such controller specification"):
         load_controller_spec(tmp_path / "none.toml")
+
+
+def test_no_c_compiler_is_a_setup_error_not_a_traceback(monkeypatch):
+    """Without a compiler the C export's host build says so in one line (the command line then
+    exits with status 2, like every setup problem), before it looks at the export."""
+    from aeroctrl.control.codegen import native
+    from aeroctrl.errors import SetupError
+
+    monkeypatch.setattr(native, "find_compiler", lambda: None)
+    with pytest.raises(SetupError) as err:
+        native.compile_shared(None)  # type: ignore[arg-type]
+    assert str(err.value) == "no C compiler found (set CC, or install cc/gcc/clang)"

@@ -159,7 +159,10 @@ def test_rom_order_zero_designs_on_the_full_order_model(gla_case, gla_full, monk
 
 
 def test_build_controller_checks_a_nonzero_rom_order_against_the_model():
+    import warnings
+
     from aeroctrl.control import LQR
+    from aeroctrl.control.model import ControlWarning
     from aeroctrl.control.spec import build_controller
     from aeroctrl.sim.synthetic import modal_model
 
@@ -167,13 +170,17 @@ def test_build_controller_checks_a_nonzero_rom_order_against_the_model():
     assert model.n_states == 6
     base = {"name": "t", "kind": "lqr", "model": {"disturbance_inputs": [1]},
             "weights": {"states": 1.0}}
-    with pytest.raises(CaseError) as err:
-        build_controller(load_controller_spec({**base, "model": {"rom_order": 8,
-                                                                 "disturbance_inputs": [1]}}),
-                         model)
-    assert str(err.value) == ("<dict>: model.rom_order = 8: the model has 6 states; give a model "
-                              "of 8 states, or model.rom_order = 0 (full order: any model)")
+    # a spec that does not give rom_order has the default 8: built on the model given, warned
+    for model_table in ({"rom_order": 8, "disturbance_inputs": [1]}, {"disturbance_inputs": [1]}):
+        with pytest.warns(ControlWarning) as rec:
+            law = build_controller(load_controller_spec({**base, "model": model_table}), model)
+        assert isinstance(law, LQR)
+        assert str(rec[0].message) == (
+            "<dict>: model.rom_order = 8 but the model has 6 states: the controller is built on "
+            "the model given (model.rom_order = 0 means any model)")
     for order in (0, 6):
         spec = load_controller_spec({**base, "model": {"rom_order": order,
                                                        "disturbance_inputs": [1]}})
-        assert isinstance(build_controller(spec, model), LQR)
+        with warnings.catch_warnings():
+            warnings.simplefilter("error", ControlWarning)
+            assert isinstance(build_controller(spec, model), LQR)

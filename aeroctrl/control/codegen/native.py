@@ -26,6 +26,7 @@ from typing import Any
 
 import numpy as np
 
+from ...errors import SetupError
 from .export import CExport
 
 C_FLAGS = ("-std=c99", "-O2", "-Wall", "-Wextra", "-pedantic", "-fPIC", "-fno-fast-math")
@@ -72,12 +73,14 @@ def compile_shared(export: CExport, out: str | Path | None = None,
 
     Raises
     ------
+    SetupError
+        No C compiler on this machine (one line: set ``CC`` or install one).
     RuntimeError
-        No compiler, or the compilation failed (with the compiler's message).
+        The compilation failed (with the compiler's message).
     """
     cc = find_compiler()
     if cc is None:
-        raise RuntimeError("no C compiler found (set CC, or install cc/gcc/clang)")
+        raise SetupError("no C compiler found (set CC, or install cc/gcc/clang)")
     lib = Path(out) if out is not None else export.source.with_suffix(".so")
     lib.parent.mkdir(parents=True, exist_ok=True)
     fd, tmp = tempfile.mkstemp(dir=lib.parent, prefix=f".{lib.name}.", suffix=".tmp")
