@@ -65,6 +65,9 @@ def run(args: argparse.Namespace) -> int:
     from ..io import check_output, check_writable
 
     if args.output:
+        if Path(args.output).suffix.lower() != ".json":
+            raise CaseError(f"--output {args.output}: the results are JSON: give a path ending "
+                            "in .json")
         out = check_output(args.output, overwrite=args.overwrite, what="results")
         check_writable(out.parent if str(out.parent) else Path("."))
     module = importlib.import_module(f"aeroctrl.benchmarks.{args.name}")

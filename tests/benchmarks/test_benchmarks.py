@@ -181,6 +181,16 @@ def test_cli_bench_writes_only_to_output(tmp_path, monkeypatch, capsys):
     assert not (tmp_path / "results").exists()
 
 
+def test_cli_bench_output_must_be_json(tmp_path, capsys):
+    """The results are JSON: another suffix is refused in one line before anything runs."""
+    out = tmp_path / "beam.png"
+    assert main(["bench", "beam", "--smoke", "--output", str(out)]) == 2
+    err = capsys.readouterr().err.strip().splitlines()
+    assert err == [f"aeroctrl: error: --output {out}: the results are JSON: give a path ending "
+                   "in .json"]
+    assert not out.exists()
+
+
 def _top_level_functions(path: Path) -> dict[str, ast.FunctionDef]:
     tree = ast.parse(path.read_text())
     return {n.name: n for n in tree.body if isinstance(n, ast.FunctionDef)}

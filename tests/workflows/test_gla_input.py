@@ -184,3 +184,12 @@ def test_build_controller_checks_a_nonzero_rom_order_against_the_model():
         with warnings.catch_warnings():
             warnings.simplefilter("error", ControlWarning)
             assert isinstance(build_controller(spec, model), LQR)
+
+
+@pytest.mark.parametrize("duration", [0.0, -1.0, float("nan"), float("inf")])
+def test_turbulence_duration_is_positive_and_finite(duration):
+    case = gla.gust_case("models/goland_gla.toml", 20.0, overrides=COARSE)
+    with pytest.raises(CaseError) as err:
+        gla.turbulence(case, duration)
+    assert str(err.value) == (f"turbulence: duration = {duration}: must be a finite number of "
+                              "seconds > 0 (or None for the gust runs' default)")

@@ -254,6 +254,9 @@ def turbulence(case: Case, duration: float | None = None, kind: str = "von_karma
         h = g.isa_altitude(case.flight.density) if altitude is None else altitude
         sigma = g.turbulence_intensity(h, severity)
     duration = DURATION if duration is None else float(duration)
+    if not (np.isfinite(duration) and duration > 0):
+        raise CaseError(f"turbulence: duration = {duration}: must be a finite number of "
+                        "seconds > 0 (or None for the gust runs' default)")
     x_ref = float(min(sf.origin[0] for sf in case.surfaces))
     chord = max(2.0 * case.scaling.chord, 1.0)
     return g.turbulence(kind, sigma, v * (duration + 4 * dt) + 10.0 * chord, 0.5 * v * dt,
