@@ -59,7 +59,7 @@ def _checked_matrix(value: Any, name: str) -> Matrix:
     """``value`` as a real, finite 2-D float matrix (dense: a float64 array; scipy sparse kept
     sparse); else a one-line ``ValueError`` naming ``DiscreteLTI.<name>``."""
     if sp.issparse(value):
-        if not hasattr(value, "data") or value.format in ("lil", "dok"):
+        if value.format in ("lil", "dok"):
             value = value.tocsr()  # lil / dok hold their entries in lists or a dict
         if np.iscomplexobj(value.data) or not np.issubdtype(value.dtype, np.number):
             raise ValueError(f"DiscreteLTI.{name}: dtype {value.dtype}: allowed values are "

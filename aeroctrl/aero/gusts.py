@@ -35,27 +35,24 @@ light / moderate / severe at exceedance probabilities 1e-2 / 1e-3 / 1e-5).
 
 from __future__ import annotations
 
+import math
 from collections.abc import Callable, Sequence
 from dataclasses import dataclass, field
 
 import numpy as np
 
 from ..case.load import Case
+from ..case.schema import is_number
 from ..lattice import Lattice
 from .step_kernels import GUST_SHAPES, gust_field
 
 VelocityField = Callable[[np.ndarray, float], np.ndarray]
 
 
-def _real(value: object) -> bool:
-    return not isinstance(value, bool) and isinstance(value, int | float | np.integer
-                                                       | np.floating)
-
-
 def _finite(value: object, key: str, what: str, positive: bool = False) -> float:
     """``value`` as a float if it is a finite real number (``> 0`` with ``positive``), else a
     one-line ``ValueError`` naming ``key``."""
-    if not _real(value) or not np.isfinite(value) or (positive and not value > 0):
+    if not is_number(value) or not math.isfinite(value) or (positive and not value > 0):
         allowed = "finite numbers > 0" if positive else "finite numbers"
         raise ValueError(f"{key} = {value!r}: allowed values are {allowed} ({what})")
     return float(value)
